@@ -1,0 +1,175 @@
+//! The attitude loop of eq (23): `Gamma = k1 ((phi_c - phi, theta_c - theta, psi_c - psi) - k2 Omega)`.
+//!
+//! Per axis this is a PD law on the rigid body `J a'' = Gamma`: closed loop
+//! `J s^2 + k1 k2 s + k1 = 0`, natural frequency `omega_n = sqrt(k1 / J)` and damping
+//! `zeta = k2 sqrt(k1 J) / (2 J) = k2 omega_n / 2`. We keep the law's structure with one `k1`
+//! (N m/rad) and one `k2` (s) per axis, designed from a requested `(omega_n, zeta)`:
+//! `k1 = J omega_n^2`, `k2 = 2 zeta / omega_n` ([`AttitudeGains::from_response`]).
+//!
+//! ## Why the printed `k1 = 3`, `k2 = 960` cannot be used
+//!
+//! With them, `zeta = 960 sqrt(3 / J) / 2`, which exceeds 1 for any `J < 691 200` kg m^2 — every
+//! physical inertia. The loop is then overdamped with a slow pole at about `-1 / k2`: a time
+//! constant of `k2 = 960 s`, whatever the inertia. An attitude that takes a quarter of an hour to
+//! settle cannot fly a 20 s approach (see `printed_gains_are_unusable` below, and
+//! [`slowest_time_constant_s`]). The printed values are likely in other units or for another
+//! loop structure; the paper does not say.
+//!
+//! ## Our gains
+//!
+//! [`AttitudeGains::rmax`]: `omega_n = 8` rad/s, `zeta = 0.8` on every axis for the inertia of
+//! [`RMAX_INERTIA_ESTIMATE_KG_M2`]: a 2 % settling time of `4 / (zeta omega_n) = 0.63` s, within the
+//! 0.5-1 s asked by the GUIDE, and fast enough for the outer loop's `k_P / d = 12.5` rad/s at the
+//! skid height in the closed-loop tests (the simulator's sweep finds the slowest response that
+//! still lands).
+//!
+//! The yaw error is wrapped to `(-pi, pi]`.
+
+use crate::Vec3;
+use core::f32::consts::{PI, TAU};
+
+/// Estimated principal inertia of a Yamaha RMAX at 94 kg, kg m^2 (roll, pitch, yaw).
+///
+/// **An assumption**: no public source gives it (GUIDE section 4). Estimated from geometry:
+/// fuselage, engine and payload 80 kg as a solid box 2.75 m x 0.72 m x 0.9 m
+/// (`J = m (a^2 + b^2) / 12`: 8.9, 55.8, 53.9); two 3 kg main blades as rods of 1.565 m
+/// (2.4, 2.4, 4.9); a 3 kg tail boom and rotor at 1.8 m behind the centre of mass (0, 9.7, 9.7).
+pub const RMAX_INERTIA_ESTIMATE_KG_M2: [f32; 3] = [11.3, 68.0, 68.5];
+
+/// The gains of eq (23), per axis (roll, pitch, yaw).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeGains {
+    /// `k1`, N m/rad.
+    pub k1_nm_rad: Vec3,
+    /// `k2`, s.
+    pub k2_s: Vec3,
+}
+
+impl AttitudeGains {
+    /// The values printed in the paper (`k1 = 3`, `k2 = 960`). Unusable; see the module doc.
+    pub const PRINTED: Self = Self {
+        k1_nm_rad: Vec3::new(3.0, 3.0, 3.0),
+        k2_s: Vec3::new(960.0, 960.0, 960.0),
+    };
+
+    /// Gains for a response of natural frequency `omega_n_rad_s` and damping `zeta` on a body of
+    /// principal inertia `inertia_kg_m2`.
+    pub fn from_response(inertia_kg_m2: &Vec3, omega_n_rad_s: f32, zeta: f32) -> Self {
+        Self {
+            k1_nm_rad: inertia_kg_m2 * (omega_n_rad_s * omega_n_rad_s),
+            k2_s: Vec3::repeat(2.0 * zeta / omega_n_rad_s),
+        }
+    }
+
+    /// Our RMAX gains: `omega_n = 8` rad/s, `zeta = 0.8` for [`RMAX_INERTIA_ESTIMATE_KG_M2`].
+    pub fn rmax() -> Self {
+        Self::from_response(&Vec3::from(RMAX_INERTIA_ESTIMATE_KG_M2), 8.0, 0.8)
+    }
+
+    /// Check: every gain positive and finite.
+    pub fn is_valid(&self) -> bool {
+        self.k1_nm_rad
+            .iter()
+            .chain(self.k2_s.iter())
+            .all(|g| *g > 0.0 && g.is_finite())
+    }
+}
+
+/// Wrap an angle to `(-pi, pi]`.
+pub fn wrap_pi(a_rad: f32) -> f32 {
+    let mut a = libm::remainderf(a_rad, TAU);
+    if a <= -PI {
+        a += TAU;
+    }
+    a
+}
+
+/// Eq (23): the torque (body, N m) from the setpoint and measured ZYX Euler angles (rad) and the
+/// body rates (rad/s).
+pub fn attitude_torque_body(
+    gains: &AttitudeGains,
+    setpoint_rpy_rad: &Vec3,
+    attitude_rpy_rad: &Vec3,
+    omega_body_rad_s: &Vec3,
+) -> Vec3 {
+    let err = Vec3::new(
+        setpoint_rpy_rad.x - attitude_rpy_rad.x,
+        setpoint_rpy_rad.y - attitude_rpy_rad.y,
+        wrap_pi(setpoint_rpy_rad.z - attitude_rpy_rad.z),
+    );
+    gains
+        .k1_nm_rad
+        .component_mul(&(err - gains.k2_s.component_mul(omega_body_rad_s)))
+}
+
+/// Natural frequency (rad/s) and damping of one axis of eq (23) with inertia `j_kg_m2`.
+pub fn axis_response(j_kg_m2: f32, k1_nm_rad: f32, k2_s: f32) -> (f32, f32) {
+    let omega_n = libm::sqrtf(k1_nm_rad / j_kg_m2);
+    (omega_n, 0.5 * k2_s * omega_n)
+}
+
+/// The slowest time constant (s) of one axis of eq (23), `J s^2 + k1 k2 s + k1 = 0`:
+/// `1 / min |Re s|`.
+pub fn slowest_time_constant_s(j_kg_m2: f32, k1_nm_rad: f32, k2_s: f32) -> f32 {
+    let (a, b, c) = (j_kg_m2, k1_nm_rad * k2_s, k1_nm_rad);
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        2.0 * a / b
+    } else {
+        // Slow root of an overdamped pair, computed without cancellation: s = -2c / (b + sqrt(disc))
+        (b + libm::sqrtf(disc)) / (2.0 * c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn printed_gains_are_unusable() {
+        // For every inertia from a model helicopter to far beyond a full-size one,
+        // k1 = 3, k2 = 960 gives an overdamped loop with a time constant near 960 s.
+        for j in [0.1_f32, 1.0, 11.3, 68.0, 1000.0, 10_000.0] {
+            let (_, zeta) = axis_response(j, 3.0, 960.0);
+            let tau = slowest_time_constant_s(j, 3.0, 960.0);
+            assert!(zeta > 1.0, "J {j}: zeta {zeta}");
+            assert!(tau > 900.0, "J {j}: tau {tau} s");
+        }
+    }
+
+    #[test]
+    fn our_gains_settle_in_half_a_second_to_a_second() {
+        let g = AttitudeGains::rmax();
+        for (axis, j) in RMAX_INERTIA_ESTIMATE_KG_M2.into_iter().enumerate() {
+            let (wn, zeta) = axis_response(j, g.k1_nm_rad[axis], g.k2_s[axis]);
+            assert!((wn - 8.0).abs() < 1e-4 && (zeta - 0.8).abs() < 1e-5);
+            let settle_2pct = 4.0 / (zeta * wn);
+            assert!((0.5..=1.0).contains(&settle_2pct));
+            assert!(
+                (slowest_time_constant_s(j, g.k1_nm_rad[axis], g.k2_s[axis]) - 1.0 / (zeta * wn))
+                    .abs()
+                    < 1e-5
+            );
+        }
+        assert!(g.is_valid() && AttitudeGains::PRINTED.is_valid());
+    }
+
+    #[test]
+    fn torque_by_hand_and_yaw_wraps() {
+        let g = AttitudeGains {
+            k1_nm_rad: Vec3::new(10.0, 20.0, 30.0),
+            k2_s: Vec3::new(0.1, 0.2, 0.3),
+        };
+        let t = attitude_torque_body(
+            &g,
+            &Vec3::new(0.1, -0.2, 3.1),
+            &Vec3::new(0.0, 0.0, -3.1),
+            &Vec3::new(1.0, 0.0, 0.0),
+        );
+        // roll: 10 (0.1 - 0.1*1) = 0; pitch: 20 (-0.2) = -4; yaw: wrap(6.2) = 6.2 - 2 pi
+        assert!(t.x.abs() < 1e-6 && (t.y + 4.0).abs() < 1e-5);
+        assert!((t.z - 30.0 * (6.2 - TAU)).abs() < 1e-3);
+        assert!((wrap_pi(PI) - PI).abs() < 1e-6 && (wrap_pi(-PI) - PI).abs() < 1e-6);
+        assert!((wrap_pi(7.0) - (7.0 - TAU)).abs() < 1e-6);
+    }
+}
