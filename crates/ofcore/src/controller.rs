@@ -91,6 +91,8 @@ pub struct Validity {
     pub max_rate_rad_s: f32,
     /// Smallest accepted flow quality, 0-255 (PX4 convention). Ours: 1 (only quality 0 refused).
     pub min_flow_quality: u8,
+    /// Largest accepted height measurement, m. Ours: 1000 (above the RMAX's working ceiling).
+    pub max_height_m: f32,
 }
 
 /// All parameters of the controller. Every number carries its unit and source.
@@ -154,6 +156,7 @@ impl<const N: usize> ControllerParams<N> {
                 max_flow_1_s: 10.0,
                 max_rate_rad_s: 35.0,
                 min_flow_quality: 1,
+                max_height_m: 1000.0,
             },
         }
     }
@@ -209,7 +212,8 @@ impl<const N: usize> ControllerParams<N> {
         {
             return Err(ParamError::HoldTimes);
         }
-        if !(pos(self.validity.max_flow_1_s) && pos(self.validity.max_rate_rad_s)) {
+        let v = &self.validity;
+        if !(pos(v.max_flow_1_s) && pos(v.max_rate_rad_s) && pos(v.max_height_m)) {
             return Err(ParamError::Validity);
         }
         Ok(())
@@ -656,6 +660,10 @@ impl<const N: usize> Controller<N> {
         for _ in bad_obstacles {
             reject(true);
         }
+        let height = meas
+            .height_m
+            .filter(|h| *h > 0.0 && *h <= p.validity.max_height_m);
+        reject(meas.height_m.is_some() && height.is_none());
         status.rejected = rejected;
 
         // The law of the mode, or its fallback.
@@ -666,8 +674,7 @@ impl<const N: usize> Controller<N> {
             (Some(_), Some(w)) => match (mode, target_dir) {
                 (Mode::Hover, _) => (hover + w * (p.mass_kg * p.k_p_m_s), Fallback::None),
                 (Mode::ConstantFlow, _) => {
-                    let h = meas.height_m.filter(|h| *h > 0.0 && h.is_finite());
-                    (self.constant_flow.update(&w, h, dt), Fallback::None)
+                    (self.constant_flow.update(&w, height, dt), Fallback::None)
                 }
                 (Mode::Tracking | Mode::TrackingWithAvoidance, None) => {
                     (hover + w * (p.mass_kg * p.k_p_m_s), Fallback::NoTarget)

@@ -106,6 +106,7 @@ pub struct GammaIntegrator {
     alpha: f32,
     gamma: f32,
     prev_rate_1_s: Option<f32>,
+    started: bool,
 }
 
 impl GammaIntegrator {
@@ -118,6 +119,7 @@ impl GammaIntegrator {
             alpha,
             gamma: -libm::logf(alpha),
             prev_rate_1_s: None,
+            started: false,
         })
     }
 
@@ -146,11 +148,23 @@ impl GammaIntegrator {
         obstacle_dir_ned.dot(w_o_ned_1_s)
     }
 
-    /// Integrate a rate sample (1/s) taken `dt_s` after the previous one (trapezoidal rule;
-    /// the first sample after a start or a [`interrupt`](Self::interrupt) integrates as a
-    /// rectangle). Non-finite rates or time steps are ignored and return `false`.
+    /// Integrate a rate sample (1/s) taken `dt_s` after the previous one (trapezoidal rule).
+    ///
+    /// The first sample after [`new`](Self::new) or [`reset`](Self::reset) is taken at `t = 0`,
+    /// where `d_o = d_o(0)`: it is stored, not integrated. The first sample after an
+    /// [`interrupt`](Self::interrupt) integrates as a rectangle over its own `dt_s` (the motion
+    /// during the gap itself is not measured). Non-finite rates or time steps are ignored and
+    /// return `false`.
     pub fn update(&mut self, rate_1_s: f32, dt_s: f32) -> bool {
-        if !(rate_1_s.is_finite() && dt_s > 0.0 && dt_s.is_finite()) {
+        if !rate_1_s.is_finite() {
+            return false;
+        }
+        if !self.started {
+            self.started = true;
+            self.prev_rate_1_s = Some(rate_1_s);
+            return true;
+        }
+        if !(dt_s > 0.0 && dt_s.is_finite()) {
             return false;
         }
         let prev = self.prev_rate_1_s.unwrap_or(rate_1_s);
@@ -172,6 +186,7 @@ impl GammaIntegrator {
     pub fn reset(&mut self) {
         self.gamma = -libm::logf(self.alpha);
         self.prev_rate_1_s = None;
+        self.started = false;
     }
 }
 
@@ -570,6 +585,7 @@ mod tests {
         // Closing at constant speed 1 m/s from 10 m: rate = -1/d. After 9.5 s, d = 0.5 < 1 m.
         let dt = 0.001;
         let mut d = 10.0_f32;
+        g.update(-1.0 / d, dt);
         for _ in 0..9500 {
             d -= dt;
             g.update(-1.0 / d, dt);
