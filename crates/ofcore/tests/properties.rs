@@ -156,7 +156,7 @@ fn wild() -> impl Strategy<Value = f32> {
 /// Measurements, mode and dt built from flags and a flat list of wild numbers.
 fn build(flags: &[u8; 10], x: &[f32]) -> (Measurements<2>, Mode, f32) {
     let v3 = |i: usize| Vec3::new(x[i], x[i + 1], x[i + 2]);
-    let on = |k: usize| flags[k] % 4 != 0;
+    let on = |k: usize| !flags[k].is_multiple_of(4);
     let mut m = Measurements::<2>::none();
     if on(0) {
         m.attitude = Attitude::from_wxyz([x[0], x[1], x[2], x[3]])
