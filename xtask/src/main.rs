@@ -1,0 +1,212 @@
+//! `cargo xtask <task>`: ofuav's task runner.
+//!
+//! * `setup`  — install what a fresh Debian 12 machine lacks (as root with apt-get; otherwise
+//!   print the exact command and stop).
+//! * `test`   — setup, then every check CI runs: rustfmt, clippy `-D warnings`, the docs build
+//!   with `-D warnings`, and the whole test suite (which compiles and runs the C ABI program).
+//! * `demo`   — setup, then the main job: the paper's scenarios, with a summary.
+//! * `header` — regenerate `crates/ofcore-capi/include/ofcore.h` with cbindgen.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+/// Debian packages the workspace needs beyond the Rust toolchain, with a command that proves
+/// each is there.
+const SYSTEM_DEPS: &[(&str, &[&str])] = &[
+    ("gcc", &["gcc", "--version"]),
+    ("binutils", &["nm", "--version"]),
+    ("libc6-dev", &["sh", "-c", "test -e /usr/include/stdio.h"]),
+];
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+}
+
+fn cargo() -> Command {
+    let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    c.current_dir(root());
+    c
+}
+
+fn run(what: &str, cmd: &mut Command) -> Result<(), String> {
+    eprintln!("xtask: {what}");
+    let status = cmd
+        .status()
+        .map_err(|e| format!("{what}: cannot start: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{what}: failed ({status})"))
+    }
+}
+
+fn present(probe: &[&str]) -> bool {
+    let Some((exe, args)) = probe.split_first() else {
+        return false;
+    };
+    Command::new(exe)
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+fn is_root() -> bool {
+    Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0")
+}
+
+fn setup() -> Result<(), String> {
+    let missing: Vec<&str> = SYSTEM_DEPS
+        .iter()
+        .filter(|(_, probe)| !present(probe))
+        .map(|(pkg, _)| *pkg)
+        .collect();
+    if missing.is_empty() {
+        eprintln!("xtask: system packages present");
+    } else {
+        let cmd = format!(
+            "apt-get update && apt-get install -y --no-install-recommends {}",
+            missing.join(" ")
+        );
+        if !is_root() {
+            return Err(format!(
+                "missing Debian packages: {}. Run as root:\n    sudo sh -c '{cmd}'",
+                missing.join(", ")
+            ));
+        }
+        run("apt-get update", Command::new("apt-get").arg("update"))?;
+        run(
+            &format!("apt-get install {}", missing.join(" ")),
+            Command::new("apt-get")
+                .args(["install", "-y", "--no-install-recommends"])
+                .args(&missing)
+                .env("DEBIAN_FRONTEND", "noninteractive"),
+        )?;
+    }
+    for component in ["rustfmt", "clippy"] {
+        let probe: &[&str] = if component == "rustfmt" {
+            &["rustfmt", "--version"]
+        } else {
+            &["cargo", "clippy", "--version"]
+        };
+        if !present(probe) {
+            run(
+                &format!("rustup component add {component}"),
+                Command::new("rustup").args(["component", "add", component]),
+            )?;
+        }
+    }
+    Ok(())
+}
+
+fn generate_header() -> Result<String, String> {
+    let crate_dir = root().join("crates/ofcore-capi");
+    let config = cbindgen::Config::from_file(crate_dir.join("cbindgen.toml"))
+        .map_err(|e| format!("cbindgen.toml: {e}"))?;
+    let bindings = cbindgen::Builder::new()
+        .with_crate(&crate_dir)
+        .with_config(config)
+        .generate()
+        .map_err(|e| format!("cbindgen: {e}"))?;
+    let mut out = Vec::new();
+    bindings.write(&mut out);
+    String::from_utf8(out).map_err(|e| format!("cbindgen output: {e}"))
+}
+
+fn header() -> Result<(), String> {
+    let path = root().join("crates/ofcore-capi/include/ofcore.h");
+    std::fs::write(&path, generate_header()?).map_err(|e| format!("{}: {e}", path.display()))?;
+    eprintln!("xtask: wrote {}", path.display());
+    Ok(())
+}
+
+/// Workspaces kept apart from the main one (see the root Cargo.toml).
+const SEPARATE_MANIFESTS: &[&str] = &["crates/ofcore-capi/Cargo.toml"];
+
+fn test() -> Result<(), String> {
+    setup()?;
+    let warnings_denied = ["--", "-D", "warnings"];
+    run(
+        "cargo fmt --check",
+        cargo().args(["fmt", "--all", "--check"]),
+    )?;
+    run(
+        "cargo clippy --all-targets -D warnings",
+        cargo()
+            .args(["clippy", "--workspace", "--all-targets"])
+            .args(warnings_denied),
+    )?;
+    run(
+        "cargo doc (warnings denied)",
+        cargo()
+            .args(["doc", "--workspace", "--no-deps"])
+            .env("RUSTDOCFLAGS", "-D warnings"),
+    )?;
+    for manifest in SEPARATE_MANIFESTS {
+        let sep = [
+            "--manifest-path",
+            manifest,
+            "--target-dir",
+            "target/separate",
+        ];
+        run(
+            &format!("cargo fmt --check ({manifest})"),
+            cargo().args(["fmt", "--check", "--manifest-path", manifest]),
+        )?;
+        run(
+            &format!("cargo clippy -D warnings ({manifest})"),
+            cargo().arg("clippy").args(sep).args(warnings_denied),
+        )?;
+        run(
+            &format!("cargo doc ({manifest})"),
+            cargo()
+                .args(["doc", "--no-deps"])
+                .args(sep)
+                .env("RUSTDOCFLAGS", "-D warnings"),
+        )?;
+    }
+    run(
+        "cargo test --workspace",
+        cargo().args(["test", "--workspace"]),
+    )?;
+    Ok(())
+}
+
+fn demo() -> Result<(), String> {
+    setup()?;
+    run(
+        "the paper's scenarios (point mass)",
+        cargo().args([
+            "run",
+            "--release",
+            "-p",
+            "ofuav",
+            "--example",
+            "point_mass_demo",
+        ]),
+    )
+}
+
+fn main() -> ExitCode {
+    let task = std::env::args().nth(1).unwrap_or_default();
+    let result = match task.as_str() {
+        "setup" => setup(),
+        "test" => test(),
+        "demo" => demo(),
+        "header" => header(),
+        _ => Err("usage: cargo xtask <setup | test | demo | header>".into()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
