@@ -543,7 +543,7 @@ impl<const N: usize> Controller<N> {
 
     /// One control step. `dt_s` is the time since the previous call, s.
     pub fn update(&mut self, meas: &Measurements<N>, mode: Mode, dt_s: f32) -> Output {
-        let p = self.params;
+        let p = &self.params;
         let mut status = Status::default();
         let dt_ok = dt_s > 0.0 && dt_s.is_finite();
         status.bad_dt = !dt_ok;
@@ -558,6 +558,7 @@ impl<const N: usize> Controller<N> {
         // Attitude and rates.
         let (attitude, s) = self.attitude.step(meas.attitude, dt, p.hold.attitude_s);
         status.attitude = s;
+        let r_body_to_ned = attitude.map(|a| a.r_body_to_ned());
         let rates_valid = meas
             .omega_body_rad_s
             .filter(|w| all_finite(w) && w.amax() <= p.validity.max_rate_rad_s);
@@ -609,12 +610,12 @@ impl<const N: usize> Controller<N> {
         status.flow = s;
 
         // Target: its NED direction R p.
-        let target_fresh = match (meas.target_bearing_body, attitude) {
-            (Some(b), Some(att)) => {
+        let target_fresh = match (meas.target_bearing_body, r_body_to_ned) {
+            (Some(b), Some(r)) => {
                 let n = b.norm();
                 let ok = all_finite(&b) && n > 1e-6 && n.is_finite();
                 reject(!ok);
-                ok.then(|| att.body_to_ned(&(b / n)))
+                ok.then(|| r * (b / n))
             }
             (Some(_), None) => {
                 reject(true);
@@ -640,11 +641,11 @@ impl<const N: usize> Controller<N> {
         status.k_i_1_s = k_i;
 
         // Obstacles: integrate gamma_i whenever the attitude is known.
-        let repulsion = match attitude {
-            Some(att) => self.obstacles.update(&meas.obstacles, &att, p.mass_kg, dt),
+        let repulsion = match r_body_to_ned {
+            Some(r) => self.obstacles.update(&meas.obstacles, &r, p.mass_kg, dt),
             None => self
                 .obstacles
-                .update(&[None; N], &Attitude::level(), p.mass_kg, dt),
+                .update(&[None; N], &crate::Mat3::identity(), p.mass_kg, dt),
         };
         for i in 0..N {
             match self.obstacles.status(i) {

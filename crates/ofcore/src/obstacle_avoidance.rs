@@ -321,11 +321,11 @@ impl<const N: usize> ObstacleAvoidance<N> {
 
     /// Integrate one step and return the summed repulsion (NED, N).
     ///
-    /// `r` rotates body to NED. `measurements[i]` belongs to slot `i`; `None` means not seen.
+    /// `r_body_to_ned` is the attitude. `measurements[i]` belongs to slot `i`; `None` means not seen.
     pub fn update(
         &mut self,
         measurements: &[Option<ObstacleMeasurement>; N],
-        attitude: &crate::Attitude,
+        r_body_to_ned: &crate::Mat3,
         mass_kg: f32,
         dt_s: f32,
     ) -> Vec3 {
@@ -337,13 +337,17 @@ impl<const N: usize> ObstacleAvoidance<N> {
                 continue;
             }
             let valid = m.and_then(|m| {
-                let n = m.bearing_body.norm();
-                let ok = all_finite(&m.bearing_body)
-                    && all_finite(&m.w_ned_1_s)
-                    && n > 1e-6
-                    && n.is_finite()
-                    && m.w_ned_1_s.norm() <= self.max_flow_1_s;
-                ok.then(|| (attitude.body_to_ned(&(m.bearing_body / n)), m.w_ned_1_s))
+                let n2 = m.bearing_body.norm_squared();
+                // NaN fails every comparison, infinity the upper bounds.
+                let ok = n2 > 1e-12
+                    && n2 < f32::MAX
+                    && m.w_ned_1_s.norm_squared() <= self.max_flow_1_s * self.max_flow_1_s;
+                ok.then(|| {
+                    (
+                        r_body_to_ned * (m.bearing_body / libm::sqrtf(n2)),
+                        m.w_ned_1_s,
+                    )
+                })
             });
             match valid {
                 Some((dir, w_o)) => {
@@ -641,7 +645,7 @@ mod tests {
         let mut params = [ObstacleParams::DISABLED; 2];
         params[0] = p;
         let mut oa = ObstacleAvoidance::<2>::new(&params, 0.1, 50.0).unwrap();
-        let att = Attitude::level();
+        let att = Attitude::level().r_body_to_ned();
         // Approach head-on quickly so gamma goes negative: rate = -2 1/s for 0.5 s => gamma = ln 2 - 1
         let m = Some(ObstacleMeasurement {
             bearing_body: Vec3::x(),
