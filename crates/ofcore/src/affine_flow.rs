@@ -105,8 +105,8 @@ pub enum DivergenceForm {
 /// Parameters of the affine-to-flow conversion.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AffineFlowParams {
-    /// Focal length, pixels. Default 400 px: a 60 deg x 60 deg lens on a 460 px sensor, our
-    /// choice (the paper does not give its camera's; GUIDE section 3).
+    /// Focal length, pixels. Default 300 px: the simulator's camera (900 x 900 px, 56 deg
+    /// half field of view), our choice; the paper does not give its camera's (GUIDE section 3).
     pub f_px: f32,
     /// Divergence estimate. Default [`DivergenceForm::MeanDiagonal`] (see module doc).
     pub divergence: DivergenceForm,
@@ -121,7 +121,7 @@ pub struct AffineFlowParams {
 impl Default for AffineFlowParams {
     fn default() -> Self {
         Self {
-            f_px: 400.0,
+            f_px: 300.0,
             divergence: DivergenceForm::MeanDiagonal,
             tilt_compensation: true,
             min_cos_tilt: 0.5,
@@ -205,7 +205,10 @@ mod tests {
     use super::*;
 
     fn p() -> AffineFlowParams {
-        AffineFlowParams::default()
+        AffineFlowParams {
+            f_px: 400.0,
+            ..AffineFlowParams::default()
+        }
     }
 
     #[test]

@@ -17,11 +17,15 @@
 //!
 //! ## Our gains
 //!
-//! [`AttitudeGains::rmax`]: `omega_n = 8` rad/s, `zeta = 0.8` on every axis for the inertia of
-//! [`RMAX_INERTIA_ESTIMATE_KG_M2`]: a 2 % settling time of `4 / (zeta omega_n) = 0.63` s, within the
-//! 0.5-1 s asked by the GUIDE, and fast enough for the outer loop's `k_P / d = 12.5` rad/s at the
-//! skid height in the closed-loop tests (the simulator's sweep finds the slowest response that
-//! still lands).
+//! [`AttitudeGains::rmax`]: `omega_n = 12` rad/s, `zeta = 0.8` on every axis for the inertia of
+//! [`RMAX_INERTIA_ESTIMATE_KG_M2`]: a 2 % settling time of `4 / (zeta omega_n) = 0.42` s.
+//!
+//! Why this fast: near the ground the flow loop's bandwidth is `k_P / d`, 12.5 rad/s at the
+//! 0.2 m skid height, and a slower attitude makes the last metres oscillate. In the simulator's
+//! noisy-flow tracking scenario (Table I EVA noise, 2 Hz flow filter, 50 ms torque lag;
+//! `ofsim attitude-sweep`), `omega_n = 9` rad/s is the slowest that lands all 24 seeds and
+//! `omega_n = 8` (0.63 s) loses a third of them; 12 keeps a 1.33 margin on that bandwidth. This is
+//! just under the GUIDE's "about 0.5-1 s" (`omega_n = 10` would give 0.5 s with a margin of 1.1).
 //!
 //! The yaw error is wrapped to `(-pi, pi]`.
 
@@ -35,6 +39,11 @@ use core::f32::consts::{PI, TAU};
 /// (`J = m (a^2 + b^2) / 12`: 8.9, 55.8, 53.9); two 3 kg main blades as rods of 1.565 m
 /// (2.4, 2.4, 4.9); a 3 kg tail boom and rotor at 1.8 m behind the centre of mass (0, 9.7, 9.7).
 pub const RMAX_INERTIA_ESTIMATE_KG_M2: [f32; 3] = [11.3, 68.0, 68.5];
+
+/// Natural frequency of our RMAX attitude loop, rad/s (module doc: why 12).
+pub const RMAX_OMEGA_N_RAD_S: f32 = 12.0;
+/// Damping of our RMAX attitude loop (well damped, 1.5 % overshoot).
+pub const RMAX_ZETA: f32 = 0.8;
 
 /// The gains of eq (23), per axis (roll, pitch, yaw).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,9 +70,9 @@ impl AttitudeGains {
         }
     }
 
-    /// Our RMAX gains: `omega_n = 8` rad/s, `zeta = 0.8` for [`RMAX_INERTIA_ESTIMATE_KG_M2`].
+    /// Our RMAX gains: `omega_n = 12` rad/s, `zeta = 0.8` for [`RMAX_INERTIA_ESTIMATE_KG_M2`].
     pub fn rmax() -> Self {
-        Self::from_response(&Vec3::from(RMAX_INERTIA_ESTIMATE_KG_M2), 8.0, 0.8)
+        Self::from_response(&Vec3::from(RMAX_INERTIA_ESTIMATE_KG_M2), RMAX_OMEGA_N_RAD_S, RMAX_ZETA)
     }
 
     /// Check: every gain positive and finite.
@@ -138,13 +147,16 @@ mod tests {
     }
 
     #[test]
-    fn our_gains_settle_in_half_a_second_to_a_second() {
+    fn our_gains_settle_in_under_half_a_second_well_damped() {
         let g = AttitudeGains::rmax();
         for (axis, j) in RMAX_INERTIA_ESTIMATE_KG_M2.into_iter().enumerate() {
             let (wn, zeta) = axis_response(j, g.k1_nm_rad[axis], g.k2_s[axis]);
-            assert!((wn - 8.0).abs() < 1e-4 && (zeta - 0.8).abs() < 1e-5);
+            assert!((wn - 12.0).abs() < 1e-4 && (zeta - 0.8).abs() < 1e-5);
             let settle_2pct = 4.0 / (zeta * wn);
-            assert!((0.5..=1.0).contains(&settle_2pct));
+            assert!((0.4..=0.45).contains(&settle_2pct));
+            // faster than the flow loop at the skid height, k_P / d = 12.5 rad/s, is not needed:
+            // the sweep shows 9 rad/s lands; 12 is that with a 1.33 margin
+            assert!(wn > 9.0 * 1.3);
             assert!(
                 (slowest_time_constant_s(j, g.k1_nm_rad[axis], g.k2_s[axis]) - 1.0 / (zeta * wn))
                     .abs()

@@ -118,7 +118,8 @@ pub struct ControllerParams<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     pub attitude_gains: AttitudeGains,
     /// Eq (28).
     pub affine: AffineFlowParams,
-    /// Cut-off of the flow low-pass filter, Hz; 0 disables it. Ours: 5 Hz.
+    /// Cut-off of the flow low-pass filter, Hz; 0 disables it. Ours: 2 Hz (lands every seed of
+    /// the simulator's noisy-flow scenario with our attitude gains; 5 Hz passes too much noise).
     pub flow_cutoff_hz: f32,
     /// Hold times of missing signals.
     pub hold: HoldTimes,
@@ -144,7 +145,7 @@ impl<const N: usize> ControllerParams<N> {
             yaw_sp_rad: 0.0,
             attitude_gains: AttitudeGains::rmax(),
             affine: AffineFlowParams::default(),
-            flow_cutoff_hz: 5.0,
+            flow_cutoff_hz: 2.0,
             hold: HoldTimes {
                 attitude_s: 0.1,
                 rates_s: 0.1,
