@@ -28,6 +28,15 @@
 //! just under the GUIDE's "about 0.5-1 s" (`omega_n = 10` would give 0.5 s with a margin of 1.1).
 //!
 //! The yaw error is wrapped to `(-pi, pi]`.
+//!
+//! ## Angle-error clipping (departs from the paper)
+//!
+//! `Gamma = k1 k2 (e / k2 - Omega)` is a rate loop on the rate setpoint `e / k2`. A large step
+//! of the setpoint (an obstacle's repulsion, say) asks for more torque than the rotor gives; in
+//! saturation the damping term is lost and the attitude overshoots by tenths of a radian (seen
+//! in the simulator before this clipping). The error is therefore clipped per axis to
+//! `+-max_angle_error_rad` before the law: within it the law is eq (23) unchanged, beyond it the
+//! vehicle slews at the rate `max_angle_error_rad / k2` with its damping intact.
 
 use crate::Vec3;
 use core::f32::consts::{PI, TAU};
@@ -44,6 +53,8 @@ pub const RMAX_INERTIA_ESTIMATE_KG_M2: [f32; 3] = [11.3, 68.0, 68.5];
 pub const RMAX_OMEGA_N_RAD_S: f32 = 12.0;
 /// Damping of our RMAX attitude loop (well damped, 1.5 % overshoot).
 pub const RMAX_ZETA: f32 = 0.8;
+/// Angle-error clip of our RMAX attitude loop, rad (module doc).
+pub const RMAX_MAX_ANGLE_ERROR_RAD: f32 = 0.1;
 
 /// The gains of eq (23), per axis (roll, pitch, yaw).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,6 +63,9 @@ pub struct AttitudeGains {
     pub k1_nm_rad: Vec3,
     /// `k2`, s.
     pub k2_s: Vec3,
+    /// Clip of the angle error per axis, rad (module doc). Ours: 0.1 rad (a slew rate of
+    /// 0.75 rad/s with our `k2`); infinite reproduces the bare eq (23).
+    pub max_angle_error_rad: f32,
 }
 
 impl AttitudeGains {
@@ -59,6 +73,7 @@ impl AttitudeGains {
     pub const PRINTED: Self = Self {
         k1_nm_rad: Vec3::new(3.0, 3.0, 3.0),
         k2_s: Vec3::new(960.0, 960.0, 960.0),
+        max_angle_error_rad: f32::INFINITY,
     };
 
     /// Gains for a response of natural frequency `omega_n_rad_s` and damping `zeta` on a body of
@@ -67,12 +82,17 @@ impl AttitudeGains {
         Self {
             k1_nm_rad: inertia_kg_m2 * (omega_n_rad_s * omega_n_rad_s),
             k2_s: Vec3::repeat(2.0 * zeta / omega_n_rad_s),
+            max_angle_error_rad: RMAX_MAX_ANGLE_ERROR_RAD,
         }
     }
 
     /// Our RMAX gains: `omega_n = 12` rad/s, `zeta = 0.8` for [`RMAX_INERTIA_ESTIMATE_KG_M2`].
     pub fn rmax() -> Self {
-        Self::from_response(&Vec3::from(RMAX_INERTIA_ESTIMATE_KG_M2), RMAX_OMEGA_N_RAD_S, RMAX_ZETA)
+        Self::from_response(
+            &Vec3::from(RMAX_INERTIA_ESTIMATE_KG_M2),
+            RMAX_OMEGA_N_RAD_S,
+            RMAX_ZETA,
+        )
     }
 
     /// Check: every gain positive and finite.
@@ -93,7 +113,7 @@ pub fn wrap_pi(a_rad: f32) -> f32 {
     a
 }
 
-/// Eq (23): the torque (body, N m) from the setpoint and measured ZYX Euler angles (rad) and the
+/// Eq (23), with the error clipped (module doc): the torque (body, N m) from the setpoint and measured ZYX Euler angles (rad) and the
 /// body rates (rad/s).
 pub fn attitude_torque_body(
     gains: &AttitudeGains,
@@ -101,11 +121,13 @@ pub fn attitude_torque_body(
     attitude_rpy_rad: &Vec3,
     omega_body_rad_s: &Vec3,
 ) -> Vec3 {
+    let m = gains.max_angle_error_rad;
     let err = Vec3::new(
         setpoint_rpy_rad.x - attitude_rpy_rad.x,
         setpoint_rpy_rad.y - attitude_rpy_rad.y,
         wrap_pi(setpoint_rpy_rad.z - attitude_rpy_rad.z),
-    );
+    )
+    .map(|e| e.clamp(-m, m));
     gains
         .k1_nm_rad
         .component_mul(&(err - gains.k2_s.component_mul(omega_body_rad_s)))
@@ -168,9 +190,10 @@ mod tests {
 
     #[test]
     fn torque_by_hand_and_yaw_wraps() {
-        let g = AttitudeGains {
+        let mut g = AttitudeGains {
             k1_nm_rad: Vec3::new(10.0, 20.0, 30.0),
             k2_s: Vec3::new(0.1, 0.2, 0.3),
+            max_angle_error_rad: f32::INFINITY,
         };
         let t = attitude_torque_body(
             &g,
@@ -181,6 +204,15 @@ mod tests {
         // roll: 10 (0.1 - 0.1*1) = 0; pitch: 20 (-0.2) = -4; yaw: wrap(6.2) = 6.2 - 2 pi
         assert!(t.x.abs() < 1e-6 && (t.y + 4.0).abs() < 1e-5);
         assert!((t.z - 30.0 * (6.2 - TAU)).abs() < 1e-3);
+        // clipped: the pitch error -0.2 counts as -0.1
+        g.max_angle_error_rad = 0.1;
+        let t = attitude_torque_body(
+            &g,
+            &Vec3::new(0.0, -0.2, 0.0),
+            &Vec3::zeros(),
+            &Vec3::zeros(),
+        );
+        assert!((t.y + 2.0).abs() < 1e-6);
         assert!((wrap_pi(PI) - PI).abs() < 1e-6 && (wrap_pi(-PI) - PI).abs() < 1e-6);
         assert!((wrap_pi(7.0) - (7.0 - TAU)).abs() < 1e-6);
     }

@@ -54,7 +54,9 @@ impl VehicleParams {
         }
         let [a, b, c] = self.inertia_kg_m2;
         if a + b < c || b + c < a || a + c < b {
-            return Err("vehicle.inertia_kg_m2 breaks the triangle inequality of a rigid body".into());
+            return Err(
+                "vehicle.inertia_kg_m2 breaks the triangle inequality of a rigid body".into(),
+            );
         }
         if !pos(self.max_thrust_n) || !self.max_torque_nm.iter().all(|t| pos(*t)) {
             return Err("vehicle.max_thrust_n and max_torque_nm must be positive".into());

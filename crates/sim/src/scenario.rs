@@ -8,7 +8,9 @@ use crate::vehicle::V3;
 use crate::world::{Obstacle, WindParams, SKID_HEIGHT_M};
 use ofcore::command_mapping::Inversion;
 use ofcore::controller::{ControllerParams, IntegralGain, Mode};
-use ofcore::obstacle_avoidance::{check_influence_spheres, InfluenceSphere, MergePolicy, ObstacleParams};
+use ofcore::obstacle_avoidance::{
+    check_influence_spheres, InfluenceSphere, MergePolicy, ObstacleParams,
+};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
@@ -309,11 +311,18 @@ pub fn set_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(value.to_owned()));
     let mut parts: Vec<&str> = key.split('.').collect();
-    let last = parts.pop().filter(|s| !s.is_empty()).ok_or_else(|| format!("empty key in override `{key}`"))?;
+    let last = parts
+        .pop()
+        .filter(|s| !s.is_empty())
+        .ok_or_else(|| format!("empty key in override `{key}`"))?;
     let mut t = table;
     for p in parts {
-        let entry = t.entry(p.to_owned()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        t = entry.as_table_mut().ok_or_else(|| format!("`{p}` in `{key}` is not a table"))?;
+        let entry = t
+            .entry(p.to_owned())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry
+            .as_table_mut()
+            .ok_or_else(|| format!("`{p}` in `{key}` is not a table"))?;
     }
     t.insert(last.to_owned(), parsed);
     Ok(())
@@ -322,12 +331,19 @@ pub fn set_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(
 impl Scenario {
     /// Parse TOML text; `file` names it in errors. `overrides` are `key=value` pairs applied
     /// before parsing.
-    pub fn from_toml(text: &str, file: &str, overrides: &[(String, String)]) -> Result<Self, ScenarioError> {
-        let mut table: toml::Table = toml::from_str(text).map_err(|e| err(file, None, e.to_string()))?;
+    pub fn from_toml(
+        text: &str,
+        file: &str,
+        overrides: &[(String, String)],
+    ) -> Result<Self, ScenarioError> {
+        let mut table: toml::Table =
+            toml::from_str(text).map_err(|e| err(file, None, e.to_string()))?;
         for (k, v) in overrides {
             set_override(&mut table, k, v).map_err(|e| err(file, Some(k), e))?;
         }
-        let s: Scenario = table.try_into().map_err(|e: toml::de::Error| err(file, None, e.message().to_owned()))?;
+        let s: Scenario = table
+            .try_into()
+            .map_err(|e: toml::de::Error| err(file, None, e.message().to_owned()))?;
         s.validate(file)?;
         Ok(s)
     }
@@ -335,7 +351,8 @@ impl Scenario {
     /// Read and parse a scenario file.
     pub fn load(path: &Path, overrides: &[(String, String)]) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| err(&file, None, format!("cannot read: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| err(&file, None, format!("cannot read: {e}")))?;
         Self::from_toml(&text, &file, overrides)
     }
 
@@ -343,25 +360,42 @@ impl Scenario {
     pub fn validate(&self, file: &str) -> Result<(), ScenarioError> {
         let finite3 = |v: &[f64; 3]| v.iter().all(|x| x.is_finite());
         let i = &self.initial;
-        if !finite3(&i.position_ned_m) || !finite3(&i.velocity_ned_m_s) || !finite3(&i.attitude_rpy_rad) {
+        if !finite3(&i.position_ned_m)
+            || !finite3(&i.velocity_ned_m_s)
+            || !finite3(&i.attitude_rpy_rad)
+        {
             return Err(err(file, Some("initial"), "values must be finite"));
         }
         if -i.position_ned_m[2] <= SKID_HEIGHT_M {
             return Err(err(
                 file,
                 Some("initial.position_ned_m"),
-                format!("start must be above the skid height ({SKID_HEIGHT_M} m): z < -{SKID_HEIGHT_M}"),
+                format!(
+                    "start must be above the skid height ({SKID_HEIGHT_M} m): z < -{SKID_HEIGHT_M}"
+                ),
             ));
         }
         if i.attitude_rpy_rad[0].abs() >= 1.2 || i.attitude_rpy_rad[1].abs() >= 1.2 {
-            return Err(err(file, Some("initial.attitude_rpy_rad"), "roll and pitch must be below 1.2 rad"));
+            return Err(err(
+                file,
+                Some("initial.attitude_rpy_rad"),
+                "roll and pitch must be below 1.2 rad",
+            ));
         }
         let t = &self.target.position_ned_m;
         if !finite3(t) || t[2] != 0.0 {
-            return Err(err(file, Some("target.position_ned_m"), "the target sits on the ground: z must be 0"));
+            return Err(err(
+                file,
+                Some("target.position_ned_m"),
+                "the target sits on the ground: z must be 0",
+            ));
         }
         if self.obstacles.len() > CAPACITY {
-            return Err(err(file, Some("obstacles"), format!("at most {CAPACITY} obstacles (ofcore's capacity)")));
+            return Err(err(
+                file,
+                Some("obstacles"),
+                format!("at most {CAPACITY} obstacles (ofcore's capacity)"),
+            ));
         }
         for (k, o) in self.obstacles.iter().enumerate() {
             let key = format!("obstacles[{k}]");
@@ -385,7 +419,10 @@ impl Scenario {
             ("controller.rate_hz", c.rate_hz),
             ("controller.k_p_m_s", c.k_p_m_s),
             ("controller.k_i_prime_1_s", c.k_i_prime_1_s),
-            ("controller.attitude_omega_n_rad_s", c.attitude_omega_n_rad_s),
+            (
+                "controller.attitude_omega_n_rad_s",
+                c.attitude_omega_n_rad_s,
+            ),
             ("controller.attitude_zeta", c.attitude_zeta),
             ("controller.max_tilt_rad", c.max_tilt_rad),
             ("sim.dt_s", self.sim.dt_s),
@@ -397,10 +434,18 @@ impl Scenario {
             }
         }
         if !(c.flow_cutoff_hz >= 0.0 && c.height_ref_m >= 0.0 && c.flow_ref_x_1_s.is_finite()) {
-            return Err(err(file, Some("controller"), "flow_cutoff_hz and height_ref_m must be >= 0"));
+            return Err(err(
+                file,
+                Some("controller"),
+                "flow_cutoff_hz and height_ref_m must be >= 0",
+            ));
         }
-        self.vehicle.validate().map_err(|e| err(file, Some("vehicle"), e))?;
-        self.camera.validate().map_err(|e| err(file, Some("camera"), e))?;
+        self.vehicle
+            .validate()
+            .map_err(|e| err(file, Some("vehicle"), e))?;
+        self.camera
+            .validate()
+            .map_err(|e| err(file, Some("camera"), e))?;
         self.steps_per("controller.rate_hz", c.rate_hz, file)?;
         self.steps_per("camera.rate_hz", self.camera.rate_hz, file)?;
         for (name, v) in [
@@ -415,7 +460,11 @@ impl Scenario {
             ("sim.log_every_s", self.sim.log_every_s),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
-                return Err(err(file, Some(name), "must be a non-negative finite number"));
+                return Err(err(
+                    file,
+                    Some(name),
+                    "must be a non-negative finite number",
+                ));
             }
         }
         if let FlowSensorMode::Noisy {
@@ -425,34 +474,55 @@ impl Scenario {
         } = self.flow
         {
             if !(pos(paper_f_px) && pos(paper_frame_dt_s)) {
-                return Err(err(file, Some("flow"), "paper_f_px and paper_frame_dt_s must be positive"));
+                return Err(err(
+                    file,
+                    Some("flow"),
+                    "paper_f_px and paper_frame_dt_s must be positive",
+                ));
             }
         }
         if let Some(s) = &self.sweep {
-            if s.x_m.count == 0 || s.y_m.count == 0 || !pos(s.altitude_m) || s.altitude_m <= SKID_HEIGHT_M {
-                return Err(err(file, Some("sweep"), "counts must be >= 1 and the altitude above the skid height"));
+            if s.x_m.count == 0
+                || s.y_m.count == 0
+                || !pos(s.altitude_m)
+                || s.altitude_m <= SKID_HEIGHT_M
+            {
+                return Err(err(
+                    file,
+                    Some("sweep"),
+                    "counts must be >= 1 and the altitude above the skid height",
+                ));
             }
         }
-        self.controller_params().map_err(|(key, reason)| err(file, Some(&key), reason))?;
+        self.controller_params()
+            .map_err(|(key, reason)| err(file, Some(&key), reason))?;
         Ok(())
     }
 
     fn steps_per(&self, key: &str, rate_hz: f64, file: &str) -> Result<usize, ScenarioError> {
         let n = 1.0 / (rate_hz * self.sim.dt_s);
         if n < 0.999 || (n - n.round()).abs() > 1e-6 * n {
-            return Err(err(file, Some(key), format!("1 / ({key} * sim.dt_s) must be a whole number of steps, got {n}")));
+            return Err(err(
+                file,
+                Some(key),
+                format!("1 / ({key} * sim.dt_s) must be a whole number of steps, got {n}"),
+            ));
         }
         Ok(n.round() as usize)
     }
 
     /// Physics steps per controller step.
     pub fn controller_every(&self) -> usize {
-        (1.0 / (self.controller.rate_hz * self.sim.dt_s)).round().max(1.0) as usize
+        (1.0 / (self.controller.rate_hz * self.sim.dt_s))
+            .round()
+            .max(1.0) as usize
     }
 
     /// Physics steps per camera frame.
     pub fn camera_every(&self) -> usize {
-        (1.0 / (self.camera.rate_hz * self.sim.dt_s)).round().max(1.0) as usize
+        (1.0 / (self.camera.rate_hz * self.sim.dt_s))
+            .round()
+            .max(1.0) as usize
     }
 
     /// The influence spheres after the Assumption 2/4 checks (merged if asked), with their
@@ -476,7 +546,11 @@ impl Scenario {
         let n = check_influence_spheres(&start, &target, &mut spheres, policy)
             .map_err(|e| ("obstacles".to_owned(), e.to_string()))?;
         spheres.truncate(n);
-        let k_o_max = self.obstacles.iter().map(|o| o.k_o_m_s2).fold(0.0, f64::max);
+        let k_o_max = self
+            .obstacles
+            .iter()
+            .map(|o| o.k_o_m_s2)
+            .fold(0.0, f64::max);
         Ok(spheres
             .into_iter()
             .map(|s| {
@@ -536,7 +610,8 @@ impl Scenario {
                 k_o_m_s2: k_o as f32,
             };
         }
-        p.validate().map_err(|e| ("controller".to_owned(), e.to_string()))?;
+        p.validate()
+            .map_err(|e| ("controller".to_owned(), e.to_string()))?;
         Ok(p)
     }
 }
@@ -562,14 +637,33 @@ mod tests {
     #[test]
     fn errors_name_the_file_the_key_and_the_reason() {
         let e = Scenario::from_toml(&format!("{MIN}bogus = 1\n"), "x.toml", &[]).unwrap_err();
-        assert!(e.to_string().starts_with("x.toml") && e.to_string().contains("bogus"), "{e}");
-        let e = Scenario::from_toml(MIN, "x.toml", &[("sim.dt_s".into(), "-1".into())]).unwrap_err();
+        assert!(
+            e.to_string().starts_with("x.toml") && e.to_string().contains("bogus"),
+            "{e}"
+        );
+        let e =
+            Scenario::from_toml(MIN, "x.toml", &[("sim.dt_s".into(), "-1".into())]).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("sim.dt_s"));
-        let e = Scenario::from_toml(MIN, "x.toml", &[("controller.rate_hz".into(), "300".into())]).unwrap_err();
+        let e = Scenario::from_toml(
+            MIN,
+            "x.toml",
+            &[("controller.rate_hz".into(), "300".into())],
+        )
+        .unwrap_err();
         assert!(e.reason.contains("whole number"), "{e}");
-        let e = Scenario::from_toml(MIN, "x.toml", &[("target.position_ned_m".into(), "[0, 0, -1]".into())]).unwrap_err();
+        let e = Scenario::from_toml(
+            MIN,
+            "x.toml",
+            &[("target.position_ned_m".into(), "[0, 0, -1]".into())],
+        )
+        .unwrap_err();
         assert_eq!(e.key.as_deref(), Some("target.position_ned_m"));
-        let e = Scenario::from_toml(MIN, "x.toml", &[("controller.mode".into(), "fly_to_the_moon".into())]).unwrap_err();
+        let e = Scenario::from_toml(
+            MIN,
+            "x.toml",
+            &[("controller.mode".into(), "fly_to_the_moon".into())],
+        )
+        .unwrap_err();
         assert!(e.reason.contains("unknown variant"), "{e}");
     }
 
@@ -585,7 +679,12 @@ mod tests {
         );
         let e = Scenario::from_toml(&text, "b.toml", &[]).unwrap_err();
         assert!(e.reason.contains("Assumption 4"), "{e}");
-        let s = Scenario::from_toml(&text, "b.toml", &[("merge_obstacles".into(), "true".into())]).unwrap();
+        let s = Scenario::from_toml(
+            &text,
+            "b.toml",
+            &[("merge_obstacles".into(), "true".into())],
+        )
+        .unwrap();
         let p = s.controller_params().unwrap();
         assert!(p.obstacles[0].enabled && !p.obstacles[1].enabled);
     }

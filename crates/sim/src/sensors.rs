@@ -91,8 +91,12 @@ impl CameraParams {
         if !(p_body.z > 1e-9) {
             return None;
         }
-        let (u, v) = (self.f_px * p_body.x / p_body.z, self.f_px * p_body.y / p_body.z);
-        let inside = u.abs() <= 0.5 * f64::from(self.width_px) && v.abs() <= 0.5 * f64::from(self.height_px);
+        let (u, v) = (
+            self.f_px * p_body.x / p_body.z,
+            self.f_px * p_body.y / p_body.z,
+        );
+        let inside =
+            u.abs() <= 0.5 * f64::from(self.width_px) && v.abs() <= 0.5 * f64::from(self.height_px);
         inside.then_some((u, v))
     }
 
@@ -148,7 +152,11 @@ impl Imu {
     pub fn new(params: ImuParams, seed: u64) -> Self {
         let mut rng = rng(seed, Stream::Imu);
         let bias_rad_s = gauss3(&mut rng) * params.gyro_bias_sigma_rad_s;
-        Self { params, bias_rad_s, rng }
+        Self {
+            params,
+            bias_rad_s,
+            rng,
+        }
     }
 
     /// The gyro bias of this run, rad/s.
@@ -167,7 +175,8 @@ impl Imu {
             omega += gauss3(&mut self.rng) * self.params.gyro_noise_rad_s;
         }
         let qq = q.quaternion();
-        let attitude = Attitude::from_wxyz([qq.w as f32, qq.i as f32, qq.j as f32, qq.k as f32]).unwrap_or_default();
+        let attitude = Attitude::from_wxyz([qq.w as f32, qq.i as f32, qq.j as f32, qq.k as f32])
+            .unwrap_or_default();
         ImuSample {
             attitude,
             omega_body_rad_s: omega,
@@ -291,7 +300,8 @@ impl FlowSensor {
     /// The true affine displacement over a frame interval of the state `s`.
     pub fn true_displacement(&self, s: &VehicleState, frame_dt_s: f64) -> AffineDisplacement {
         let q = s.q_body_to_ned.quaternion();
-        let att = Attitude::from_wxyz([q.w as f32, q.i as f32, q.j as f32, q.k as f32]).unwrap_or_default();
+        let att = Attitude::from_wxyz([q.w as f32, q.i as f32, q.j as f32, q.k as f32])
+            .unwrap_or_default();
         let v = s.vel_ned_m_s;
         let o = s.omega_body_rad_s;
         AffineDisplacement::first_order(
@@ -319,10 +329,13 @@ impl FlowSensor {
                 let mut d = self.true_displacement(s, frame_dt_s);
                 let idx = [(0, 0), (0, 1), (1, 0), (1, 1)];
                 for (k, (i, j)) in idx.iter().enumerate() {
-                    d.a[(*i, *j)] += (a_scale * (m.mean_a[k] + m.sigma_a[k] * gauss(&mut self.rng))) as f32;
+                    d.a[(*i, *j)] +=
+                        (a_scale * (m.mean_a[k] + m.sigma_a[k] * gauss(&mut self.rng))) as f32;
                 }
                 for k in 0..2 {
-                    d.b_px[k] += (b_scale * (m.mean_b_px[k] + m.sigma_b_px[k] * gauss(&mut self.rng))) as f32;
+                    d.b_px[k] += (b_scale
+                        * (m.mean_b_px[k] + m.sigma_b_px[k] * gauss(&mut self.rng)))
+                        as f32;
                 }
                 FlowOut::Affine(d, frame_dt_s)
             }
@@ -373,7 +386,9 @@ impl Detector {
 
     /// The target's bearing if it is in the image.
     pub fn target(&mut self, s: &VehicleState, target_ned_m: &V3) -> Option<TargetSighting> {
-        let p_body = s.q_body_to_ned.inverse_transform_vector(&(target_ned_m - s.pos_ned_m));
+        let p_body = s
+            .q_body_to_ned
+            .inverse_transform_vector(&(target_ned_m - s.pos_ned_m));
         let (mut u, mut v) = self.camera.project(&p_body)?;
         if self.params.target_noise_px > 0.0 {
             u += self.params.target_noise_px * gauss(&mut self.target_rng);

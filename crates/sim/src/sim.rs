@@ -295,7 +295,11 @@ pub fn run(scenario: &Scenario, mut log: Option<&mut Vec<LogRow>>) -> Summary {
             };
             if sc.vehicle_model == VehicleModel::IdealAttitude {
                 let sp = out.attitude_sp_rad;
-                state.q_body_to_ned = UnitQuaternion::from_euler_angles(f64::from(sp.x), f64::from(sp.y), f64::from(sp.z));
+                state.q_body_to_ned = UnitQuaternion::from_euler_angles(
+                    f64::from(sp.x),
+                    f64::from(sp.y),
+                    f64::from(sp.z),
+                );
                 state.omega_body_rad_s = V3::zeros();
                 state.thrust_n = f64::from(out.thrust_n);
             }
@@ -340,7 +344,8 @@ pub fn run(scenario: &Scenario, mut log: Option<&mut Vec<LogRow>>) -> Summary {
         summary.max_speed_m_s = summary.max_speed_m_s.max(state.vel_ned_m_s.norm());
         for (i, o) in obstacles.iter().enumerate() {
             let d = (state.pos_ned_m - o).norm();
-            summary.min_obstacle_distance_m = Some(summary.min_obstacle_distance_m.map_or(d, |m: f64| m.min(d)));
+            summary.min_obstacle_distance_m =
+                Some(summary.min_obstacle_distance_m.map_or(d, |m: f64| m.min(d)));
             let now = d <= influence[i];
             if now {
                 summary.time_inside_influence_s += dt;
@@ -355,15 +360,26 @@ pub fn run(scenario: &Scenario, mut log: Option<&mut Vec<LogRow>>) -> Summary {
         }
         for o in &sc.obstacles {
             let c = (state.pos_ned_m - o.center()).norm() - o.collision_radius_m;
-            summary.min_obstacle_clearance_m = Some(summary.min_obstacle_clearance_m.map_or(c, |m: f64| m.min(c)));
+            summary.min_obstacle_clearance_m = Some(
+                summary
+                    .min_obstacle_clearance_m
+                    .map_or(c, |m: f64| m.min(c)),
+            );
             if c <= 0.0 {
                 summary.exit = ExitStatus::Collision;
-                summary.exit_reason = format!("hit the obstacle at {:?} at t = {t_next:.2} s", o.position_ned_m);
+                summary.exit_reason = format!(
+                    "hit the obstacle at {:?} at t = {t_next:.2} s",
+                    o.position_ned_m
+                );
                 summary.flight_time_s = t_next;
                 return summary;
             }
         }
-        let finite = state.pos_ned_m.iter().chain(state.vel_ned_m_s.iter()).all(|x| x.is_finite());
+        let finite = state
+            .pos_ned_m
+            .iter()
+            .chain(state.vel_ned_m_s.iter())
+            .all(|x| x.is_finite());
         if !finite || state.pos_ned_m.norm() > 1e4 || tilt > std::f64::consts::FRAC_PI_2 {
             summary.exit = ExitStatus::Diverged;
             summary.exit_reason = format!(

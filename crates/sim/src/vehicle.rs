@@ -67,9 +67,11 @@ impl VehicleState {
         s[QUAT + 1] = q.i;
         s[QUAT + 2] = q.j;
         s[QUAT + 3] = q.k;
-        s.fixed_rows_mut::<3>(OMEGA).copy_from(&self.omega_body_rad_s);
+        s.fixed_rows_mut::<3>(OMEGA)
+            .copy_from(&self.omega_body_rad_s);
         s[THRUST] = self.thrust_n;
-        s.fixed_rows_mut::<3>(TORQUE).copy_from(&self.torque_body_nm);
+        s.fixed_rows_mut::<3>(TORQUE)
+            .copy_from(&self.torque_body_nm);
         s
     }
 
@@ -154,7 +156,11 @@ impl RigidBody {
         let (w, x, y, z) = (s[QUAT], s[QUAT + 1], s[QUAT + 2], s[QUAT + 3]);
         let inv_n2 = 1.0 / (w * w + x * x + y * y + z * z);
         // Third column of R (R e_3), from the (not necessarily unit) quaternion.
-        let r_e3 = V3::new(2.0 * (x * z + w * y), 2.0 * (y * z - w * x), w * w - x * x - y * y + z * z) * inv_n2;
+        let r_e3 = V3::new(
+            2.0 * (x * z + w * y),
+            2.0 * (y * z - w * x),
+            w * w - x * x - y * y + z * z,
+        ) * inv_n2;
         let vel: V3 = s.fixed_rows::<3>(VEL).into();
         let omega: V3 = s.fixed_rows::<3>(OMEGA).into();
         let thrust = s[THRUST];
@@ -181,14 +187,21 @@ impl RigidBody {
             0.0
         };
         if p.torque_time_constant_s > 0.0 {
-            d.fixed_rows_mut::<3>(TORQUE).copy_from(&((g_cmd - torque) / p.torque_time_constant_s));
+            d.fixed_rows_mut::<3>(TORQUE)
+                .copy_from(&((g_cmd - torque) / p.torque_time_constant_s));
         }
         d
     }
 
     /// One RK4 step of `dt_s` with the command held. A zero time constant sets that actuator
     /// to its (clamped) command at the start of the step.
-    pub fn step(&self, state: &VehicleState, cmd: &ActuatorCommand, wind_ned_m_s: &V3, dt_s: f64) -> VehicleState {
+    pub fn step(
+        &self,
+        state: &VehicleState,
+        cmd: &ActuatorCommand,
+        wind_ned_m_s: &V3,
+        dt_s: f64,
+    ) -> VehicleState {
         let (t_cmd, g_cmd) = self.clamp(cmd);
         let mut s = state.pack();
         if self.params.thrust_time_constant_s <= 0.0 {
@@ -208,7 +221,9 @@ impl RigidBody {
     /// Kinetic energy, J (translational plus rotational).
     pub fn kinetic_energy_j(&self, s: &VehicleState) -> f64 {
         0.5 * self.params.mass_kg * s.vel_ned_m_s.norm_squared()
-            + 0.5 * s.omega_body_rad_s.dot(&self.inertia.component_mul(&s.omega_body_rad_s))
+            + 0.5
+                * s.omega_body_rad_s
+                    .dot(&self.inertia.component_mul(&s.omega_body_rad_s))
     }
 
     /// Angular momentum about the centre of mass in NED, kg m^2/s.
@@ -241,7 +256,11 @@ mod tests {
         }
         let t = 3.0;
         let expected = V3::new(1.0 + 3.0 * t, 2.0, -100.0 - 2.0 * t + 0.5 * 9.80665 * t * t);
-        assert!((s.pos_ned_m - expected).norm() < 1e-9, "{:?}", s.pos_ned_m - expected);
+        assert!(
+            (s.pos_ned_m - expected).norm() < 1e-9,
+            "{:?}",
+            s.pos_ned_m - expected
+        );
     }
 
     #[test]
@@ -293,8 +312,16 @@ mod tests {
         // ... and energy and angular momentum are conserved to 1e-8 relative over 20 s
         let e = b.kinetic_energy_j(&s);
         let h = b.angular_momentum_ned(&s);
-        assert!(((e - e0) / e0).abs() < 1e-8, "energy drift {}", (e - e0) / e0);
-        assert!((h - h0).norm() / h0.norm() < 1e-8, "momentum drift {}", (h - h0).norm() / h0.norm());
+        assert!(
+            ((e - e0) / e0).abs() < 1e-8,
+            "energy drift {}",
+            (e - e0) / e0
+        );
+        assert!(
+            (h - h0).norm() / h0.norm() < 1e-8,
+            "momentum drift {}",
+            (h - h0).norm() / h0.norm()
+        );
         assert!((s.q_body_to_ned.quaternion().norm() - 1.0).abs() < 1e-12);
     }
 

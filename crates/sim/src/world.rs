@@ -85,7 +85,11 @@ impl Wind {
         if p.gust_sigma_m_s > 0.0 && p.gust_time_constant_s > 0.0 {
             let a = (-dt_s / p.gust_time_constant_s).exp();
             let s = p.gust_sigma_m_s * (1.0 - a * a).sqrt();
-            let n = V3::new(gauss(&mut self.rng), gauss(&mut self.rng), gauss(&mut self.rng));
+            let n = V3::new(
+                gauss(&mut self.rng),
+                gauss(&mut self.rng),
+                gauss(&mut self.rng),
+            );
             self.gust_ned_m_s = self.gust_ned_m_s * a + n * s;
         }
     }
