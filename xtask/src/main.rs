@@ -4,7 +4,8 @@
 //!   print the exact command and stop).
 //! * `test`   — setup, then every check CI runs: rustfmt, clippy `-D warnings`, the docs build
 //!   with `-D warnings`, and the whole test suite (which compiles and runs the C ABI program).
-//! * `demo`   — setup, then the main job: the paper's scenarios, with a summary.
+//! * `demo [DIR]` — setup, then the main job: `ofsim report` flies the paper's scenarios and
+//!   writes figures and a summary table into DIR (default `report/`).
 //! * `header` — regenerate `crates/ofcore-capi/include/ofcore.h` with cbindgen.
 
 use std::path::{Path, PathBuf};
@@ -16,6 +17,14 @@ const SYSTEM_DEPS: &[(&str, &[&str])] = &[
     ("gcc", &["gcc", "--version"]),
     ("binutils", &["nm", "--version"]),
     ("libc6-dev", &["sh", "-c", "test -e /usr/include/stdio.h"]),
+    (
+        "fonts-dejavu-core",
+        &[
+            "sh",
+            "-c",
+            "test -e /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+        ],
+    ),
 ];
 
 fn root() -> PathBuf {

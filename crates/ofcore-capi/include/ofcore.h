@@ -119,6 +119,8 @@ typedef struct OfParams {
   struct OfVec3 att_k1_nm_rad;
   // Attitude loop `k2` (roll, pitch, yaw), s.
   struct OfVec3 att_k2_s;
+  // Attitude loop angle-error clip, rad (infinity: the bare eq (23)).
+  float att_max_angle_error_rad;
   // Focal length, px.
   float f_px;
   // Non-zero: divergence from `A_11` only (paper); zero: `(A_11 + A_22)/2`.

@@ -176,6 +176,8 @@ pub struct OfParams {
     pub att_k1_nm_rad: OfVec3,
     /// Attitude loop `k2` (roll, pitch, yaw), s.
     pub att_k2_s: OfVec3,
+    /// Attitude loop angle-error clip, rad (infinity: the bare eq (23)).
+    pub att_max_angle_error_rad: f32,
     /// Focal length, px.
     pub f_px: f32,
     /// Non-zero: divergence from `A_11` only (paper); zero: `(A_11 + A_22)/2`.
@@ -233,6 +235,7 @@ fn params_to_c(p: &ControllerParams<OF_MAX_OBSTACLES>) -> OfParams {
         yaw_sp_rad: p.yaw_sp_rad,
         att_k1_nm_rad: p.attitude_gains.k1_nm_rad.into(),
         att_k2_s: p.attitude_gains.k2_s.into(),
+        att_max_angle_error_rad: p.attitude_gains.max_angle_error_rad,
         f_px: p.affine.f_px,
         divergence_a11_only: u8::from(p.affine.divergence == DivergenceForm::A11),
         tilt_compensation: u8::from(p.affine.tilt_compensation),
@@ -289,6 +292,7 @@ fn params_from_c(c: &OfParams) -> ControllerParams<OF_MAX_OBSTACLES> {
     p.yaw_sp_rad = c.yaw_sp_rad;
     p.attitude_gains.k1_nm_rad = c.att_k1_nm_rad.into();
     p.attitude_gains.k2_s = c.att_k2_s.into();
+    p.attitude_gains.max_angle_error_rad = c.att_max_angle_error_rad;
     p.affine = AffineFlowParams {
         f_px: c.f_px,
         divergence: if c.divergence_a11_only != 0 {

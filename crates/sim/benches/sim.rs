@@ -1,1 +1,69 @@
-fn main() {}
+//! Simulator speed: RK4 steps per second of the rigid body on one core, the real-time factor of
+//! the noisy-flow tracking scenario (one core), and the runs per second of a 10 000-start
+//! field-of-view sweep on all cores.
+//!
+//! `cargo bench -p ofsim --bench sim`
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use ofsim::scenario::Scenario;
+use ofsim::sweep::{run_sweep, Shard};
+use ofsim::vehicle::{ActuatorCommand, RigidBody, VehicleState, V3};
+use std::hint::black_box;
+use std::path::PathBuf;
+
+fn scenario(name: &str) -> Scenario {
+    let p =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../data/scenarios/{name}.toml"));
+    Scenario::load(&p, &[]).expect("scenario")
+}
+
+fn rk4(c: &mut Criterion) {
+    let params = ofsim::params::VehicleParams::default();
+    let body = RigidBody::new(params, 9.80665);
+    let mut s = VehicleState::hovering(V3::new(0.0, 0.0, -20.0), &params, 9.80665);
+    s.omega_body_rad_s = V3::new(0.1, -0.2, 0.05);
+    let cmd = ActuatorCommand {
+        thrust_n: 930.0,
+        torque_body_nm: V3::new(1.0, -2.0, 0.5),
+    };
+    let mut g = c.benchmark_group("rk4");
+    g.throughput(Throughput::Elements(1000));
+    g.bench_function("1000_steps_1khz", |b| {
+        b.iter(|| {
+            let mut x = s;
+            for _ in 0..1000 {
+                x = body.step(&x, &cmd, &V3::zeros(), 0.001);
+            }
+            black_box(x)
+        })
+    });
+    g.finish();
+}
+
+fn scenario_run(c: &mut Criterion) {
+    let sc = scenario("noisy_tracking");
+    let flight_s = ofsim::sim::run(&sc, None).flight_time_s;
+    let mut g = c.benchmark_group("noisy_tracking");
+    g.sample_size(20);
+    g.bench_function(format!("whole_run_{flight_s:.1}_s_of_flight"), |b| {
+        b.iter(|| black_box(ofsim::sim::run(&sc, None)))
+    });
+    g.finish();
+}
+
+fn sweep(c: &mut Criterion) {
+    let sc = scenario("fov_domain");
+    let mut spec = sc.sweep.expect("sweep");
+    spec.x_m.count = 100;
+    spec.y_m.count = 100;
+    let mut g = c.benchmark_group("fov_sweep");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(spec.len() as u64));
+    g.bench_function("10000_starts_all_cores", |b| {
+        b.iter(|| black_box(run_sweep(&sc, &spec, Shard::ALL, false)))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, rk4, scenario_run, sweep);
+criterion_main!(benches);

@@ -88,7 +88,7 @@ impl CameraParams {
 
     /// The pixel (from the principal point) of a body-frame direction, if it is in the image.
     pub fn project(&self, p_body: &V3) -> Option<(f64, f64)> {
-        if !(p_body.z > 1e-9) {
+        if p_body.z.is_nan() || p_body.z <= 1e-9 {
             return None;
         }
         let (u, v) = (

@@ -221,7 +221,7 @@ pub fn run(scenario: &Scenario, mut log: Option<&mut Vec<LogRow>>) -> Summary {
         let t = k as f64 * dt;
         let k = k as usize;
         // Camera frame: flow and target detection.
-        if k % cam_every == 0 {
+        if k.is_multiple_of(cam_every) {
             if flow.frame_based() {
                 flow_q.push(t, flow.sample(&state, dt_frame));
             }
@@ -235,7 +235,7 @@ pub fn run(scenario: &Scenario, mut log: Option<&mut Vec<LogRow>>) -> Summary {
             target_q.push(t, sighting);
         }
         // Controller step.
-        if k % ctrl_every == 0 {
+        if k.is_multiple_of(ctrl_every) {
             wind.step(dt_ctrl);
             imu_q.push(t, imu.sample(&state));
             if !flow.frame_based() {
@@ -305,7 +305,7 @@ pub fn run(scenario: &Scenario, mut log: Option<&mut Vec<LogRow>>) -> Summary {
             }
             last_out = Some(out);
         }
-        if let (Some(log), true) = (log.as_deref_mut(), k % log_every == 0) {
+        if let (Some(log), true) = (log.as_deref_mut(), k.is_multiple_of(log_every)) {
             if let Some(out) = &last_out {
                 log.push(LogRow {
                     t_s: t,

@@ -290,13 +290,16 @@ mod tests {
 
     #[test]
     fn torque_free_spin_about_the_intermediate_axis_conserves_energy_and_momentum() {
-        // GIVEN a spin about the pitch axis (J_yy between J_xx and J_zz? here 68 < 68.5) with a
-        // small perturbation: the Dzhanibekov tumble
-        let mut p = VehicleParams::default();
-        p.inertia_kg_m2 = [11.3, 40.0, 68.5]; // a clear intermediate axis
-        p.thrust_time_constant_s = 0.0;
-        p.torque_time_constant_s = 0.0;
-        let b = RigidBody::new(p, 9.80665);
+        // GIVEN a spin about the intermediate principal axis with a small perturbation: the
+        // Dzhanibekov tumble
+        let p = VehicleParams {
+            inertia_kg_m2: [11.3, 40.0, 68.5], // a clear intermediate axis
+            thrust_time_constant_s: 0.0,
+            torque_time_constant_s: 0.0,
+            ..VehicleParams::default()
+        };
+        // No gravity: a free rigid body.
+        let b = RigidBody::new(p, 0.0);
         let mut s = VehicleState::hovering(V3::zeros(), b.params(), 0.0);
         s.thrust_n = 0.0;
         s.omega_body_rad_s = V3::new(0.01, 2.0, 0.01);

@@ -1,0 +1,284 @@
+//! The paper's scenarios flown on the rigid-body simulator end as the paper says; the dynamics
+//! agree with the point-mass closed loop when the attitude lag is off; runs are bit-for-bit
+//! reproducible; broken assumptions are refused.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
+
+use ofsim::scenario::{ModeSpec, Scenario, VehicleModel};
+use ofsim::sim::{run, ExitStatus, LogRow, Summary};
+use ofsim::sweep::{merge, run_sweep, write_rows, Shard};
+use std::path::PathBuf;
+
+fn scenario(name: &str, overrides: &[(&str, &str)]) -> Scenario {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("data/scenarios/{name}.toml"));
+    let o: Vec<(String, String)> = overrides
+        .iter()
+        .map(|(k, v)| ((*k).to_owned(), (*v).to_owned()))
+        .collect();
+    Scenario::load(&path, &o).unwrap()
+}
+
+fn fly(sc: &Scenario) -> (Summary, Vec<LogRow>) {
+    let mut rows = Vec::new();
+    let s = run(sc, Some(&mut rows));
+    (s, rows)
+}
+
+fn assert_landed(s: &Summary) {
+    assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
+    let v = s.impact_speed_m_s.unwrap();
+    assert!(v < 0.5, "impact {v} m/s");
+}
+
+#[test]
+fn tracking_lands_at_the_target_under_half_a_metre_per_second() {
+    let (s, _) = fly(&scenario("tracking", &[]));
+    assert_landed(&s);
+    // The approach line from [20; 20; -20] has slope 1: touchdown at 0.2 m height is 0.28 m off.
+    assert!(s.landing_error_m.unwrap() < 0.35, "{:?}", s.landing_error_m);
+}
+
+#[test]
+fn avoidance_enters_once_leaves_never_collides_and_lands() {
+    for name in ["avoidance", "avoidance_on_path"] {
+        let sc = scenario(name, &[]);
+        let (s, _) = fly(&sc);
+        assert_landed(&s);
+        assert!(
+            s.influence_entries <= 1,
+            "{name}: entered {} times",
+            s.influence_entries
+        );
+        assert_eq!(
+            s.influence_exits, s.influence_entries,
+            "{name}: did not leave B_o"
+        );
+        assert!(
+            s.min_obstacle_clearance_m.unwrap() > 0.0,
+            "{name}: collided"
+        );
+        // The repulsion acted: same start without it passes closer and stays longer.
+        let mut off = sc.clone();
+        off.controller.mode = ModeSpec::Tracking;
+        let (w, _) = fly(&off);
+        assert_eq!(
+            w.influence_entries, 1,
+            "{name}: the unperturbed path must cross B_o"
+        );
+        assert!(
+            s.min_obstacle_distance_m > w.min_obstacle_distance_m,
+            "{name}: no more clearance"
+        );
+        assert!(
+            s.time_inside_influence_s < w.time_inside_influence_s,
+            "{name}: not pushed out sooner"
+        );
+        if name == "avoidance_on_path" {
+            let gain = s.min_obstacle_distance_m.unwrap() - w.min_obstacle_distance_m.unwrap();
+            assert!(
+                gain > 0.02,
+                "on the flown path the repulsion must move the vehicle: {gain} m"
+            );
+        }
+    }
+}
+
+#[test]
+fn noisy_flow_lands_over_several_seeds() {
+    for seed in 1..=8 {
+        let sc = scenario("noisy_tracking", &[("seed", &seed.to_string())]);
+        let (s, _) = fly(&sc);
+        assert_landed(&s);
+    }
+}
+
+#[test]
+fn constant_flow_holds_its_reference_and_the_speed_becomes_constant() {
+    let sc = scenario("constant_flow", &[]);
+    let (s, rows) = fly(&sc);
+    assert_eq!(s.exit, ExitStatus::Timeout, "{}", s.exit_reason);
+    let tail: Vec<&LogRow> = rows
+        .iter()
+        .filter(|r| r.t_s > sc.sim.t_max_s - 20.0)
+        .collect();
+    assert!(tail.len() > 100);
+    for r in &tail {
+        // w_x settles at -alpha = -0.15 1/s within 0.005 1/s ...
+        assert!(
+            (r.w_used_ned_1_s.x + 0.15).abs() < 0.005,
+            "w_x {}",
+            r.w_used_ned_1_s.x
+        );
+        // ... which at 20 m is v_x = 3 m/s, held constant within 0.05 m/s, at the held height
+        assert!(
+            (r.vel_ned_m_s.x - 3.0).abs() < 0.05,
+            "v_x {}",
+            r.vel_ned_m_s.x
+        );
+        assert!((r.pos_ned_m.z + 20.0).abs() < 0.2, "z {}", r.pos_ned_m.z);
+        assert!(r.pos_ned_m.y.abs() < 0.1);
+    }
+}
+
+#[test]
+fn field_of_view_domain_is_bounded_and_shards_merge_to_the_whole() {
+    let mut sc = scenario("fov_domain", &[]);
+    let mut spec = sc.sweep.unwrap();
+    spec.x_m.count = 9;
+    spec.y_m.count = 9;
+    sc.sweep = Some(spec);
+    let all = run_sweep(&sc, &spec, Shard::ALL, false);
+    let inside: Vec<_> = all.iter().filter(|r| r.in_domain()).collect();
+    assert!(!inside.is_empty(), "the domain is empty");
+    assert!(
+        all.iter()
+            .any(|r| r.x0_ned_m == 0.0 && r.y0_ned_m == 0.0 && r.in_domain()),
+        "overhead start not in"
+    );
+    for r in &all {
+        // 40 m off at 20 m up is 63-70 deg off the vertical: beyond the 56-65 deg field of view
+        if r.x0_ned_m.abs() >= 40.0 || r.y0_ned_m.abs() >= 40.0 {
+            assert!(
+                !r.in_domain(),
+                "far start {:?} kept the target",
+                (r.x0_ned_m, r.y0_ned_m)
+            );
+            assert_eq!(r.exit, ExitStatus::TargetLeftView);
+        }
+    }
+    // Two shards, written and merged, are the whole sweep.
+    let dir = std::env::temp_dir().join(format!("ofuav-sweep-{}", std::process::id()));
+    let parts: Vec<PathBuf> = (0..2)
+        .map(|k| {
+            let p = dir.join(format!("part{k}.csv"));
+            write_rows(&p, &run_sweep(&sc, &spec, Shard { k, n: 2 }, false)).unwrap();
+            p
+        })
+        .collect();
+    let refs: Vec<&std::path::Path> = parts.iter().map(PathBuf::as_path).collect();
+    let merged = merge(&refs, Some(spec.len())).unwrap();
+    assert_eq!(merged, all);
+    assert!(merge(&refs[..1], Some(spec.len()))
+        .unwrap_err()
+        .contains("missing"));
+    assert!(merge(&[refs[0], refs[0]], None)
+        .unwrap_err()
+        .contains("twice"));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn same_seed_gives_a_bit_identical_log() {
+    let overrides = [
+        ("imu.attitude_noise_rad", "0.002"),
+        ("imu.gyro_noise_rad_s", "0.01"),
+        ("imu.gyro_bias_sigma_rad_s", "0.005"),
+        ("wind.gust_sigma_m_s", "1.0"),
+        ("wind.gust_time_constant_s", "2.0"),
+        ("vehicle.drag_n_per_m2_s2", "0.37"),
+    ];
+    let sc = scenario("noisy_tracking", &overrides);
+    let a = ofsim::output::log_csv(&fly(&sc).1).unwrap();
+    let b = ofsim::output::log_csv(&fly(&sc).1).unwrap();
+    assert!(a.len() > 10_000);
+    assert!(a == b, "same seed, different logs");
+    let mut other = sc.clone();
+    other.seed += 1;
+    let c = ofsim::output::log_csv(&fly(&other).1).unwrap();
+    assert!(a != c, "a different seed must change the noise");
+}
+
+#[test]
+fn broken_assumptions_are_refused_with_a_clear_error() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/scenarios/avoidance.toml");
+    // Assumption 2: the start inside B_o
+    let e = Scenario::load(
+        &path,
+        &[("initial.position_ned_m".into(), "[3.2, 3.0, -2.5]".into())],
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("avoidance.toml") && e.to_string().contains("Assumption 2"),
+        "{e}"
+    );
+    // Assumptions 2/4: the target inside B_o
+    let o = "[{position_ned_m = [0.1, 0.0, -0.3]}]";
+    let e = Scenario::load(&path, &[("obstacles".into(), o.into())]).unwrap_err();
+    assert!(e.to_string().contains("target lies inside"), "{e}");
+    // Assumption 4: intersecting spheres, unless a merge is asked for
+    let o = "[{position_ned_m = [3.0, 3.0, -2.5]}, {position_ned_m = [3.6, 3.0, -2.5]}]";
+    let e = Scenario::load(&path, &[("obstacles".into(), o.into())]).unwrap_err();
+    assert!(e.to_string().contains("Assumption 4"), "{e}");
+    let merged = Scenario::load(
+        &path,
+        &[
+            ("obstacles".into(), o.into()),
+            ("merge_obstacles".into(), "true".into()),
+        ],
+    )
+    .unwrap();
+    assert_eq!(merged.influence_spheres().unwrap().len(), 1);
+}
+
+#[test]
+fn without_attitude_lag_the_translational_path_is_the_point_mass_closed_loop() {
+    // GIVEN the sim with the attitude following its setpoint at once, controller and camera
+    // every 2 ms step, and the point mass of the ofcore tests with the same step
+    let sc = scenario(
+        "tracking",
+        &[
+            ("vehicle_model", "\"ideal_attitude\""),
+            ("sim.dt_s", "0.002"),
+            ("controller.rate_hz", "500"),
+            ("camera.rate_hz", "500"),
+            ("vehicle.thrust_time_constant_s", "0"),
+            ("vehicle.torque_time_constant_s", "0"),
+            ("sim.log_every_s", "0.002"),
+        ],
+    );
+    assert_eq!(sc.vehicle_model, VehicleModel::IdealAttitude);
+    let (s, rows) = fly(&sc);
+    let params = sc.controller_params().unwrap();
+    let mut ctrl = ofcore::controller::Controller::new(params).unwrap();
+    let none = [None; ofsim::scenario::CAPACITY];
+    let flight = ofuav::point_mass::PointMassFlight {
+        xi0_ned_m: ofcore::Vec3::new(20.0, 20.0, -20.0),
+        v0_ned_m_s: ofcore::Vec3::zeros(),
+        target_ned_m: ofcore::Vec3::zeros(),
+        obstacles_ned_m: &none,
+        mode: ofcore::controller::Mode::Tracking,
+        dt_s: 0.002,
+        t_max_s: 120.0,
+    };
+    let mut pm = Vec::new();
+    let outcome = ofuav::point_mass::fly(&mut ctrl, &flight, |x| pm.push(x.xi_ned_m));
+    let ofuav::point_mass::Outcome::Landed {
+        impact_speed_m_s,
+        t_s,
+        ..
+    } = outcome
+    else {
+        panic!("point mass did not land")
+    };
+    // THEN the same landing and the same path, within f32 rounding of the point mass
+    assert!(
+        (s.flight_time_s - f64::from(t_s)).abs() < 0.01,
+        "{} vs {t_s}",
+        s.flight_time_s
+    );
+    assert!((s.impact_speed_m_s.unwrap() - f64::from(impact_speed_m_s)).abs() < 1e-3);
+    let mut worst = 0.0f64;
+    for (r, p) in rows.iter().zip(pm.iter()) {
+        let d = (r.pos_ned_m
+            - nalgebra::Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
+        .norm();
+        worst = worst.max(d);
+    }
+    assert!(rows.len() > 5000);
+    assert!(worst < 0.01, "paths differ by {worst} m");
+}
