@@ -55,7 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         min_clearance
     );
     println!("\ngain bound (14): k_o > {bound:.1} m/s^2 is sufficient, not necessary; the paper flies k_o = 21, {:.1} below it", bound - 21.0);
-    println!("(point mass, ideal measurements; the rigid-body simulator comes with crates/sim)");
+    println!("(point mass, ideal measurements; `cargo xtask demo` flies the rigid-body simulator)");
     Ok(())
 }
 

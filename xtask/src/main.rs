@@ -189,15 +189,18 @@ fn test() -> Result<(), String> {
 
 fn demo() -> Result<(), String> {
     setup()?;
+    let out = std::env::args().nth(2).unwrap_or_else(|| "report".into());
     run(
-        "the paper's scenarios (point mass)",
+        &format!("the paper's scenarios on the rigid-body simulator -> {out}/"),
         cargo().args([
             "run",
             "--release",
             "-p",
-            "ofuav",
-            "--example",
-            "point_mass_demo",
+            "ofsim",
+            "--",
+            "report",
+            "--out",
+            &out,
         ]),
     )
 }
