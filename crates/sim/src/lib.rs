@@ -11,6 +11,7 @@
 pub mod output;
 pub mod params;
 pub mod plot;
+pub mod render;
 pub mod report;
 pub mod scenario;
 pub mod sensors;

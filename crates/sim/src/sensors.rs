@@ -27,6 +27,8 @@ pub enum Stream {
     Wind = 5,
     /// Random starts and fault draws of campaigns.
     Campaign = 6,
+    /// The procedural texture and the rendered frames' noise.
+    Render = 7,
 }
 
 /// A generator for `stream` of the scenario's `seed`.
