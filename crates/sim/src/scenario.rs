@@ -467,6 +467,11 @@ impl Scenario {
                 ));
             }
         }
+        if let FlowSensorMode::Vision { pixel_noise, .. } = &self.flow {
+            if !(pixel_noise >= &0.0 && pixel_noise.is_finite()) {
+                return Err(err(file, Some("flow.pixel_noise"), "must be non-negative"));
+            }
+        }
         if let FlowSensorMode::Noisy {
             paper_f_px,
             paper_frame_dt_s,

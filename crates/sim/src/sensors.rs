@@ -230,7 +230,7 @@ impl NoiseTable {
 }
 
 /// How the flow reaches the controller.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case", tag = "mode", deny_unknown_fields)]
 pub enum FlowSensorMode {
     /// The true `w = -v/d` at every controller step, as in the paper's noise-free runs.
@@ -257,6 +257,26 @@ pub enum FlowSensorMode {
         #[serde(default = "paper_frame_dt_s")]
         paper_frame_dt_s: f64,
     },
+    /// Vision in the loop: each camera frame's section is rendered ([`crate::render`]), an
+    /// image estimator measures `A|b` between consecutive frames, and ofcore's eq (28) and filter
+    /// turn it into `w*`. Needs an estimator handed to [`crate::sim::run_with_vision`] (the
+    /// `ofvision` crate provides them; `ofsim` alone refuses this mode).
+    Vision {
+        /// The estimator's name (for the log and the caller's choice).
+        #[serde(default = "default_estimator")]
+        estimator: String,
+        /// Sensor noise of the rendered frames, gray levels (0-255), 1 sigma. Ours: 2.
+        #[serde(default = "default_pixel_noise")]
+        pixel_noise: f64,
+    },
+}
+
+fn default_estimator() -> String {
+    "default".into()
+}
+
+fn default_pixel_noise() -> f64 {
+    2.0
 }
 
 fn paper_f_px() -> f64 {
@@ -272,8 +292,8 @@ fn paper_frame_dt_s() -> f64 {
 pub enum FlowOut {
     /// The translational flow, NED, 1/s.
     Ned(V3),
-    /// An affine displacement over `frame_dt_s`.
-    Affine(AffineDisplacement, f64),
+    /// An affine displacement over `frame_dt_s` with its quality (0-255).
+    Affine(AffineDisplacement, f64, u8),
 }
 
 /// The flow sensor.
@@ -287,6 +307,7 @@ pub struct FlowSensor {
 impl FlowSensor {
     /// A flow sensor with its own noise stream.
     pub fn new(mode: FlowSensorMode, camera: CameraParams, seed: u64) -> Self {
+        let mode = mode.clone();
         Self {
             mode,
             camera,
@@ -297,6 +318,11 @@ impl FlowSensor {
     /// True when it delivers at camera frames only.
     pub fn frame_based(&self) -> bool {
         !matches!(self.mode, FlowSensorMode::Ideal)
+    }
+
+    /// The mode.
+    pub fn mode(&self) -> &FlowSensorMode {
+        &self.mode
     }
 
     /// The true affine displacement over a frame interval of the state `s`.
@@ -339,10 +365,25 @@ impl FlowSensor {
                         * (m.mean_b_px[k] + m.sigma_b_px[k] * gauss(&mut self.rng)))
                         as f32;
                 }
-                FlowOut::Affine(d, frame_dt_s)
+                FlowOut::Affine(d, frame_dt_s, 255)
+            }
+            // The loop renders and estimates; here the truth stands in (never reached by run_with_vision).
+            FlowSensorMode::Vision { .. } => {
+                FlowOut::Affine(self.true_displacement(s, frame_dt_s), frame_dt_s, 255)
             }
         }
     }
+}
+
+/// An image estimator of the affine displacement `A|b` between two rendered sections (centred
+/// coordinates, eq (24)), for vision in the loop.
+pub trait FrameEstimator {
+    /// `A|b` from `prev` to `curr` with its quality (0-255), or `None` when it fails.
+    fn estimate_frames(
+        &mut self,
+        prev: &crate::render::GrayImage,
+        curr: &crate::render::GrayImage,
+    ) -> Option<(AffineDisplacement, u8)>;
 }
 
 /// Noise of the target detection and the obstacle sensing.

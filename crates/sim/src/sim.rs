@@ -7,8 +7,11 @@
 //! every physics step:      RK4 of the rigid body (eq (1)); touchdown, collision, divergence
 //! ```
 
+use crate::render::{GrayImage, Renderer, Sphere, Texture};
 use crate::scenario::{Scenario, VehicleModel, CAPACITY};
-use crate::sensors::{Detector, FlowOut, FlowSensor, Imu, ImuSample, TargetSighting};
+use crate::sensors::{
+    Detector, FlowOut, FlowSensor, FlowSensorMode, FrameEstimator, Imu, ImuSample, TargetSighting,
+};
 use crate::vehicle::{ActuatorCommand, RigidBody, VehicleState, V3};
 use crate::world::{Wind, SKID_HEIGHT_M};
 use nalgebra::UnitQuaternion;
@@ -144,8 +147,33 @@ fn rpy(q: &UnitQuaternion<f64>) -> V3 {
     V3::new(r, p, y)
 }
 
-/// Fly `scenario` once. `log`, when given, receives a row every `sim.log_every_s`.
-pub fn run(scenario: &Scenario, mut log: Option<&mut Vec<LogRow>>) -> Summary {
+/// Fly `scenario` once. `log`, when given, receives a row every `sim.log_every_s`. A scenario
+/// whose flow sensor is `vision` is refused here: use [`run_with_vision`].
+pub fn run(scenario: &Scenario, log: Option<&mut Vec<LogRow>>) -> Summary {
+    if matches!(scenario.flow, FlowSensorMode::Vision { .. }) {
+        return refused(
+            scenario,
+            "flow mode `vision` needs an image estimator: fly it with `ofvision fly`",
+        );
+    }
+    run_inner(scenario, log, None)
+}
+
+/// Fly `scenario` with vision in the loop: every camera frame's section is rendered and
+/// `estimator` measures `A|b` between consecutive frames.
+pub fn run_with_vision(
+    scenario: &Scenario,
+    log: Option<&mut Vec<LogRow>>,
+    estimator: &mut dyn FrameEstimator,
+) -> Summary {
+    run_inner(scenario, log, Some(estimator))
+}
+
+fn run_inner(
+    scenario: &Scenario,
+    mut log: Option<&mut Vec<LogRow>>,
+    mut estimator: Option<&mut dyn FrameEstimator>,
+) -> Summary {
     let sc = scenario;
     let g = sc.sim.gravity_m_s2;
     let dt = sc.sim.dt_s;
@@ -161,7 +189,28 @@ pub fn run(scenario: &Scenario, mut log: Option<&mut Vec<LogRow>>) -> Summary {
     };
     let mode: Mode = sc.controller.mode.into();
     let mut imu = Imu::new(sc.imu, sc.seed);
-    let mut flow = FlowSensor::new(sc.flow, sc.camera, sc.seed);
+    let mut flow = FlowSensor::new(sc.flow.clone(), sc.camera, sc.seed);
+    let mut renderer = match (&sc.flow, estimator.is_some()) {
+        (FlowSensorMode::Vision { pixel_noise, .. }, true) => {
+            let spheres = sc
+                .obstacles
+                .iter()
+                .map(|o| Sphere {
+                    center_ned_m: o.center(),
+                    radius_m: o.collision_radius_m,
+                })
+                .collect();
+            Some(Renderer::new(
+                sc.camera,
+                Texture::procedural(sc.seed),
+                spheres,
+                *pixel_noise,
+                sc.seed,
+            ))
+        }
+        _ => None,
+    };
+    let mut prev_frame: Option<GrayImage> = None;
     let mut detector = Detector::new(sc.detection, sc.camera, sc.seed);
     let mut wind = Wind::new(sc.wind, sc.seed);
     let target = V3::from(sc.target.position_ned_m);
@@ -222,7 +271,16 @@ pub fn run(scenario: &Scenario, mut log: Option<&mut Vec<LogRow>>) -> Summary {
         let k = k as usize;
         // Camera frame: flow and target detection.
         if k.is_multiple_of(cam_every) {
-            if flow.frame_based() {
+            if let (Some(r), Some(est)) = (renderer.as_mut(), estimator.as_deref_mut()) {
+                let frame = r.render(&state.q_body_to_ned, &state.pos_ned_m);
+                if let Some(prev) = &prev_frame {
+                    let (d, quality) = est
+                        .estimate_frames(prev, &frame)
+                        .unwrap_or((ofcore::affine_flow::AffineDisplacement::identity(), 0));
+                    flow_q.push(t, FlowOut::Affine(d, dt_frame, quality));
+                }
+                prev_frame = Some(frame);
+            } else if flow.frame_based() {
                 flow_q.push(t, flow.sample(&state, dt_frame));
             }
             let sighting = detector.target(&state, &target);
@@ -250,7 +308,7 @@ pub fn run(scenario: &Scenario, mut log: Option<&mut Vec<LogRow>>) -> Summary {
                     w_ned_1_s: f32v(&w),
                     quality: 255,
                 },
-                Some(FlowOut::Affine(d, frame_dt_s)) => {
+                Some(FlowOut::Affine(d, frame_dt_s, quality)) => {
                     if let Some(s) = imu_now {
                         last_w_raw = ofcore::affine_flow::flow_from_affine(
                             &d,
@@ -265,7 +323,7 @@ pub fn run(scenario: &Scenario, mut log: Option<&mut Vec<LogRow>>) -> Summary {
                     FlowSample::Affine {
                         displacement: d,
                         frame_dt_s: frame_dt_s as f32,
-                        quality: 255,
+                        quality,
                     }
                 }
             };

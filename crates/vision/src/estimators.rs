@@ -1,0 +1,456 @@
+//! The estimators. All work on two 8-bit sections of equal size.
+//!
+//! | name | method | fit |
+//! |---|---|---|
+//! | `harris-rigid` | the paper's OpenCV chain: Harris corners in both frames, ORB descriptors at them, cross-checked Hamming matching | `estimateAffinePartial2D` (4 dof, the successor of `estimateRigidTransform`), RANSAC |
+//! | `lk` | Shi-Tomasi corners, pyramidal Lucas-Kanade forward and backward, forward-backward check | `estimateAffine2D` (6 dof), RANSAC, Levenberg-Marquardt refinement |
+//! | `ecc` | dense: `findTransformECC`, affine motion, from the identity | maximises the correlation over every pixel |
+//! | `lk-ecc` | `lk`, then `ecc` started from it (fewer iterations, no false minimum) | dense |
+
+use crate::{centre, check_pair, AffineEstimator, Estimate, EstimateError, GrayImage};
+use opencv::core::{self, Mat, Point2f, Size, TermCriteria, Vector};
+use opencv::prelude::*;
+use opencv::{calib3d, features2d, imgproc, video};
+
+fn mat(img: &GrayImage) -> Result<opencv::boxed_ref::BoxedRef<'_, Mat>, EstimateError> {
+    Ok(Mat::new_rows_cols_with_data(
+        img.height as i32,
+        img.width as i32,
+        &img.data,
+    )?)
+}
+
+/// Parameters of the feature-based estimators, with documented defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeatureParams {
+    /// Most corners kept. Default 200.
+    pub max_corners: i32,
+    /// Corner quality relative to the best one (OpenCV's `qualityLevel`). Default 0.01.
+    pub quality_level: f64,
+    /// Smallest distance between corners, px. Default 6.
+    pub min_distance_px: f64,
+    /// Fewest inliers for a valid fit. Default 8.
+    pub min_inliers: u32,
+    /// RANSAC reprojection threshold, px. Default 1.0.
+    pub ransac_threshold_px: f64,
+    /// Lucas-Kanade window side, px. Default 21.
+    pub lk_window_px: i32,
+    /// Lucas-Kanade pyramid levels above the base. Default 3.
+    pub lk_levels: i32,
+    /// Largest forward-backward error kept, px. Default 0.3.
+    pub max_fb_error_px: f32,
+}
+
+impl Default for FeatureParams {
+    fn default() -> Self {
+        Self {
+            max_corners: 200,
+            quality_level: 0.01,
+            min_distance_px: 6.0,
+            min_inliers: 8,
+            ransac_threshold_px: 1.0,
+            lk_window_px: 21,
+            lk_levels: 3,
+            max_fb_error_px: 0.3,
+        }
+    }
+}
+
+fn affine_from(m: &Mat) -> Result<([[f64; 2]; 2], [f64; 2]), EstimateError> {
+    if m.rows() != 2 || m.cols() != 3 {
+        return Err(EstimateError::FitFailed("no affine model found".into()));
+    }
+    let g = |r: i32, c: i32| -> Result<f64, EstimateError> {
+        Ok(if m.typ() == core::CV_32F {
+            f64::from(*m.at_2d::<f32>(r, c)?)
+        } else {
+            *m.at_2d::<f64>(r, c)?
+        })
+    };
+    Ok((
+        [[g(0, 0)?, g(0, 1)?], [g(1, 0)?, g(1, 1)?]],
+        [g(0, 2)?, g(1, 2)?],
+    ))
+}
+
+fn feature_quality(inliers: u32, total: u32, min_inliers: u32) -> u8 {
+    if total == 0 || inliers < min_inliers {
+        return 0;
+    }
+    let ratio = f64::from(inliers) / f64::from(total);
+    let count = (f64::from(inliers) / 50.0).min(1.0);
+    (255.0 * ratio * count).round().clamp(1.0, 255.0) as u8
+}
+
+fn corners(
+    img: &impl core::ToInputArray,
+    p: &FeatureParams,
+    harris: bool,
+) -> Result<Vector<Point2f>, EstimateError> {
+    let mut pts = Vector::<Point2f>::new();
+    imgproc::good_features_to_track(
+        img,
+        &mut pts,
+        p.max_corners,
+        p.quality_level,
+        p.min_distance_px,
+        &core::no_array(),
+        3,
+        harris,
+        0.04,
+    )?;
+    Ok(pts)
+}
+
+fn fit(
+    src: &Vector<Point2f>,
+    dst: &Vector<Point2f>,
+    p: &FeatureParams,
+    partial: bool,
+    w: u32,
+    h: u32,
+) -> Result<Estimate, EstimateError> {
+    let n = src.len() as u32;
+    if n < p.min_inliers {
+        return Err(EstimateError::TooFewFeatures { found: n });
+    }
+    let mut inliers = Mat::default();
+    let m = if partial {
+        calib3d::estimate_affine_partial_2d(
+            src,
+            dst,
+            &mut inliers,
+            calib3d::RANSAC,
+            p.ransac_threshold_px,
+            2000,
+            0.99,
+            10,
+        )?
+    } else {
+        calib3d::estimate_affine_2d(
+            src,
+            dst,
+            &mut inliers,
+            calib3d::RANSAC,
+            p.ransac_threshold_px,
+            2000,
+            0.99,
+            10,
+        )?
+    };
+    let (a, b) = affine_from(&m)?;
+    let k = (0..inliers.rows())
+        .filter(|i| inliers.at::<u8>(*i).is_ok_and(|v| *v != 0))
+        .count() as u32;
+    if k < p.min_inliers {
+        return Err(EstimateError::FitFailed(format!("{k} inliers of {n}")));
+    }
+    Ok(Estimate {
+        a,
+        b_px: centre(a, b, w, h),
+        quality: feature_quality(k, n, p.min_inliers),
+        features: n,
+        inliers: k,
+    })
+}
+
+/// The paper's baseline: Harris corners in both frames, matched by descriptor, a 4-dof fit.
+pub struct HarrisRigid {
+    /// Parameters.
+    pub params: FeatureParams,
+    orb: core::Ptr<features2d::ORB>,
+    matcher: features2d::BFMatcher,
+}
+
+impl HarrisRigid {
+    /// With default parameters.
+    pub fn new() -> Result<Self, EstimateError> {
+        Ok(Self {
+            params: FeatureParams {
+                ransac_threshold_px: 2.0,
+                ..FeatureParams::default()
+            },
+            orb: features2d::ORB::create(
+                500,
+                1.2,
+                1,
+                15,
+                0,
+                2,
+                features2d::ORB_ScoreType::HARRIS_SCORE,
+                15,
+                20,
+            )?,
+            matcher: features2d::BFMatcher::new(core::NORM_HAMMING, true)?,
+        })
+    }
+}
+
+impl AffineEstimator for HarrisRigid {
+    fn name(&self) -> &'static str {
+        "harris-rigid"
+    }
+
+    fn estimate(&mut self, prev: &GrayImage, curr: &GrayImage) -> Result<Estimate, EstimateError> {
+        check_pair(prev, curr)?;
+        let (m0, m1) = (mat(prev)?, mat(curr)?);
+        let mut kps = [
+            Vector::<core::KeyPoint>::new(),
+            Vector::<core::KeyPoint>::new(),
+        ];
+        let mut descs = [Mat::default(), Mat::default()];
+        for (i, m) in [&m0, &m1].into_iter().enumerate() {
+            for pt in corners(m, &self.params, true)? {
+                kps[i].push(core::KeyPoint::new_point(pt, 15.0, -1.0, 0.0, 0, -1)?);
+            }
+            self.orb.compute(m, &mut kps[i], &mut descs[i])?;
+        }
+        let found = kps[0].len().min(kps[1].len()) as u32;
+        if found < self.params.min_inliers || descs[0].empty() || descs[1].empty() {
+            return Err(EstimateError::TooFewFeatures { found });
+        }
+        let mut matches = Vector::<core::DMatch>::new();
+        self.matcher
+            .train_match(&descs[0], &descs[1], &mut matches, &core::no_array())?;
+        let (mut src, mut dst) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
+        for m in &matches {
+            src.push(kps[0].get(m.query_idx as usize)?.pt());
+            dst.push(kps[1].get(m.train_idx as usize)?.pt());
+        }
+        fit(&src, &dst, &self.params, true, prev.width, prev.height)
+    }
+}
+
+/// Pyramidal Lucas-Kanade with a forward-backward check and a 6-dof robust fit.
+#[derive(Debug, Clone, Default)]
+pub struct PyrLk {
+    /// Parameters.
+    pub params: FeatureParams,
+}
+
+impl PyrLk {
+    fn tracks(
+        &self,
+        prev: &GrayImage,
+        curr: &GrayImage,
+    ) -> Result<(Vector<Point2f>, Vector<Point2f>), EstimateError> {
+        let p = &self.params;
+        let (m0, m1) = (mat(prev)?, mat(curr)?);
+        let p0 = corners(&m0, p, false)?;
+        if (p0.len() as u32) < p.min_inliers {
+            return Err(EstimateError::TooFewFeatures {
+                found: p0.len() as u32,
+            });
+        }
+        let crit = TermCriteria::new(core::TermCriteria_COUNT + core::TermCriteria_EPS, 30, 0.01)?;
+        let win = Size::new(p.lk_window_px, p.lk_window_px);
+        let (mut p1, mut st, mut err) = (
+            Vector::<Point2f>::new(),
+            Vector::<u8>::new(),
+            Vector::<f32>::new(),
+        );
+        video::calc_optical_flow_pyr_lk(
+            &m0,
+            &m1,
+            &p0,
+            &mut p1,
+            &mut st,
+            &mut err,
+            win,
+            p.lk_levels,
+            crit,
+            0,
+            1e-4,
+        )?;
+        let (mut back, mut st_b) = (Vector::<Point2f>::new(), Vector::<u8>::new());
+        video::calc_optical_flow_pyr_lk(
+            &m1,
+            &m0,
+            &p1,
+            &mut back,
+            &mut st_b,
+            &mut err,
+            win,
+            p.lk_levels,
+            crit,
+            0,
+            1e-4,
+        )?;
+        let (mut src, mut dst) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
+        for i in 0..p0.len() {
+            let (a, b, c) = (p0.get(i)?, p1.get(i)?, back.get(i)?);
+            let fb = ((a.x - c.x).powi(2) + (a.y - c.y).powi(2)).sqrt();
+            if st.get(i)? == 1 && st_b.get(i)? == 1 && fb <= p.max_fb_error_px {
+                src.push(a);
+                dst.push(b);
+            }
+        }
+        Ok((src, dst))
+    }
+}
+
+impl AffineEstimator for PyrLk {
+    fn name(&self) -> &'static str {
+        "lk"
+    }
+
+    fn estimate(&mut self, prev: &GrayImage, curr: &GrayImage) -> Result<Estimate, EstimateError> {
+        check_pair(prev, curr)?;
+        let (src, dst) = self.tracks(prev, curr)?;
+        fit(&src, &dst, &self.params, false, prev.width, prev.height)
+    }
+}
+
+/// Parameters of the dense ECC alignment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EccParams {
+    /// Most iterations. Default 60 (from the identity), 20 (from LK).
+    pub max_iterations: i32,
+    /// Convergence threshold on the correlation increment. Default 1e-5.
+    pub epsilon: f64,
+    /// Gaussian pre-filter size, px (odd). Default 5.
+    pub gauss_filter_px: i32,
+    /// Smallest image standard deviation (gray levels) for a textured frame. Default 2.
+    pub min_std_gray: f64,
+}
+
+impl Default for EccParams {
+    fn default() -> Self {
+        Self {
+            max_iterations: 60,
+            epsilon: 1e-5,
+            gauss_filter_px: 5,
+            min_std_gray: 2.0,
+        }
+    }
+}
+
+fn ecc(
+    prev: &GrayImage,
+    curr: &GrayImage,
+    p: &EccParams,
+    init: Option<&Estimate>,
+) -> Result<Estimate, EstimateError> {
+    check_pair(prev, curr)?;
+    let (m0, m1) = (mat(prev)?, mat(curr)?);
+    for m in [&m0, &m1] {
+        let (mut mean, mut std) = (Mat::default(), Mat::default());
+        core::mean_std_dev(m, &mut mean, &mut std, &core::no_array())?;
+        if *std.at::<f64>(0)? < p.min_std_gray {
+            return Err(EstimateError::TooFewFeatures { found: 0 });
+        }
+    }
+    let (w, h) = (prev.width, prev.height);
+    let mut warp = Mat::eye(2, 3, core::CV_32F)?.to_mat()?;
+    if let Some(e) = init {
+        // Back to OpenCV coordinates: b = b_c - A c + c.
+        let c = [(f64::from(w) - 1.0) / 2.0, (f64::from(h) - 1.0) / 2.0];
+        let b = [
+            e.b_px[0] - e.a[0][0] * c[0] - e.a[0][1] * c[1] + c[0],
+            e.b_px[1] - e.a[1][0] * c[0] - e.a[1][1] * c[1] + c[1],
+        ];
+        for (r, row) in e.a.iter().enumerate() {
+            *warp.at_2d_mut::<f32>(r as i32, 0)? = row[0] as f32;
+            *warp.at_2d_mut::<f32>(r as i32, 1)? = row[1] as f32;
+            *warp.at_2d_mut::<f32>(r as i32, 2)? = b[r] as f32;
+        }
+    }
+    let crit = TermCriteria::new(
+        core::TermCriteria_COUNT + core::TermCriteria_EPS,
+        p.max_iterations,
+        p.epsilon,
+    )?;
+    let rho = video::find_transform_ecc(
+        &m0,
+        &m1,
+        &mut warp,
+        video::MOTION_AFFINE,
+        crit,
+        &core::no_array(),
+        p.gauss_filter_px,
+    )
+    .map_err(|e| EstimateError::FitFailed(e.to_string()))?;
+    let (a, b) = affine_from(&warp)?;
+    Ok(Estimate {
+        a,
+        b_px: centre(a, b, w, h),
+        quality: (255.0 * rho.clamp(0.0, 1.0)).round() as u8,
+        features: w * h,
+        inliers: w * h,
+    })
+}
+
+/// Dense ECC alignment from the identity.
+#[derive(Debug, Clone, Default)]
+pub struct Ecc {
+    /// Parameters.
+    pub params: EccParams,
+}
+
+impl AffineEstimator for Ecc {
+    fn name(&self) -> &'static str {
+        "ecc"
+    }
+
+    fn estimate(&mut self, prev: &GrayImage, curr: &GrayImage) -> Result<Estimate, EstimateError> {
+        ecc(prev, curr, &self.params, None)
+    }
+}
+
+/// Lucas-Kanade, then ECC from it.
+#[derive(Debug, Clone)]
+pub struct LkEcc {
+    /// The first stage.
+    pub lk: PyrLk,
+    /// The refinement.
+    pub params: EccParams,
+}
+
+impl Default for LkEcc {
+    fn default() -> Self {
+        Self {
+            lk: PyrLk::default(),
+            params: EccParams {
+                max_iterations: 20,
+                ..EccParams::default()
+            },
+        }
+    }
+}
+
+impl AffineEstimator for LkEcc {
+    fn name(&self) -> &'static str {
+        "lk-ecc"
+    }
+
+    fn estimate(&mut self, prev: &GrayImage, curr: &GrayImage) -> Result<Estimate, EstimateError> {
+        let first = self.lk.estimate(prev, curr)?;
+        let mut e = ecc(prev, curr, &self.params, Some(&first))?;
+        e.features = first.features;
+        e.inliers = first.inliers;
+        Ok(e)
+    }
+}
+
+/// All estimator names.
+pub const NAMES: &[&str] = &["harris-rigid", "lk", "ecc", "lk-ecc"];
+
+/// The default estimator's name (chosen by `flow-bench` on `data/sequences`; see the README).
+pub const DEFAULT: &str = "lk";
+
+/// An estimator by name (`default` is [`DEFAULT`]).
+pub fn by_name(name: &str) -> Result<Box<dyn AffineEstimator>, String> {
+    let name = if name == "default" { DEFAULT } else { name };
+    Ok(match name {
+        "harris-rigid" => Box::new(HarrisRigid::new().map_err(|e| e.to_string())?),
+        "lk" => Box::new(PyrLk::default()),
+        "ecc" => Box::new(Ecc::default()),
+        "lk-ecc" => Box::new(LkEcc::default()),
+        other => {
+            return Err(format!(
+                "unknown estimator `{other}` (known: {})",
+                NAMES.join(", ")
+            ))
+        }
+    })
+}

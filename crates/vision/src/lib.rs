@@ -1,0 +1,141 @@
+//! # ofvision: affine flow from images
+//!
+//! The paper's Section V measures the affine displacement `A|b` of eq (24) between consecutive
+//! frames on the central 200 x 200 section, and turns it into the translational flow `w*` with
+//! eq (28) (ofcore's [`ofcore::affine_flow`]). This crate holds the image side:
+//!
+//! * [`AffineEstimator`]: two grayscale sections in, `A|b` (centred coordinates, image x along
+//!   body x, image y along body y) with a quality 0-255 and the counts behind it out, or a
+//!   clear [`EstimateError`]; implementations in [`estimators`] (OpenCV 4.6);
+//! * [`recorded`]: the recorded-frame format (`data/README.md`), reader and writer;
+//! * [`in_loop`]: vision in the simulator's loop.
+//!
+//! Coordinates: OpenCV's points have the pixel centre of column `c`, row `r` at `(c, r)`; a
+//! section of side `S` is centred at `((S-1)/2, (S-1)/2)`, so `u = x - (S-1)/2`. With
+//! `p' = A p + b` in OpenCV coordinates the centred displacement is `b_c = b + A c - c`.
+
+pub mod estimators;
+pub mod in_loop;
+pub mod recorded;
+
+pub use ofsim::render::GrayImage;
+use std::fmt;
+
+/// The result of one estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// `A` of eq (24), row-major: `[[A_xx, A_xy], [A_yx, A_yy]]`.
+    pub a: [[f64; 2]; 2],
+    /// `b`, px, in centred section coordinates.
+    pub b_px: [f64; 2],
+    /// Quality 0 (useless) to 255 (PX4's convention).
+    pub quality: u8,
+    /// Features (or pixels, for dense methods) that entered the fit.
+    pub features: u32,
+    /// Inliers of the robust fit.
+    pub inliers: u32,
+}
+
+impl Estimate {
+    /// As ofcore's displacement.
+    pub fn displacement(&self) -> ofcore::affine_flow::AffineDisplacement {
+        ofcore::affine_flow::AffineDisplacement {
+            a: ofcore::Mat2::new(
+                self.a[0][0] as f32,
+                self.a[0][1] as f32,
+                self.a[1][0] as f32,
+                self.a[1][1] as f32,
+            ),
+            b_px: ofcore::Vec2::new(self.b_px[0] as f32, self.b_px[1] as f32),
+        }
+    }
+}
+
+/// Why an estimate failed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EstimateError {
+    /// The two frames differ in size.
+    SizeMismatch {
+        /// Previous frame (width, height).
+        prev: (u32, u32),
+        /// Current frame (width, height).
+        curr: (u32, u32),
+    },
+    /// A frame is smaller than 32 x 32 px or its buffer does not match its size.
+    BadFrame(String),
+    /// Too few trackable features (textureless, black or saturated frame): quality 0.
+    TooFewFeatures {
+        /// Features found.
+        found: u32,
+    },
+    /// The robust fit or the dense alignment did not converge.
+    FitFailed(String),
+    /// OpenCV reported an error.
+    OpenCv(String),
+}
+
+impl fmt::Display for EstimateError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::SizeMismatch { prev, curr } => {
+                write!(f, "frames differ in size: {prev:?} then {curr:?}")
+            }
+            Self::BadFrame(s) => write!(f, "bad frame: {s}"),
+            Self::TooFewFeatures { found } => write!(
+                f,
+                "too few features ({found}): textureless frame? quality 0"
+            ),
+            Self::FitFailed(s) => write!(f, "fit failed: {s}"),
+            Self::OpenCv(s) => write!(f, "OpenCV: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for EstimateError {}
+
+impl From<opencv::Error> for EstimateError {
+    fn from(e: opencv::Error) -> Self {
+        Self::OpenCv(e.to_string())
+    }
+}
+
+/// An estimator of `A|b` between two consecutive sections.
+pub trait AffineEstimator: Send {
+    /// Short name (`harris-rigid`, `lk`, `ecc`, `lk-ecc`).
+    fn name(&self) -> &'static str;
+    /// `A|b` from `prev` to `curr` (same size, at least 32 x 32 px).
+    fn estimate(&mut self, prev: &GrayImage, curr: &GrayImage) -> Result<Estimate, EstimateError>;
+}
+
+/// Check a pair of frames before any OpenCV call.
+pub fn check_pair(prev: &GrayImage, curr: &GrayImage) -> Result<(), EstimateError> {
+    for img in [prev, curr] {
+        if img.width < 32 || img.height < 32 {
+            return Err(EstimateError::BadFrame(format!(
+                "{}x{} is smaller than 32x32",
+                img.width, img.height
+            )));
+        }
+        if img.data.len() != img.width as usize * img.height as usize {
+            return Err(EstimateError::BadFrame(
+                "buffer length does not match width x height".into(),
+            ));
+        }
+    }
+    if (prev.width, prev.height) != (curr.width, curr.height) {
+        return Err(EstimateError::SizeMismatch {
+            prev: (prev.width, prev.height),
+            curr: (curr.width, curr.height),
+        });
+    }
+    Ok(())
+}
+
+/// Convert `p' = A p + b` in OpenCV coordinates of an image `w x h` to centred coordinates.
+pub fn centre(a: [[f64; 2]; 2], b: [f64; 2], w: u32, h: u32) -> [f64; 2] {
+    let c = [(f64::from(w) - 1.0) / 2.0, (f64::from(h) - 1.0) / 2.0];
+    [
+        b[0] + a[0][0] * c[0] + a[0][1] * c[1] - c[0],
+        b[1] + a[1][0] * c[0] + a[1][1] * c[1] - c[1],
+    ]
+}

@@ -1,0 +1,144 @@
+//! Each estimator on synthetic pairs with exact affine truth (a textured image warped in Rust by
+//! a known `A|b`), and on bad frames: a clear error or quality 0, never a panic.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+
+use ofsim::render::Texture;
+use ofvision::estimators::by_name;
+use ofvision::{EstimateError, GrayImage};
+
+const S: u32 = 200;
+
+/// A section of the procedural ground texture, `S x S`, displaced by `p' = A p + b` (centred
+/// coordinates): `curr(p') = prev(p)`.
+fn pair(a: [[f64; 2]; 2], b: [f64; 2]) -> (GrayImage, GrayImage) {
+    let tex = Texture::procedural(3);
+    let scale = 0.02; // m per px: features of a few px to tens of px
+    let sample = |u: f64, v: f64| {
+        (tex.sample(u * scale + 7.0, v * scale + 3.0, scale) * 255.0)
+            .round()
+            .clamp(0.0, 255.0) as u8
+    };
+    let c = (f64::from(S) - 1.0) / 2.0;
+    let mut prev = GrayImage::new(S, S);
+    let mut curr = GrayImage::new(S, S);
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    let inv = [
+        [a[1][1] / det, -a[0][1] / det],
+        [-a[1][0] / det, a[0][0] / det],
+    ];
+    for row in 0..S {
+        for col in 0..S {
+            let (u, v) = (f64::from(col) - c, f64::from(row) - c);
+            prev.data[(row * S + col) as usize] = sample(u, v);
+            let (du, dv) = (u - b[0], v - b[1]);
+            let (su, sv) = (
+                inv[0][0] * du + inv[0][1] * dv,
+                inv[1][0] * du + inv[1][1] * dv,
+            );
+            curr.data[(row * S + col) as usize] = sample(su, sv);
+        }
+    }
+    (prev, curr)
+}
+
+fn rot(deg: f64, s: f64) -> [[f64; 2]; 2] {
+    let (sn, cs) = deg.to_radians().sin_cos();
+    [[s * cs, -s * sn], [s * sn, s * cs]]
+}
+
+#[test]
+fn estimators_recover_exact_affine_truth() {
+    let cases: [(&str, [[f64; 2]; 2], [f64; 2], bool); 5] = [
+        ("shift", rot(0.0, 1.0), [2.3, -1.7], true),
+        ("rotation", rot(2.0, 1.0), [0.0, 0.0], true),
+        ("scale", rot(0.0, 1.02), [0.0, 0.0], true),
+        ("rotation+scale+shift", rot(-1.5, 0.985), [-3.1, 1.2], true),
+        (
+            "full affine",
+            [[1.012, 0.008], [-0.004, 0.991]],
+            [1.4, 2.2],
+            false,
+        ),
+    ];
+    for name in ["harris-rigid", "lk", "ecc", "lk-ecc"] {
+        let mut est = by_name(name).unwrap();
+        for (case, a, b, similarity) in &cases {
+            if name == "harris-rigid" && !similarity {
+                continue; // a 4-dof fit cannot represent shear or anisotropic scale
+            }
+            let (prev, curr) = pair(*a, *b);
+            let e = est
+                .estimate(&prev, &curr)
+                .unwrap_or_else(|err| panic!("{name} {case}: {err}"));
+            let da = (0..2)
+                .flat_map(|i| (0..2).map(move |j| (i, j)))
+                .map(|(i, j)| (e.a[i][j] - a[i][j]).abs())
+                .fold(0.0, f64::max);
+            let db = (e.b_px[0] - b[0]).abs().max((e.b_px[1] - b[1]).abs());
+            let (tol_a, tol_b) = if name == "harris-rigid" {
+                (5e-3, 0.5)
+            } else {
+                (2e-3, 0.1)
+            };
+            assert!(
+                da < tol_a && db < tol_b,
+                "{name} {case}: |dA| {da:.5}, |db| {db:.4} px (q {})",
+                e.quality
+            );
+            assert!(e.quality > 0, "{name} {case}: quality 0 on a good pair");
+        }
+    }
+}
+
+#[test]
+fn bad_frames_give_a_clear_error_or_quality_zero() {
+    let flat = |v: u8, w: u32, h: u32| GrayImage {
+        width: w,
+        height: h,
+        data: vec![v; (w * h) as usize],
+    };
+    let (good, _) = pair(rot(0.0, 1.0), [0.0, 0.0]);
+    for name in ["harris-rigid", "lk", "ecc", "lk-ecc"] {
+        let mut est = by_name(name).unwrap();
+        for (what, a, b) in [
+            ("textureless", flat(128, S, S), flat(128, S, S)),
+            ("black", flat(0, S, S), flat(0, S, S)),
+            ("saturated", flat(255, S, S), flat(255, S, S)),
+            ("textured then black", good.clone(), flat(0, S, S)),
+        ] {
+            match est.estimate(&a, &b) {
+                Err(_) => {}
+                Ok(e) => assert_eq!(
+                    e.quality, 0,
+                    "{name} {what}: a confident estimate on a bad frame"
+                ),
+            }
+        }
+        let small = flat(100, S / 2, S);
+        assert!(
+            matches!(
+                est.estimate(&good, &small),
+                Err(EstimateError::SizeMismatch { .. })
+            ),
+            "{name}"
+        );
+        let tiny = flat(100, 16, 16);
+        assert!(
+            matches!(est.estimate(&tiny, &tiny), Err(EstimateError::BadFrame(_))),
+            "{name}"
+        );
+        let broken = GrayImage {
+            width: S,
+            height: S,
+            data: vec![0; 10],
+        };
+        assert!(
+            matches!(
+                est.estimate(&broken, &broken),
+                Err(EstimateError::BadFrame(_))
+            ),
+            "{name}"
+        );
+    }
+    assert!(by_name("sift").is_err());
+}
