@@ -8,6 +8,9 @@ use ofvision::{EstimateError, GrayImage};
 
 const S: u32 = 200;
 
+/// A case: name, A, b, and whether a similarity (4 dof) can represent it.
+type Case = (&'static str, [[f64; 2]; 2], [f64; 2], bool);
+
 /// A section of the procedural ground texture, `S x S`, displaced by `p' = A p + b` (centred
 /// coordinates): `curr(p') = prev(p)`.
 fn pair(a: [[f64; 2]; 2], b: [f64; 2]) -> (GrayImage, GrayImage) {
@@ -48,7 +51,7 @@ fn rot(deg: f64, s: f64) -> [[f64; 2]; 2] {
 
 #[test]
 fn estimators_recover_exact_affine_truth() {
-    let cases: [(&str, [[f64; 2]; 2], [f64; 2], bool); 5] = [
+    let cases: [Case; 5] = [
         ("shift", rot(0.0, 1.0), [2.3, -1.7], true),
         ("rotation", rot(2.0, 1.0), [0.0, 0.0], true),
         ("scale", rot(0.0, 1.02), [0.0, 0.0], true),
