@@ -357,9 +357,10 @@ pub fn true_affine(
     let mut ata = Matrix3::<f64>::zeros();
     let mut atu = V3::zeros();
     let mut atv = V3::zeros();
-    let step = (s / 20).max(1);
-    for row in (0..s).step_by(step) {
-        for col in (0..s).step_by(step) {
+    // Every pixel centre: a grid symmetric about the section's centre (a coarser grid that is
+    // not symmetric biases the fit of the perspective terms).
+    for row in 0..s {
+        for col in 0..s {
             let (u, v) = (col as f64 + 0.5 - half, row as f64 + 0.5 - half);
             let d = q1 * V3::new(u / f, v / f, 1.0);
             if d.z <= 1e-9 {

@@ -23,19 +23,20 @@ fn mat(img: &GrayImage) -> Result<opencv::boxed_ref::BoxedRef<'_, Mat>, Estimate
 /// Parameters of the feature-based estimators, with documented defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FeatureParams {
-    /// Most corners kept. Default 200.
+    /// Most corners kept. Default 60 (flow-bench: more buys no accuracy on 200 x 200).
     pub max_corners: i32,
     /// Corner quality relative to the best one (OpenCV's `qualityLevel`). Default 0.01.
     pub quality_level: f64,
-    /// Smallest distance between corners, px. Default 6.
+    /// Smallest distance between corners, px. Default 10.
     pub min_distance_px: f64,
     /// Fewest inliers for a valid fit. Default 8.
     pub min_inliers: u32,
     /// RANSAC reprojection threshold, px. Default 1.0.
     pub ransac_threshold_px: f64,
-    /// Lucas-Kanade window side, px. Default 21.
+    /// Lucas-Kanade window side, px. Default 11.
     pub lk_window_px: i32,
-    /// Lucas-Kanade pyramid levels above the base. Default 3.
+    /// Lucas-Kanade pyramid levels above the base. Default 2 (with the 11 px window: about 40 px
+    /// of motion, far more than a frame at 25 Hz brings).
     pub lk_levels: i32,
     /// Largest forward-backward error kept, px. Default 0.3.
     pub max_fb_error_px: f32,
@@ -44,13 +45,13 @@ pub struct FeatureParams {
 impl Default for FeatureParams {
     fn default() -> Self {
         Self {
-            max_corners: 200,
+            max_corners: 60,
             quality_level: 0.01,
-            min_distance_px: 6.0,
+            min_distance_px: 10.0,
             min_inliers: 8,
             ransac_threshold_px: 1.0,
-            lk_window_px: 21,
-            lk_levels: 3,
+            lk_window_px: 11,
+            lk_levels: 2,
             max_fb_error_px: 0.3,
         }
     }
@@ -242,7 +243,7 @@ impl PyrLk {
                 found: p0.len() as u32,
             });
         }
-        let crit = TermCriteria::new(core::TermCriteria_COUNT + core::TermCriteria_EPS, 30, 0.01)?;
+        let crit = TermCriteria::new(core::TermCriteria_COUNT + core::TermCriteria_EPS, 10, 0.02)?;
         let win = Size::new(p.lk_window_px, p.lk_window_px);
         let (mut p1, mut st, mut err) = (
             Vector::<Point2f>::new(),

@@ -1,0 +1,70 @@
+//! `flow-bench`: run affine-flow estimators on recorded-frame folders (PNG sequences or videos,
+//! `data/README.md`) and print the paper's Table I for each (mean and standard deviation of the
+//! error of each term of `A|b`), the error of `w*` from eq (28) against the recorded poses, the
+//! time per frame (median and 99th percentile) and the failures, as markdown and JSON.
+//!
+//! ```text
+//! flow-bench data/sequences/descent data/sequences/translation data/sequences/rotation
+//! flow-bench --estimators lk,ecc --json bench.json my_flight/
+//! ```
+
+use clap::Parser;
+use ofbench::table::{markdown, Collect};
+use ofvision::recorded::Sequence;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "flow-bench", version, about = "Affine-flow estimators on recorded frames: the paper's Table I, w* errors, speed")]
+struct Cli {
+    /// Recorded-frame folders.
+    #[arg(required = true)]
+    sequences: Vec<PathBuf>,
+    /// Estimators, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "harris-rigid,lk,ecc,lk-ecc")]
+    estimators: Vec<String>,
+    /// Also write the rows as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Repeat each sequence this many times (steadier timings).
+    #[arg(long, default_value_t = 1)]
+    repeat: usize,
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("flow-bench: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run() -> Result<(), String> {
+    let cli = Cli::parse();
+    let mut rows = Vec::new();
+    for name in &cli.estimators {
+        let mut est = ofvision::estimators::by_name(name)?;
+        let mut all = Collect::default();
+        for path in &cli.sequences {
+            let mut c = Collect::default();
+            for _ in 0..cli.repeat.max(1) {
+                let mut seq = Sequence::open(path)?;
+                c.run(est.as_mut(), &mut seq)?;
+            }
+            let label = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+            rows.push(c.finish(est.name(), &label));
+            all.extend(&c);
+        }
+        if cli.sequences.len() > 1 {
+            rows.push(all.finish(est.name(), "all"));
+        }
+    }
+    println!("{}", markdown(&rows));
+    if let Some(p) = cli.json {
+        let json = serde_json::to_vec_pretty(&rows).map_err(|e| e.to_string())?;
+        std::fs::write(&p, json).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,193 @@
+//! `ofvision`: fly a scenario with vision in the loop; record a frame sequence from a scenario.
+//!
+//! ```text
+//! ofvision fly data/scenarios/vision_tracking.toml --out report/vision_tracking [--estimator lk]
+//! ofvision record data/scenarios/seq_descent.toml --out data/sequences/descent --start-s 2 --frames 30
+//! ```
+
+use clap::{Parser, Subcommand};
+use nalgebra::UnitQuaternion;
+use ofsim::render::{true_affine, Renderer, Sphere, Texture};
+use ofsim::scenario::Scenario;
+use ofvision::recorded::{Camera, FrameRow, SequenceWriter};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "ofvision", version, about = "Vision in the loop and recorded frames for ofuav")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Fly a scenario whose flow sensor is `vision`; write log.csv, summary.json and a figure.
+    Fly {
+        /// The scenario file.
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Estimator (default: the scenario's).
+        #[arg(long)]
+        estimator: Option<String>,
+        /// Override a scenario value: KEY=VALUE, repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+    },
+    /// Render the camera's section along a scenario's flight into a recorded-frame folder, with
+    /// the ground truth of every frame pair.
+    Record {
+        /// The scenario file (its flight gives the poses).
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// First frame's time, s.
+        #[arg(long, default_value_t = 0.0)]
+        start_s: f64,
+        /// Number of frames.
+        #[arg(long, default_value_t = 30)]
+        frames: usize,
+        /// Sensor noise, gray levels.
+        #[arg(long, default_value_t = 2.0)]
+        pixel_noise: f64,
+    },
+}
+
+fn overrides(v: &[String]) -> Result<Vec<(String, String)>, String> {
+    v.iter()
+        .map(|s| s.split_once('=').map(|(k, v)| (k.trim().to_owned(), v.trim().to_owned())).ok_or_else(|| format!("--set `{s}`: expected KEY=VALUE")))
+        .collect()
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("ofvision: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn real_main() -> Result<ExitCode, String> {
+    match Cli::parse().cmd {
+        Cmd::Fly {
+            scenario,
+            out,
+            estimator,
+            overrides: o,
+        } => {
+            let sc = Scenario::load(&scenario, &overrides(&o)?).map_err(|e| e.to_string())?;
+            let mut rows = Vec::new();
+            let t0 = std::time::Instant::now();
+            let (s, est) = ofvision::in_loop::fly(&sc, estimator.as_deref(), Some(&mut rows))?;
+            let wall = t0.elapsed().as_secs_f64();
+            ofsim::output::write_run(&out, &rows, &s)?;
+            let mut panels = ofsim::report::position_velocity_panels(&rows);
+            let t: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
+            panels.push(ofsim::plot::Panel {
+                y_label: "flow w (1/s)".into(),
+                x_label: "t (s)".into(),
+                series: (0..3)
+                    .map(|i| ofsim::plot::Series {
+                        name: format!("w_{} from vision (filtered)", ["x", "y", "z"][i]),
+                        xs: t.clone(),
+                        ys: rows.iter().map(|r| r.w_used_ned_1_s[i]).collect(),
+                        color: ofsim::plot::XYZ[i],
+                    })
+                    .collect(),
+            });
+            ofsim::plot::panels(&out.join("vision_in_the_loop"), &format!("{}: vision in the loop ({})", sc.name, est.estimator.name()), &panels)?;
+            println!("{}", serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?);
+            eprintln!(
+                "ofvision: {} frames, {} failed, {:.2} ms per estimate; {:.1} s of flight in {wall:.2} s ({:.0}x real time); wrote {}",
+                est.frames,
+                est.failures,
+                1e3 * est.estimate_s / est.frames.max(1) as f64,
+                s.flight_time_s,
+                s.flight_time_s / wall,
+                out.display()
+            );
+            Ok(if s.exit == ofsim::sim::ExitStatus::Landed {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
+        }
+        Cmd::Record {
+            scenario,
+            out,
+            start_s,
+            frames,
+            pixel_noise,
+        } => {
+            let mut sc = Scenario::load(&scenario, &[]).map_err(|e| e.to_string())?;
+            let frame_dt = 1.0 / sc.camera.rate_hz;
+            sc.sim.log_every_s = frame_dt;
+            sc.sim.stop_when_target_leaves_view = false;
+            let mut rows = Vec::new();
+            ofsim::sim::run(&sc, Some(&mut rows));
+            let picked: Vec<_> = rows.iter().filter(|r| r.t_s + 1e-9 >= start_s).take(frames).collect();
+            if picked.len() < frames {
+                return Err(format!("the flight gives only {} frames after {start_s} s", picked.len()));
+            }
+            let cam = sc.camera;
+            let spheres = sc.obstacles.iter().map(|o| Sphere { center_ned_m: o.center(), radius_m: o.collision_radius_m }).collect();
+            let mut renderer = Renderer::new(cam, Texture::procedural(sc.seed), spheres, pixel_noise, sc.seed);
+            let camera = Camera {
+                f_px: cam.f_px,
+                width_px: cam.section_px,
+                height_px: cam.section_px,
+                cx_px: None,
+                cy_px: None,
+                section_px: cam.section_px,
+                video: None,
+            };
+            let mut w = SequenceWriter::create(&out, &camera)?;
+            let mut prev: Option<(UnitQuaternion<f64>, nalgebra::Vector3<f64>)> = None;
+            for r in picked {
+                let q = UnitQuaternion::from_euler_angles(r.rpy_rad.x, r.rpy_rad.y, r.rpy_rad.z);
+                let img = renderer.render(&q, &r.pos_ned_m);
+                let truth = prev.map(|(q0, p0)| true_affine(&cam, &q0, &p0, &q, &r.pos_ned_m));
+                let qq = q.quaternion();
+                // The body rate over the interval from the previous frame (what a gyro integrated
+                // between frames gives, and what eq (28) derotates with); the first frame has none.
+                let omega = match prev {
+                    Some((q0, _)) => (q0.inverse() * q).scaled_axis() / frame_dt,
+                    None => r.omega_body_rad_s,
+                };
+                w.push(
+                    &img,
+                    FrameRow {
+                        frame: 0,
+                        t_s: r.t_s,
+                        p_rad_s: omega.x,
+                        q_rad_s: omega.y,
+                        r_rad_s: omega.z,
+                        qw: qq.w,
+                        qx: qq.i,
+                        qy: qq.j,
+                        qz: qq.k,
+                        height_m: Some(-r.pos_ned_m.z),
+                        a11: truth.map(|t| t.0[0][0]),
+                        a12: truth.map(|t| t.0[0][1]),
+                        a21: truth.map(|t| t.0[1][0]),
+                        a22: truth.map(|t| t.0[1][1]),
+                        bx_px: truth.map(|t| t.1[0]),
+                        by_px: truth.map(|t| t.1[1]),
+                        x_ned_m: Some(r.pos_ned_m.x),
+                        y_ned_m: Some(r.pos_ned_m.y),
+                        z_ned_m: Some(r.pos_ned_m.z),
+                    },
+                )?;
+                prev = Some((q, r.pos_ned_m));
+            }
+            w.finish()?;
+            eprintln!("ofvision: wrote {frames} frames to {}", out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
