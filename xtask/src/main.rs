@@ -202,6 +202,49 @@ fn demo() -> Result<(), String> {
             "--out",
             &out,
         ]),
+    )?;
+    let vision = format!("{out}/vision_tracking");
+    let summary = format!("{out}/summary.md");
+    run(
+        &format!("tracking with vision in the loop -> {vision}/"),
+        cargo()
+            .args([
+                "run",
+                "--release",
+                "-p",
+                "ofvision",
+                "--bin",
+                "ofvision",
+                "--",
+                "fly",
+            ])
+            .args([
+                "data/scenarios/vision_tracking.toml",
+                "--out",
+                &vision,
+                "--append-summary",
+                &summary,
+            ]),
+    )?;
+    let json = format!("{out}/flow_bench.json");
+    run(
+        &format!("Table I on data/sequences -> {json}"),
+        cargo()
+            .args([
+                "run",
+                "--release",
+                "-p",
+                "ofbench",
+                "--bin",
+                "flow-bench",
+                "--",
+            ])
+            .args([
+                "data/sequences/descent",
+                "data/sequences/translation",
+                "data/sequences/rotation",
+            ])
+            .args(["--json", &json]),
     )
 }
 

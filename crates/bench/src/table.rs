@@ -27,7 +27,11 @@ impl Stat {
         }
         let mean = x.iter().sum::<f64>() / n as f64;
         let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
-        Self { mean, std: var.sqrt(), n }
+        Self {
+            mean,
+            std: var.sqrt(),
+            n,
+        }
     }
 }
 
@@ -67,7 +71,12 @@ pub struct Collect {
 
 fn disp(a: [[f64; 2]; 2], b: [f64; 2]) -> AffineDisplacement {
     AffineDisplacement {
-        a: Mat2::new(a[0][0] as f32, a[0][1] as f32, a[1][0] as f32, a[1][1] as f32),
+        a: Mat2::new(
+            a[0][0] as f32,
+            a[0][1] as f32,
+            a[1][0] as f32,
+            a[1][1] as f32,
+        ),
         b_px: Vec2::new(b[0] as f32, b[1] as f32),
     }
 }
@@ -90,20 +99,28 @@ impl Collect {
                 continue;
             };
             if let Some((a, b)) = r1.truth() {
-                let est_terms = [e.a[0][0], e.a[0][1], e.a[1][0], e.a[1][1], e.b_px[0], e.b_px[1]];
+                let est_terms = [
+                    e.a[0][0], e.a[0][1], e.a[1][0], e.a[1][1], e.b_px[0], e.b_px[1],
+                ];
                 let true_terms = [a[0][0], a[0][1], a[1][0], a[1][1], b[0], b[1]];
                 for k in 0..6 {
                     self.terms[k].push(est_terms[k] - true_terms[k]);
                 }
                 let dt = (r1.t_s - r0.t_s) as f32;
                 let omega = Vec3::new(r1.p_rad_s as f32, r1.q_rad_s as f32, r1.r_rad_s as f32);
-                let att = Attitude::from_wxyz([r1.qw as f32, r1.qx as f32, r1.qy as f32, r1.qz as f32]).map_err(|x| x.to_string())?;
+                let att =
+                    Attitude::from_wxyz([r1.qw as f32, r1.qx as f32, r1.qy as f32, r1.qz as f32])
+                        .map_err(|x| x.to_string())?;
                 let params = AffineFlowParams {
                     f_px,
                     ..AffineFlowParams::default()
                 };
                 if let (Some(p0), Some(p1)) = (r0.position(), r1.position()) {
-                    let v = [(p1[0] - p0[0]) / f64::from(dt), (p1[1] - p0[1]) / f64::from(dt), (p1[2] - p0[2]) / f64::from(dt)];
+                    let v = [
+                        (p1[0] - p0[0]) / f64::from(dt),
+                        (p1[1] - p0[1]) / f64::from(dt),
+                        (p1[2] - p0[2]) / f64::from(dt),
+                    ];
                     let d = -(p0[2] + p1[2]) / 2.0;
                     let w_true = [-v[0] / d, -v[1] / d, -v[2] / d];
                     if let Ok(w) = flow_from_affine(&e.displacement(), dt, &omega, &att, &params) {
@@ -127,7 +144,11 @@ impl Collect {
     pub fn finish(&self, estimator: &str, sequence: &str) -> Row {
         let mut ms = self.ms.clone();
         ms.sort_by(|a, b| a.total_cmp(b));
-        let pct = |p: f64| ms.get(((ms.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(f64::NAN);
+        let pct = |p: f64| {
+            ms.get(((ms.len() as f64 - 1.0) * p).round() as usize)
+                .copied()
+                .unwrap_or(f64::NAN)
+        };
         Row {
             estimator: estimator.into(),
             sequence: sequence.into(),
@@ -162,7 +183,11 @@ pub fn markdown(rows: &[Row]) -> String {
         "| estimator | sequence | A_xx mean / std | A_xy | A_yx | A_yy | b_x px | b_y px | w* err std x/y/z (1/s) | eq (28) model err std | ms median | ms p99 | failed |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
-        let t: Vec<String> = r.table_i.iter().map(|s| format!("{:.2e} / {:.2e}", s.mean, s.std)).collect();
+        let t: Vec<String> = r
+            .table_i
+            .iter()
+            .map(|s| format!("{:.2e} / {:.2e}", s.mean, s.std))
+            .collect();
         let w = |x: &[Stat; 3]| format!("{:.4} / {:.4} / {:.4}", x[0].std, x[1].std, x[2].std);
         s += &format!(
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {}/{} |\n",

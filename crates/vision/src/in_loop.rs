@@ -33,7 +33,11 @@ impl InLoop {
 }
 
 impl FrameEstimator for InLoop {
-    fn estimate_frames(&mut self, prev: &GrayImage, curr: &GrayImage) -> Option<(ofcore::affine_flow::AffineDisplacement, u8)> {
+    fn estimate_frames(
+        &mut self,
+        prev: &GrayImage,
+        curr: &GrayImage,
+    ) -> Option<(ofcore::affine_flow::AffineDisplacement, u8)> {
         let t0 = std::time::Instant::now();
         let r = self.estimator.estimate(prev, curr);
         self.estimate_s += t0.elapsed().as_secs_f64();
@@ -49,7 +53,11 @@ impl FrameEstimator for InLoop {
 }
 
 /// Fly a scenario whose flow sensor is `vision` with the estimator it names (or `estimator`).
-pub fn fly(sc: &Scenario, estimator: Option<&str>, log: Option<&mut Vec<LogRow>>) -> Result<(Summary, InLoop), String> {
+pub fn fly(
+    sc: &Scenario,
+    estimator: Option<&str>,
+    log: Option<&mut Vec<LogRow>>,
+) -> Result<(Summary, InLoop), String> {
     let name = match (&sc.flow, estimator) {
         (_, Some(n)) => n.to_owned(),
         (FlowSensorMode::Vision { estimator, .. }, None) => estimator.clone(),

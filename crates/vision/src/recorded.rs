@@ -124,13 +124,23 @@ impl Sequence {
     /// Open and validate a sequence folder.
     pub fn open(dir: &Path) -> Result<Self, String> {
         let cam_path = dir.join("camera.toml");
-        let text = std::fs::read_to_string(&cam_path).map_err(|x| e(&cam_path, format!("cannot read: {x}")))?;
+        let text = std::fs::read_to_string(&cam_path)
+            .map_err(|x| e(&cam_path, format!("cannot read: {x}")))?;
         let camera: Camera = toml::from_str(&text).map_err(|x| e(&cam_path, x.message()))?;
-        if !(camera.f_px > 0.0 && camera.f_px.is_finite()) || camera.width_px == 0 || camera.height_px == 0 {
-            return Err(e(&cam_path, "f_px, width_px and height_px must be positive"));
+        if !(camera.f_px > 0.0 && camera.f_px.is_finite())
+            || camera.width_px == 0
+            || camera.height_px == 0
+        {
+            return Err(e(
+                &cam_path,
+                "f_px, width_px and height_px must be positive",
+            ));
         }
         if camera.section_px < 32 || camera.section_px > camera.width_px.min(camera.height_px) {
-            return Err(e(&cam_path, "section_px must be at least 32 and fit in the frame"));
+            return Err(e(
+                &cam_path,
+                "section_px must be at least 32 and fit in the frame",
+            ));
         }
         let csv_path = dir.join("frames.csv");
         let mut reader = csv::Reader::from_path(&csv_path).map_err(|x| e(&csv_path, x))?;
@@ -138,19 +148,32 @@ impl Sequence {
         for (i, rec) in reader.deserialize::<FrameRow>().enumerate() {
             let line = i + 2;
             let r = rec.map_err(|x| e(&csv_path, format!("row {line}: {x}")))?;
-            let finite = [r.t_s, r.p_rad_s, r.q_rad_s, r.r_rad_s, r.qw, r.qx, r.qy, r.qz].iter().all(|x| x.is_finite());
+            let finite = [
+                r.t_s, r.p_rad_s, r.q_rad_s, r.r_rad_s, r.qw, r.qx, r.qy, r.qz,
+            ]
+            .iter()
+            .all(|x| x.is_finite());
             if !finite {
                 return Err(e(&csv_path, format!("row {line}: a value is not finite")));
             }
             let qn = (r.qw * r.qw + r.qx * r.qx + r.qy * r.qy + r.qz * r.qz).sqrt();
             if (qn - 1.0).abs() > 1e-3 {
-                return Err(e(&csv_path, format!("row {line}: the quaternion's norm is {qn}, not 1")));
+                return Err(e(
+                    &csv_path,
+                    format!("row {line}: the quaternion's norm is {qn}, not 1"),
+                ));
             }
             if r.frame as usize != i {
-                return Err(e(&csv_path, format!("row {line}: frame {} where {i} was expected (missing frame?)", r.frame)));
+                return Err(e(
+                    &csv_path,
+                    format!(
+                        "row {line}: frame {} where {i} was expected (missing frame?)",
+                        r.frame
+                    ),
+                ));
             }
             if let Some(prev) = rows.last() {
-                if !(r.t_s > prev.t_s) {
+                if r.t_s <= prev.t_s {
                     return Err(e(&csv_path, format!("row {line}: time does not increase")));
                 }
             }
@@ -162,8 +185,11 @@ impl Sequence {
         let video = match &camera.video {
             Some(v) => {
                 let p = dir.join(v);
-                let cap = opencv::videoio::VideoCapture::from_file(p.to_string_lossy().as_ref(), opencv::videoio::CAP_ANY)
-                    .map_err(|x| e(&p, x))?;
+                let cap = opencv::videoio::VideoCapture::from_file(
+                    p.to_string_lossy().as_ref(),
+                    opencv::videoio::CAP_ANY,
+                )
+                .map_err(|x| e(&p, x))?;
                 if !cap.is_opened().unwrap_or(false) {
                     return Err(e(&p, "OpenCV cannot open this video"));
                 }
@@ -198,7 +224,8 @@ impl Sequence {
                 if m.channels() == 1 {
                     g = m;
                 } else {
-                    opencv::imgproc::cvt_color_def(&m, &mut g, opencv::imgproc::COLOR_BGR2GRAY).map_err(|x| e(&self.dir, x))?;
+                    opencv::imgproc::cvt_color_def(&m, &mut g, opencv::imgproc::COLOR_BGR2GRAY)
+                        .map_err(|x| e(&self.dir, x))?;
                 }
                 let data = g.data_bytes().map_err(|x| e(&self.dir, x))?.to_vec();
                 GrayImage {
@@ -225,13 +252,17 @@ impl Sequence {
         let x0 = (cx - (f64::from(s) - 1.0) / 2.0).round();
         let y0 = (cy - (f64::from(s) - 1.0) / 2.0).round();
         if x0 < 0.0 || y0 < 0.0 || x0 as u32 + s > full.width || y0 as u32 + s > full.height {
-            return Err(e(&self.dir, "the section around the principal point leaves the frame"));
+            return Err(e(
+                &self.dir,
+                "the section around the principal point leaves the frame",
+            ));
         }
         let (x0, y0) = (x0 as usize, y0 as usize);
         let mut out = GrayImage::new(s, s);
         for r in 0..s as usize {
             let src = (y0 + r) * full.width as usize + x0;
-            out.data[r * s as usize..(r + 1) * s as usize].copy_from_slice(&full.data[src..src + s as usize]);
+            out.data[r * s as usize..(r + 1) * s as usize]
+                .copy_from_slice(&full.data[src..src + s as usize]);
         }
         Ok(out)
     }
@@ -248,7 +279,8 @@ impl SequenceWriter {
     pub fn create(dir: &Path, camera: &Camera) -> Result<Self, String> {
         std::fs::create_dir_all(dir.join("frames")).map_err(|x| e(dir, x))?;
         let text = toml::to_string(camera).map_err(|x| e(dir, x))?;
-        ofsim::output::write_atomic(&dir.join("camera.toml"), text.as_bytes()).map_err(|x| e(dir, x))?;
+        ofsim::output::write_atomic(&dir.join("camera.toml"), text.as_bytes())
+            .map_err(|x| e(dir, x))?;
         Ok(Self {
             dir: dir.to_owned(),
             rows: Vec::new(),
@@ -258,7 +290,12 @@ impl SequenceWriter {
     /// Add a frame and its row (`row.frame` is set here).
     pub fn push(&mut self, frame: &GrayImage, mut row: FrameRow) -> Result<(), String> {
         row.frame = self.rows.len() as u32;
-        frame.save_png(&self.dir.join("frames").join(format!("{:06}.png", row.frame)))?;
+        frame.save_png(
+            &self
+                .dir
+                .join("frames")
+                .join(format!("{:06}.png", row.frame)),
+        )?;
         self.rows.push(row);
         Ok(())
     }
@@ -270,6 +307,7 @@ impl SequenceWriter {
             w.serialize(r).map_err(|x| e(&self.dir, x))?;
         }
         let bytes = w.into_inner().map_err(|x| e(&self.dir, x))?;
-        ofsim::output::write_atomic(&self.dir.join("frames.csv"), &bytes).map_err(|x| e(&self.dir, x))
+        ofsim::output::write_atomic(&self.dir.join("frames.csv"), &bytes)
+            .map_err(|x| e(&self.dir, x))
     }
 }

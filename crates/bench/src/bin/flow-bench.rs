@@ -15,13 +15,21 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "flow-bench", version, about = "Affine-flow estimators on recorded frames: the paper's Table I, w* errors, speed")]
+#[command(
+    name = "flow-bench",
+    version,
+    about = "Affine-flow estimators on recorded frames: the paper's Table I, w* errors, speed"
+)]
 struct Cli {
     /// Recorded-frame folders.
     #[arg(required = true)]
     sequences: Vec<PathBuf>,
     /// Estimators, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "harris-rigid,lk,ecc,lk-ecc")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "harris-rigid,lk,ecc,lk-ecc"
+    )]
     estimators: Vec<String>,
     /// Also write the rows as JSON here.
     #[arg(long)]
@@ -53,7 +61,10 @@ fn run() -> Result<(), String> {
                 let mut seq = Sequence::open(path)?;
                 c.run(est.as_mut(), &mut seq)?;
             }
-            let label = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+            let label = path.file_name().map_or_else(
+                || path.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            );
             rows.push(c.finish(est.name(), &label));
             all.extend(&c);
         }

@@ -14,7 +14,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "ofvision", version, about = "Vision in the loop and recorded frames for ofuav")]
+#[command(
+    name = "ofvision",
+    version,
+    about = "Vision in the loop and recorded frames for ofuav"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -35,6 +39,9 @@ enum Cmd {
         /// Override a scenario value: KEY=VALUE, repeatable.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
+        /// Append a row to this report's summary.md table.
+        #[arg(long)]
+        append_summary: Option<PathBuf>,
     },
     /// Render the camera's section along a scenario's flight into a recorded-frame folder, with
     /// the ground truth of every frame pair.
@@ -58,7 +65,11 @@ enum Cmd {
 
 fn overrides(v: &[String]) -> Result<Vec<(String, String)>, String> {
     v.iter()
-        .map(|s| s.split_once('=').map(|(k, v)| (k.trim().to_owned(), v.trim().to_owned())).ok_or_else(|| format!("--set `{s}`: expected KEY=VALUE")))
+        .map(|s| {
+            s.split_once('=')
+                .map(|(k, v)| (k.trim().to_owned(), v.trim().to_owned()))
+                .ok_or_else(|| format!("--set `{s}`: expected KEY=VALUE"))
+        })
         .collect()
 }
 
@@ -79,6 +90,7 @@ fn real_main() -> Result<ExitCode, String> {
             out,
             estimator,
             overrides: o,
+            append_summary,
         } => {
             let sc = Scenario::load(&scenario, &overrides(&o)?).map_err(|e| e.to_string())?;
             let mut rows = Vec::new();
@@ -100,8 +112,15 @@ fn real_main() -> Result<ExitCode, String> {
                     })
                     .collect(),
             });
-            ofsim::plot::panels(&out.join("vision_in_the_loop"), &format!("{}: vision in the loop ({})", sc.name, est.estimator.name()), &panels)?;
-            println!("{}", serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?);
+            ofsim::plot::panels(
+                &out.join("vision_in_the_loop"),
+                &format!("{}: vision in the loop ({})", sc.name, est.estimator.name()),
+                &panels,
+            )?;
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?
+            );
             eprintln!(
                 "ofvision: {} frames, {} failed, {:.2} ms per estimate; {:.1} s of flight in {wall:.2} s ({:.0}x real time); wrote {}",
                 est.frames,
@@ -111,7 +130,31 @@ fn real_main() -> Result<ExitCode, String> {
                 s.flight_time_s / wall,
                 out.display()
             );
-            Ok(if s.exit == ofsim::sim::ExitStatus::Landed {
+            let landed = s.exit == ofsim::sim::ExitStatus::Landed
+                && s.impact_speed_m_s.is_some_and(|v| v < 0.5);
+            if let Some(md) = append_summary {
+                let mut text =
+                    std::fs::read_to_string(&md).map_err(|e| format!("{}: {e}", md.display()))?;
+                let row = format!(
+                    "| vision in the loop ({}) | (not flown in the paper's simulation) | {:?}, impact {}, {} from the target; {} frames, {} failed, {:.2} ms per estimate, {:.0}x real time | {} |\n",
+                    est.estimator.name(),
+                    s.exit,
+                    s.impact_speed_m_s.map_or("-".into(), |v| format!("{v:.3} m/s")),
+                    s.landing_error_m.map_or("-".into(), |v| format!("{v:.2} m")),
+                    est.frames,
+                    est.failures,
+                    1e3 * est.estimate_s / est.frames.max(1) as f64,
+                    s.flight_time_s / wall,
+                    if landed { "yes" } else { "**no**" }
+                );
+                // Insert the row at the end of the table (before the first blank line after it).
+                let at = text.find("\n\n").map_or(text.len(), |i| i + 1);
+                let at = text[at..].find("\n\n").map_or(text.len(), |i| at + i + 1);
+                text.insert_str(at, &row);
+                ofsim::output::write_atomic(&md, text.as_bytes())
+                    .map_err(|e| format!("{}: {e}", md.display()))?;
+            }
+            Ok(if landed {
                 ExitCode::SUCCESS
             } else {
                 ExitCode::from(1)
@@ -130,13 +173,33 @@ fn real_main() -> Result<ExitCode, String> {
             sc.sim.stop_when_target_leaves_view = false;
             let mut rows = Vec::new();
             ofsim::sim::run(&sc, Some(&mut rows));
-            let picked: Vec<_> = rows.iter().filter(|r| r.t_s + 1e-9 >= start_s).take(frames).collect();
+            let picked: Vec<_> = rows
+                .iter()
+                .filter(|r| r.t_s + 1e-9 >= start_s)
+                .take(frames)
+                .collect();
             if picked.len() < frames {
-                return Err(format!("the flight gives only {} frames after {start_s} s", picked.len()));
+                return Err(format!(
+                    "the flight gives only {} frames after {start_s} s",
+                    picked.len()
+                ));
             }
             let cam = sc.camera;
-            let spheres = sc.obstacles.iter().map(|o| Sphere { center_ned_m: o.center(), radius_m: o.collision_radius_m }).collect();
-            let mut renderer = Renderer::new(cam, Texture::procedural(sc.seed), spheres, pixel_noise, sc.seed);
+            let spheres = sc
+                .obstacles
+                .iter()
+                .map(|o| Sphere {
+                    center_ned_m: o.center(),
+                    radius_m: o.collision_radius_m,
+                })
+                .collect();
+            let mut renderer = Renderer::new(
+                cam,
+                Texture::procedural(sc.seed),
+                spheres,
+                pixel_noise,
+                sc.seed,
+            );
             let camera = Camera {
                 f_px: cam.f_px,
                 width_px: cam.section_px,
