@@ -7,6 +7,8 @@
 //! * `demo [DIR]` — setup, then the main job: `ofsim report` flies the paper's scenarios and
 //!   writes figures and a summary table into DIR (default `report/`).
 //! * `header` — regenerate `crates/ofcore-capi/include/ofcore.h` with cbindgen.
+//! * `fuzz [SECONDS]` — fuzz every target of `fuzz/` for SECONDS each (default 300); `test`
+//!   replays the checked-in corpus and fuzzes 5 s each.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -135,8 +137,10 @@ fn header() -> Result<(), String> {
     Ok(())
 }
 
-/// Workspaces kept apart from the main one (see the root Cargo.toml).
+/// Workspaces kept apart from the main one (see the root Cargo.toml): the C ABI is linted and
+/// documented too; the fuzz crate is only formatted here (it builds under `cargo fuzz`).
 const SEPARATE_MANIFESTS: &[&str] = &["crates/ofcore-capi/Cargo.toml"];
+const FUZZ_MANIFEST: &str = "fuzz/Cargo.toml";
 
 fn test() -> Result<(), String> {
     setup()?;
@@ -144,6 +148,10 @@ fn test() -> Result<(), String> {
     run(
         "cargo fmt --check",
         cargo().args(["fmt", "--all", "--check"]),
+    )?;
+    run(
+        "cargo fmt --check (fuzz)",
+        cargo().args(["fmt", "--check", "--manifest-path", FUZZ_MANIFEST]),
     )?;
     run(
         "cargo clippy --all-targets -D warnings",
@@ -184,6 +192,47 @@ fn test() -> Result<(), String> {
         "cargo test --workspace",
         cargo().args(["test", "--workspace"]),
     )?;
+    fuzz_smoke(5)
+}
+
+/// The fuzz targets of `fuzz/`.
+const FUZZ_TARGETS: &[&str] = &[
+    "controller_update",
+    "spherical_flow",
+    "affine_to_flow",
+    "command_mapping",
+];
+
+/// Replay the checked-in corpus of every fuzz target, then fuzz each for `seconds` (new inputs
+/// go to `fuzz/target/smoke-corpus/`, not into the checked-in corpus).
+fn fuzz_smoke(seconds: u32) -> Result<(), String> {
+    let has_nightly = Command::new("rustup")
+        .args(["toolchain", "list"])
+        .output()
+        .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).contains("nightly"));
+    if !has_nightly {
+        return Err("fuzzing needs the nightly toolchain: rustup toolchain install nightly".into());
+    }
+    if !present(&["cargo", "fuzz", "--version"]) {
+        run(
+            "cargo install cargo-fuzz",
+            cargo().args(["install", "cargo-fuzz", "--locked"]),
+        )?;
+    }
+    let fuzz_dir = root().join("fuzz");
+    for t in FUZZ_TARGETS {
+        let scratch = fuzz_dir.join("target/smoke-corpus").join(t);
+        std::fs::create_dir_all(&scratch).map_err(|e| format!("{}: {e}", scratch.display()))?;
+        run(
+            &format!("fuzz {t}: replay the corpus, then {seconds} s"),
+            Command::new("cargo")
+                .current_dir(&fuzz_dir)
+                .args(["+nightly", "fuzz", "run", "-O", t])
+                .arg(&scratch)
+                .arg(fuzz_dir.join("corpus").join(t))
+                .args(["--", &format!("-max_total_time={seconds}"), "-max_len=512"]),
+        )?;
+    }
     Ok(())
 }
 
@@ -252,10 +301,18 @@ fn main() -> ExitCode {
     let task = std::env::args().nth(1).unwrap_or_default();
     let result = match task.as_str() {
         "setup" => setup(),
+        "fuzz" => setup().and_then(|()| {
+            fuzz_smoke(
+                std::env::args()
+                    .nth(2)
+                    .and_then(|s| s.parse().ok())
+                    .unwrap_or(300),
+            )
+        }),
         "test" => test(),
         "demo" => demo(),
         "header" => header(),
-        _ => Err("usage: cargo xtask <setup | test | demo | header>".into()),
+        _ => Err("usage: cargo xtask <setup | test | demo [DIR] | header | fuzz [SECONDS]>".into()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -141,6 +141,16 @@ typedef struct OfParams {
   uint8_t min_flow_quality;
   // Largest accepted height, m.
   float max_height_m;
+  // Innovation gate on the flow, 1/s (infinity: off).
+  float max_flow_innovation_1_s;
+  // Consecutive gated samples after which the gate re-opens.
+  uint8_t gate_reopen_after;
+  // Identical flow samples that mark the sensor stuck (0: off).
+  uint8_t max_identical_flow_samples;
+  // No-flow fallback climb, m/s^2.
+  float no_flow_climb_m_s2;
+  // No-flow fallback climb duration, s.
+  float no_flow_climb_s;
 } OfParams;
 
 // One obstacle measurement.
@@ -233,6 +243,10 @@ typedef struct OfOutput {
   uint8_t saturation;
   // Non-zero when `dt_s` was invalid.
   uint8_t bad_dt;
+  // Non-zero when the flow sample was gated as an outlier.
+  uint8_t flow_gated;
+  // Non-zero when the flow sensor is stuck.
+  uint8_t flow_stuck;
   // `k_I` in use, 1/s.
   float k_i_1_s;
 } OfOutput;

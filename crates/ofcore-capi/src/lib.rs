@@ -198,6 +198,16 @@ pub struct OfParams {
     pub min_flow_quality: u8,
     /// Largest accepted height, m.
     pub max_height_m: f32,
+    /// Innovation gate on the flow, 1/s (infinity: off).
+    pub max_flow_innovation_1_s: f32,
+    /// Consecutive gated samples after which the gate re-opens.
+    pub gate_reopen_after: u8,
+    /// Identical flow samples that mark the sensor stuck (0: off).
+    pub max_identical_flow_samples: u8,
+    /// No-flow fallback climb, m/s^2.
+    pub no_flow_climb_m_s2: f32,
+    /// No-flow fallback climb duration, s.
+    pub no_flow_climb_s: f32,
 }
 
 fn params_to_c(p: &ControllerParams<OF_MAX_OBSTACLES>) -> OfParams {
@@ -252,6 +262,11 @@ fn params_to_c(p: &ControllerParams<OF_MAX_OBSTACLES>) -> OfParams {
         max_rate_rad_s: p.validity.max_rate_rad_s,
         min_flow_quality: p.validity.min_flow_quality,
         max_height_m: p.validity.max_height_m,
+        max_flow_innovation_1_s: p.validity.max_flow_innovation_1_s,
+        gate_reopen_after: p.validity.gate_reopen_after,
+        max_identical_flow_samples: p.validity.max_identical_flow_samples,
+        no_flow_climb_m_s2: p.no_flow.climb_m_s2,
+        no_flow_climb_s: p.no_flow.climb_s,
     }
 }
 
@@ -314,6 +329,11 @@ fn params_from_c(c: &OfParams) -> ControllerParams<OF_MAX_OBSTACLES> {
     p.validity.max_rate_rad_s = c.max_rate_rad_s;
     p.validity.min_flow_quality = c.min_flow_quality;
     p.validity.max_height_m = c.max_height_m;
+    p.validity.max_flow_innovation_1_s = c.max_flow_innovation_1_s;
+    p.validity.gate_reopen_after = c.gate_reopen_after;
+    p.validity.max_identical_flow_samples = c.max_identical_flow_samples;
+    p.no_flow.climb_m_s2 = c.no_flow_climb_m_s2;
+    p.no_flow.climb_s = c.no_flow_climb_s;
     p
 }
 
@@ -450,6 +470,10 @@ pub struct OfOutput {
     pub saturation: u8,
     /// Non-zero when `dt_s` was invalid.
     pub bad_dt: u8,
+    /// Non-zero when the flow sample was gated as an outlier.
+    pub flow_gated: u8,
+    /// Non-zero when the flow sensor is stuck.
+    pub flow_stuck: u8,
     /// `k_I` in use, 1/s.
     pub k_i_1_s: f32,
 }
@@ -619,6 +643,8 @@ pub unsafe extern "C" fn of_controller_update(
             | (u8::from(sat.thrust_max) << 2)
             | (u8::from(sat.thrust_min) << 3),
         bad_dt: u8::from(s.bad_dt),
+        flow_gated: u8::from(s.flow_gated),
+        flow_stuck: u8::from(s.flow_stuck),
         k_i_1_s: s.k_i_1_s,
     };
     OfStatus::Ok

@@ -59,18 +59,45 @@ impl Default for CommandLimits {
 }
 
 impl CommandLimits {
-    /// Check the limits.
+    /// Check the limits: `0 <= min < max`, the largest thrust between 1 mN and
+    /// [`MAX_THRUST_LIMIT_N`], the tilt limit between 1 mrad and pi/2.
     pub fn validate(&self) -> Result<(), CommandError> {
         let ok = self.min_thrust_n >= 0.0
             && self.max_thrust_n > self.min_thrust_n
-            && self.max_thrust_n.is_finite()
-            && self.max_tilt_rad > 0.0
+            && self.max_thrust_n >= 1e-3
+            && self.max_thrust_n <= MAX_THRUST_LIMIT_N
+            && self.max_tilt_rad >= 1e-3
             && self.max_tilt_rad < core::f32::consts::FRAC_PI_2;
         if ok {
             Ok(())
         } else {
             Err(CommandError::BadLimits)
         }
+    }
+}
+
+/// The largest `max_thrust_n` accepted, N (1e9: far beyond any vehicle; it keeps every norm of
+/// the mapping finite in `f32`).
+pub const MAX_THRUST_LIMIT_N: f32 = 1e9;
+
+/// Forces are scaled down (direction kept) to this largest component before the mapping, N, so
+/// that no norm overflows; it is far above [`MAX_THRUST_LIMIT_N`], so the thrust clamp still acts.
+const MAX_FORCE_COMPONENT_N: f32 = 1e15;
+
+/// `|v|` without overflow or underflow: tiny or huge vectors are rescaled by a power of two
+/// (exact in binary floating point) before the squares.
+fn robust_norm(v: &Vec3) -> f32 {
+    const UP: f32 = 1.267_650_6e30; // 2^100
+    const DOWN: f32 = 7.888_609e-31; // 2^-100
+    let m = v.amax();
+    if m == 0.0 || !m.is_finite() {
+        m
+    } else if m < 1e-18 {
+        (v * UP).norm() * DOWN
+    } else if m > 1e18 {
+        (v * DOWN).norm() * UP
+    } else {
+        v.norm()
     }
 }
 
@@ -144,17 +171,22 @@ pub fn map_command(
     let mut sat = Saturation::default();
     // Into the heading frame: rotate by -psi about z.
     let (s, c) = (libm::sinf(yaw_rad), libm::cosf(yaw_rad));
+    let mut big_u = *u_ned_n;
+    let big = big_u.amax();
+    if big > MAX_FORCE_COMPONENT_N {
+        big_u *= MAX_FORCE_COMPONENT_N / big;
+    }
     let mut u = Vec3::new(
-        c * u_ned_n.x + s * u_ned_n.y,
-        -s * u_ned_n.x + c * u_ned_n.y,
-        u_ned_n.z,
+        c * big_u.x + s * big_u.y,
+        -s * big_u.x + c * big_u.y,
+        big_u.z,
     );
     let up = -u.z;
     if !(up > 0.0) {
         sat.not_upward = true;
         u = Vec3::new(0.0, 0.0, -limits.min_thrust_n);
     } else {
-        let horiz = libm::sqrtf(u.x * u.x + u.y * u.y);
+        let horiz = robust_norm(&Vec3::new(u.x, u.y, 0.0));
         let max_h = up * libm::tanf(limits.max_tilt_rad);
         if horiz > max_h {
             sat.tilt = true;
@@ -162,7 +194,7 @@ pub fn map_command(
             u.x *= k;
             u.y *= k;
         }
-        let t = u.norm();
+        let t = robust_norm(&u);
         if t > limits.max_thrust_n {
             sat.thrust_max = true;
             u *= limits.max_thrust_n / t;
@@ -171,19 +203,27 @@ pub fn map_command(
             u *= limits.min_thrust_n / t;
         }
     }
-    let thrust_n = u.norm();
+    let thrust_n = robust_norm(&u);
     let (roll_rad, pitch_rad) = if sat.not_upward {
         (0.0, 0.0)
     } else {
         match limits.inversion {
             Inversion::Exact => (
-                libm::atan2f(u.y, libm::sqrtf(u.x * u.x + u.z * u.z)),
+                libm::atan2f(u.y, robust_norm(&Vec3::new(u.x, 0.0, u.z))),
                 libm::atan2f(-u.x, -u.z),
             ),
             Inversion::Paper => (libm::atanf(u.y / u.z.abs()), -libm::atanf(u.x / u.z.abs())),
         }
     };
     let force_ned_n = Vec3::new(c * u.x - s * u.y, s * u.x + c * u.y, u.z);
+    // The contract: a finite command or an error (never seen with validated limits).
+    if !(thrust_n.is_finite()
+        && roll_rad.is_finite()
+        && pitch_rad.is_finite()
+        && all_finite(&force_ned_n))
+    {
+        return Err(CommandError::NonFinite);
+    }
     Ok(AttitudeCommand {
         thrust_n,
         roll_rad,
@@ -272,6 +312,34 @@ mod tests {
         assert_eq!(
             map_command(&Vec3::new(f32::NAN, 0.0, -1.0), 0.0, &lim),
             Err(CommandError::NonFinite)
+        );
+        // A force too small to square in f32 still maps (to the minimum thrust)
+        let tiny = CommandLimits {
+            min_thrust_n: 1.0,
+            ..lim
+        };
+        let c = map_command(&Vec3::new(-1.4e-29, -1.4e-29, -1.4e-29), 0.0, &tiny).unwrap();
+        assert!(
+            (c.thrust_n - 1.0).abs() < 1e-5
+                && c.saturation.thrust_min
+                && c.force_ned_n.iter().all(|x| x.is_finite())
+        );
+        // Huge but finite forces keep their direction and hit the thrust limit
+        let wide = CommandLimits {
+            max_tilt_rad: 1.0,
+            ..lim
+        };
+        let c = map_command(&Vec3::new(3e38, 0.0, -3e38), 0.0, &wide).unwrap();
+        assert!(c.thrust_n.is_finite() && c.saturation.thrust_max);
+        assert!((c.pitch_rad + core::f32::consts::FRAC_PI_4).abs() < 1e-5);
+        let absurd = CommandLimits {
+            max_thrust_n: 3e38,
+            min_thrust_n: 2e38,
+            ..lim
+        };
+        assert_eq!(
+            map_command(&Vec3::new(0.0, 0.0, -1.0), 0.0, &absurd),
+            Err(CommandError::BadLimits)
         );
         let bad = CommandLimits {
             max_tilt_rad: 2.0,

@@ -17,13 +17,17 @@
 //! Every measurement may be absent (`None`, [`FlowSample::Missing`]) or invalid: a NaN or
 //! infinite component, a zero bearing, a flow above `validity.max_flow_1_s`, a rate above
 //! `validity.max_rate_rad_s`, a flow quality below `validity.min_flow_quality`, an affine sample
-//! that eq (28) refuses. Invalid is treated as absent and counted in [`Status`]. Then:
+//! that eq (28) refuses, a flow sample farther than `validity.max_flow_innovation_1_s` from the
+//! filtered flow (an outlier: [`Status::flow_gated`]; after `validity.gate_reopen_after` refusals in
+//! a row the filter restarts on the new sample), a flow sample repeated bit for bit
+//! `validity.max_identical_flow_samples` times (a stuck sensor: [`Status::flow_stuck`]). Invalid
+//! is treated as absent and counted in [`Status`]. Then:
 //!
 //! | signal | within its hold time | after the hold time (or never seen) |
 //! |---|---|---|
 //! | attitude | last valid attitude | **level hover**: level setpoint at hover thrust, torque from rate damping only ([`Fallback::NoAttitude`]) |
 //! | body rates | last valid rates | rates taken as zero in eq (23); affine flow samples refused (they cannot be derotated) |
-//! | flow | last filtered flow | **level hover**: `u = -m g e_z`, the vehicle coasts; [`Fallback::NoFlow`] |
+//! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`] |
 //! | target | last NED direction `R p` | **brake to hover**: the flow term alone, `u = -m g e_z + m k_P w`, drives `v` to zero ([`Fallback::NoTarget`]) |
 //! | obstacle `i` | `gamma_i` frozen, last NED direction repels | no repulsion from it |
 //! | height (constant flow) | — | flow damping holds the vertical speed at zero |
@@ -93,6 +97,27 @@ pub struct Validity {
     pub min_flow_quality: u8,
     /// Largest accepted height measurement, m. Ours: 1000 (above the RMAX's working ceiling).
     pub max_height_m: f32,
+    /// Innovation gate: a flow sample farther than this from the filtered flow is refused as an
+    /// outlier, 1/s; infinite turns the gate off. Ours: 0.5 (about 5 sigma of Table I's EVA
+    /// noise carried to our camera; the true flow moves far less between frames).
+    pub max_flow_innovation_1_s: f32,
+    /// After this many consecutive gated samples the gate re-opens (the filter restarts on the
+    /// new sample), so that a real jump cannot lock the flow out. Ours: 4.
+    pub gate_reopen_after: u8,
+    /// A flow sensor that repeats the same sample bit for bit this many times is stuck: its
+    /// samples are refused until they change. 0 turns the check off. Ours: 8 (a third of a
+    /// second at 25 Hz; noisy measurements never repeat).
+    pub max_identical_flow_samples: u8,
+}
+
+/// What the controller does when the flow is lost (after its hold time).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NoFlowFallback {
+    /// Extra upward acceleration commanded right after the loss, m/s^2: arrests a descent the
+    /// vehicle can no longer measure. Ours: 1.0.
+    pub climb_m_s2: f32,
+    /// How long the climb lasts, s; hover thrust after. Ours: 2.0 (arrests up to 2 m/s of descent).
+    pub climb_s: f32,
 }
 
 /// All parameters of the controller. Every number carries its unit and source.
@@ -125,6 +150,8 @@ pub struct ControllerParams<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     pub hold: HoldTimes,
     /// Validity bounds of the measurements.
     pub validity: Validity,
+    /// The flow-loss fallback.
+    pub no_flow: NoFlowFallback,
 }
 
 impl<const N: usize> ControllerParams<N> {
@@ -158,6 +185,13 @@ impl<const N: usize> ControllerParams<N> {
                 max_rate_rad_s: 35.0,
                 min_flow_quality: 1,
                 max_height_m: 1000.0,
+                max_flow_innovation_1_s: 0.5,
+                gate_reopen_after: 4,
+                max_identical_flow_samples: 8,
+            },
+            no_flow: NoFlowFallback {
+                climb_m_s2: 1.0,
+                climb_s: 2.0,
             },
         }
     }
@@ -196,6 +230,9 @@ impl<const N: usize> ControllerParams<N> {
         if !self.yaw_sp_rad.is_finite() {
             return Err(ParamError::YawSetpoint);
         }
+        if !(nonneg(self.no_flow.climb_m_s2) && nonneg(self.no_flow.climb_s)) {
+            return Err(ParamError::NoFlowFallback);
+        }
         if !self.attitude_gains.is_valid() {
             return Err(ParamError::AttitudeGains);
         }
@@ -214,7 +251,11 @@ impl<const N: usize> ControllerParams<N> {
             return Err(ParamError::HoldTimes);
         }
         let v = &self.validity;
-        if !(pos(v.max_flow_1_s) && pos(v.max_rate_rad_s) && pos(v.max_height_m)) {
+        if !(pos(v.max_flow_1_s)
+            && pos(v.max_rate_rad_s)
+            && pos(v.max_height_m)
+            && v.max_flow_innovation_1_s > 0.0)
+        {
             return Err(ParamError::Validity);
         }
         Ok(())
@@ -255,6 +296,8 @@ pub enum ParamError {
     HoldTimes,
     /// A validity bound is not a positive finite number.
     Validity,
+    /// The no-flow fallback's climb is negative or not finite.
+    NoFlowFallback,
 }
 
 impl fmt::Display for ParamError {
@@ -279,6 +322,9 @@ impl fmt::Display for ParamError {
             Self::FlowCutoff => f.write_str("flow_cutoff_hz must be non-negative and finite"),
             Self::HoldTimes => f.write_str("hold times must be non-negative and finite"),
             Self::Validity => f.write_str("validity bounds must be positive and finite"),
+            Self::NoFlowFallback => {
+                f.write_str("no_flow climb and duration must be non-negative and finite")
+            }
         }
     }
 }
@@ -397,6 +443,10 @@ pub struct Status {
     pub fallback: Fallback,
     /// Measurements refused this step as invalid (present but bad).
     pub rejected: u8,
+    /// The flow sample was refused by the innovation gate (an outlier).
+    pub flow_gated: bool,
+    /// The flow sensor is stuck (repeats its samples bit for bit).
+    pub flow_stuck: bool,
     /// Obstacle slots held this step.
     pub obstacles_held: u8,
     /// Obstacle slots lost this step.
@@ -474,6 +524,9 @@ pub struct Controller<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     rates: Held<Vec3>,
     target_dir_ned: Held<Vec3>,
     k_i_1_s: Option<f32>,
+    gated_in_a_row: u8,
+    last_raw_flow: Option<[u32; 3]>,
+    identical_flow: u8,
 }
 
 impl<const N: usize> Controller<N> {
@@ -506,6 +559,9 @@ impl<const N: usize> Controller<N> {
             rates: Held::empty(),
             target_dir_ned: Held::empty(),
             k_i_1_s,
+            gated_in_a_row: 0,
+            last_raw_flow: None,
+            identical_flow: 0,
         })
     }
 
@@ -536,6 +592,9 @@ impl<const N: usize> Controller<N> {
         self.attitude = Held::empty();
         self.rates = Held::empty();
         self.target_dir_ned = Held::empty();
+        self.gated_in_a_row = 0;
+        self.last_raw_flow = None;
+        self.identical_flow = 0;
         self.k_i_1_s = match params.k_i {
             IntegralGain::Fixed { k_i_1_s } => Some(k_i_1_s),
             IntegralGain::FromLineOfSight { .. } => None,
@@ -601,6 +660,50 @@ impl<const N: usize> Controller<N> {
                 None
             }
             None => None,
+        };
+        // A stuck sensor repeats its samples bit for bit.
+        let w_valid = match w_valid {
+            Some(w) if p.validity.max_identical_flow_samples > 0 => {
+                let bits = [w.x.to_bits(), w.y.to_bits(), w.z.to_bits()];
+                if self.last_raw_flow == Some(bits) {
+                    self.identical_flow = self.identical_flow.saturating_add(1);
+                } else {
+                    self.identical_flow = 0;
+                }
+                self.last_raw_flow = Some(bits);
+                if self.identical_flow >= p.validity.max_identical_flow_samples {
+                    status.flow_stuck = true;
+                    reject(true);
+                    None
+                } else {
+                    Some(w)
+                }
+            }
+            other => other,
+        };
+        // The innovation gate: an outlier is refused, unless the gate has refused too many in a
+        // row, when the filter restarts on the new sample.
+        let w_valid = match (w_valid, self.flow_filter.value()) {
+            (Some(w), Some(filtered))
+                if (w - filtered).norm() > p.validity.max_flow_innovation_1_s =>
+            {
+                self.gated_in_a_row = self.gated_in_a_row.saturating_add(1);
+                if self.gated_in_a_row > p.validity.gate_reopen_after {
+                    self.gated_in_a_row = 0;
+                    self.flow_filter.reset();
+                    Some(w)
+                } else {
+                    status.flow_gated = true;
+                    reject(true);
+                    None
+                }
+            }
+            (w, _) => {
+                if w.is_some() {
+                    self.gated_in_a_row = 0;
+                }
+                w
+            }
         };
         let w_filtered = w_valid.and_then(|w| {
             let age = self.flow_age_s;
@@ -670,9 +773,15 @@ impl<const N: usize> Controller<N> {
 
         // The law of the mode, or its fallback.
         let hover = -e_z() * (p.mass_kg * p.gravity_m_s2);
+        let lost_for_s = self.flow.age_s - p.hold.flow_s;
+        let no_flow = if lost_for_s <= p.no_flow.climb_s {
+            -e_z() * (p.mass_kg * (p.gravity_m_s2 + p.no_flow.climb_m_s2))
+        } else {
+            hover
+        };
         let (u, fallback) = match (attitude, w) {
             (None, _) => (hover, Fallback::NoAttitude),
-            (Some(_), None) => (hover, Fallback::NoFlow),
+            (Some(_), None) => (no_flow, Fallback::NoFlow),
             (Some(_), Some(w)) => match (mode, target_dir) {
                 (Mode::Hover, _) => (hover + w * (p.mass_kg * p.k_p_m_s), Fallback::None),
                 (Mode::ConstantFlow, _) => {
@@ -799,7 +908,8 @@ mod tests {
     }
 
     #[test]
-    fn missing_flow_is_held_then_falls_back_to_level_hover() {
+    fn missing_flow_is_held_then_climbs_then_hovers_level() {
+        let g = crate::STANDARD_GRAVITY_M_S2;
         let mut c = ctrl();
         c.update(&good(), Mode::Tracking, 0.01);
         let mut m = good();
@@ -807,11 +917,63 @@ mod tests {
         let out = c.update(&m, Mode::Tracking, 0.1);
         assert_eq!(out.status.flow, SignalStatus::Held);
         assert_eq!(out.status.fallback, Fallback::None);
+        // Lost: level, climbing at 1 m/s^2 for 2 s ...
         let out = c.update(&m, Mode::Tracking, 0.2);
         assert_eq!(out.status.flow, SignalStatus::Lost);
         assert_eq!(out.status.fallback, Fallback::NoFlow);
         assert_eq!(out.attitude_sp_rad, Vec3::zeros());
-        assert!((out.thrust_n - 94.0 * crate::STANDARD_GRAVITY_M_S2).abs() < 1e-2);
+        assert!((out.thrust_n - 94.0 * (g + 1.0)).abs() < 1e-2);
+        // ... then hover thrust
+        for _ in 0..25 {
+            c.update(&m, Mode::Tracking, 0.1);
+        }
+        let out = c.update(&m, Mode::Tracking, 0.1);
+        assert!((out.thrust_n - 94.0 * g).abs() < 1e-2);
+    }
+
+    #[test]
+    fn outliers_are_gated_and_the_gate_reopens() {
+        let mut c = ctrl();
+        let flow = |w: Vec3| FlowSample::Ned {
+            w_ned_1_s: w,
+            quality: 255,
+        };
+        let mut m = good();
+        m.flow = flow(Vec3::new(0.1, 0.0, 0.0));
+        c.update(&m, Mode::Tracking, 0.04);
+        // One wild sample: refused, the filtered flow unchanged
+        m.flow = flow(Vec3::new(3.0, 0.0, 0.0));
+        let out = c.update(&m, Mode::Tracking, 0.04);
+        assert!(out.status.flow_gated);
+        assert!((out.w_ned_1_s.x - 0.1).abs() < 1e-6);
+        // A real jump that persists: accepted after gate_reopen_after refusals
+        let mut accepted = false;
+        for _ in 0..6 {
+            let out = c.update(&m, Mode::Tracking, 0.04);
+            accepted |= !out.status.flow_gated && (out.w_ned_1_s.x - 3.0).abs() < 1e-6;
+        }
+        assert!(accepted, "the gate never re-opened");
+    }
+
+    #[test]
+    fn a_stuck_flow_sensor_is_refused() {
+        let mut c = ctrl();
+        let mut m = good();
+        m.flow = FlowSample::Ned {
+            w_ned_1_s: Vec3::new(-0.05, 0.02, 0.01),
+            quality: 255,
+        };
+        let mut stuck = false;
+        for _ in 0..20 {
+            stuck |= c.update(&m, Mode::Tracking, 0.04).status.flow_stuck;
+        }
+        assert!(stuck);
+        // A changing sample is accepted again
+        m.flow = FlowSample::Ned {
+            w_ned_1_s: Vec3::new(-0.051, 0.02, 0.01),
+            quality: 255,
+        };
+        assert!(!c.update(&m, Mode::Tracking, 0.04).status.flow_stuck);
     }
 
     #[test]

@@ -8,6 +8,7 @@
 //!
 //! Frames and units are ofcore's: NED, FRD body, SI.
 
+pub mod campaign;
 pub mod output;
 pub mod params;
 pub mod plot;

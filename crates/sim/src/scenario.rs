@@ -185,6 +185,67 @@ impl Default for SimParams {
     }
 }
 
+/// Injected faults; every draw comes from the scenario's seed (stream `Faults`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Faults {
+    /// Probability that a camera frame is lost (no flow sample, no target detection), in [0, 1).
+    pub frame_drop_rate: f64,
+    /// Probability that a flow sample is an outlier, in [0, 1).
+    pub flow_outlier_rate: f64,
+    /// Scale of an outlier: a Cauchy draw of this scale added to each flow component, 1/s (for
+    /// frame-based sensors it enters `b` as `scale f dt` px).
+    pub flow_outlier_scale_1_s: f64,
+    /// Probability that the target is in view but not detected in a frame, in [0, 1).
+    pub target_dropout_rate: f64,
+    /// From this time on the flow sensor repeats its last sample (stuck), s; negative: never.
+    pub flow_stuck_after_s: f64,
+    /// Obstacles are detected only within this range, m; 0: always (the paper's assumption).
+    pub obstacle_detection_range_m: f64,
+}
+
+impl Default for Faults {
+    fn default() -> Self {
+        Self {
+            frame_drop_rate: 0.0,
+            flow_outlier_rate: 0.0,
+            flow_outlier_scale_1_s: 0.0,
+            target_dropout_rate: 0.0,
+            flow_stuck_after_s: -1.0,
+            obstacle_detection_range_m: 0.0,
+        }
+    }
+}
+
+impl Faults {
+    fn validate(&self) -> Result<(), (&'static str, &'static str)> {
+        let rate = |x: f64| (0.0..1.0).contains(&x);
+        if !rate(self.frame_drop_rate)
+            || !rate(self.flow_outlier_rate)
+            || !rate(self.target_dropout_rate)
+        {
+            return Err(("faults", "rates must be in [0, 1)"));
+        }
+        if !(self.flow_outlier_scale_1_s >= 0.0 && self.flow_outlier_scale_1_s.is_finite()) {
+            return Err(("faults.flow_outlier_scale_1_s", "must be non-negative"));
+        }
+        if !self.flow_stuck_after_s.is_finite() {
+            return Err((
+                "faults.flow_stuck_after_s",
+                "must be finite (negative: never)",
+            ));
+        }
+        if !(self.obstacle_detection_range_m >= 0.0 && self.obstacle_detection_range_m.is_finite())
+        {
+            return Err((
+                "faults.obstacle_detection_range_m",
+                "must be non-negative (0: always)",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// A `min, max, count` range of a sweep axis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -294,6 +355,9 @@ pub struct Scenario {
     /// A sweep of initial positions, for `ofsim sweep`.
     #[serde(default)]
     pub sweep: Option<SweepSpec>,
+    /// Injected faults.
+    #[serde(default)]
+    pub faults: Faults,
 }
 
 fn err(file: &str, key: Option<&str>, reason: impl Into<String>) -> ScenarioError {
@@ -499,6 +563,9 @@ impl Scenario {
                 ));
             }
         }
+        self.faults
+            .validate()
+            .map_err(|(key, reason)| err(file, Some(key), reason))?;
         self.controller_params()
             .map_err(|(key, reason)| err(file, Some(&key), reason))?;
         Ok(())

@@ -29,6 +29,8 @@ pub enum Stream {
     Campaign = 6,
     /// The procedural texture and the rendered frames' noise.
     Render = 7,
+    /// Fault draws (dropped frames, outliers, dropouts).
+    Faults = 8,
 }
 
 /// A generator for `stream` of the scenario's `seed`.

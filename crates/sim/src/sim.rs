@@ -211,6 +211,7 @@ fn run_inner(
         _ => None,
     };
     let mut prev_frame: Option<GrayImage> = None;
+    let mut faults = FaultState::new(sc);
     let mut detector = Detector::new(sc.detection, sc.camera, sc.seed);
     let mut wind = Wind::new(sc.wind, sc.seed);
     let target = V3::from(sc.target.position_ned_m);
@@ -270,18 +271,26 @@ fn run_inner(
         let t = k as f64 * dt;
         let k = k as usize;
         // Camera frame: flow and target detection.
-        if k.is_multiple_of(cam_every) {
-            if let (Some(r), Some(est)) = (renderer.as_mut(), estimator.as_deref_mut()) {
+        let frame_now = k.is_multiple_of(cam_every);
+        let frame_lost = frame_now && faults.frame_lost();
+        if frame_now {
+            if frame_lost {
+                // A lost frame: nothing measured (vision keeps its previous frame).
+            } else if let (Some(r), Some(est)) = (renderer.as_mut(), estimator.as_deref_mut()) {
                 let frame = r.render(&state.q_body_to_ned, &state.pos_ned_m);
                 if let Some(prev) = &prev_frame {
                     let (d, quality) = est
                         .estimate_frames(prev, &frame)
                         .unwrap_or((ofcore::affine_flow::AffineDisplacement::identity(), 0));
-                    flow_q.push(t, FlowOut::Affine(d, dt_frame, quality));
+                    flow_q.push(
+                        t,
+                        faults.flow(t, FlowOut::Affine(d, dt_frame, quality), sc.camera.f_px),
+                    );
                 }
                 prev_frame = Some(frame);
             } else if flow.frame_based() {
-                flow_q.push(t, flow.sample(&state, dt_frame));
+                let sample = flow.sample(&state, dt_frame);
+                flow_q.push(t, faults.flow(t, sample, sc.camera.f_px));
             }
             let sighting = detector.target(&state, &target);
             if sighting.is_none() && sc.sim.stop_when_target_leaves_view {
@@ -290,14 +299,17 @@ fn run_inner(
                 summary.flight_time_s = t;
                 break;
             }
-            target_q.push(t, sighting);
+            if !frame_lost {
+                target_q.push(t, sighting.filter(|_| !faults.target_dropped()));
+            }
         }
         // Controller step.
         if k.is_multiple_of(ctrl_every) {
             wind.step(dt_ctrl);
             imu_q.push(t, imu.sample(&state));
             if !flow.frame_based() {
-                flow_q.push(t, flow.sample(&state, dt_ctrl));
+                let sample = flow.sample(&state, dt_ctrl);
+                flow_q.push(t, faults.flow(t, sample, sc.camera.f_px));
             }
             let imu_now = imu_q.pop_latest(t);
             meas.attitude = imu_now.map(|s| s.attitude);
@@ -335,11 +347,16 @@ fn run_inner(
                 _ => None,
             };
             for (slot, o) in meas.obstacles.iter_mut().zip(obstacles.iter()) {
-                let (bearing, w) = detector.obstacle(&state, o);
-                *slot = Some(ObstacleMeasurement {
-                    bearing_body: f32v(&bearing),
-                    w_ned_1_s: f32v(&w),
-                });
+                let range = sc.faults.obstacle_detection_range_m;
+                *slot = if range > 0.0 && (o - state.pos_ned_m).norm() > range {
+                    None
+                } else {
+                    let (bearing, w) = detector.obstacle(&state, o);
+                    Some(ObstacleMeasurement {
+                        bearing_body: f32v(&bearing),
+                        w_ned_1_s: f32v(&w),
+                    })
+                };
             }
             meas.height_m = Some(state.height_m() as f32);
             let out = ctrl.update(&meas, mode, dt_ctrl as f32);
@@ -468,6 +485,68 @@ fn run_inner(
         }
     }
     summary
+}
+
+/// The fault draws of a run (stream `Faults` of the scenario's seed).
+struct FaultState {
+    faults: crate::scenario::Faults,
+    rng: rand_chacha::ChaCha8Rng,
+    last_flow: Option<FlowOut>,
+}
+
+impl FaultState {
+    fn new(sc: &Scenario) -> Self {
+        Self {
+            faults: sc.faults,
+            rng: crate::sensors::rng(sc.seed, crate::sensors::Stream::Faults),
+            last_flow: None,
+        }
+    }
+
+    fn chance(&mut self, p: f64) -> bool {
+        p > 0.0 && rand::Rng::random::<f64>(&mut self.rng) < p
+    }
+
+    fn frame_lost(&mut self) -> bool {
+        let p = self.faults.frame_drop_rate;
+        self.chance(p)
+    }
+
+    fn target_dropped(&mut self) -> bool {
+        let p = self.faults.target_dropout_rate;
+        self.chance(p)
+    }
+
+    fn cauchy(&mut self) -> f64 {
+        let u: f64 = rand::Rng::random(&mut self.rng);
+        (std::f64::consts::PI * (u - 0.5)).tan()
+    }
+
+    /// Outliers, then a stuck sensor.
+    fn flow(&mut self, t_s: f64, sample: FlowOut, f_px: f64) -> FlowOut {
+        let f = self.faults;
+        if f.flow_stuck_after_s >= 0.0 && t_s >= f.flow_stuck_after_s {
+            if let Some(last) = self.last_flow {
+                return last;
+            }
+        }
+        let mut out = sample;
+        if self.chance(f.flow_outlier_rate) {
+            let s = f.flow_outlier_scale_1_s;
+            out = match out {
+                FlowOut::Ned(w) => {
+                    FlowOut::Ned(w + V3::new(self.cauchy(), self.cauchy(), self.cauchy()) * s)
+                }
+                FlowOut::Affine(mut d, dt, q) => {
+                    d.b_px.x += (self.cauchy() * s * f_px * dt) as f32;
+                    d.b_px.y += (self.cauchy() * s * f_px * dt) as f32;
+                    FlowOut::Affine(d, dt, q)
+                }
+            };
+        }
+        self.last_flow = Some(out);
+        out
+    }
 }
 
 fn refused(sc: &Scenario, why: &str) -> Summary {

@@ -84,6 +84,32 @@ enum Cmd {
         #[arg(long)]
         quiet: bool,
     },
+    /// Monte Carlo campaigns: seeded runs over random starts and fault draws, per profile.
+    Campaign {
+        /// The scenario file.
+        scenario: PathBuf,
+        /// Runs per profile (and per level).
+        #[arg(long, default_value_t = 1000)]
+        runs: u64,
+        /// Profiles, comma-separated (`all` for every one).
+        #[arg(long, value_delimiter = ',', default_value = "nominal")]
+        profiles: Vec<String>,
+        /// The fault level (default: each profile's own).
+        #[arg(long)]
+        level: Option<f64>,
+        /// Levels to sweep, to find where a profile stops working.
+        #[arg(long, value_delimiter = ',')]
+        levels: Vec<f64>,
+        /// Fly one run again, with its log, into --out.
+        #[arg(long)]
+        replay: Option<u64>,
+        /// JSON summary (or, with --replay, the run's folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// The slowest attitude loop that lands every seed of a scenario.
     AttitudeSweep {
         /// The scenario file.
@@ -226,6 +252,79 @@ fn real_main() -> Result<ExitCode, String> {
             } else {
                 ExitCode::from(1)
             })
+        }
+        Cmd::Campaign {
+            scenario,
+            runs,
+            profiles,
+            level,
+            levels,
+            replay,
+            out,
+            quiet,
+        } => {
+            use ofsim::campaign::{campaign, markdown, profile, run_scenario, PROFILES};
+            let sc = load(&scenario, &[])?;
+            let path = scenario.display().to_string();
+            let profiles: Vec<_> = if profiles.iter().any(|p| p == "all") {
+                PROFILES.to_vec()
+            } else {
+                profiles
+                    .iter()
+                    .map(|p| profile(p))
+                    .collect::<Result<_, _>>()?
+            };
+            if let Some(i) = replay {
+                let p = profiles.first().ok_or("--replay needs one profile")?;
+                let run_sc = run_scenario(&sc, p, level.unwrap_or(p.default_level), i);
+                let dir =
+                    out.unwrap_or_else(|| PathBuf::from(format!("runs/replay-{}-{i}", p.name)));
+                let (s, rows) = ofsim::report::fly_and_write(&run_sc, &dir)?;
+                ofsim::plot::panels(
+                    &dir.join("position_velocity"),
+                    &format!("{} run {i}", p.name),
+                    &ofsim::report::position_velocity_panels(&rows),
+                )?;
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?
+                );
+                return Ok(ExitCode::SUCCESS);
+            }
+            let mut rows = Vec::new();
+            for p in &profiles {
+                let lv: Vec<f64> = if levels.is_empty() {
+                    vec![level.unwrap_or(p.default_level)]
+                } else {
+                    levels.clone()
+                };
+                for l in lv {
+                    let t0 = std::time::Instant::now();
+                    let r = campaign(&sc, &path, p, l, runs, !quiet);
+                    eprintln!(
+                        "ofsim: {} at {l}: {:.2} % of {runs} in {:.1} s",
+                        p.name,
+                        100.0 * r.success_rate,
+                        t0.elapsed().as_secs_f64()
+                    );
+                    rows.push(r);
+                }
+            }
+            println!("{}", markdown(&rows));
+            for r in &rows {
+                for f in r.failures.iter().take(3) {
+                    println!(
+                        "{} run {} ({}): {}\n    replay: {}",
+                        r.profile, f.run, f.seed, f.exit_reason, f.replay
+                    );
+                }
+            }
+            if let Some(o) = out {
+                let json = serde_json::to_vec_pretty(&rows).map_err(|e| e.to_string())?;
+                ofsim::output::write_atomic(&o, &json)
+                    .map_err(|e| format!("{}: {e}", o.display()))?;
+            }
+            Ok(ExitCode::SUCCESS)
         }
         Cmd::AttitudeSweep {
             scenario,

@@ -1,0 +1,70 @@
+//! Reduced Monte Carlo campaigns, one per fault profile (seconds): each at a level it is known
+//! to fly, asserting the stated success rate and zero collisions and divergences. The
+//! 10 000-run figures and the limits are in the closing notes (`ofsim campaign ... --runs 10000`).
+#![allow(clippy::unwrap_used, clippy::indexing_slicing)]
+
+use ofsim::campaign::{campaign, profile};
+use ofsim::scenario::Scenario;
+use std::path::PathBuf;
+
+fn scenario(name: &str) -> (Scenario, String) {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("data/scenarios/{name}.toml"));
+    (Scenario::load(&p, &[]).unwrap(), p.display().to_string())
+}
+
+/// (profile, level, scenario, least successes of 24): the level and rate measured over 200
+/// runs (`ofsim campaign --runs 200 --levels ...`), with a binomial margin for 24 runs.
+const CASES: &[(&str, f64, &str, u64)] = &[
+    ("nominal", 0.0, "noisy_tracking", 21),
+    ("frame_drop", 0.1, "noisy_tracking", 21),
+    ("latency", 0.01, "noisy_tracking", 20),
+    ("gyro_bias", 0.002, "noisy_tracking", 21),
+    ("flow_outliers", 0.05, "noisy_tracking", 21),
+    ("target_dropout", 0.5, "noisy_tracking", 21),
+    ("wind", 1.5, "noisy_tracking", 21),
+    ("thrust_saturation", 1.15, "noisy_tracking", 21),
+    ("late_obstacle", 1.0, "avoidance_on_path", 24),
+];
+
+#[test]
+fn every_fault_profile_flies_at_its_stated_rate_without_collision() {
+    for (name, level, sc_name, least) in CASES {
+        let (sc, path) = scenario(sc_name);
+        let s = campaign(&sc, &path, &profile(name).unwrap(), *level, 24, false);
+        println!(
+            "{name} at {level}: {}/24 (worst impact {:?})",
+            s.succeeded, s.worst_impact_m_s
+        );
+        assert!(
+            s.succeeded >= *least,
+            "{name} at {level}: {} of 24 succeeded, stated {least}: {:?}",
+            s.succeeded,
+            s.failures.first()
+        );
+        assert_eq!(s.collisions, 0, "{name}: collisions");
+        assert_eq!(s.diverged, 0, "{name}: diverged");
+    }
+}
+
+#[test]
+fn a_stuck_flow_sensor_is_detected_and_the_vehicle_does_not_crash() {
+    // The stuck sensor repeats its last sample: ofcore refuses it as stuck, climbs, then holds
+    // hover thrust. It cannot land without flow, but it must not hit the ground hard.
+    let (sc, path) = scenario("noisy_tracking");
+    let s = campaign(&sc, &path, &profile("stuck_flow").unwrap(), 10.0, 12, false);
+    assert_eq!(s.collisions + s.diverged, 0);
+    assert!(
+        s.worst_impact_m_s.is_none_or(|v| v < 0.5),
+        "a hard landing: {:?}",
+        s.worst_impact_m_s
+    );
+}
+
+#[test]
+fn a_failing_run_replays_bit_for_bit() {
+    let (sc, _) = scenario("noisy_tracking");
+    let p = profile("frame_drop").unwrap();
+    let a = ofsim::sim::run(&ofsim::campaign::run_scenario(&sc, &p, 0.5, 7), None);
+    let b = ofsim::sim::run(&ofsim::campaign::run_scenario(&sc, &p, 0.5, 7), None);
+    assert_eq!(a, b);
+}
