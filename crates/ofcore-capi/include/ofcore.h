@@ -141,6 +141,8 @@ typedef struct OfParams {
   uint8_t min_flow_quality;
   // Largest accepted height, m.
   float max_height_m;
+  // Largest accepted time step, s.
+  float max_dt_s;
   // Innovation gate on the flow, 1/s (infinity: off).
   float max_flow_innovation_1_s;
   // Consecutive gated samples after which the gate re-opens.

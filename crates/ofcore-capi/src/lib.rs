@@ -198,6 +198,8 @@ pub struct OfParams {
     pub min_flow_quality: u8,
     /// Largest accepted height, m.
     pub max_height_m: f32,
+    /// Largest accepted time step, s.
+    pub max_dt_s: f32,
     /// Innovation gate on the flow, 1/s (infinity: off).
     pub max_flow_innovation_1_s: f32,
     /// Consecutive gated samples after which the gate re-opens.
@@ -262,6 +264,7 @@ fn params_to_c(p: &ControllerParams<OF_MAX_OBSTACLES>) -> OfParams {
         max_rate_rad_s: p.validity.max_rate_rad_s,
         min_flow_quality: p.validity.min_flow_quality,
         max_height_m: p.validity.max_height_m,
+        max_dt_s: p.validity.max_dt_s,
         max_flow_innovation_1_s: p.validity.max_flow_innovation_1_s,
         gate_reopen_after: p.validity.gate_reopen_after,
         max_identical_flow_samples: p.validity.max_identical_flow_samples,
@@ -329,6 +332,7 @@ fn params_from_c(c: &OfParams) -> ControllerParams<OF_MAX_OBSTACLES> {
     p.validity.max_rate_rad_s = c.max_rate_rad_s;
     p.validity.min_flow_quality = c.min_flow_quality;
     p.validity.max_height_m = c.max_height_m;
+    p.validity.max_dt_s = c.max_dt_s;
     p.validity.max_flow_innovation_1_s = c.max_flow_innovation_1_s;
     p.validity.gate_reopen_after = c.gate_reopen_after;
     p.validity.max_identical_flow_samples = c.max_identical_flow_samples;

@@ -32,8 +32,8 @@
 //! | obstacle `i` | `gamma_i` frozen, last NED direction repels | no repulsion from it |
 //! | height (constant flow) | — | flow damping holds the vertical speed at zero |
 //!
-//! A `dt_s` that is not a positive finite number integrates nothing, ages nothing, and is
-//! flagged ([`Status::bad_dt`]). The outputs are finite whatever the inputs (property-tested); a
+//! A `dt_s` that is not a positive number up to `validity.max_dt_s` integrates nothing, ages
+//! nothing, and is flagged ([`Status::bad_dt`]). The outputs are finite whatever the inputs (property-tested); a
 //! last check replaces any non-finite output by the level-hover command and flags
 //! [`Status::internal_fault`] (never seen in tests).
 
@@ -97,6 +97,9 @@ pub struct Validity {
     pub min_flow_quality: u8,
     /// Largest accepted height measurement, m. Ours: 1000 (above the RMAX's working ceiling).
     pub max_height_m: f32,
+    /// Largest accepted time step, s: a longer one is a firmware fault and is treated as a bad
+    /// `dt` (nothing integrates). Ours: 1.0.
+    pub max_dt_s: f32,
     /// Innovation gate: a flow sample farther than this from the filtered flow is refused as an
     /// outlier, 1/s; infinite turns the gate off. Ours: 0.5 (about 5 sigma of Table I's EVA
     /// noise carried to our camera; the true flow moves far less between frames).
@@ -185,6 +188,7 @@ impl<const N: usize> ControllerParams<N> {
                 max_rate_rad_s: 35.0,
                 min_flow_quality: 1,
                 max_height_m: 1000.0,
+                max_dt_s: 1.0,
                 max_flow_innovation_1_s: 0.5,
                 gate_reopen_after: 4,
                 max_identical_flow_samples: 8,
@@ -254,6 +258,7 @@ impl<const N: usize> ControllerParams<N> {
         if !(pos(v.max_flow_1_s)
             && pos(v.max_rate_rad_s)
             && pos(v.max_height_m)
+            && pos(v.max_dt_s)
             && v.max_flow_innovation_1_s > 0.0)
         {
             return Err(ParamError::Validity);
@@ -605,7 +610,7 @@ impl<const N: usize> Controller<N> {
     pub fn update(&mut self, meas: &Measurements<N>, mode: Mode, dt_s: f32) -> Output {
         let p = &self.params;
         let mut status = Status::default();
-        let dt_ok = dt_s > 0.0 && dt_s.is_finite();
+        let dt_ok = dt_s > 0.0 && dt_s <= p.validity.max_dt_s;
         status.bad_dt = !dt_ok;
         let dt = if dt_ok { dt_s } else { 0.0 };
         let mut rejected = 0u8;
@@ -929,6 +934,29 @@ mod tests {
         }
         let out = c.update(&m, Mode::Tracking, 0.1);
         assert!((out.thrust_n - 94.0 * g).abs() < 1e-2);
+    }
+
+    #[test]
+    fn an_absurd_time_step_integrates_nothing() {
+        // Found by the fuzzer: a finite dt of 9e37 s drove gamma to -1.8e35 and the repulsion
+        // to infinity. Now it is a bad dt.
+        let mut p = ControllerParams::<2>::paper();
+        p.obstacles[0] = ObstacleParams {
+            enabled: true,
+            alpha: 0.1,
+            k_o_m_s2: 21.0,
+        };
+        let mut c = Controller::new(p).unwrap();
+        let mut m = good();
+        m.obstacles[0] = Some(ObstacleMeasurement {
+            bearing_body: Vec3::x(),
+            w_ned_1_s: Vec3::new(-1.0, 0.0, 0.0),
+        });
+        c.update(&m, Mode::TrackingWithAvoidance, 0.01);
+        let g = c.obstacles().gamma(0).unwrap();
+        let out = c.update(&m, Mode::TrackingWithAvoidance, 9.47e37);
+        assert!(out.status.bad_dt && !out.status.internal_fault);
+        assert_eq!(c.obstacles().gamma(0), Some(g));
     }
 
     #[test]

@@ -23,6 +23,13 @@
 use crate::{all_finite, Vec3};
 use core::fmt;
 
+/// `gamma` is kept within `+-GAMMA_LIMIT`: `exp(50)` is a distance ratio of 5e21, far beyond
+/// any flight, and the bound keeps the repulsion finite whatever the measurements.
+pub const GAMMA_LIMIT: f32 = 50.0;
+
+/// The largest accepted `k_o`, m/s^2 (1e6: far beyond any design; it keeps the forces finite).
+pub const MAX_K_O_M_S2: f32 = 1e6;
+
 /// The default number of obstacle slots.
 pub const DEFAULT_OBSTACLE_CAPACITY: usize = 16;
 
@@ -79,7 +86,7 @@ pub fn gain_bound_m_s2(
 pub enum ObstacleError {
     /// `alpha` is not in `(0, 1)`.
     BadAlpha,
-    /// `k_o` is not a non-negative finite number.
+    /// `k_o` is not in `[0, MAX_K_O_M_S2]`.
     BadGain,
     /// A radius is not a positive finite number.
     BadRadius,
@@ -172,7 +179,7 @@ impl GammaIntegrator {
         if !next.is_finite() {
             return false;
         }
-        self.gamma = next;
+        self.gamma = next.clamp(-GAMMA_LIMIT, GAMMA_LIMIT);
         self.prev_rate_1_s = Some(rate_1_s);
         true
     }
@@ -235,7 +242,7 @@ impl ObstacleParams {
         if !(self.alpha > 0.0 && self.alpha < 1.0) {
             return Err(ObstacleError::BadAlpha);
         }
-        if !(self.k_o_m_s2 >= 0.0 && self.k_o_m_s2.is_finite()) {
+        if !(self.k_o_m_s2 >= 0.0 && self.k_o_m_s2 <= MAX_K_O_M_S2) {
             return Err(ObstacleError::BadGain);
         }
         Ok(())
@@ -607,6 +614,22 @@ mod tests {
         assert!(!g.update(0.0, -1.0));
         assert_eq!(GammaIntegrator::new(1.0), Err(ObstacleError::BadAlpha));
         assert_eq!(GammaIntegrator::new(0.0), Err(ObstacleError::BadAlpha));
+    }
+
+    #[test]
+    fn gamma_is_bounded_whatever_the_rates() {
+        let mut g = GammaIntegrator::new(0.5).unwrap();
+        g.update(0.0, 0.1);
+        g.update(-1e30, 1e6);
+        assert_eq!(g.gamma(), -GAMMA_LIMIT);
+        g.update(1e30, 1e6);
+        assert_eq!(g.gamma(), GAMMA_LIMIT);
+        let p = ObstacleParams {
+            enabled: true,
+            alpha: 0.5,
+            k_o_m_s2: 1e30,
+        };
+        assert_eq!(p.validate(), Err(ObstacleError::BadGain));
     }
 
     #[test]
