@@ -622,6 +622,8 @@ mod tests {
         g.update(0.0, 0.1);
         g.update(-1e30, 1e6);
         assert_eq!(g.gamma(), -GAMMA_LIMIT);
+        // (the trapezoid averages the two rates: the second +1e30 sample pushes it up)
+        g.update(1e30, 1e6);
         g.update(1e30, 1e6);
         assert_eq!(g.gamma(), GAMMA_LIMIT);
         let p = ObstacleParams {
