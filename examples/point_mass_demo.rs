@@ -25,7 +25,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("\n| scenario | outcome | paper |");
     println!("|---|---|---|");
     let mut ctrl = Controller::new(ControllerParams::<N>::paper())?;
-    let out = fly(&mut ctrl, &flight(start, &none, Mode::Tracking), |_| {});
+    let out = fly(
+        &mut ctrl,
+        &PointMassFlight::paper(&none, Mode::Tracking),
+        |_| {},
+    );
     println!(
         "| tracking (Fig. 4) | {} | lands, impact under 0.5 m/s |",
         describe(&out)
@@ -42,7 +46,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut min_clearance = f32::INFINITY;
     let out = fly(
         &mut ctrl,
-        &flight(start, &with_obstacle, Mode::TrackingWithAvoidance),
+        &PointMassFlight::paper(&with_obstacle, Mode::TrackingWithAvoidance),
         |s| {
             min_clearance = min_clearance.min((s.xi_ned_m - obstacle).norm());
         },
@@ -57,18 +61,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("\ngain bound (14): k_o > {bound:.1} m/s^2 is sufficient, not necessary; the paper flies k_o = 21, {:.1} below it", bound - 21.0);
     println!("(point mass, ideal measurements; `cargo xtask demo` flies the rigid-body simulator)");
     Ok(())
-}
-
-fn flight(start: Vec3, obstacles: &[Option<Vec3>; N], mode: Mode) -> PointMassFlight<'_, N> {
-    PointMassFlight {
-        xi0_ned_m: start,
-        v0_ned_m_s: Vec3::zeros(),
-        target_ned_m: Vec3::zeros(),
-        obstacles_ned_m: obstacles,
-        mode,
-        dt_s: 0.002,
-        t_max_s: 120.0,
-    }
 }
 
 fn describe(o: &Outcome) -> String {

@@ -59,6 +59,22 @@ pub struct PointMassFlight<'a, const N: usize> {
     pub t_max_s: f32,
 }
 
+impl<'a, const N: usize> PointMassFlight<'a, N> {
+    /// The paper's start (`xi(0) = [20; 20; -20]`, `v(0) = 0`), the target at the origin, 2 ms
+    /// steps, 120 s at most.
+    pub fn paper(obstacles_ned_m: &'a [Option<Vec3>; N], mode: Mode) -> Self {
+        Self {
+            xi0_ned_m: Vec3::new(20.0, 20.0, -20.0),
+            v0_ned_m_s: Vec3::zeros(),
+            target_ned_m: Vec3::zeros(),
+            obstacles_ned_m,
+            mode,
+            dt_s: 0.002,
+            t_max_s: 120.0,
+        }
+    }
+}
+
 /// Ideal measurements of a level vehicle at `xi`, `v`.
 pub fn ideal_measurements<const N: usize>(
     xi: &Vec3,

@@ -159,15 +159,8 @@ fn staticlib_is_no_std_without_allocator_and_flies_the_c_landing() {
         ofcore::controller::Controller::<16>::new(ofcore::controller::ControllerParams::paper())
             .unwrap();
     let none = [None; 16];
-    let flight = ofuav::point_mass::PointMassFlight {
-        xi0_ned_m: ofcore::Vec3::new(20.0, 20.0, -20.0),
-        v0_ned_m_s: ofcore::Vec3::zeros(),
-        target_ned_m: ofcore::Vec3::zeros(),
-        obstacles_ned_m: &none,
-        mode: ofcore::controller::Mode::Tracking,
-        dt_s: 0.002,
-        t_max_s: 120.0,
-    };
+    let flight =
+        ofuav::point_mass::PointMassFlight::paper(&none, ofcore::controller::Mode::Tracking);
     let ofuav::point_mass::Outcome::Landed {
         impact_speed_m_s,
         t_s,

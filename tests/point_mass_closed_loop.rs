@@ -18,15 +18,7 @@ fn paper_obstacle() -> Vec3 {
 }
 
 fn flight(obstacles: &[Option<Vec3>; N], mode: Mode) -> PointMassFlight<'_, N> {
-    PointMassFlight {
-        xi0_ned_m: paper_start(),
-        v0_ned_m_s: Vec3::zeros(),
-        target_ned_m: Vec3::zeros(),
-        obstacles_ned_m: obstacles,
-        mode,
-        dt_s: 0.002,
-        t_max_s: 120.0,
-    }
+    PointMassFlight::paper(obstacles, mode)
 }
 
 fn avoidance_params(k_o_m_s2: f32) -> ControllerParams<N> {

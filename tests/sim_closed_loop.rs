@@ -246,15 +246,8 @@ fn without_attitude_lag_the_translational_path_is_the_point_mass_closed_loop() {
     let params = sc.controller_params().unwrap();
     let mut ctrl = ofcore::controller::Controller::new(params).unwrap();
     let none = [None; ofsim::scenario::CAPACITY];
-    let flight = ofuav::point_mass::PointMassFlight {
-        xi0_ned_m: ofcore::Vec3::new(20.0, 20.0, -20.0),
-        v0_ned_m_s: ofcore::Vec3::zeros(),
-        target_ned_m: ofcore::Vec3::zeros(),
-        obstacles_ned_m: &none,
-        mode: ofcore::controller::Mode::Tracking,
-        dt_s: 0.002,
-        t_max_s: 120.0,
-    };
+    let flight =
+        ofuav::point_mass::PointMassFlight::paper(&none, ofcore::controller::Mode::Tracking);
     let mut pm = Vec::new();
     let outcome = ofuav::point_mass::fly(&mut ctrl, &flight, |x| pm.push(x.xi_ned_m));
     let ofuav::point_mass::Outcome::Landed {

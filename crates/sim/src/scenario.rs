@@ -368,6 +368,28 @@ fn err(file: &str, key: Option<&str>, reason: impl Into<String>) -> ScenarioErro
     }
 }
 
+/// Split command-line `KEY=VALUE` overrides (`--set`).
+pub fn parse_set_args(args: &[String]) -> Result<Vec<(String, String)>, String> {
+    args.iter()
+        .map(|s| {
+            s.split_once('=')
+                .map(|(k, v)| (k.trim().to_owned(), v.trim().to_owned()))
+                .ok_or_else(|| format!("--set `{s}`: expected KEY=VALUE"))
+        })
+        .collect()
+}
+
+/// The obstacles as the renderer draws them: spheres of their collision radius.
+pub fn obstacle_spheres(obstacles: &[Obstacle]) -> Vec<crate::render::Sphere> {
+    obstacles
+        .iter()
+        .map(|o| crate::render::Sphere {
+            center_ned_m: o.center(),
+            radius_m: o.collision_radius_m,
+        })
+        .collect()
+}
+
 /// Set `key` (dotted) of a TOML table to `value` (TOML syntax; a bare word is a string).
 pub fn set_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(), String> {
     let parsed: toml::Value = toml::from_str::<toml::Table>(&format!("v = {value}"))

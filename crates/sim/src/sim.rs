@@ -7,7 +7,7 @@
 //! every physics step:      RK4 of the rigid body (eq (1)); touchdown, collision, divergence
 //! ```
 
-use crate::render::{GrayImage, Renderer, Sphere, Texture};
+use crate::render::{GrayImage, Renderer, Texture};
 use crate::scenario::{Scenario, VehicleModel, CAPACITY};
 use crate::sensors::{
     Detector, FlowOut, FlowSensor, FlowSensorMode, FrameEstimator, Imu, ImuSample, TargetSighting,
@@ -192,14 +192,7 @@ fn run_inner(
     let mut flow = FlowSensor::new(sc.flow.clone(), sc.camera, sc.seed);
     let mut renderer = match (&sc.flow, estimator.is_some()) {
         (FlowSensorMode::Vision { pixel_noise, .. }, true) => {
-            let spheres = sc
-                .obstacles
-                .iter()
-                .map(|o| Sphere {
-                    center_ned_m: o.center(),
-                    radius_m: o.collision_radius_m,
-                })
-                .collect();
+            let spheres = crate::scenario::obstacle_spheres(&sc.obstacles);
             Some(Renderer::new(
                 sc.camera,
                 Texture::procedural(sc.seed),
@@ -215,14 +208,12 @@ fn run_inner(
     let mut detector = Detector::new(sc.detection, sc.camera, sc.seed);
     let mut wind = Wind::new(sc.wind, sc.seed);
     let target = V3::from(sc.target.position_ned_m);
-    let obstacles: Vec<V3> = match sc.influence_spheres() {
-        Ok(s) => s.iter().map(|(s, _)| f64v(&s.center_ned_m)).collect(),
+    let spheres = match sc.influence_spheres() {
+        Ok(s) => s,
         Err((k, r)) => return refused(sc, &format!("{k}: {r}")),
     };
-    let influence: Vec<f64> = match sc.influence_spheres() {
-        Ok(s) => s.iter().map(|(s, _)| f64::from(s.radius_m)).collect(),
-        Err(_) => Vec::new(),
-    };
+    let obstacles: Vec<V3> = spheres.iter().map(|(s, _)| f64v(&s.center_ned_m)).collect();
+    let influence: Vec<f64> = spheres.iter().map(|(s, _)| f64::from(s.radius_m)).collect();
 
     let mut state = VehicleState::hovering(V3::from(sc.initial.position_ned_m), &sc.vehicle, g);
     state.vel_ned_m_s = V3::from(sc.initial.velocity_ned_m_s);

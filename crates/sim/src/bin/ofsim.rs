@@ -123,18 +123,8 @@ enum Cmd {
     },
 }
 
-fn parse_overrides(v: &[String]) -> Result<Vec<(String, String)>, String> {
-    v.iter()
-        .map(|s| {
-            s.split_once('=')
-                .map(|(k, v)| (k.trim().to_owned(), v.trim().to_owned()))
-                .ok_or_else(|| format!("--set `{s}`: expected KEY=VALUE"))
-        })
-        .collect()
-}
-
 fn load(path: &Path, overrides: &[String]) -> Result<Scenario, String> {
-    Scenario::load(path, &parse_overrides(overrides)?).map_err(|e| e.to_string())
+    Scenario::load(path, &ofsim::scenario::parse_set_args(overrides)?).map_err(|e| e.to_string())
 }
 
 fn main() -> ExitCode {
