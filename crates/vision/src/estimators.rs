@@ -436,7 +436,19 @@ impl AffineEstimator for LkEcc {
 /// All estimator names.
 pub const NAMES: &[&str] = &["harris-rigid", "lk", "ecc", "lk-ecc"];
 
-/// The default estimator's name (chosen by `flow-bench` on `data/sequences`; see the README).
+/// The default estimator's name, chosen by `flow-bench` on `data/sequences` (all 87 pairs, one
+/// core; `cargo run --release -p ofbench --bin flow-bench -- data/sequences/*`):
+///
+/// | estimator | std A terms | std b (px) | ms median / p99 |
+/// |---|---|---|---|
+/// | harris-rigid (the paper's) | 1.0e-3 to 1.3e-3 | 0.087 / 0.091 | 1.9 / 2.4 |
+/// | **lk** | 0.9e-3 to 1.2e-3 | 0.054 / 0.057 | 1.2-1.4 / 1.7 |
+/// | ecc | 0.13e-3 to 0.62e-3 | 0.009 / 0.013 | 6.0 / 66 |
+/// | lk-ecc | 0.13e-3 to 0.62e-3 | 0.009 / 0.013 | 5.6 / 24 |
+///
+/// All beat Table I's EVA row (0.0022-0.0038 on A, 2-3 px on b) on exact truth. `lk` is the
+/// fastest and meets the accuracy goal (A under 0.002, b under 0.1 px); `ecc` is five times more
+/// accurate on b and five times slower, with a long tail: the choice for offline work.
 pub const DEFAULT: &str = "lk";
 
 /// An estimator by name (`default` is [`DEFAULT`]).
