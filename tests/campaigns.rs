@@ -55,7 +55,12 @@ fn a_stuck_flow_sensor_is_detected_and_the_vehicle_climbs_to_hover() {
     let (sc, path) = scenario("noisy_tracking");
     let s = campaign(&sc, &path, &profile("stuck_flow").unwrap(), 10.0, 12, false);
     assert_eq!(s.collisions + s.diverged, 0);
-    assert!(s.timeouts >= 8, "only {} of 12 climbed to hover: {:?}", s.timeouts, s.failures.first());
+    assert!(
+        s.timeouts >= 8,
+        "only {} of 12 climbed to hover: {:?}",
+        s.timeouts,
+        s.failures.first()
+    );
 }
 
 #[test]
