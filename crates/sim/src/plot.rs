@@ -84,6 +84,19 @@ fn bounds(it: impl Iterator<Item = f64>) -> (f64, f64) {
 
 type DrawResult = Result<(), String>;
 
+/// The legend box every figure uses.
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> DrawResult {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(e)
+}
+
 fn e<T: std::fmt::Debug>(x: T) -> String {
     format!("{x:?}")
 }
@@ -128,13 +141,7 @@ fn draw_panels<DB: DrawingBackend>(
                     PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(e)?;
+        legend(&mut chart)?;
     }
     root.present().map_err(e)
 }
@@ -260,13 +267,7 @@ fn draw_3d<DB: DrawingBackend>(
                 .map_err(e)?;
         }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(e)?;
+    legend(&mut chart)?;
     root.present().map_err(e)
 }
 
@@ -323,12 +324,6 @@ fn draw_domain<DB: DrawingBackend>(
         .map_err(e)?
         .label("target lost or not landed")
         .legend(|(x, y)| Circle::new((x + 8, y), 3, XYZ[0].filled()));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(e)?;
+    legend(&mut chart)?;
     root.present().map_err(e)
 }

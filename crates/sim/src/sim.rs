@@ -236,24 +236,12 @@ fn run_inner(
     let mut last_out = None;
     let mut last_w_raw: Option<V3> = None;
     let mut last_target_px = None;
-    let mut summary = Summary {
-        scenario: sc.name.clone(),
-        seed: sc.seed,
-        exit: ExitStatus::Timeout,
-        exit_reason: format!("no touchdown within {} s", sc.sim.t_max_s),
-        flight_time_s: sc.sim.t_max_s,
-        impact_speed_m_s: None,
-        landing_error_m: None,
-        min_obstacle_distance_m: None,
-        min_obstacle_clearance_m: None,
-        time_inside_influence_s: 0.0,
-        influence_entries: 0,
-        influence_exits: 0,
-        max_tilt_rad: 0.0,
-        max_speed_m_s: 0.0,
-        fallback_steps: 0,
-        rejected_measurements: 0,
-    };
+    let mut summary = Summary::new(
+        sc,
+        ExitStatus::Timeout,
+        format!("no touchdown within {} s", sc.sim.t_max_s),
+        sc.sim.t_max_s,
+    );
     let mut inside = vec![false; obstacles.len()];
     let steps = (sc.sim.t_max_s / dt).ceil() as u64;
     let mut meas = Measurements::<CAPACITY>::none();
@@ -541,22 +529,29 @@ impl FaultState {
 }
 
 fn refused(sc: &Scenario, why: &str) -> Summary {
-    Summary {
-        scenario: sc.name.clone(),
-        seed: sc.seed,
-        exit: ExitStatus::Diverged,
-        exit_reason: format!("refused: {why}"),
-        flight_time_s: 0.0,
-        impact_speed_m_s: None,
-        landing_error_m: None,
-        min_obstacle_distance_m: None,
-        min_obstacle_clearance_m: None,
-        time_inside_influence_s: 0.0,
-        influence_entries: 0,
-        influence_exits: 0,
-        max_tilt_rad: 0.0,
-        max_speed_m_s: 0.0,
-        fallback_steps: 0,
-        rejected_measurements: 0,
+    Summary::new(sc, ExitStatus::Diverged, format!("refused: {why}"), 0.0)
+}
+
+impl Summary {
+    /// A summary with nothing measured yet.
+    fn new(sc: &Scenario, exit: ExitStatus, exit_reason: String, flight_time_s: f64) -> Self {
+        Self {
+            scenario: sc.name.clone(),
+            seed: sc.seed,
+            exit,
+            exit_reason,
+            flight_time_s,
+            impact_speed_m_s: None,
+            landing_error_m: None,
+            min_obstacle_distance_m: None,
+            min_obstacle_clearance_m: None,
+            time_inside_influence_s: 0.0,
+            influence_entries: 0,
+            influence_exits: 0,
+            max_tilt_rad: 0.0,
+            max_speed_m_s: 0.0,
+            fallback_steps: 0,
+            rejected_measurements: 0,
+        }
     }
 }
