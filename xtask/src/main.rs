@@ -27,6 +27,18 @@ const SYSTEM_DEPS: &[(&str, &[&str])] = &[
             "test -e /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
         ],
     ),
+    // The `opencv` crate (crates/vision) binds Debian's OpenCV 4.6 through clang at build time.
+    ("pkg-config", &["pkg-config", "--version"]),
+    ("libopencv-dev", &["pkg-config", "--exists", "opencv4"]),
+    ("clang", &["clang", "--version"]),
+    (
+        "libclang-dev",
+        &[
+            "sh",
+            "-c",
+            "ls /usr/lib/llvm-*/lib/libclang.so 2>/dev/null | grep -q .",
+        ],
+    ),
 ];
 
 fn root() -> PathBuf {
