@@ -1,6 +1,7 @@
 //! Simulator speed: RK4 steps per second of the rigid body on one core, the real-time factor of
 //! the noisy-flow tracking scenario (one core), and the runs per second of a 10 000-start
-//! field-of-view sweep on all cores.
+//! field-of-view sweep on all cores; the frame renderer's time per 200 x 200 section (on all
+//! cores; `RAYON_NUM_THREADS=1` for one).
 //!
 //! `cargo bench -p ofsim --bench sim`
 
@@ -65,5 +66,28 @@ fn sweep(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, rk4, scenario_run, sweep);
+fn render(c: &mut Criterion) {
+    use nalgebra::UnitQuaternion;
+    use ofsim::render::{Renderer, Sphere, Texture};
+    let cam = ofsim::sensors::CameraParams::default();
+    let tex = Texture::procedural(1);
+    let q = UnitQuaternion::from_euler_angles(0.05, -0.1, 0.3);
+    let pos = V3::new(0.0, 0.0, -20.0);
+    let sphere = Sphere {
+        center_ned_m: V3::new(1.0, 0.5, -17.0),
+        radius_m: 0.3,
+    };
+    let mut g = c.benchmark_group("render_200x200");
+    for (name, spheres, noise) in [
+        ("ground", vec![], 0.0),
+        ("ground_noise_2", vec![], 2.0),
+        ("ground_sphere_noise_2", vec![sphere], 2.0),
+    ] {
+        let mut r = Renderer::new(cam, tex.clone(), spheres, noise, 1);
+        g.bench_function(name, |b| b.iter(|| black_box(r.render(&q, &pos))));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, rk4, scenario_run, sweep, render);
 criterion_main!(benches);

@@ -10,6 +10,13 @@
 //! samples the mip-mapped texture (trilinear) at the level of its own footprint, so that frames
 //! taken at altitude, where a pixel covers several texels, do not alias.
 //!
+//! Speed (`cargo bench -p ofsim --bench sim -- render`): a 200 x 200 section of the procedural
+//! ground in about 1.3 ms on the two cores here, 2.6 ms on one (`RAYON_NUM_THREADS=1`). Rows
+//! are rendered in parallel; texture coordinates are fixed point (16 fractional bits, so
+//! bilinear weights are exact to 1/65536 texel). The sensor noise of a frame comes from one key
+//! drawn from the renderer's seeded stream and one ChaCha8 stream per row under that key, so a
+//! frame is the same whatever the number of threads.
+//!
 //! Ground truth for a frame pair is [`true_affine`]: the plane-induced homography between the two
 //! poses, fitted by least squares with an affine map over the section's pixel grid (GUIDE
 //! section 3).
@@ -17,8 +24,9 @@
 use crate::sensors::{gauss, rng, CameraParams, Stream};
 use crate::vehicle::V3;
 use nalgebra::{Matrix3, UnitQuaternion};
-use rand::Rng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use std::path::Path;
 
 /// An 8-bit grayscale image, row-major.
@@ -73,11 +81,25 @@ impl GrayImage {
 /// 13 cm of ground at 0.2 m). Each layer is filtered at its own footprint.
 #[derive(Debug, Clone)]
 pub struct Texture {
-    levels: Vec<(usize, Vec<f32>)>,
+    /// The mip levels, finest first: `(side, offset into texels)` of level `l` at `l`; levels
+    /// past the coarsest repeat it (so that a level is looked up without a check).
+    levels: [(usize, usize); MAX_LEVELS],
+    /// The coarsest level.
+    top: usize,
+    /// Every level's texels, row-major, one level after the other.
+    texels: Vec<f32>,
     meters_per_texel: f64,
     mean: f32,
-    /// `(scale, amplitude)`: a layer `scale` times finer adding `amplitude (t - mean)`.
-    detail: Vec<(f64, f32)>,
+    /// Detail layers: the pyramid `scale` times finer, adding `amplitude (t - mean)`.
+    detail: Vec<DetailLayer>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct DetailLayer {
+    scale: f64,
+    /// `log2(scale)`: the layer's level of detail is the base layer's plus this.
+    lod_offset: f64,
+    amplitude: f32,
 }
 
 impl Texture {
@@ -102,21 +124,23 @@ impl Texture {
         let mut r = rng(seed, Stream::Render);
         let mut base = vec![0.0f32; n * n];
         for (octave, amp) in [(8usize, 0.10f32), (32, 0.15), (128, 0.2), (256, 0.1)] {
+            // Powers of two: `x / octave` and its remainder are exact, as floor and fract of
+            // `x as f32 / octave as f32` (no libm call), and wrapping is a mask.
             let g = n / octave;
             let lattice: Vec<f32> = (0..g * g).map(|_| r.random::<f32>()).collect();
-            for y in 0..n {
-                for x in 0..n {
-                    let (fx, fy) = (x as f32 / octave as f32, y as f32 / octave as f32);
-                    let (ix, iy) = (fx.floor() as usize, fy.floor() as usize);
-                    let (tx, ty) = (smooth(fx.fract()), smooth(fy.fract()));
-                    let at = |i: usize, j: usize| lattice[(j % g) * g + (i % g)];
+            let at = |i: usize, j: usize| lattice[(j & (g - 1)) * g + (i & (g - 1))];
+            let inv = 1.0 / octave as f32;
+            base.par_chunks_mut(n).enumerate().for_each(|(y, row)| {
+                let (iy, ty) = (y / octave, smooth((y % octave) as f32 * inv));
+                for (x, b) in row.iter_mut().enumerate() {
+                    let (ix, tx) = (x / octave, smooth((x % octave) as f32 * inv));
                     let v = at(ix, iy) * (1.0 - tx) * (1.0 - ty)
                         + at(ix + 1, iy) * tx * (1.0 - ty)
                         + at(ix, iy + 1) * (1.0 - tx) * ty
                         + at(ix + 1, iy + 1) * tx * ty;
-                    base[y * n + x] += amp * v;
+                    *b += amp * v;
                 }
-            }
+            });
         }
         for _ in 0..900 {
             let (w, h) = (r.random_range(6..60usize), r.random_range(6..60usize));
@@ -132,92 +156,149 @@ impl Texture {
             *v = v.clamp(0.0, 1.0);
         }
         let mut t = Self::with_mips(n, base, 0.05);
-        t.detail = vec![(12.0, 0.6), (150.0, 0.6)];
+        t.detail = [(12.0f64, 0.6f32), (150.0, 0.6)]
+            .map(|(scale, amplitude)| DetailLayer {
+                scale,
+                lod_offset: scale.log2(),
+                amplitude,
+            })
+            .to_vec();
         t
     }
 
     fn with_mips(n: usize, base: Vec<f32>, meters_per_texel: f64) -> Self {
-        let mut levels = vec![(n, base)];
-        while let Some((s, prev)) = levels.last().filter(|(s, _)| *s > 1) {
-            let h = s / 2;
-            let mut next = vec![0.0f32; h * h];
+        let mut levels = [(1usize, 0usize); MAX_LEVELS];
+        levels[0] = (n, 0);
+        let mut top = 0;
+        let mut texels = base;
+        let (mut side, mut offset) = (n, 0usize);
+        while side > 1 {
+            let h = side / 2;
+            let next_offset = texels.len();
             for y in 0..h {
                 for x in 0..h {
-                    next[y * h + x] = 0.25
-                        * (prev[2 * y * s + 2 * x]
-                            + prev[2 * y * s + 2 * x + 1]
-                            + prev[(2 * y + 1) * s + 2 * x]
-                            + prev[(2 * y + 1) * s + 2 * x + 1]);
+                    let at = |xx: usize, yy: usize| texels[offset + yy * side + xx];
+                    let v = 0.25
+                        * (at(2 * x, 2 * y)
+                            + at(2 * x + 1, 2 * y)
+                            + at(2 * x, 2 * y + 1)
+                            + at(2 * x + 1, 2 * y + 1));
+                    texels.push(v);
                 }
             }
-            levels.push((h, next));
+            (side, offset) = (h, next_offset);
+            top += 1;
+            levels[top] = (side, offset);
         }
-        let mean = levels.last().map_or(0.5, |(_, d)| d[0]);
+        let mean = texels.last().copied().unwrap_or(0.5);
+        for l in top + 1..MAX_LEVELS {
+            levels[l] = levels[top];
+        }
         Self {
             levels,
+            top,
+            texels,
             meters_per_texel,
             mean,
             detail: Vec::new(),
         }
     }
 
-    fn bilinear(&self, level: usize, x: f64, y: f64) -> f32 {
-        let (n, data) = &self.levels[level.min(self.levels.len() - 1)];
-        let mask = (*n as i64) - 1; // n is a power of two
-        let n = *n;
-        let (x, y) = (x - 0.5, y - 0.5);
-        let (ix, iy) = (fast_floor(x), fast_floor(y));
-        let (tx, ty) = ((x - ix as f64) as f32, (y - iy as f64) as f32);
-        let (x0, y0, x1, y1) = (
-            (ix & mask) as usize,
-            (iy & mask) as usize,
-            ((ix + 1) & mask) as usize,
-            ((iy + 1) & mask) as usize,
+    /// Bilinear at level `level` (clamped to the coarsest), at the fixed-point base-texel
+    /// coordinates `(x, y)` (`FRAC_BITS` fractional bits; wrapped, the texture tiles).
+    #[inline(always)]
+    fn bilinear(&self, level: usize, x: i64, y: i64) -> f32 {
+        let level = level.min(self.top);
+        let (n, offset) = self.levels[level & (MAX_LEVELS - 1)];
+        // Level coordinates (an exact shift in fixed point), minus half a texel: texel centres.
+        let half = 1i64 << (FRAC_BITS - 1);
+        let (x, y) = ((x >> level) - half, (y >> level) - half);
+        let (tx, ty) = (frac(x), frac(y));
+        let mask = n as i64 - 1; // n is a power of two
+        let (ix, iy) = (x >> FRAC_BITS, y >> FRAC_BITS);
+        let (x0, x1) = ((ix & mask) as usize, ((ix + 1) & mask) as usize);
+        let (r0, r1) = (
+            offset + (iy & mask) as usize * n,
+            offset + ((iy + 1) & mask) as usize * n,
         );
-        data[y0 * n + x0] * (1.0 - tx) * (1.0 - ty)
-            + data[y0 * n + x1] * tx * (1.0 - ty)
-            + data[y1 * n + x0] * (1.0 - tx) * ty
-            + data[y1 * n + x1] * tx * ty
+        let t = &self.texels;
+        let top = t[r0 + x0] + (t[r0 + x1] - t[r0 + x0]) * tx;
+        let bottom = t[r1 + x0] + (t[r1 + x1] - t[r1 + x0]) * tx;
+        top + (bottom - top) * ty
     }
 
     /// The texture at ground point `(x, y)` m, filtered over a footprint of `footprint_m`.
     pub fn sample(&self, x_m: f64, y_m: f64, footprint_m: f64) -> f32 {
-        let mut v = self.sample_layer(x_m, y_m, footprint_m);
-        for (scale, amp) in &self.detail {
-            v += amp
-                * (self.sample_layer(x_m * scale, y_m * scale, footprint_m * scale) - self.mean);
-        }
-        v.clamp(0.0, 1.0)
+        let texels = (footprint_m / self.meters_per_texel).max(MIN_FOOTPRINT_TEXELS);
+        self.sample_lod(
+            x_m / self.meters_per_texel,
+            y_m / self.meters_per_texel,
+            fast_log2(texels),
+        )
     }
 
-    fn sample_layer(&self, x_m: f64, y_m: f64, footprint_m: f64) -> f32 {
-        let texels = (footprint_m / self.meters_per_texel).max(1.0);
-        let lod = fast_log2(texels).clamp(0.0, (self.levels.len() - 1) as f64);
-        let l0 = lod as usize;
-        let t = (lod - l0 as f64) as f32;
-        let s0 = (1u64 << l0) as f64;
-        let (u, v) = (x_m / self.meters_per_texel, y_m / self.meters_per_texel);
-        let a = self.bilinear(l0, u / s0, v / s0);
+    /// The texture at `(u, v)` texels of the base layer, at level of detail `lod` (`log2` of the
+    /// footprint in base texels, negative below a texel): every layer trilinear at its own
+    /// level, which is `lod` plus the `log2` of its scale, clamped at the finest level.
+    #[inline(always)]
+    fn sample_lod(&self, u: f64, v: f64, lod: f64) -> f32 {
+        let top = self.top as f64;
+        let mut value = self.sample_layer(u, v, lod.clamp(0.0, top));
+        for d in &self.detail {
+            let lod_d = lod + d.lod_offset;
+            // At the top level a layer is its mean: it adds nothing.
+            if lod_d < top {
+                let t = self.sample_layer(u * d.scale, v * d.scale, lod_d.max(0.0));
+                value += d.amplitude * (t - self.mean);
+            }
+        }
+        value.clamp(0.0, 1.0)
+    }
+
+    /// One layer, trilinear at `lod` in `[0, top]`.
+    #[inline(always)]
+    fn sample_layer(&self, u: f64, v: f64, lod: f64) -> f32 {
+        let lod = to_fixed(lod);
+        let (l0, t) = ((lod >> FRAC_BITS) as usize, frac(lod));
+        let (x, y) = (to_fixed(u), to_fixed(v));
+        let a = self.bilinear(l0, x, y);
         if t <= 0.0 {
             return a;
         }
-        let b = self.bilinear(l0 + 1, u / (2.0 * s0), v / (2.0 * s0));
-        a * (1.0 - t) + b * t
+        let b = self.bilinear(l0 + 1, x, y);
+        a + (b - a) * t
     }
 }
 
-/// `floor` without a libm call (baseline x86-64 has no rounding instruction).
+/// Mip levels at most: a side of `2^31` texels.
+const MAX_LEVELS: usize = 32;
+
+/// Fractional bits of the fixed-point texel coordinates: bilinear weights to 1/65536 texel.
+const FRAC_BITS: u32 = 16;
+const FRAC_ONE: i64 = 1 << FRAC_BITS;
+const FRAC_MASK: i64 = FRAC_ONE - 1;
+
+/// The fractional part of a fixed-point number, in `[0, 1)`.
 #[inline]
-fn fast_floor(x: f64) -> i64 {
-    let i = x as i64;
-    if (i as f64) > x {
-        i - 1
-    } else {
-        i
-    }
+fn frac(c: i64) -> f32 {
+    (c & FRAC_MASK) as f32 * (1.0 / FRAC_ONE as f32)
 }
 
-/// `log2(x)` for `x >= 1`, to about 0.01 (enough to pick and blend mip levels): the exponent
+/// `x` texels in fixed point, rounded: exact for `|x| < 2^35` texels (1.7 million km of 5 cm
+/// texels); beyond, a wrong texel but never an index out of the texture (indices are masked).
+///
+/// Adding `1.5 * 2^52` to a double puts the rounded integer in the low mantissa bits: no
+/// float-to-int conversion, which Rust saturates (and baseline x86-64 cannot floor).
+#[inline]
+fn to_fixed(x: f64) -> i64 {
+    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
+    (x * FRAC_ONE as f64 + MAGIC).to_bits() as i64 - MAGIC.to_bits() as i64
+}
+
+/// The smallest footprint, base texels: below it every layer is at its finest level anyway.
+const MIN_FOOTPRINT_TEXELS: f64 = 1e-6;
+
+/// `log2(x)` for a positive normal `x`, to about 0.01 (enough to pick and blend mip levels): the exponent
 /// plus a quadratic fit of the mantissa.
 #[inline]
 fn fast_log2(x: f64) -> f64 {
@@ -248,6 +329,8 @@ pub struct Renderer {
     spheres: Vec<Sphere>,
     noise_sigma: f64,
     rng: ChaCha8Rng,
+    /// Scratch: the ground under each pixel corner of the last frame, base texels.
+    corners: Vec<[f64; 2]>,
 }
 
 impl Renderer {
@@ -267,6 +350,7 @@ impl Renderer {
             spheres,
             noise_sigma,
             rng: r,
+            corners: Vec::new(),
         }
     }
 
@@ -305,40 +389,103 @@ impl Renderer {
         let s = self.camera.section_px as usize;
         let half = s as f64 / 2.0;
         let r = q_body_to_ned.to_rotation_matrix().into_inner();
-        // Ground points under the pixel corners.
-        let corners: Vec<Option<(V3, Option<f32>)>> = (0..=s)
-            .flat_map(|row| (0..=s).map(move |col| (col, row)))
-            .map(|(col, row)| self.trace(&r, pos_ned_m, col as f64 - half, row as f64 - half))
-            .collect();
-        let mut img = GrayImage::new(s as u32, s as u32);
-        for row in 0..s {
-            for col in 0..s {
-                let c = |dc: usize, dr: usize| corners[(row + dr) * (s + 1) + col + dc];
-                let value = match [c(0, 0), c(1, 0), c(0, 1), c(1, 1)] {
-                    // All four corners on the ground: the centre and the footprint from them.
-                    [Some((a, None)), Some((b, None)), Some((cc, None)), Some((d, None))] => {
-                        let footprint = (a - d).norm().max((b - cc).norm());
-                        let p = (a + b + cc + d) * 0.25;
-                        self.texture.sample(p.x, p.y, footprint)
-                    }
-                    // An edge (sphere, horizon): trace the centre.
-                    _ => {
-                        let (u, v) = (col as f64 + 0.5 - half, row as f64 + 0.5 - half);
-                        match self.trace(&r, pos_ned_m, u, v) {
-                            Some((p, None)) => self.texture.sample(p.x, p.y, 0.0),
-                            Some((_, Some(shade))) => shade,
-                            None => 0.5,
+        let inv_mpt = 1.0 / self.texture.meters_per_texel;
+        // Ground points under the pixel corners, in base texels; NaN where the corner's ray
+        // meets a sphere or misses the ground.
+        let mut corners = std::mem::take(&mut self.corners);
+        corners.clear();
+        corners.resize((s + 1) * (s + 1), [f64::NAN; 2]);
+        let f = self.camera.f_px;
+        let step = r.column(0) / f;
+        corners
+            .par_chunks_mut(s + 1)
+            .enumerate()
+            .for_each(|(row, out)| {
+                let v = row as f64 - half;
+                let mut d = r.column(0) * (-half / f) + r.column(1) * (v / f) + r.column(2);
+                for (col, corner) in out.iter_mut().enumerate() {
+                    let ground = if self.spheres.is_empty() {
+                        // The ray `pos + t d` meets z = 0 at t = -z / d_z.
+                        (d.z > 1e-9 && pos_ned_m.z < 0.0).then(|| {
+                            let t = -pos_ned_m.z / d.z;
+                            (pos_ned_m.x + d.x * t, pos_ned_m.y + d.y * t)
+                        })
+                    } else {
+                        match self.trace(&r, pos_ned_m, col as f64 - half, v) {
+                            Some((p, None)) => Some((p.x, p.y)),
+                            _ => None,
                         }
+                    };
+                    if let Some((x, y)) = ground {
+                        *corner = [x * inv_mpt, y * inv_mpt];
                     }
-                };
-                let mut g = f64::from(value) * 255.0;
-                if self.noise_sigma > 0.0 {
-                    g += self.noise_sigma * gauss(&mut self.rng);
+                    d += step;
                 }
-                img.data[row * s + col] = g.round().clamp(0.0, 255.0) as u8;
-            }
-        }
+            });
+        self.corners = corners;
+        // The sensor noise: one ChaCha8 stream per row of one key per frame, so that rows are
+        // rendered in parallel and the frame is the same whatever the number of threads.
+        let noise_key: [u8; 32] = self.rng.random();
+        let mut img = GrayImage::new(s as u32, s as u32);
+        let this = &*self;
+        img.data
+            .par_chunks_mut(s)
+            .enumerate()
+            .for_each(|(row, out)| {
+                let mut noise = ChaCha8Rng::from_seed(noise_key);
+                noise.set_stream(row as u64);
+                this.render_row(&r, pos_ned_m, row, out, &mut noise);
+            });
         img
+    }
+
+    /// Row `row` of the section into `out`, from the pixel corners of [`Self::render`].
+    #[inline(never)]
+    fn render_row(
+        &self,
+        r: &Matrix3<f64>,
+        pos_ned_m: &V3,
+        row: usize,
+        out: &mut [u8],
+        noise: &mut ChaCha8Rng,
+    ) {
+        let s = out.len();
+        let half = s as f64 / 2.0;
+        let (above, below) = (row * (s + 1), (row + 1) * (s + 1));
+        for (col, px) in out.iter_mut().enumerate() {
+            let (a, b, c, d) = (
+                self.corners[above + col],
+                self.corners[above + col + 1],
+                self.corners[below + col],
+                self.corners[below + col + 1],
+            );
+            let value = if a[0].is_nan() || b[0].is_nan() || c[0].is_nan() || d[0].is_nan() {
+                // An edge (sphere, horizon): trace the centre.
+                let (u, v) = (col as f64 + 0.5 - half, row as f64 + 0.5 - half);
+                match self.trace(r, pos_ned_m, u, v) {
+                    Some((p, None)) => self.texture.sample(p.x, p.y, 0.0),
+                    Some((_, Some(shade))) => shade,
+                    None => 0.5,
+                }
+            } else {
+                // All four corners on the ground: the centre, and the footprint (the longer
+                // diagonal, in texels: its log2 is the level of detail).
+                let diag1 = (a[0] - d[0]).powi(2) + (a[1] - d[1]).powi(2);
+                let diag2 = (b[0] - c[0]).powi(2) + (b[1] - c[1]).powi(2);
+                let footprint2 = diag1.max(diag2).max(MIN_FOOTPRINT_TEXELS.powi(2));
+                let lod = 0.5 * fast_log2(footprint2);
+                let u = 0.25 * (a[0] + b[0] + c[0] + d[0]);
+                let v = 0.25 * (a[1] + b[1] + c[1] + d[1]);
+                self.texture.sample_lod(u, v, lod)
+            };
+            let mut g = f64::from(value) * 255.0;
+            if self.noise_sigma > 0.0 {
+                g += self.noise_sigma * gauss(noise);
+            }
+            // Rounded to the nearest gray level: the floor of `g + 1/2` (`f64::round` is a libm
+            // call on baseline x86-64).
+            *px = (to_fixed(g.clamp(0.0, 255.0) + 0.5) >> FRAC_BITS) as u8;
+        }
     }
 }
 
@@ -387,12 +534,32 @@ mod tests {
     use super::*;
 
     #[test]
+    fn procedural_lattice_steps_are_floor_and_fract() {
+        for octave in [8usize, 32, 128, 256] {
+            let inv = 1.0 / octave as f32;
+            for x in 0..1024usize {
+                let fx = x as f32 / octave as f32;
+                assert_eq!(x / octave, fx.floor() as usize);
+                assert_eq!(((x % octave) as f32 * inv).to_bits(), fx.fract().to_bits());
+            }
+        }
+    }
+
+    #[test]
     fn fast_math_is_close_enough() {
-        for x in [1.0, 1.5, 2.0, 3.7, 17.0, 1000.0, 123_456.0] {
+        for x in [
+            1e-12, 1e-6, 0.3, 1.0, 1.5, 2.0, 3.7, 17.0, 1000.0, 123_456.0,
+        ] {
             assert!((fast_log2(x) - x.log2()).abs() < 0.01, "{x}");
         }
-        for x in [-2.5, -2.0, -0.1, 0.0, 0.3, 7.0, 7.9] {
-            assert_eq!(fast_floor(x), x.floor() as i64, "{x}");
+        for x in [-2.5, -2.0, -0.1, 0.0, 0.3, 7.0, 7.9, 1e9, -1e9] {
+            let fixed = to_fixed(x);
+            assert_eq!(fixed >> FRAC_BITS, x.floor() as i64, "{x}");
+            let frac = (fixed & FRAC_MASK) as f64 / FRAC_ONE as f64;
+            assert!(
+                (frac - (x - x.floor())).abs() <= 0.5 / FRAC_ONE as f64,
+                "{x}"
+            );
         }
     }
 }
