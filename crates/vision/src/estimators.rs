@@ -33,13 +33,20 @@ pub struct FeatureParams {
     pub min_inliers: u32,
     /// RANSAC reprojection threshold, px. Default 1.0.
     pub ransac_threshold_px: f64,
-    /// Lucas-Kanade window side, px. Default 11.
+    /// Lucas-Kanade window side, px. Default 9 (flow-bench: 11 costs 10 % more time and buys
+    /// no accuracy on 200 x 200).
     pub lk_window_px: i32,
     /// Lucas-Kanade pyramid levels above the base. Default 2 (with the 11 px window: about 40 px
     /// of motion, far more than a frame at 25 Hz brings).
     pub lk_levels: i32,
     /// Largest forward-backward error kept, px. Default 0.3.
     pub max_fb_error_px: f32,
+    /// Lucas-Kanade iterations per level, at most. Default 10.
+    pub lk_max_iterations: i32,
+    /// Lucas-Kanade stops when its update is below this, px. Default 0.03 (flow-bench: 0.02
+    /// costs 6 % more time and changes no figure of Table I in its third digit; the robust fit
+    /// averages the tracks).
+    pub lk_epsilon_px: f64,
 }
 
 impl Default for FeatureParams {
@@ -50,9 +57,11 @@ impl Default for FeatureParams {
             min_distance_px: 10.0,
             min_inliers: 8,
             ransac_threshold_px: 1.0,
-            lk_window_px: 11,
+            lk_window_px: 9,
             lk_levels: 2,
             max_fb_error_px: 0.3,
+            lk_max_iterations: 10,
+            lk_epsilon_px: 0.03,
         }
     }
 }
@@ -223,27 +232,85 @@ impl AffineEstimator for HarrisRigid {
 }
 
 /// Pyramidal Lucas-Kanade with a forward-backward check and a 6-dof robust fit.
-#[derive(Debug, Clone, Default)]
+///
+/// Each frame's pyramid (with its gradients) is built once: a stream of frames passes each
+/// frame first as `curr`, then as `prev`, and the pyramid of the last `curr` is kept for the
+/// next call when that call's `prev` is the same image (compared byte for byte).
+#[derive(Debug, Default)]
 pub struct PyrLk {
     /// Parameters.
     pub params: FeatureParams,
+    /// The last `curr` frame and its pyramid.
+    last: Option<(GrayImage, Vector<Mat>)>,
+}
+
+impl Clone for PyrLk {
+    /// The parameters; the pyramid cache starts empty.
+    fn clone(&self) -> Self {
+        Self {
+            params: self.params,
+            last: None,
+        }
+    }
 }
 
 impl PyrLk {
+    /// With these parameters.
+    pub fn new(params: FeatureParams) -> Self {
+        Self { params, last: None }
+    }
+
+    fn pyramid(&self, m: &impl core::ToInputArray) -> Result<Vector<Mat>, EstimateError> {
+        let p = &self.params;
+        let mut pyr = Vector::<Mat>::new();
+        video::build_optical_flow_pyramid(
+            m,
+            &mut pyr,
+            Size::new(p.lk_window_px, p.lk_window_px),
+            p.lk_levels,
+            true,
+            core::BORDER_REFLECT_101,
+            core::BORDER_CONSTANT,
+            // Copy: the pyramid outlives the caller's frame.
+            false,
+        )?;
+        Ok(pyr)
+    }
+
     fn tracks(
-        &self,
+        &mut self,
         prev: &GrayImage,
         curr: &GrayImage,
     ) -> Result<(Vector<Point2f>, Vector<Point2f>), EstimateError> {
-        let p = &self.params;
         let (m0, m1) = (mat(prev)?, mat(curr)?);
-        let p0 = corners(&m0, p, false)?;
+        let pyr0 = match self.last.take() {
+            Some((img, pyr)) if img == *prev => pyr,
+            _ => self.pyramid(&m0)?,
+        };
+        let pyr1 = self.pyramid(&m1)?;
+        let out = self.tracks_on(&m0, &pyr0, &pyr1);
+        self.last = Some((curr.clone(), pyr1));
+        out
+    }
+
+    fn tracks_on(
+        &self,
+        m0: &impl core::ToInputArray,
+        pyr0: &Vector<Mat>,
+        pyr1: &Vector<Mat>,
+    ) -> Result<(Vector<Point2f>, Vector<Point2f>), EstimateError> {
+        let p = &self.params;
+        let p0 = corners(m0, p, false)?;
         if (p0.len() as u32) < p.min_inliers {
             return Err(EstimateError::TooFewFeatures {
                 found: p0.len() as u32,
             });
         }
-        let crit = TermCriteria::new(core::TermCriteria_COUNT + core::TermCriteria_EPS, 10, 0.02)?;
+        let crit = TermCriteria::new(
+            core::TermCriteria_COUNT + core::TermCriteria_EPS,
+            p.lk_max_iterations,
+            p.lk_epsilon_px,
+        )?;
         let win = Size::new(p.lk_window_px, p.lk_window_px);
         let (mut p1, mut st, mut err) = (
             Vector::<Point2f>::new(),
@@ -251,8 +318,8 @@ impl PyrLk {
             Vector::<f32>::new(),
         );
         video::calc_optical_flow_pyr_lk(
-            &m0,
-            &m1,
+            pyr0,
+            pyr1,
             &p0,
             &mut p1,
             &mut st,
@@ -265,8 +332,8 @@ impl PyrLk {
         )?;
         let (mut back, mut st_b) = (Vector::<Point2f>::new(), Vector::<u8>::new());
         video::calc_optical_flow_pyr_lk(
-            &m1,
-            &m0,
+            pyr1,
+            pyr0,
             &p1,
             &mut back,
             &mut st_b,
@@ -436,19 +503,21 @@ impl AffineEstimator for LkEcc {
 /// All estimator names.
 pub const NAMES: &[&str] = &["harris-rigid", "lk", "ecc", "lk-ecc"];
 
-/// The default estimator's name, chosen by `flow-bench` on `data/sequences` (all 87 pairs, one
-/// core; `cargo run --release -p ofbench --bin flow-bench -- data/sequences/*`):
+/// The default estimator's name, chosen by `flow-bench` on `data/sequences` (all 87 pairs of the
+/// three sequences, three passes, one core;
+/// `cargo run --release -p ofbench --bin flow-bench -- --repeat 3 data/sequences/*`):
 ///
-/// | estimator | std A terms | std b (px) | ms median / p99 |
+/// | estimator | std A terms, all (worst sequence) | std b (px), all (worst) | ms median / p99 |
 /// |---|---|---|---|
-/// | harris-rigid (the paper's) | 1.0e-3 to 1.3e-3 | 0.087 / 0.091 | 1.9 / 2.4 |
-/// | **lk** | 0.9e-3 to 1.2e-3 | 0.054 / 0.057 | 1.2-1.4 / 1.7 |
-/// | ecc | 0.13e-3 to 0.62e-3 | 0.009 / 0.013 | 6.0 / 66 |
-/// | lk-ecc | 0.13e-3 to 0.62e-3 | 0.009 / 0.013 | 5.6 / 24 |
+/// | harris-rigid (the paper's) | 1.2e-3 to 1.4e-3 (1.8e-3) | 0.084 / 0.098 (0.105) | 1.52 / 1.93 |
+/// | **lk** | 0.68e-3 to 1.10e-3 (1.81e-3) | 0.049 / 0.037 (0.080) | 0.93 / 1.18 |
+/// | ecc | 0.12e-3 to 0.62e-3 (0.96e-3) | 0.009 / 0.012 (0.021) | 6.2 / 67 |
+/// | lk-ecc | 0.12e-3 to 0.62e-3 (0.95e-3) | 0.009 / 0.013 (0.021) | 5.6 / 24 |
 ///
 /// All beat Table I's EVA row (0.0022-0.0038 on A, 2-3 px on b) on exact truth. `lk` is the
-/// fastest and meets the accuracy goal (A under 0.002, b under 0.1 px); `ecc` is five times more
-/// accurate on b and five times slower, with a long tail: the choice for offline work.
+/// fastest and meets the goals on every sequence (A under 0.002, b under 0.1 px, under 1 ms);
+/// `ecc` is five times more accurate on b and six times slower, with a long tail: the choice
+/// for offline work.
 pub const DEFAULT: &str = "lk";
 
 /// An estimator by name (`default` is [`DEFAULT`]).

@@ -107,6 +107,14 @@ pub trait AffineEstimator: Send {
     fn estimate(&mut self, prev: &GrayImage, curr: &GrayImage) -> Result<Estimate, EstimateError>;
 }
 
+/// The number of threads OpenCV's own parallel loops use (`0`: all cores, OpenCV's default).
+/// Benchmarks set 1 to measure one core.
+pub fn set_opencv_threads(n: u32) -> Result<(), EstimateError> {
+    let n = i32::try_from(n).map_err(|_| EstimateError::OpenCv(format!("{n} threads")))?;
+    opencv::core::set_num_threads(if n == 0 { -1 } else { n })?;
+    Ok(())
+}
+
 /// Check a pair of frames before any OpenCV call.
 pub fn check_pair(prev: &GrayImage, curr: &GrayImage) -> Result<(), EstimateError> {
     for img in [prev, curr] {

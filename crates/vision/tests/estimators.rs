@@ -145,3 +145,20 @@ fn bad_frames_give_a_clear_error_or_quality_zero() {
     }
     assert!(by_name("sift").is_err());
 }
+
+/// `lk` keeps the pyramid of the last `curr` for the next call: on a stream of frames it gives
+/// exactly what a fresh estimator gives on each pair, and a `prev` that is not the last `curr`
+/// is not mistaken for it.
+#[test]
+fn lk_pyramid_cache_changes_no_estimate() {
+    let (a, b) = pair(rot(0.5, 1.0), [1.2, -0.4]);
+    let (_, c) = pair(rot(1.0, 1.01), [2.0, -1.1]);
+    let mut streamed = by_name("lk").unwrap();
+    let first = streamed.estimate(&a, &b).unwrap();
+    let second = streamed.estimate(&b, &c).unwrap();
+    assert_eq!(first, by_name("lk").unwrap().estimate(&a, &b).unwrap());
+    assert_eq!(second, by_name("lk").unwrap().estimate(&b, &c).unwrap());
+    // Out of order: prev = a again, not the cached c.
+    let again = streamed.estimate(&a, &b).unwrap();
+    assert_eq!(again, first);
+}

@@ -1,7 +1,8 @@
 //! `flow-bench`: run affine-flow estimators on recorded-frame folders (PNG sequences or videos,
 //! `data/README.md`) and print the paper's Table I for each (mean and standard deviation of the
 //! error of each term of `A|b`), the error of `w*` from eq (28) against the recorded poses, the
-//! time per frame (median and 99th percentile) and the failures, as markdown and JSON.
+//! time per frame (median and 99th percentile, on one core unless `--threads` says otherwise)
+//! and the failures, as markdown and JSON.
 //!
 //! ```text
 //! flow-bench data/sequences/descent data/sequences/translation data/sequences/rotation
@@ -37,6 +38,9 @@ struct Cli {
     /// Repeat each sequence this many times (steadier timings).
     #[arg(long, default_value_t = 1)]
     repeat: usize,
+    /// Threads for OpenCV's parallel loops (0: all cores). The default measures one core.
+    #[arg(long, default_value_t = 1)]
+    threads: u32,
 }
 
 fn main() -> ExitCode {
@@ -51,6 +55,7 @@ fn main() -> ExitCode {
 
 fn run() -> Result<(), String> {
     let cli = Cli::parse();
+    ofvision::set_opencv_threads(cli.threads).map_err(|e| e.to_string())?;
     let mut rows = Vec::new();
     for name in &cli.estimators {
         let mut est = ofvision::estimators::by_name(name)?;
