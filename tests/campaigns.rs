@@ -12,18 +12,19 @@ fn scenario(name: &str) -> (Scenario, String) {
     (Scenario::load(&p, &[]).unwrap(), p.display().to_string())
 }
 
-/// (profile, level, scenario, least successes of 24): the level and rate measured over 200
-/// runs (`ofsim campaign --runs 200 --levels ...`), with a binomial margin for 24 runs.
+/// (profile, level, scenario, least successes of 24): the level and rate measured over 1000 or
+/// 10 000 runs (`ofsim campaign --runs 1000 --levels ...`; the closing notes), with a binomial
+/// margin for 24 runs.
 const CASES: &[(&str, f64, &str, u64)] = &[
-    ("nominal", 0.0, "noisy_tracking", 21),
-    ("frame_drop", 0.1, "noisy_tracking", 21),
-    ("latency", 0.01, "noisy_tracking", 20),
-    ("gyro_bias", 0.002, "noisy_tracking", 21),
-    ("flow_outliers", 0.05, "noisy_tracking", 21),
-    ("target_dropout", 0.5, "noisy_tracking", 21),
-    ("wind", 1.5, "noisy_tracking", 21),
-    ("thrust_saturation", 1.15, "noisy_tracking", 21),
-    ("late_obstacle", 1.0, "avoidance_on_path", 24),
+    ("nominal", 0.0, "noisy_tracking", 24),    // 100 % of 10 000
+    ("frame_drop", 0.3, "noisy_tracking", 22), // 97.4 % of 10 000
+    ("latency", 0.01, "noisy_tracking", 24),   // 100 % of 1000
+    ("gyro_bias", 0.01, "noisy_tracking", 24), // 100 % of 1000
+    ("flow_outliers", 0.05, "noisy_tracking", 23), // 99.7 % of 10 000
+    ("target_dropout", 0.5, "noisy_tracking", 24), // 100 % of 10 000
+    ("wind", 1.5, "noisy_tracking", 24),       // 99.97 % of 10 000
+    ("thrust_saturation", 1.15, "noisy_tracking", 24), // 100 % of 10 000
+    ("late_obstacle", 1.0, "avoidance_on_path", 24), // 100 % of 10 000
 ];
 
 #[test]
@@ -70,4 +71,23 @@ fn a_failing_run_replays_bit_for_bit() {
     let a = ofsim::sim::run(&ofsim::campaign::run_scenario(&sc, &p, 0.5, 7), None);
     let b = ofsim::sim::run(&ofsim::campaign::run_scenario(&sc, &p, 0.5, 7), None);
     assert_eq!(a, b);
+}
+
+/// Nominal run 63 starts 33 deg off the vertical; Table I's EVA bias on `b_y` (0.02 1/s of
+/// flow) turns its line of sight until the target leaves the field of view near touchdown. The
+/// flow-bias observer lands it.
+#[test]
+fn the_flow_bias_observer_keeps_a_biased_descent_on_target() {
+    let (sc, _) = scenario("noisy_tracking");
+    let mut run = ofsim::campaign::run_scenario(&sc, &profile("nominal").unwrap(), 0.0, 63);
+    let with = ofsim::sim::run(&run, None);
+    assert!(ofsim::campaign::succeeded(&with), "{}", with.exit_reason);
+    run.controller.flow_bias_omega_rad_s = 0.0;
+    let without = ofsim::sim::run(&run, None);
+    assert_eq!(
+        without.exit,
+        ofsim::sim::ExitStatus::TargetLeftView,
+        "{}",
+        without.exit_reason
+    );
 }

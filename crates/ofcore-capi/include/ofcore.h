@@ -153,6 +153,18 @@ typedef struct OfParams {
   float no_flow_climb_m_s2;
   // No-flow fallback climb duration, s.
   float no_flow_climb_s;
+  // Flow-bias observer natural frequency, rad/s (0: off, the paper's law).
+  float flow_bias_omega_rad_s;
+  // Flow-bias observer damping ratio.
+  float flow_bias_damping;
+  // Largest flow-bias estimate, 1/s.
+  float flow_bias_max_1_s;
+  // Floor of `p_z` in the observer's gain.
+  float flow_bias_min_cos_line_of_sight;
+  // Bearing innovation above which the observer restarts its bearing, rad.
+  float flow_bias_max_innovation_rad;
+  // Longest time a correction is spread over, s.
+  float flow_bias_max_correction_dt_s;
 } OfParams;
 
 // One obstacle measurement.
@@ -251,6 +263,8 @@ typedef struct OfOutput {
   uint8_t flow_stuck;
   // `k_I` in use, 1/s.
   float k_i_1_s;
+  // Flow-bias estimate subtracted from the flow, NED, 1/s.
+  struct OfVec3 flow_bias_ned_1_s;
 } OfOutput;
 
 #ifdef __cplusplus

@@ -37,6 +37,7 @@ use ofcore::controller::{
     Controller, ControllerParams, Fallback, FlowSample, IntegralGain, Measurements, Mode,
     SignalStatus,
 };
+use ofcore::flow_bias_observer::FlowBiasObserverParams;
 use ofcore::gain_design::{design_tracking_gains, TrackingGainSpec};
 use ofcore::obstacle_avoidance::{ObstacleMeasurement, ObstacleParams};
 use ofcore::{Attitude, Mat2, Vec2, Vec3};
@@ -210,6 +211,18 @@ pub struct OfParams {
     pub no_flow_climb_m_s2: f32,
     /// No-flow fallback climb duration, s.
     pub no_flow_climb_s: f32,
+    /// Flow-bias observer natural frequency, rad/s (0: off, the paper's law).
+    pub flow_bias_omega_rad_s: f32,
+    /// Flow-bias observer damping ratio.
+    pub flow_bias_damping: f32,
+    /// Largest flow-bias estimate, 1/s.
+    pub flow_bias_max_1_s: f32,
+    /// Floor of `p_z` in the observer's gain.
+    pub flow_bias_min_cos_line_of_sight: f32,
+    /// Bearing innovation above which the observer restarts its bearing, rad.
+    pub flow_bias_max_innovation_rad: f32,
+    /// Longest time a correction is spread over, s.
+    pub flow_bias_max_correction_dt_s: f32,
 }
 
 fn params_to_c(p: &ControllerParams<OF_MAX_OBSTACLES>) -> OfParams {
@@ -270,6 +283,12 @@ fn params_to_c(p: &ControllerParams<OF_MAX_OBSTACLES>) -> OfParams {
         max_identical_flow_samples: p.validity.max_identical_flow_samples,
         no_flow_climb_m_s2: p.no_flow.climb_m_s2,
         no_flow_climb_s: p.no_flow.climb_s,
+        flow_bias_omega_rad_s: p.flow_bias.omega_rad_s,
+        flow_bias_damping: p.flow_bias.damping,
+        flow_bias_max_1_s: p.flow_bias.max_bias_1_s,
+        flow_bias_min_cos_line_of_sight: p.flow_bias.min_cos_line_of_sight,
+        flow_bias_max_innovation_rad: p.flow_bias.max_innovation_rad,
+        flow_bias_max_correction_dt_s: p.flow_bias.max_correction_dt_s,
     }
 }
 
@@ -338,6 +357,14 @@ fn params_from_c(c: &OfParams) -> ControllerParams<OF_MAX_OBSTACLES> {
     p.validity.max_identical_flow_samples = c.max_identical_flow_samples;
     p.no_flow.climb_m_s2 = c.no_flow_climb_m_s2;
     p.no_flow.climb_s = c.no_flow_climb_s;
+    p.flow_bias = FlowBiasObserverParams {
+        omega_rad_s: c.flow_bias_omega_rad_s,
+        damping: c.flow_bias_damping,
+        max_bias_1_s: c.flow_bias_max_1_s,
+        min_cos_line_of_sight: c.flow_bias_min_cos_line_of_sight,
+        max_innovation_rad: c.flow_bias_max_innovation_rad,
+        max_correction_dt_s: c.flow_bias_max_correction_dt_s,
+    };
     p
 }
 
@@ -480,6 +507,8 @@ pub struct OfOutput {
     pub flow_stuck: u8,
     /// `k_I` in use, 1/s.
     pub k_i_1_s: f32,
+    /// Flow-bias estimate subtracted from the flow, NED, 1/s.
+    pub flow_bias_ned_1_s: OfVec3,
 }
 
 fn signal(s: SignalStatus) -> OfSignal {
@@ -650,6 +679,7 @@ pub unsafe extern "C" fn of_controller_update(
         flow_gated: u8::from(s.flow_gated),
         flow_stuck: u8::from(s.flow_stuck),
         k_i_1_s: s.k_i_1_s,
+        flow_bias_ned_1_s: s.flow_bias_ned_1_s.into(),
     };
     OfStatus::Ok
 }

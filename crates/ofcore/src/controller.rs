@@ -1,11 +1,16 @@
 //! The one controller a firmware loop calls every step (the paper's Fig. 3 minus the vehicle).
 //!
 //! ```text
-//! measurements ──► validation / hold ──► flow (eq 28 + low-pass, or given) ──┐
-//!                                        target bearing R p ────────────────┼─► law of the mode ─► u
+//! measurements ──► validation / hold ──► flow (eq 28 + low-pass, or given) ─ bias ──┐
+//!                                        target bearing R p ─► bias observer ───────┼─► law of the mode ─► u
 //!                                        obstacle gamma_i (eq 13/18) ────────┘   (9) (13) (18) (29)
 //! u ──► command mapping (22) ──► thrust T, (phi_c, theta_c, psi_c) ──► attitude loop (23) ──► torque
 //! ```
+//!
+//! The laws fly on the flow less the estimate of [`crate::flow_bias_observer`] (ours, not the
+//! paper's): the part of a constant flow bias across the line of sight, observed from the target
+//! bearing's kinematics. `flow_bias: FlowBiasObserverParams::DISABLED` flies the paper's law on
+//! the measured flow.
 //!
 //! A PX4-style pure struct: [`Controller::new`] with validated [`ControllerParams`],
 //! [`Controller::update`] once per step with the [`Measurements`] of that step, the [`Mode`] and
@@ -41,6 +46,7 @@ use crate::affine_flow::{flow_from_affine, AffineDisplacement, AffineFlowParams}
 use crate::attitude_loop::{attitude_torque_body, AttitudeGains};
 use crate::command_mapping::{map_command, CommandError, CommandLimits, Saturation};
 use crate::constant_flow::{ConstantFlow, ConstantFlowParams};
+use crate::flow_bias_observer::{FlowBiasObserver, FlowBiasObserverParams};
 use crate::gain_design::integral_gain_from_line_of_sight;
 use crate::low_pass::LowPass3;
 use crate::obstacle_avoidance::{
@@ -155,6 +161,10 @@ pub struct ControllerParams<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     pub validity: Validity,
     /// The flow-loss fallback.
     pub no_flow: NoFlowFallback,
+    /// The flow-bias observer ([`crate::flow_bias_observer`]; not in the paper). Ours:
+    /// [`FlowBiasObserverParams::OURS`]; [`FlowBiasObserverParams::DISABLED`] flies the paper's
+    /// law on the measured flow.
+    pub flow_bias: FlowBiasObserverParams,
 }
 
 impl<const N: usize> ControllerParams<N> {
@@ -197,6 +207,7 @@ impl<const N: usize> ControllerParams<N> {
                 climb_m_s2: 1.0,
                 climb_s: 2.0,
             },
+            flow_bias: FlowBiasObserverParams::OURS,
         }
     }
 
@@ -263,6 +274,9 @@ impl<const N: usize> ControllerParams<N> {
         {
             return Err(ParamError::Validity);
         }
+        if !self.flow_bias.is_valid() {
+            return Err(ParamError::FlowBias);
+        }
         Ok(())
     }
 }
@@ -303,6 +317,8 @@ pub enum ParamError {
     Validity,
     /// The no-flow fallback's climb is negative or not finite.
     NoFlowFallback,
+    /// A flow-bias observer parameter is out of range or not finite.
+    FlowBias,
 }
 
 impl fmt::Display for ParamError {
@@ -330,6 +346,9 @@ impl fmt::Display for ParamError {
             Self::NoFlowFallback => {
                 f.write_str("no_flow climb and duration must be non-negative and finite")
             }
+            Self::FlowBias => f.write_str(
+                "flow_bias: omega_rad_s non-negative, the others positive, finite, min_cos_line_of_sight <= 1",
+            ),
         }
     }
 }
@@ -464,6 +483,8 @@ pub struct Status {
     pub internal_fault: bool,
     /// `k_I` in use, 1/s (0 before it is latched).
     pub k_i_1_s: f32,
+    /// The flow-bias estimate subtracted from the flow, NED, 1/s.
+    pub flow_bias_ned_1_s: Vec3,
 }
 
 /// The controller's output for one step.
@@ -532,6 +553,7 @@ pub struct Controller<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     gated_in_a_row: u8,
     last_raw_flow: Option<[u32; 3]>,
     identical_flow: u8,
+    flow_bias: FlowBiasObserver,
 }
 
 impl<const N: usize> Controller<N> {
@@ -567,6 +589,7 @@ impl<const N: usize> Controller<N> {
             gated_in_a_row: 0,
             last_raw_flow: None,
             identical_flow: 0,
+            flow_bias: FlowBiasObserver::new(params.flow_bias),
         })
     }
 
@@ -600,6 +623,7 @@ impl<const N: usize> Controller<N> {
         self.gated_in_a_row = 0;
         self.last_raw_flow = None;
         self.identical_flow = 0;
+        self.flow_bias.reset();
         self.k_i_1_s = match params.k_i {
             IntegralGain::Fixed { k_i_1_s } => Some(k_i_1_s),
             IntegralGain::FromLineOfSight { .. } => None,
@@ -746,6 +770,10 @@ impl<const N: usize> Controller<N> {
         }
         let (target_dir, s) = self.target_dir_ned.step(target_fresh, dt, p.hold.target_s);
         status.target = s;
+        // The flow-bias observer: the laws fly on the flow less the estimated bias.
+        let bias = self.flow_bias.update(w.as_ref(), target_fresh.as_ref(), dt);
+        status.flow_bias_ned_1_s = bias;
+        let w = w.map(|w| w - bias);
         let k_i = self.k_i_1_s.unwrap_or(0.0);
         status.k_i_1_s = k_i;
 
@@ -973,12 +1001,13 @@ mod tests {
         m.flow = flow(Vec3::new(3.0, 0.0, 0.0));
         let out = c.update(&m, Mode::Tracking, 0.04);
         assert!(out.status.flow_gated);
-        assert!((out.w_ned_1_s.x - 0.1).abs() < 1e-6);
+        let filtered = |o: &Output| o.w_ned_1_s + o.status.flow_bias_ned_1_s;
+        assert!((filtered(&out).x - 0.1).abs() < 1e-6);
         // A real jump that persists: accepted after gate_reopen_after refusals
         let mut accepted = false;
         for _ in 0..6 {
             let out = c.update(&m, Mode::Tracking, 0.04);
-            accepted |= !out.status.flow_gated && (out.w_ned_1_s.x - 3.0).abs() < 1e-6;
+            accepted |= !out.status.flow_gated && (filtered(&out).x - 3.0).abs() < 1e-6;
         }
         assert!(accepted, "the gate never re-opened");
     }

@@ -34,6 +34,7 @@
 //! | [`gain_design`] | `k_P`, `k_I'` from pole placement; `k_I = k_I' / <p, eta>` | (20)-(21) |
 //! | [`obstacle_avoidance`] | `gamma` integrators, the repulsion, the gain bound, Assumptions 2 and 4 | (10)-(19) |
 //! | [`constant_flow`] | the constant-flow mode with its vertical hold | (29) |
+//! | [`flow_bias_observer`] | the flow bias across the line of sight, from the target bearing's kinematics (ours) | — |
 //! | [`command_mapping`] | force `u` to thrust and attitude setpoint, with limits | (22) |
 //! | [`attitude_loop`] | the attitude PD torque law and its gain design | (23) |
 //! | [`controller`] | the one controller a firmware loop calls every step | Fig. 3 |
@@ -77,6 +78,7 @@ pub mod attitude_loop;
 pub mod command_mapping;
 pub mod constant_flow;
 pub mod controller;
+pub mod flow_bias_observer;
 pub mod gain_design;
 pub mod low_pass;
 pub mod obstacle_avoidance;

@@ -37,6 +37,9 @@ pub const COLUMNS: &[&str] = &[
     "gamma0",
     "target_u_px",
     "target_v_px",
+    "bx_flow_bias_ned_1_s",
+    "by_flow_bias_ned_1_s",
+    "bz_flow_bias_ned_1_s",
 ];
 
 /// Write `bytes` to `path` atomically (temporary file in the same folder, then rename).
@@ -88,6 +91,7 @@ pub fn log_csv(rows: &[LogRow]) -> Result<Vec<u8>, csv::Error> {
         rec.push(opt(r.gamma0));
         rec.push(opt(r.target_px.map(|p| p.0)));
         rec.push(opt(r.target_px.map(|p| p.1)));
+        rec.extend(r.flow_bias_ned_1_s.iter().map(|x| v(*x)));
         w.write_record(&rec)?;
     }
     w.into_inner().map_err(|e| csv::Error::from(e.into_error()))

@@ -114,6 +114,9 @@ pub struct ControllerSpec {
     pub flow_ref_x_1_s: f64,
     /// Constant-flow height reference, m; 0 takes the initial height.
     pub height_ref_m: f64,
+    /// The flow-bias observer's natural frequency, rad/s (ofcore's `flow_bias_observer`; not
+    /// in the paper); 0 flies the paper's law on the measured flow. Ours: 0.5.
+    pub flow_bias_omega_rad_s: f64,
 }
 
 impl Default for ControllerSpec {
@@ -130,6 +133,9 @@ impl Default for ControllerSpec {
             paper_inversion: false,
             flow_ref_x_1_s: 0.15,
             height_ref_m: 0.0,
+            flow_bias_omega_rad_s: f64::from(
+                ofcore::flow_bias_observer::FlowBiasObserverParams::OURS.omega_rad_s,
+            ),
         }
     }
 }
@@ -526,6 +532,13 @@ impl Scenario {
                 "flow_cutoff_hz and height_ref_m must be >= 0",
             ));
         }
+        if !(c.flow_bias_omega_rad_s >= 0.0 && c.flow_bias_omega_rad_s <= 100.0) {
+            return Err(err(
+                file,
+                Some("controller.flow_bias_omega_rad_s"),
+                "must be in [0, 100] rad/s (0 disables the observer)",
+            ));
+        }
         self.vehicle
             .validate()
             .map_err(|e| err(file, Some("vehicle"), e))?;
@@ -672,6 +685,7 @@ impl Scenario {
             min_cos_line_of_sight: 0.1,
         };
         p.flow_cutoff_hz = c.flow_cutoff_hz as f32;
+        p.flow_bias.omega_rad_s = c.flow_bias_omega_rad_s as f32;
         let j = self.vehicle.inertia_kg_m2;
         p.attitude_gains = ofcore::attitude_loop::AttitudeGains::from_response(
             &ofcore::Vec3::new(j[0] as f32, j[1] as f32, j[2] as f32),
@@ -759,6 +773,20 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.reason.contains("unknown variant"), "{e}");
+        let e = Scenario::from_toml(
+            MIN,
+            "x.toml",
+            &[("controller.flow_bias_omega_rad_s".into(), "-0.5".into())],
+        )
+        .unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("controller.flow_bias_omega_rad_s"));
+        let off = Scenario::from_toml(
+            MIN,
+            "x.toml",
+            &[("controller.flow_bias_omega_rad_s".into(), "0".into())],
+        )
+        .unwrap();
+        assert_eq!(off.controller_params().unwrap().flow_bias.omega_rad_s, 0.0);
     }
 
     #[test]

@@ -92,7 +92,7 @@ pub struct LogRow {
     pub thrust_n: f64,
     /// True flow `-v/d`, NED, 1/s.
     pub w_true_ned_1_s: V3,
-    /// The flow the controller used (filtered), NED, 1/s.
+    /// The flow the controller used (filtered, less the bias estimate), NED, 1/s.
     pub w_used_ned_1_s: V3,
     /// The latest raw `w*` of eq (28) before the filter, NED, 1/s (frame-based flow only).
     pub w_raw_ned_1_s: Option<V3>,
@@ -100,6 +100,8 @@ pub struct LogRow {
     pub gamma0: Option<f64>,
     /// Target pixel, from the principal point.
     pub target_px: Option<(f64, f64)>,
+    /// The flow-bias estimate the controller subtracted, NED, 1/s.
+    pub flow_bias_ned_1_s: V3,
 }
 
 struct Delay<T> {
@@ -374,6 +376,7 @@ fn run_inner(
                     w_raw_ned_1_s: last_w_raw,
                     gamma0: ctrl.obstacles().gamma(0).map(f64::from),
                     target_px: last_target_px,
+                    flow_bias_ned_1_s: f64v(&out.status.flow_bias_ned_1_s),
                 });
             }
         }
