@@ -195,18 +195,17 @@ mod tests {
         let mut pos = Vec3::new(6.0, 2.0, -20.0);
         let mut obs = FlowBiasObserver::new(FlowBiasObserverParams::OURS);
         let (dt, k_i) = (0.01f32, 0.25f32);
-        let mut t = 0.0f32;
-        while t < 14.0 {
+        for step in 0..1400u32 {
             let r = target - pos;
             let dir = r / r.norm();
             let d = -pos.z;
             // The law flies on w_meas - beta^: its equilibrium velocity.
             let v = (dir * k_i + beta - obs.bias_ned_1_s()) * d;
             let w_meas = -v / d + beta;
-            let sighting = ((t / dt) as u32 % 4 == 0).then_some(dir);
+            // Sightings at 25 Hz, the flow at 100 Hz.
+            let sighting = step.is_multiple_of(4).then_some(dir);
             obs.update(Some(&w_meas), sighting.as_ref(), dt);
             pos += v * dt;
-            t += dt;
         }
         let r = target - pos;
         let dir = r / r.norm();
