@@ -1,11 +1,13 @@
 //! Criterion benchmarks of the core: a controller update (tracking with avoidance of 1, 8 and
-//! the full capacity of obstacles) and the spherical flow from 10, 100 and 1000 points.
+//! the full capacity of obstacles, and of 1 without the flow-bias observer), on a flow that
+//! changes every step as a real one does, and the spherical flow from 10, 100 and 1000 points.
 //!
 //! `cargo bench -p ofcore --bench controller`
 #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use ofcore::controller::{Controller, ControllerParams, FlowSample, Measurements, Mode};
+use ofcore::flow_bias_observer::FlowBiasObserverParams;
 use ofcore::obstacle_avoidance::{ObstacleMeasurement, ObstacleParams, DEFAULT_OBSTACLE_CAPACITY};
 use ofcore::spherical_flow::{point_set_moments, translational_flow};
 use ofcore::{Attitude, Mat3, Vec3};
@@ -15,8 +17,16 @@ const CAP: usize = DEFAULT_OBSTACLE_CAPACITY;
 
 fn controller_update(c: &mut Criterion) {
     let mut group = c.benchmark_group("controller_update");
-    for n_obstacles in [1usize, 8, CAP] {
+    for (label, n_obstacles, observer) in [
+        ("tracking_with_avoidance", 1usize, true),
+        ("tracking_with_avoidance", 8, true),
+        ("tracking_with_avoidance", CAP, true),
+        ("tracking_with_avoidance_no_bias_observer", 1, false),
+    ] {
         let mut params = ControllerParams::<CAP>::paper();
+        if !observer {
+            params.flow_bias = FlowBiasObserverParams::DISABLED;
+        }
         for o in params.obstacles.iter_mut().take(n_obstacles) {
             *o = ObstacleParams {
                 enabled: true,
@@ -40,10 +50,19 @@ fn controller_update(c: &mut Criterion) {
             });
         }
         group.bench_with_input(
-            BenchmarkId::new("tracking_with_avoidance", n_obstacles),
+            BenchmarkId::new(label, n_obstacles),
             &n_obstacles,
             |b, _| {
+                // The flow changes a little every step, as a real one does (a flow repeated bit
+                // for bit is refused as a stuck sensor, and the update takes the fallback path).
+                let mut k = 0u32;
                 b.iter(|| {
+                    k = k.wrapping_add(1);
+                    let jitter = (k & 63) as f32 * 1e-5;
+                    meas.flow = FlowSample::Ned {
+                        w_ned_1_s: Vec3::new(-0.05 + jitter, -0.05, 0.04),
+                        quality: 255,
+                    };
                     black_box(ctrl.update(
                         black_box(&meas),
                         Mode::TrackingWithAvoidance,

@@ -135,7 +135,7 @@ impl FlowBiasObserver {
         self.since_sighting_s = (self.since_sighting_s + dt).min(p.max_correction_dt_s);
         let finite = |v: &Vec3| v.iter().all(|x| x.is_finite());
         let sighting = target_dir_ned
-            .filter(|d| finite(d) && (d.norm() - 1.0).abs() < 1e-3)
+            .filter(|d| finite(d) && (d.norm_squared() - 1.0).abs() < 2e-3)
             .copied();
         let Some(mut p_hat) = self.p_hat_ned else {
             self.p_hat_ned = sighting;
@@ -152,7 +152,7 @@ impl FlowBiasObserver {
         // Correct.
         if let Some(meas) = sighting {
             let e = meas - p_hat;
-            if e.norm() > p.max_innovation_rad {
+            if e.norm_squared() > p.max_innovation_rad * p.max_innovation_rad {
                 p_hat = meas;
             } else {
                 let dt_c = self.since_sighting_s;
@@ -163,9 +163,9 @@ impl FlowBiasObserver {
                 p_hat += e * (l1 * dt_c).min(1.0);
                 let step = across(&p_hat, &e) * (-l2 * dt_c / p_z(&p_hat));
                 let bias = self.bias_ned_1_s + step;
-                let n = bias.norm();
-                self.bias_ned_1_s = if n > p.max_bias_1_s {
-                    bias * (p.max_bias_1_s / n)
+                let n2 = bias.norm_squared();
+                self.bias_ned_1_s = if n2 > p.max_bias_1_s * p.max_bias_1_s {
+                    bias * (p.max_bias_1_s / libm::sqrtf(n2))
                 } else {
                     bias
                 };
@@ -173,7 +173,7 @@ impl FlowBiasObserver {
             self.since_sighting_s = 0.0;
         }
         let n = p_hat.norm();
-        self.p_hat_ned = (n > 1e-6 && n.is_finite()).then(|| p_hat / n);
+        self.p_hat_ned = (n > 1e-6 && n.is_finite()).then(|| p_hat * (1.0 / n));
         if !finite(&self.bias_ned_1_s) {
             self.bias_ned_1_s = Vec3::zeros();
         }
