@@ -99,17 +99,20 @@ impl Attitude {
     }
 
     /// `R`, body to NED.
+    #[inline]
     pub fn r_body_to_ned(&self) -> Mat3 {
         self.q_body_to_ned.to_rotation_matrix().into_inner()
     }
 
     /// ZYX Euler angles `(roll, pitch, yaw)` in radians.
+    #[inline]
     pub fn euler_rad(&self) -> (f32, f32, f32) {
         self.q_body_to_ned.euler_angles()
     }
 
     /// `eta` of eq (4) for flat ground: the unit normal of the ground in the body frame, pointing
     /// from the camera towards the ground, `eta_body = R^T e_z`.
+    #[inline]
     pub fn ground_normal_body(&self) -> Vec3 {
         self.q_body_to_ned.inverse_transform_vector(&crate::e_z())
     }

@@ -105,6 +105,7 @@ impl AttitudeGains {
 }
 
 /// Wrap an angle to `(-pi, pi]`.
+#[inline]
 pub fn wrap_pi(a_rad: f32) -> f32 {
     let mut a = libm::remainderf(a_rad, TAU);
     if a <= -PI {
@@ -115,6 +116,7 @@ pub fn wrap_pi(a_rad: f32) -> f32 {
 
 /// Eq (23), with the error clipped (module doc): the torque (body, N m) from the setpoint and measured ZYX Euler angles (rad) and the
 /// body rates (rad/s).
+#[inline]
 pub fn attitude_torque_body(
     gains: &AttitudeGains,
     setpoint_rpy_rad: &Vec3,

@@ -86,6 +86,7 @@ const MAX_FORCE_COMPONENT_N: f32 = 1e15;
 
 /// `|v|` without overflow or underflow: tiny or huge vectors are rescaled by a power of two
 /// (exact in binary floating point) before the squares.
+#[inline]
 fn robust_norm(v: &Vec3) -> f32 {
     const UP: f32 = 1.267_650_6e30; // 2^100
     const DOWN: f32 = 7.888_609e-31; // 2^-100
@@ -159,6 +160,7 @@ impl fmt::Display for CommandError {
 impl core::error::Error for CommandError {}
 
 /// Eq (22) with limits: thrust and attitude setpoint for the force `u_ned_n` at heading `yaw_rad`.
+#[inline]
 pub fn map_command(
     u_ned_n: &Vec3,
     yaw_rad: f32,

@@ -41,6 +41,7 @@ pub fn repulsion_weight(gamma: f32) -> f32 {
 
 /// The repulsion of one obstacle, `m k_o f(gamma) R p_o` (NED, N), eq (13)/(18).
 /// `obstacle_dir_ned = R p_o` is the unit vector from the vehicle to the obstacle.
+#[inline]
 pub fn repulsion_force_ned(
     mass_kg: f32,
     k_o_m_s2: f32,
@@ -136,6 +137,7 @@ impl GammaIntegrator {
     }
 
     /// `gamma = ln(d_o / (alpha d_o(0)))`.
+    #[inline]
     pub fn gamma(&self) -> f32 {
         self.gamma
     }
@@ -146,11 +148,13 @@ impl GammaIntegrator {
     }
 
     /// True inside the influence sphere (`gamma < 0`).
+    #[inline]
     pub fn inside(&self) -> bool {
         self.gamma < 0.0
     }
 
     /// The rate of eq (12), `p_o^T R^T w_o = (R p_o) . w_o`, 1/s.
+    #[inline]
     pub fn rate_1_s(obstacle_dir_ned: &Vec3, w_o_ned_1_s: &Vec3) -> f32 {
         obstacle_dir_ned.dot(w_o_ned_1_s)
     }
@@ -162,6 +166,7 @@ impl GammaIntegrator {
     /// [`interrupt`](Self::interrupt) integrates as a rectangle over its own `dt_s` (the motion
     /// during the gap itself is not measured). Non-finite rates or time steps are ignored and
     /// return `false`.
+    #[inline]
     pub fn update(&mut self, rate_1_s: f32, dt_s: f32) -> bool {
         if !rate_1_s.is_finite() {
             return false;
@@ -185,6 +190,7 @@ impl GammaIntegrator {
     }
 
     /// A gap in the measurements: the next sample will not be averaged with the last one.
+    #[inline]
     pub fn interrupt(&mut self) {
         self.prev_rate_1_s = None;
     }

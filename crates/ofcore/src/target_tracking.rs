@@ -11,6 +11,7 @@ use crate::{e_z, Vec3};
 ///
 /// `target_dir_ned` must be a unit vector (`R p`). The caller validates its inputs; this is
 /// the bare law.
+#[inline]
 pub fn tracking_force_ned(
     mass_kg: f32,
     gravity_m_s2: f32,
