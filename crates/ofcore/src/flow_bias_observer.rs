@@ -87,6 +87,8 @@ impl FlowBiasObserverParams {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FlowBiasObserver {
     params: FlowBiasObserverParams,
+    /// `omega_o > 0` and every parameter valid (decided once, at construction).
+    active: bool,
     p_hat_ned: Option<Vec3>,
     bias_ned_1_s: Vec3,
     since_sighting_s: f32,
@@ -97,6 +99,7 @@ impl FlowBiasObserver {
     pub fn new(params: FlowBiasObserverParams) -> Self {
         Self {
             params,
+            active: params.omega_rad_s > 0.0 && params.is_valid(),
             p_hat_ned: None,
             bias_ned_1_s: Vec3::zeros(),
             since_sighting_s: 0.0,
@@ -124,7 +127,7 @@ impl FlowBiasObserver {
         dt_s: f32,
     ) -> Vec3 {
         let p = self.params;
-        if p.omega_rad_s <= 0.0 || !p.is_valid() {
+        if !self.active {
             return Vec3::zeros();
         }
         let dt = if dt_s.is_finite() && dt_s > 0.0 {

@@ -440,7 +440,6 @@ impl Renderer {
     }
 
     /// Row `row` of the section into `out`, from the pixel corners of [`Self::render`].
-    #[inline(never)]
     fn render_row(
         &self,
         r: &Matrix3<f64>,
