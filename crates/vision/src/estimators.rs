@@ -36,7 +36,7 @@ pub struct FeatureParams {
     /// Lucas-Kanade window side, px. Default 9 (flow-bench: 11 costs 10 % more time and buys
     /// no accuracy on 200 x 200).
     pub lk_window_px: i32,
-    /// Lucas-Kanade pyramid levels above the base. Default 2 (with the 11 px window: about 40 px
+    /// Lucas-Kanade pyramid levels above the base. Default 2 (with the 9 px window: about 30 px
     /// of motion, far more than a frame at 25 Hz brings).
     pub lk_levels: i32,
     /// Largest forward-backward error kept, px. Default 0.3.
@@ -235,13 +235,14 @@ impl AffineEstimator for HarrisRigid {
 ///
 /// Each frame's pyramid (with its gradients) is built once: a stream of frames passes each
 /// frame first as `curr`, then as `prev`, and the pyramid of the last `curr` is kept for the
-/// next call when that call's `prev` is the same image (compared byte for byte).
+/// next call when that call's `prev` is the same image (compared byte for byte) and the window
+/// and levels have not changed.
 #[derive(Debug, Default)]
 pub struct PyrLk {
     /// Parameters.
     pub params: FeatureParams,
-    /// The last `curr` frame and its pyramid.
-    last: Option<(GrayImage, Vector<Mat>)>,
+    /// The last `curr` frame, its pyramid, and the (window, levels) it was built with.
+    last: Option<(GrayImage, Vector<Mat>, (i32, i32))>,
 }
 
 impl Clone for PyrLk {
@@ -283,13 +284,14 @@ impl PyrLk {
         curr: &GrayImage,
     ) -> Result<(Vector<Point2f>, Vector<Point2f>), EstimateError> {
         let (m0, m1) = (mat(prev)?, mat(curr)?);
+        let built_with = (self.params.lk_window_px, self.params.lk_levels);
         let pyr0 = match self.last.take() {
-            Some((img, pyr)) if img == *prev => pyr,
+            Some((img, pyr, with)) if img == *prev && with == built_with => pyr,
             _ => self.pyramid(&m0)?,
         };
         let pyr1 = self.pyramid(&m1)?;
         let out = self.tracks_on(&m0, &pyr0, &pyr1);
-        self.last = Some((curr.clone(), pyr1));
+        self.last = Some((curr.clone(), pyr1, built_with));
         out
     }
 

@@ -4,7 +4,7 @@
 
 use ofsim::render::Texture;
 use ofvision::estimators::by_name;
-use ofvision::{EstimateError, GrayImage};
+use ofvision::{AffineEstimator, EstimateError, GrayImage};
 
 const S: u32 = 200;
 
@@ -161,4 +161,12 @@ fn lk_pyramid_cache_changes_no_estimate() {
     // Out of order: prev = a again, not the cached c.
     let again = streamed.estimate(&a, &b).unwrap();
     assert_eq!(again, first);
+    // New parameters: the cached pyramid of b (9 px window) is not reused for an 11 px window.
+    let mut wide = ofvision::estimators::PyrLk::default();
+    wide.params.lk_window_px = 11;
+    let fresh = wide.estimate(&b, &c).unwrap();
+    let mut streamed = ofvision::estimators::PyrLk::default();
+    streamed.estimate(&a, &b).unwrap();
+    streamed.params.lk_window_px = 11;
+    assert_eq!(streamed.estimate(&b, &c).unwrap(), fresh);
 }
