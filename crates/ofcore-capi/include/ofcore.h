@@ -237,7 +237,7 @@ typedef struct OfOutput {
   struct OfVec3 force_ned_n;
   // Force after the limits, NED, N.
   struct OfVec3 force_limited_ned_n;
-  // Filtered flow used, NED, 1/s.
+  // Flow the law used (filtered, less the bias estimate), NED, 1/s.
   struct OfVec3 w_ned_1_s;
   // Attitude signal state.
   OfSignal attitude_status;

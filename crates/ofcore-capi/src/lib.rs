@@ -481,7 +481,7 @@ pub struct OfOutput {
     pub force_ned_n: OfVec3,
     /// Force after the limits, NED, N.
     pub force_limited_ned_n: OfVec3,
-    /// Filtered flow used, NED, 1/s.
+    /// Flow the law used (filtered, less the bias estimate), NED, 1/s.
     pub w_ned_1_s: OfVec3,
     /// Attitude signal state.
     pub attitude_status: OfSignal,

@@ -502,7 +502,7 @@ pub struct Output {
     pub force_limited_ned_n: Vec3,
     /// Which limits of eq (22) acted.
     pub saturation: Saturation,
-    /// The flow the law used (filtered), NED, 1/s; zero when none.
+    /// The flow the law used (filtered, less the bias estimate), NED, 1/s; zero when none.
     pub w_ned_1_s: Vec3,
     /// What happened.
     pub status: Status,
