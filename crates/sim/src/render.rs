@@ -81,8 +81,8 @@ impl GrayImage {
 /// 13 cm of ground at 0.2 m). Each layer is filtered at its own footprint.
 #[derive(Debug, Clone)]
 pub struct Texture {
-    /// The mip levels, finest first: `(side, offset into texels)` of level `l` at `l`; levels
-    /// past the coarsest repeat it (so that a level is looked up without a check).
+    /// The mip levels, finest first: `(side, offset into texels)` of level `l` at `l`, for `l`
+    /// up to `top` (a fixed array, so that a level is looked up without a bounds check).
     levels: [(usize, usize); MAX_LEVELS],
     /// The coarsest level.
     top: usize,
@@ -191,9 +191,6 @@ impl Texture {
             levels[top] = (side, offset);
         }
         let mean = texels.last().copied().unwrap_or(0.5);
-        for l in top + 1..MAX_LEVELS {
-            levels[l] = levels[top];
-        }
         Self {
             levels,
             top,
@@ -312,6 +309,13 @@ fn smooth(t: f32) -> f32 {
     t * t * (3.0 - 2.0 * t)
 }
 
+/// Where the ray `pos + t d` (`t > 0`) meets the ground `z = 0`: at `t = -z / d_z`, if the camera
+/// is above the ground and the ray points down.
+#[inline]
+fn ground_hit(pos: &V3, d: &V3) -> Option<V3> {
+    (d.z > 1e-9 && pos.z < 0.0).then(|| pos + d * (-pos.z / d.z))
+}
+
 /// A textured sphere (an obstacle as the camera sees it).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sphere {
@@ -378,10 +382,7 @@ impl Renderer {
         if let Some((t, shade)) = best {
             return Some((pos + d * t, Some(shade)));
         }
-        if d.z <= 1e-9 || pos.z >= 0.0 {
-            return None;
-        }
-        Some((pos + d * (-pos.z / d.z), None))
+        ground_hit(pos, &d).map(|p| (p, None))
     }
 
     /// Render the section seen from attitude `q_body_to_ned` at `pos_ned_m`.
@@ -405,19 +406,15 @@ impl Renderer {
                 let mut d = r.column(0) * (-half / f) + r.column(1) * (v / f) + r.column(2);
                 for (col, corner) in out.iter_mut().enumerate() {
                     let ground = if self.spheres.is_empty() {
-                        // The ray `pos + t d` meets z = 0 at t = -z / d_z.
-                        (d.z > 1e-9 && pos_ned_m.z < 0.0).then(|| {
-                            let t = -pos_ned_m.z / d.z;
-                            (pos_ned_m.x + d.x * t, pos_ned_m.y + d.y * t)
-                        })
+                        ground_hit(pos_ned_m, &d)
                     } else {
                         match self.trace(&r, pos_ned_m, col as f64 - half, v) {
-                            Some((p, None)) => Some((p.x, p.y)),
+                            Some((p, None)) => Some(p),
                             _ => None,
                         }
                     };
-                    if let Some((x, y)) = ground {
-                        *corner = [x * inv_mpt, y * inv_mpt];
+                    if let Some(p) = ground {
+                        *corner = [p.x * inv_mpt, p.y * inv_mpt];
                     }
                     d += step;
                 }
