@@ -511,10 +511,10 @@ pub const NAMES: &[&str] = &["harris-rigid", "lk", "ecc", "lk-ecc"];
 ///
 /// | estimator | std A terms, all (worst sequence) | std b (px), all (worst) | ms median / p99 |
 /// |---|---|---|---|
-/// | harris-rigid (the paper's) | 1.2e-3 to 1.4e-3 (1.8e-3) | 0.084 / 0.098 (0.105) | 1.52 / 1.93 |
-/// | **lk** | 0.68e-3 to 1.10e-3 (1.81e-3) | 0.049 / 0.037 (0.080) | 0.93 / 1.18 |
-/// | ecc | 0.12e-3 to 0.62e-3 (0.96e-3) | 0.009 / 0.012 (0.021) | 6.2 / 67 |
-/// | lk-ecc | 0.12e-3 to 0.62e-3 (0.95e-3) | 0.009 / 0.013 (0.021) | 5.6 / 24 |
+/// | harris-rigid (the paper's) | 1.2e-3 to 1.3e-3 (1.7e-3) | 0.101 / 0.086 (0.108) | 1.51 / 2.42 |
+/// | **lk** | 0.68e-3 to 1.11e-3 (1.81e-3) | 0.050 / 0.037 (0.081) | 0.96 / 1.25 |
+/// | ecc | 0.12e-3 to 0.62e-3 (0.96e-3) | 0.010 / 0.012 (0.021) | 6.2 / 65 |
+/// | lk-ecc | 0.12e-3 to 0.62e-3 (0.95e-3) | 0.009 / 0.012 (0.021) | 5.7 / 24 |
 ///
 /// All beat Table I's EVA row (0.0022-0.0038 on A, 2-3 px on b) on exact truth. `lk` is the
 /// fastest and meets the goals on every sequence (A under 0.002, b under 0.1 px, under 1 ms);
