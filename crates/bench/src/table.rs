@@ -50,12 +50,16 @@ pub struct Row {
     pub w_error_model: [Stat; 3],
     /// Median time per frame, ms.
     pub ms_median: f64,
+    /// Mean time per frame, ms (what a stream of frames costs, detection frames included).
+    pub ms_mean: f64,
     /// 99th percentile time per frame, ms.
     pub ms_p99: f64,
     /// Frame pairs.
     pub pairs: usize,
     /// Failed estimates.
     pub failures: usize,
+    /// Estimates on the last pair's tracks instead of new corners (`klt`).
+    pub reused_tracks: usize,
 }
 
 /// Errors collected over sequences before the statistics.
@@ -67,6 +71,7 @@ pub struct Collect {
     ms: Vec<f64>,
     pairs: usize,
     failures: usize,
+    reused_tracks: usize,
 }
 
 fn disp(a: [[f64; 2]; 2], b: [f64; 2]) -> AffineDisplacement {
@@ -98,6 +103,7 @@ impl Collect {
                 prev = curr;
                 continue;
             };
+            self.reused_tracks += usize::from(e.reused_tracks);
             if let Some((a, b)) = r1.truth() {
                 let est_terms = [
                     e.a[0][0], e.a[0][1], e.a[1][0], e.a[1][1], e.b_px[0], e.b_px[1],
@@ -156,9 +162,11 @@ impl Collect {
             w_error: std::array::from_fn(|k| Stat::of(&self.w[k])),
             w_error_model: std::array::from_fn(|k| Stat::of(&self.w_model[k])),
             ms_median: pct(0.5),
+            ms_mean: ms.iter().sum::<f64>() / ms.len().max(1) as f64,
             ms_p99: pct(0.99),
             pairs: self.pairs,
             failures: self.failures,
+            reused_tracks: self.reused_tracks,
         }
     }
 
@@ -174,13 +182,14 @@ impl Collect {
         self.ms.extend(&o.ms);
         self.pairs += o.pairs;
         self.failures += o.failures;
+        self.reused_tracks += o.reused_tracks;
     }
 }
 
 /// The rows as the paper's Table I, in markdown.
 pub fn markdown(rows: &[Row]) -> String {
     let mut s = String::from(
-        "| estimator | sequence | A_xx mean / std | A_xy | A_yx | A_yy | b_x px | b_y px | w* err std x/y/z (1/s) | eq (28) model err std | ms median | ms p99 | failed |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| estimator | sequence | A_xx mean / std | A_xy | A_yx | A_yy | b_x px | b_y px | w* err std x/y/z (1/s) | eq (28) model err std | ms median | ms mean | ms p99 | failed | reused tracks |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let t: Vec<String> = r
@@ -190,7 +199,7 @@ pub fn markdown(rows: &[Row]) -> String {
             .collect();
         let w = |x: &[Stat; 3]| format!("{:.4} / {:.4} / {:.4}", x[0].std, x[1].std, x[2].std);
         s += &format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {}/{} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {}/{} | {} |\n",
             r.estimator,
             r.sequence,
             t[0],
@@ -202,9 +211,11 @@ pub fn markdown(rows: &[Row]) -> String {
             w(&r.w_error),
             w(&r.w_error_model),
             r.ms_median,
+            r.ms_mean,
             r.ms_p99,
             r.failures,
-            r.pairs
+            r.pairs,
+            r.reused_tracks
         );
     }
     s

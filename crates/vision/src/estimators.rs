@@ -5,6 +5,7 @@
 //! | `harris-rigid` | the paper's OpenCV chain: Harris corners in both frames, ORB descriptors at them, cross-checked Hamming matching | `estimateAffinePartial2D` (4 dof, the successor of `estimateRigidTransform`), RANSAC |
 //! | `lk` | Shi-Tomasi corners, pyramidal Lucas-Kanade forward and backward, forward-backward check | `estimateAffine2D` (6 dof), RANSAC, Levenberg-Marquardt refinement |
 //! | `ecc` | dense: `findTransformECC`, affine motion, from the identity | maximises the correlation over every pixel |
+//! | `klt` | `lk` on a stream: the last pair's inliers are tracked on, corners detected only when fewer than 40 remain | as `lk` |
 //! | `lk-ecc` | `lk`, then `ecc` started from it (fewer iterations, no false minimum) | dense |
 
 use crate::{centre, check_pair, AffineEstimator, Estimate, EstimateError, GrayImage};
@@ -120,6 +121,18 @@ fn fit(
     w: u32,
     h: u32,
 ) -> Result<Estimate, EstimateError> {
+    fit_with_inliers(src, dst, p, partial, w, h).map(|(e, _)| e)
+}
+
+/// [`fit`], with the RANSAC inliers' `dst` points.
+fn fit_with_inliers(
+    src: &Vector<Point2f>,
+    dst: &Vector<Point2f>,
+    p: &FeatureParams,
+    partial: bool,
+    w: u32,
+    h: u32,
+) -> Result<(Estimate, Vector<Point2f>), EstimateError> {
     let n = src.len() as u32;
     if n < p.min_inliers {
         return Err(EstimateError::TooFewFeatures { found: n });
@@ -149,19 +162,27 @@ fn fit(
         )?
     };
     let (a, b) = affine_from(&m)?;
-    let k = (0..inliers.rows())
-        .filter(|i| inliers.at::<u8>(*i).is_ok_and(|v| *v != 0))
-        .count() as u32;
+    let mut kept = Vector::<Point2f>::new();
+    for (i, d) in dst.iter().enumerate() {
+        if inliers.at::<u8>(i as i32).is_ok_and(|v| *v != 0) {
+            kept.push(d);
+        }
+    }
+    let k = kept.len() as u32;
     if k < p.min_inliers {
         return Err(EstimateError::FitFailed(format!("{k} inliers of {n}")));
     }
-    Ok(Estimate {
-        a,
-        b_px: centre(a, b, w, h),
-        quality: feature_quality(k, n, p.min_inliers),
-        features: n,
-        inliers: k,
-    })
+    Ok((
+        Estimate {
+            a,
+            b_px: centre(a, b, w, h),
+            quality: feature_quality(k, n, p.min_inliers),
+            features: n,
+            inliers: k,
+            reused_tracks: false,
+        },
+        kept,
+    ))
 }
 
 /// The paper's baseline: Harris corners in both frames, matched by descriptor, a 4-dof fit.
@@ -231,34 +252,73 @@ impl AffineEstimator for HarrisRigid {
     }
 }
 
-/// Pyramidal Lucas-Kanade with a forward-backward check and a 6-dof robust fit.
+/// Pyramidal Lucas-Kanade with a forward-backward check and a 6-dof robust fit: `lk`, and,
+/// with track reuse, `klt`.
 ///
 /// Each frame's pyramid (with its gradients) is built once: a stream of frames passes each
 /// frame first as `curr`, then as `prev`, and the pyramid of the last `curr` is kept for the
 /// next call when that call's `prev` is the same image (compared byte for byte) and the window
-/// and levels have not changed.
+/// and levels have not changed. This cache changes no estimate.
+///
+/// Track reuse (`klt`, as KLT trackers do): with [`PyrLk::redetect_below`] above 0, the inliers
+/// of the last pair, where they landed in its `curr`, are this pair's features while at least
+/// that many remain, and corners are detected afresh only when fewer do. Corner detection is
+/// about four fifths of `lk`'s time on a 200 x 200 section (flow-bench: 0.91 ms a pair for
+/// `lk`, 0.19 ms for `klt` on the pairs where it reuses tracks). Estimates then depend on the frames
+/// before: only on a stream of consecutive frames are tracks reused (the cache's condition).
 #[derive(Debug, Default)]
 pub struct PyrLk {
     /// Parameters.
     pub params: FeatureParams,
-    /// The last `curr` frame, its pyramid, and the (window, levels) it was built with.
-    last: Option<(GrayImage, Vector<Mat>, (i32, i32))>,
+    /// Fewest kept tracks to reuse them instead of detecting corners; 0 detects on every pair.
+    /// Default 0 (`lk`); `klt` uses [`KLT_REDETECT_BELOW`].
+    pub redetect_below: u32,
+    last: Option<LastFrame>,
+}
+
+/// `klt`'s [`PyrLk::redetect_below`]: two thirds of the default 60 corners (flow-bench: the
+/// accuracy of `lk` on `data/sequences` at a sixth of its detections).
+pub const KLT_REDETECT_BELOW: u32 = 40;
+
+/// What [`PyrLk`] keeps of the last `curr` frame.
+#[derive(Debug)]
+struct LastFrame {
+    image: GrayImage,
+    pyramid: Vector<Mat>,
+    /// The (window, levels) the pyramid was built with.
+    built_with: (i32, i32),
+    /// The last pair's inliers, in this frame.
+    tracks: Vector<Point2f>,
 }
 
 impl Clone for PyrLk {
-    /// The parameters; the pyramid cache starts empty.
+    /// The parameters; the cache starts empty.
     fn clone(&self) -> Self {
         Self {
             params: self.params,
+            redetect_below: self.redetect_below,
             last: None,
         }
     }
 }
 
 impl PyrLk {
-    /// With these parameters.
+    /// `lk` with these parameters.
     pub fn new(params: FeatureParams) -> Self {
-        Self { params, last: None }
+        Self {
+            params,
+            redetect_below: 0,
+            last: None,
+        }
+    }
+
+    /// `klt`: these parameters, reusing tracks while [`KLT_REDETECT_BELOW`] remain.
+    pub fn klt(params: FeatureParams) -> Self {
+        Self {
+            params,
+            redetect_below: KLT_REDETECT_BELOW,
+            last: None,
+        }
     }
 
     fn pyramid(&self, m: &impl core::ToInputArray) -> Result<Vector<Mat>, EstimateError> {
@@ -278,31 +338,65 @@ impl PyrLk {
         Ok(pyr)
     }
 
-    fn tracks(
-        &mut self,
+    /// The estimate, and the frame to keep for the next call.
+    fn estimate_keeping(
+        &self,
         prev: &GrayImage,
         curr: &GrayImage,
-    ) -> Result<(Vector<Point2f>, Vector<Point2f>), EstimateError> {
-        let (m0, m1) = (mat(prev)?, mat(curr)?);
-        let built_with = (self.params.lk_window_px, self.params.lk_levels);
-        let pyr0 = match self.last.take() {
-            Some((img, pyr, with)) if img == *prev && with == built_with => pyr,
-            _ => self.pyramid(&m0)?,
+        last: Option<LastFrame>,
+    ) -> (Result<Estimate, EstimateError>, Option<LastFrame>) {
+        let (m0, m1) = match (mat(prev), mat(curr)) {
+            (Ok(a), Ok(b)) => (a, b),
+            (Err(e), _) | (_, Err(e)) => return (Err(e), None),
         };
-        let pyr1 = self.pyramid(&m1)?;
-        let out = self.tracks_on(&m0, &pyr0, &pyr1);
-        self.last = Some((curr.clone(), pyr1, built_with));
-        out
+        let built_with = (self.params.lk_window_px, self.params.lk_levels);
+        let (pyr0, tracks) = match last {
+            Some(l) if l.image == *prev && l.built_with == built_with => {
+                (Ok(l.pyramid), Some(l.tracks))
+            }
+            _ => (self.pyramid(&m0), None),
+        };
+        let (pyr0, pyr1) = match (pyr0, self.pyramid(&m1)) {
+            (Ok(a), Ok(b)) => (a, b),
+            (Err(e), _) | (_, Err(e)) => return (Err(e), None),
+        };
+        let reuse = tracks.filter(|t| {
+            self.redetect_below > 0
+                && t.len() as u32 >= self.redetect_below.max(self.params.min_inliers)
+        });
+        let reused_tracks = reuse.is_some();
+        let fitted = self
+            .tracks_on(&m0, &pyr0, &pyr1, reuse)
+            .and_then(|(src, dst)| {
+                fit_with_inliers(&src, &dst, &self.params, false, prev.width, prev.height)
+            });
+        let (result, tracks) = match fitted {
+            Ok((e, kept)) => (Ok(Estimate { reused_tracks, ..e }), kept),
+            Err(e) => (Err(e), Vector::new()),
+        };
+        let keep = LastFrame {
+            image: curr.clone(),
+            pyramid: pyr1,
+            built_with,
+            tracks,
+        };
+        (result, Some(keep))
     }
 
+    /// Forward-backward checked tracks from `prev` to `curr`: of `features` if given, else of
+    /// corners detected in `prev`.
     fn tracks_on(
         &self,
         m0: &impl core::ToInputArray,
         pyr0: &Vector<Mat>,
         pyr1: &Vector<Mat>,
+        features: Option<Vector<Point2f>>,
     ) -> Result<(Vector<Point2f>, Vector<Point2f>), EstimateError> {
         let p = &self.params;
-        let p0 = corners(m0, p, false)?;
+        let p0 = match features {
+            Some(f) => f,
+            None => corners(m0, p, false)?,
+        };
         if (p0.len() as u32) < p.min_inliers {
             return Err(EstimateError::TooFewFeatures {
                 found: p0.len() as u32,
@@ -361,13 +455,19 @@ impl PyrLk {
 
 impl AffineEstimator for PyrLk {
     fn name(&self) -> &'static str {
-        "lk"
+        if self.redetect_below > 0 {
+            "klt"
+        } else {
+            "lk"
+        }
     }
 
     fn estimate(&mut self, prev: &GrayImage, curr: &GrayImage) -> Result<Estimate, EstimateError> {
         check_pair(prev, curr)?;
-        let (src, dst) = self.tracks(prev, curr)?;
-        fit(&src, &dst, &self.params, false, prev.width, prev.height)
+        let last = self.last.take();
+        let (result, keep) = self.estimate_keeping(prev, curr, last);
+        self.last = keep;
+        result
     }
 }
 
@@ -447,6 +547,7 @@ fn ecc(
         quality: (255.0 * rho.clamp(0.0, 1.0)).round() as u8,
         features: w * h,
         inliers: w * h,
+        reused_tracks: false,
     })
 }
 
@@ -503,24 +604,27 @@ impl AffineEstimator for LkEcc {
 }
 
 /// All estimator names.
-pub const NAMES: &[&str] = &["harris-rigid", "lk", "ecc", "lk-ecc"];
+pub const NAMES: &[&str] = &["harris-rigid", "lk", "klt", "ecc", "lk-ecc"];
 
 /// The default estimator's name, chosen by `flow-bench` on `data/sequences` (all 87 pairs of the
 /// three sequences, three passes, one core;
 /// `cargo run --release -p ofbench --bin flow-bench -- --repeat 3 data/sequences/*`):
 ///
-/// | estimator | std A terms, all (worst sequence) | std b (px), all (worst) | ms median / p99 |
+/// | estimator | std A terms, all (worst sequence) | std b (px), all (worst) | ms median / mean / p99 |
 /// |---|---|---|---|
-/// | harris-rigid (the paper's) | 1.2e-3 to 1.3e-3 (1.7e-3) | 0.101 / 0.086 (0.108) | 1.51 / 2.42 |
-/// | **lk** | 0.68e-3 to 1.11e-3 (1.81e-3) | 0.050 / 0.037 (0.081) | 0.96 / 1.25 |
-/// | ecc | 0.12e-3 to 0.62e-3 (0.96e-3) | 0.010 / 0.012 (0.021) | 6.2 / 65 |
-/// | lk-ecc | 0.12e-3 to 0.62e-3 (0.95e-3) | 0.009 / 0.012 (0.021) | 5.7 / 24 |
+/// | harris-rigid (the paper's) | 1.2e-3 to 1.3e-3 (1.7e-3) | 0.101 / 0.086 (0.108) | 1.47 / 1.49 / 1.71 |
+/// | lk | 0.68e-3 to 1.11e-3 (1.81e-3) | 0.050 / 0.037 (0.081) | 0.91 / 0.95 / 1.30 |
+/// | **klt** | 0.60e-3 to 1.04e-3 (1.72e-3) | 0.050 / 0.036 (0.078) | 0.19 / 0.29 / 1.16 |
+/// | ecc | 0.12e-3 to 0.62e-3 (0.96e-3) | 0.010 / 0.012 (0.021) | 6.1 / 11.3 / 64 |
+/// | lk-ecc | 0.12e-3 to 0.62e-3 (0.95e-3) | 0.009 / 0.012 (0.021) | 5.6 / 6.8 / 23 |
 ///
-/// All beat Table I's EVA row (0.0022-0.0038 on A, 2-3 px on b) on exact truth. `lk` is the
-/// fastest and meets the goals on every sequence (A under 0.002, b under 0.1 px, under 1 ms);
-/// `ecc` is five times more accurate on b and six times slower, with a long tail: the choice
-/// for offline work.
-pub const DEFAULT: &str = "lk";
+/// All beat Table I's EVA row (0.0022-0.0038 on A, 2-3 px on b) on exact truth. `klt` is as
+/// accurate as `lk` (it is `lk` on the pairs where it detects corners) and five times faster on
+/// a stream: it tracked the last pair's inliers on 231 of the 261 pairs; the p99 is a pair that
+/// detects. It meets the goals on every sequence (A under 0.002, b under 0.1 px, under 1 ms).
+/// `lk` is the choice for pairs that are not a stream. `ecc` is five times more accurate on b
+/// and far slower, with a long tail: the choice for offline work.
+pub const DEFAULT: &str = "klt";
 
 /// An estimator by name (`default` is [`DEFAULT`]).
 pub fn by_name(name: &str) -> Result<Box<dyn AffineEstimator>, String> {
@@ -528,6 +632,7 @@ pub fn by_name(name: &str) -> Result<Box<dyn AffineEstimator>, String> {
     Ok(match name {
         "harris-rigid" => Box::new(HarrisRigid::new().map_err(|e| e.to_string())?),
         "lk" => Box::new(PyrLk::default()),
+        "klt" => Box::new(PyrLk::klt(FeatureParams::default())),
         "ecc" => Box::new(Ecc::default()),
         "lk-ecc" => Box::new(LkEcc::default()),
         other => {

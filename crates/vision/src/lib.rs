@@ -34,6 +34,9 @@ pub struct Estimate {
     pub features: u32,
     /// Inliers of the robust fit.
     pub inliers: u32,
+    /// The features were the last pair's inliers, tracked on (`klt`), not corners detected in
+    /// `prev`. Always false for the other estimators.
+    pub reused_tracks: bool,
 }
 
 impl Estimate {
@@ -101,7 +104,7 @@ impl From<opencv::Error> for EstimateError {
 
 /// An estimator of `A|b` between two consecutive sections.
 pub trait AffineEstimator: Send {
-    /// Short name (`harris-rigid`, `lk`, `ecc`, `lk-ecc`).
+    /// Short name (`harris-rigid`, `lk`, `klt`, `ecc`, `lk-ecc`).
     fn name(&self) -> &'static str;
     /// `A|b` from `prev` to `curr` (same size, at least 32 x 32 px).
     fn estimate(&mut self, prev: &GrayImage, curr: &GrayImage) -> Result<Estimate, EstimateError>;

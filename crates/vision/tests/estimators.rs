@@ -14,6 +14,11 @@ type Case = (&'static str, [[f64; 2]; 2], [f64; 2], bool);
 /// A section of the procedural ground texture, `S x S`, displaced by `p' = A p + b` (centred
 /// coordinates): `curr(p') = prev(p)`.
 fn pair(a: [[f64; 2]; 2], b: [f64; 2]) -> (GrayImage, GrayImage) {
+    (warped(rot(0.0, 1.0), [0.0, 0.0]), warped(a, b))
+}
+
+/// The section of the procedural ground texture displaced by `p' = A p + b`.
+fn warped(a: [[f64; 2]; 2], b: [f64; 2]) -> GrayImage {
     let tex = Texture::procedural(3);
     let scale = 0.02; // m per px: features of a few px to tens of px
     let sample = |u: f64, v: f64| {
@@ -22,7 +27,6 @@ fn pair(a: [[f64; 2]; 2], b: [f64; 2]) -> (GrayImage, GrayImage) {
             .clamp(0.0, 255.0) as u8
     };
     let c = (f64::from(S) - 1.0) / 2.0;
-    let mut prev = GrayImage::new(S, S);
     let mut curr = GrayImage::new(S, S);
     let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
     let inv = [
@@ -32,7 +36,6 @@ fn pair(a: [[f64; 2]; 2], b: [f64; 2]) -> (GrayImage, GrayImage) {
     for row in 0..S {
         for col in 0..S {
             let (u, v) = (f64::from(col) - c, f64::from(row) - c);
-            prev.data[(row * S + col) as usize] = sample(u, v);
             let (du, dv) = (u - b[0], v - b[1]);
             let (su, sv) = (
                 inv[0][0] * du + inv[0][1] * dv,
@@ -41,7 +44,7 @@ fn pair(a: [[f64; 2]; 2], b: [f64; 2]) -> (GrayImage, GrayImage) {
             curr.data[(row * S + col) as usize] = sample(su, sv);
         }
     }
-    (prev, curr)
+    curr
 }
 
 fn rot(deg: f64, s: f64) -> [[f64; 2]; 2] {
@@ -63,7 +66,7 @@ fn estimators_recover_exact_affine_truth() {
             false,
         ),
     ];
-    for name in ["harris-rigid", "lk", "ecc", "lk-ecc"] {
+    for &name in ofvision::estimators::NAMES {
         let mut est = by_name(name).unwrap();
         for (case, a, b, similarity) in &cases {
             if name == "harris-rigid" && !similarity {
@@ -101,7 +104,7 @@ fn bad_frames_give_a_clear_error_or_quality_zero() {
         data: vec![v; (w * h) as usize],
     };
     let (good, _) = pair(rot(0.0, 1.0), [0.0, 0.0]);
-    for name in ["harris-rigid", "lk", "ecc", "lk-ecc"] {
+    for &name in ofvision::estimators::NAMES {
         let mut est = by_name(name).unwrap();
         for (what, a, b) in [
             ("textureless", flat(128, S, S), flat(128, S, S)),
@@ -169,4 +172,80 @@ fn lk_pyramid_cache_changes_no_estimate() {
     streamed.estimate(&a, &b).unwrap();
     streamed.params.lk_window_px = 11;
     assert_eq!(streamed.estimate(&b, &c).unwrap(), fresh);
+}
+
+/// `A|b` of frame `k` of a stream turning 0.8 deg, growing 1 % and moving (1.5, -0.7) px a frame.
+fn stream_pose(k: i32) -> ([[f64; 2]; 2], [f64; 2]) {
+    let a = rot(0.8 * f64::from(k), 1.01f64.powi(k));
+    (a, [1.5 * f64::from(k), -0.7 * f64::from(k)])
+}
+
+/// The displacement from frame `k` to frame `k + 1` of [`stream_pose`]:
+/// `A = A1 A0^-1`, `b = b1 - A b0`.
+fn stream_step(k: i32) -> ([[f64; 2]; 2], [f64; 2]) {
+    let ((a0, b0), (a1, b1)) = (stream_pose(k), stream_pose(k + 1));
+    let det = a0[0][0] * a0[1][1] - a0[0][1] * a0[1][0];
+    let inv = [
+        [a0[1][1] / det, -a0[0][1] / det],
+        [-a0[1][0] / det, a0[0][0] / det],
+    ];
+    let a: [[f64; 2]; 2] = core::array::from_fn(|i| {
+        core::array::from_fn(|j| a1[i][0] * inv[0][j] + a1[i][1] * inv[1][j])
+    });
+    let b = core::array::from_fn(|i| b1[i] - a[i][0] * b0[0] - a[i][1] * b0[1]);
+    (a, b)
+}
+
+/// `klt` on a stream: after the first pair it tracks the last pair's inliers instead of
+/// detecting corners (its feature count is the last inlier count), and stays within the exact-
+/// truth tolerances of `lk`; with a reuse threshold no pair can meet, it is `lk`, estimate for
+/// estimate; and a pair out of order detects afresh.
+#[test]
+fn klt_reuses_tracks_on_a_stream_and_stays_accurate() {
+    let frames: Vec<GrayImage> = (0..10)
+        .map(|k| {
+            let (a, b) = stream_pose(k);
+            warped(a, b)
+        })
+        .collect();
+    let mut klt = by_name("klt").unwrap();
+    let mut reused = 0;
+    let mut last_inliers = None;
+    for k in 0..frames.len() - 1 {
+        let e = klt.estimate(&frames[k], &frames[k + 1]).unwrap();
+        let (a, b) = stream_step(k as i32);
+        let da = (0..4)
+            .map(|n| (e.a[n / 2][n % 2] - a[n / 2][n % 2]).abs())
+            .fold(0.0, f64::max);
+        let db = (e.b_px[0] - b[0]).abs().max((e.b_px[1] - b[1]).abs());
+        assert!(
+            da < 2e-3 && db < 0.1,
+            "pair {k}: |dA| {da:.5}, |db| {db:.4} px"
+        );
+        let enough = last_inliers.is_some_and(|n| n >= ofvision::estimators::KLT_REDETECT_BELOW);
+        assert_eq!(e.reused_tracks, enough, "pair {k}");
+        if e.reused_tracks {
+            // The tracks that passed the forward-backward check, of the last inliers.
+            assert!(Some(e.features) <= last_inliers, "pair {k}");
+            reused += 1;
+        }
+        last_inliers = Some(e.inliers);
+    }
+    assert!(reused >= 5, "tracks reused on {reused} of 9 pairs");
+
+    let mut never = ofvision::estimators::PyrLk::klt(Default::default());
+    never.redetect_below = 1000;
+    let mut lk = by_name("lk").unwrap();
+    for k in 0..4 {
+        assert_eq!(
+            never.estimate(&frames[k], &frames[k + 1]).unwrap(),
+            lk.estimate(&frames[k], &frames[k + 1]).unwrap()
+        );
+    }
+    // Out of order: frames[0] is not the last curr, so corners are detected in it afresh.
+    let fresh = by_name("klt")
+        .unwrap()
+        .estimate(&frames[0], &frames[1])
+        .unwrap();
+    assert_eq!(klt.estimate(&frames[0], &frames[1]).unwrap(), fresh);
 }

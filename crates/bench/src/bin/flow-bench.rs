@@ -29,7 +29,7 @@ struct Cli {
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "harris-rigid,lk,ecc,lk-ecc"
+        default_value = "harris-rigid,lk,klt,ecc,lk-ecc"
     )]
     estimators: Vec<String>,
     /// Also write the rows as JSON here.
