@@ -11,8 +11,10 @@
 //! taken at altitude, where a pixel covers several texels, do not alias.
 //!
 //! Speed (`cargo bench -p ofsim --bench sim -- render`): a 200 x 200 section of the procedural
-//! ground in about 1.3 ms on the two cores here, 2.6 ms on one (`RAYON_NUM_THREADS=1`). Rows
-//! are rendered in parallel; texture coordinates are fixed point (16 fractional bits, so
+//! ground in about 1.1-1.3 ms on the two cores here, 2.0-2.1 ms on one (`RAYON_NUM_THREADS=1`),
+//! against 1.5 and 2.8 ms before the layer passes and the padded texels (the same frames, bit for
+//! bit). Bands of rows are rendered in parallel; within a row, chunks of pixels one texture layer
+//! at a time (see `render_row`); texture coordinates are fixed point (16 fractional bits, so
 //! bilinear weights are exact to 1/65536 texel). The sensor noise of a frame comes from one key
 //! drawn from the renderer's seeded stream and one ChaCha8 stream per row under that key, so a
 //! frame is the same whatever the number of threads.
@@ -86,7 +88,9 @@ pub struct Texture {
     levels: [(usize, usize); MAX_LEVELS],
     /// The coarsest level.
     top: usize,
-    /// Every level's texels, row-major, one level after the other.
+    /// Every level's texels, row-major, one level after the other; a level of side `n` is
+    /// stored `(n + 1) x (n + 1)`, its first column and row repeated after its last (the tiling's
+    /// wrap), so that a bilinear fetch reads `i, i + 1, i + n + 1, i + n + 2` of one slice.
     texels: Vec<f32>,
     meters_per_texel: f64,
     mean: f32,
@@ -130,10 +134,13 @@ impl Texture {
             let lattice: Vec<f32> = (0..g * g).map(|_| r.random::<f32>()).collect();
             let at = |i: usize, j: usize| lattice[(j & (g - 1)) * g + (i & (g - 1))];
             let inv = 1.0 / octave as f32;
+            // `x / octave` and `x % octave` as a shift and a mask (a division by a variable
+            // is not).
+            let (shift, rem) = (octave.trailing_zeros(), octave - 1);
             base.par_chunks_mut(n).enumerate().for_each(|(y, row)| {
-                let (iy, ty) = (y / octave, smooth((y % octave) as f32 * inv));
+                let (iy, ty) = (y >> shift, smooth((y & rem) as f32 * inv));
                 for (x, b) in row.iter_mut().enumerate() {
-                    let (ix, tx) = (x / octave, smooth((x % octave) as f32 * inv));
+                    let (ix, tx) = (x >> shift, smooth((x & rem) as f32 * inv));
                     let v = at(ix, iy) * (1.0 - tx) * (1.0 - ty)
                         + at(ix + 1, iy) * tx * (1.0 - ty)
                         + at(ix, iy + 1) * (1.0 - tx) * ty
@@ -191,10 +198,20 @@ impl Texture {
             levels[top] = (side, offset);
         }
         let mean = texels.last().copied().unwrap_or(0.5);
+        let mut padded = Vec::with_capacity(texels.len() + 2 * levels[0].0 * (top + 1) + top + 1);
+        for level in levels.iter_mut().take(top + 1) {
+            let (side, offset) = *level;
+            *level = (side, padded.len());
+            for y in (0..side).chain([0]) {
+                let row = &texels[offset + y * side..offset + (y + 1) * side];
+                padded.extend_from_slice(row);
+                padded.push(row[0]);
+            }
+        }
         Self {
             levels,
             top,
-            texels,
+            texels: padded,
             meters_per_texel,
             mean,
             detail: Vec::new(),
@@ -212,15 +229,18 @@ impl Texture {
         let (x, y) = ((x >> level) - half, (y >> level) - half);
         let (tx, ty) = (frac(x), frac(y));
         let mask = n as i64 - 1; // n is a power of two
-        let (ix, iy) = (x >> FRAC_BITS, y >> FRAC_BITS);
-        let (x0, x1) = ((ix & mask) as usize, ((ix + 1) & mask) as usize);
-        let (r0, r1) = (
-            offset + (iy & mask) as usize * n,
-            offset + ((iy + 1) & mask) as usize * n,
+        let (ix, iy) = (
+            ((x >> FRAC_BITS) & mask) as usize,
+            ((y >> FRAC_BITS) & mask) as usize,
         );
-        let t = &self.texels;
-        let top = t[r0 + x0] + (t[r0 + x1] - t[r0 + x0]) * tx;
-        let bottom = t[r1 + x0] + (t[r1 + x1] - t[r1 + x0]) * tx;
+        let stride = n + 1;
+        let i = offset + iy * stride + ix;
+        // One bounds check (never failing: ix, iy < n) for the four texels.
+        let Some(q) = self.texels.get(i..i + stride + 2) else {
+            return self.mean;
+        };
+        let top = q[0] + (q[1] - q[0]) * tx;
+        let bottom = q[stride] + (q[stride + 1] - q[stride]) * tx;
         top + (bottom - top) * ty
     }
 
@@ -333,8 +353,6 @@ pub struct Renderer {
     spheres: Vec<Sphere>,
     noise_sigma: f64,
     rng: ChaCha8Rng,
-    /// Scratch: the ground under each pixel corner of the last frame, base texels.
-    corners: Vec<[f64; 2]>,
 }
 
 impl Renderer {
@@ -354,7 +372,6 @@ impl Renderer {
             spheres,
             noise_sigma,
             rng: r,
-            corners: Vec::new(),
         }
     }
 
@@ -388,102 +405,165 @@ impl Renderer {
     /// Render the section seen from attitude `q_body_to_ned` at `pos_ned_m`.
     pub fn render(&mut self, q_body_to_ned: &UnitQuaternion<f64>, pos_ned_m: &V3) -> GrayImage {
         let s = self.camera.section_px as usize;
-        let half = s as f64 / 2.0;
         let r = q_body_to_ned.to_rotation_matrix().into_inner();
-        let inv_mpt = 1.0 / self.texture.meters_per_texel;
-        // Ground points under the pixel corners, in base texels; NaN where the corner's ray
-        // meets a sphere or misses the ground.
-        let mut corners = std::mem::take(&mut self.corners);
-        corners.clear();
-        corners.resize((s + 1) * (s + 1), [f64::NAN; 2]);
-        let f = self.camera.f_px;
-        let step = r.column(0) / f;
-        corners
-            .par_chunks_mut(s + 1)
-            .enumerate()
-            .for_each(|(row, out)| {
-                let v = row as f64 - half;
-                let mut d = r.column(0) * (-half / f) + r.column(1) * (v / f) + r.column(2);
-                for (col, corner) in out.iter_mut().enumerate() {
-                    let ground = if self.spheres.is_empty() {
-                        ground_hit(pos_ned_m, &d)
-                    } else {
-                        match self.trace(&r, pos_ned_m, col as f64 - half, v) {
-                            Some((p, None)) => Some(p),
-                            _ => None,
-                        }
-                    };
-                    if let Some(p) = ground {
-                        *corner = [p.x * inv_mpt, p.y * inv_mpt];
-                    }
-                    d += step;
-                }
-            });
-        self.corners = corners;
         // The sensor noise: one ChaCha8 stream per row of one key per frame, so that rows are
         // rendered in parallel and the frame is the same whatever the number of threads.
         let noise_key: [u8; 32] = self.rng.random();
         let mut img = GrayImage::new(s as u32, s as u32);
         let this = &*self;
+        // Bands of rows in parallel, each with the pixel corners above and below its rows (a
+        // band's last corner row is the next band's first: computed twice, the same).
         img.data
-            .par_chunks_mut(s)
+            .par_chunks_mut(s * BAND)
             .enumerate()
-            .for_each(|(row, out)| {
-                let mut noise = ChaCha8Rng::from_seed(noise_key);
-                noise.set_stream(row as u64);
-                this.render_row(&r, pos_ned_m, row, out, &mut noise);
+            .for_each(|(band, out)| {
+                let row0 = band * BAND;
+                let rows = out.len() / s;
+                let mut corners = vec![[f64::NAN; 2]; (rows + 1) * (s + 1)];
+                for (k, c) in corners.chunks_mut(s + 1).enumerate() {
+                    this.corner_row(&r, pos_ned_m, row0 + k, c);
+                }
+                for (k, out) in out.chunks_mut(s).enumerate() {
+                    let mut noise = ChaCha8Rng::from_seed(noise_key);
+                    noise.set_stream((row0 + k) as u64);
+                    let corners = (
+                        corners.get(k * (s + 1)..(k + 1) * (s + 1)),
+                        corners.get((k + 1) * (s + 1)..(k + 2) * (s + 1)),
+                    );
+                    if let (Some(above), Some(below)) = corners {
+                        this.render_row(&r, pos_ned_m, row0 + k, above, below, out, &mut noise);
+                    }
+                }
             });
         img
     }
 
-    /// Row `row` of the section into `out`, from the pixel corners of [`Self::render`].
+    /// The ground points under the pixel corners of corner row `row` (`s + 1` of them, for a
+    /// section of side `s`), base texels; NaN where the corner's ray meets a sphere or misses
+    /// the ground.
+    fn corner_row(&self, r: &Matrix3<f64>, pos_ned_m: &V3, row: usize, out: &mut [[f64; 2]]) {
+        let half = self.camera.section_px as f64 / 2.0;
+        let inv_mpt = 1.0 / self.texture.meters_per_texel;
+        let f = self.camera.f_px;
+        let step = r.column(0) / f;
+        let v = row as f64 - half;
+        let mut d = r.column(0) * (-half / f) + r.column(1) * (v / f) + r.column(2);
+        for (col, corner) in out.iter_mut().enumerate() {
+            let ground = if self.spheres.is_empty() {
+                ground_hit(pos_ned_m, &d)
+            } else {
+                match self.trace(r, pos_ned_m, col as f64 - half, v) {
+                    Some((p, None)) => Some(p),
+                    _ => None,
+                }
+            };
+            *corner = match ground {
+                Some(p) => [p.x * inv_mpt, p.y * inv_mpt],
+                None => [f64::NAN; 2],
+            };
+            d += step;
+        }
+    }
+
+    /// Row `row` of the section into `out`, from the ground points under its pixels' corners
+    /// (`above`, `below`: `out.len() + 1` each).
+    ///
+    /// In chunks of [`CHUNK`] pixels, one pass per texture layer: each pass is a short loop
+    /// whose iterations do not depend on each other, so the processor overlaps the texel loads
+    /// and interpolations of several pixels (one pass over all layers per pixel waited on each
+    /// pixel's chain of loads). The arithmetic of a pixel is the same, in the same order, as
+    /// [`Texture::sample_lod`]'s.
+    #[allow(clippy::too_many_arguments)]
     fn render_row(
         &self,
         r: &Matrix3<f64>,
         pos_ned_m: &V3,
         row: usize,
+        above: &[[f64; 2]],
+        below: &[[f64; 2]],
         out: &mut [u8],
         noise: &mut ChaCha8Rng,
     ) {
         let s = out.len();
         let half = s as f64 / 2.0;
-        let (above, below) = (row * (s + 1), (row + 1) * (s + 1));
-        for (col, px) in out.iter_mut().enumerate() {
-            let (a, b, c, d) = (
-                self.corners[above + col],
-                self.corners[above + col + 1],
-                self.corners[below + col],
-                self.corners[below + col + 1],
-            );
-            let value = if a[0].is_nan() || b[0].is_nan() || c[0].is_nan() || d[0].is_nan() {
-                // An edge (sphere, horizon): trace the centre.
-                let (u, v) = (col as f64 + 0.5 - half, row as f64 + 0.5 - half);
-                match self.trace(r, pos_ned_m, u, v) {
-                    Some((p, None)) => self.texture.sample(p.x, p.y, 0.0),
-                    Some((_, Some(shade))) => shade,
-                    None => 0.5,
+        let tex = &self.texture;
+        let top = tex.top as f64;
+        for (k, out) in out.chunks_mut(CHUNK).enumerate() {
+            let c0 = k * CHUNK;
+            let mut u = [0.0f64; CHUNK];
+            let mut v = [0.0f64; CHUNK];
+            let mut lod = [0.0f64; CHUNK];
+            let mut edge = [false; CHUNK];
+            let mut value = [0.0f32; CHUNK];
+            let m = out.len();
+            for i in 0..m {
+                let col = c0 + i;
+                let (Some(a), Some(b), Some(c), Some(d)) = (
+                    above.get(col),
+                    above.get(col + 1),
+                    below.get(col),
+                    below.get(col + 1),
+                ) else {
+                    edge[i] = true;
+                    continue;
+                };
+                if a[0].is_nan() || b[0].is_nan() || c[0].is_nan() || d[0].is_nan() {
+                    edge[i] = true;
+                    continue;
                 }
-            } else {
                 // All four corners on the ground: the centre, and the footprint (the longer
                 // diagonal, in texels: its log2 is the level of detail).
                 let diag1 = (a[0] - d[0]).powi(2) + (a[1] - d[1]).powi(2);
                 let diag2 = (b[0] - c[0]).powi(2) + (b[1] - c[1]).powi(2);
                 let footprint2 = diag1.max(diag2).max(MIN_FOOTPRINT_TEXELS.powi(2));
-                let lod = 0.5 * fast_log2(footprint2);
-                let u = 0.25 * (a[0] + b[0] + c[0] + d[0]);
-                let v = 0.25 * (a[1] + b[1] + c[1] + d[1]);
-                self.texture.sample_lod(u, v, lod)
-            };
-            let mut g = f64::from(value) * 255.0;
-            if self.noise_sigma > 0.0 {
-                g += self.noise_sigma * gauss(noise);
+                lod[i] = 0.5 * fast_log2(footprint2);
+                u[i] = 0.25 * (a[0] + b[0] + c[0] + d[0]);
+                v[i] = 0.25 * (a[1] + b[1] + c[1] + d[1]);
             }
-            // Rounded to the nearest gray level: the floor of `g + 1/2` (`f64::round` is a libm
-            // call on baseline x86-64).
-            *px = (to_fixed(g.clamp(0.0, 255.0) + 0.5) >> FRAC_BITS) as u8;
+            let (u, v, lod) = (&u[..m], &v[..m], &lod[..m]);
+            let value = &mut value[..m];
+            for (((value, u), v), lod) in value.iter_mut().zip(u).zip(v).zip(lod) {
+                *value = tex.sample_layer(*u, *v, lod.clamp(0.0, top));
+            }
+            for layer in &tex.detail {
+                for (((value, u), v), lod) in value.iter_mut().zip(u).zip(v).zip(lod) {
+                    let lod_d = lod + layer.lod_offset;
+                    // At the top level a layer is its mean: it adds nothing.
+                    if lod_d < top {
+                        let t = tex.sample_layer(u * layer.scale, v * layer.scale, lod_d.max(0.0));
+                        *value += layer.amplitude * (t - tex.mean);
+                    }
+                }
+            }
+            for (i, px) in out.iter_mut().enumerate() {
+                let value = if edge[i] {
+                    // An edge (sphere, horizon): trace the centre.
+                    let (u, v) = ((c0 + i) as f64 + 0.5 - half, row as f64 + 0.5 - half);
+                    match self.trace(r, pos_ned_m, u, v) {
+                        Some((p, None)) => tex.sample(p.x, p.y, 0.0),
+                        Some((_, Some(shade))) => shade,
+                        None => 0.5,
+                    }
+                } else {
+                    value[i].clamp(0.0, 1.0)
+                };
+                let mut g = f64::from(value) * 255.0;
+                if self.noise_sigma > 0.0 {
+                    g += self.noise_sigma * gauss(noise);
+                }
+                // Rounded to the nearest gray level: the floor of `g + 1/2` (`f64::round` is a
+                // libm call on baseline x86-64).
+                *px = (to_fixed(g.clamp(0.0, 255.0) + 0.5) >> FRAC_BITS) as u8;
+            }
         }
     }
 }
+
+/// Pixels of a row rendered together, one texture layer after the other.
+const CHUNK: usize = 32;
+
+/// Rows of a parallel task.
+const BAND: usize = 8;
 
 /// The true affine displacement `A|b` (centred section coordinates) between two poses over flat
 /// ground: the plane-induced homography fitted by least squares over the section's pixels.

@@ -41,6 +41,7 @@ pub fn rng(seed: u64, stream: Stream) -> ChaCha8Rng {
 }
 
 /// A standard normal draw.
+#[inline]
 pub fn gauss(rng: &mut ChaCha8Rng) -> f64 {
     StandardNormal.sample(rng)
 }
