@@ -264,29 +264,34 @@ fn demo() -> Result<(), String> {
             &out,
         ]),
     )?;
-    let vision = format!("{out}/vision_tracking");
     let summary = format!("{out}/summary.md");
-    run(
-        &format!("tracking with vision in the loop -> {vision}/"),
-        cargo()
-            .args([
-                "run",
-                "--release",
-                "-p",
-                "ofvision",
-                "--bin",
-                "ofvision",
-                "--",
-                "fly",
-            ])
-            .args([
-                "data/scenarios/vision_tracking.toml",
-                "--out",
-                &vision,
-                "--append-summary",
-                &summary,
-            ]),
-    )?;
+    for (what, name) in [
+        ("tracking", "vision_tracking"),
+        ("tracking with avoidance", "vision_avoidance"),
+    ] {
+        let vision = format!("{out}/{name}");
+        run(
+            &format!("{what} with vision in the loop -> {vision}/"),
+            cargo()
+                .args([
+                    "run",
+                    "--release",
+                    "-p",
+                    "ofvision",
+                    "--bin",
+                    "ofvision",
+                    "--",
+                    "fly",
+                ])
+                .args([
+                    &format!("data/scenarios/{name}.toml"),
+                    "--out",
+                    &vision,
+                    "--append-summary",
+                    &summary,
+                ]),
+        )?;
+    }
     let json = format!("{out}/flow_bench.json");
     run(
         &format!("Table I on data/sequences -> {json}"),

@@ -1,5 +1,6 @@
-//! Vision in the loop: the paper's tracking flown on rendered frames through the default
-//! estimator, eq (28) and the filter lands at the target under 0.5 m/s.
+//! Vision in the loop: the paper's tracking (and its tracking with avoidance) flown on rendered
+//! frames through the default estimator, eq (28) and the filter lands at the target under
+//! 0.5 m/s (and clear of the obstacle).
 #![allow(clippy::unwrap_used)]
 
 use ofsim::scenario::Scenario;
@@ -28,5 +29,28 @@ fn vision_in_the_loop_lands_at_the_target() {
         refused.exit_reason.contains("ofvision"),
         "{}",
         refused.exit_reason
+    );
+}
+
+/// Fig. 5-6 with vision: the obstacle sphere crosses the section for about half a second near
+/// t = 9.5 s (its pixels move unlike the ground's: outliers the robust fit must refuse), and the
+/// vehicle still lands at the target without touching it.
+#[test]
+fn vision_in_the_loop_avoids_the_obstacle_and_lands() {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/scenarios/vision_avoidance.toml");
+    let sc = Scenario::load(&p, &[]).unwrap();
+    let (s, est) = ofvision::in_loop::fly(&sc, None, None).unwrap();
+    assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
+    assert!(s.impact_speed_m_s.unwrap() < 0.5);
+    assert!(s.landing_error_m.unwrap() < 0.5);
+    // The sphere's collision radius is 0.1 m; the clearance is measured from it.
+    let clearance = s.min_obstacle_clearance_m.unwrap();
+    assert!(clearance > 0.1, "clearance {clearance} m");
+    assert!(
+        est.failures * 20 < est.frames,
+        "{} of {} estimates failed",
+        est.failures,
+        est.frames
     );
 }

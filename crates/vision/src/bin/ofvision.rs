@@ -136,11 +136,14 @@ fn real_main() -> Result<ExitCode, String> {
                 let mut text =
                     std::fs::read_to_string(&md).map_err(|e| format!("{}: {e}", md.display()))?;
                 let row = format!(
-                    "| vision in the loop ({}) | (not flown in the paper's simulation) | {:?}, impact {}, {} from the target; {} frames, {} failed, {:.2} ms per estimate, {:.0}x real time | {} |\n",
+                    "| vision in the loop: {} ({}) | (not flown in the paper's simulation) | {:?}, impact {}, {} from the target{}; {} frames, {} failed, {:.2} ms per estimate, {:.0}x real time | {} |\n",
+                    sc.name,
                     est.estimator.name(),
                     s.exit,
                     s.impact_speed_m_s.map_or("-".into(), |v| format!("{v:.3} m/s")),
                     s.landing_error_m.map_or("-".into(), |v| format!("{v:.2} m")),
+                    s.min_obstacle_clearance_m
+                        .map_or(String::new(), |c| format!(", obstacle clearance {c:.2} m")),
                     est.frames,
                     est.failures,
                     1e3 * est.estimate_s / est.frames.max(1) as f64,
