@@ -249,3 +249,37 @@ fn klt_reuses_tracks_on_a_stream_and_stays_accurate() {
         .unwrap();
     assert_eq!(klt.estimate(&frames[0], &frames[1]).unwrap(), fresh);
 }
+
+/// A bad frame in a stream (the camera blacked out for a frame): `klt` refuses the two pairs
+/// it is in with a clear error, then recovers on the next good pair, detecting corners afresh
+/// (the tracks of the last good pair are not carried across the gap), as accurate as before.
+#[test]
+fn klt_recovers_after_a_bad_frame_in_the_stream() {
+    let frames: Vec<GrayImage> = (0..5)
+        .map(|k| {
+            let (a, b) = stream_pose(k);
+            warped(a, b)
+        })
+        .collect();
+    let black = GrayImage::new(S, S);
+    let mut klt = by_name("klt").unwrap();
+    klt.estimate(&frames[0], &frames[1]).unwrap();
+    let second = klt.estimate(&frames[1], &frames[2]).unwrap();
+    assert!(second.reused_tracks);
+    assert!(klt.estimate(&frames[2], &black).is_err());
+    assert!(klt.estimate(&black, &frames[3]).is_err());
+    let after = klt.estimate(&frames[3], &frames[4]).unwrap();
+    assert!(!after.reused_tracks, "tracks carried across the bad frame");
+    let (a, b) = stream_step(3);
+    let da = (0..4)
+        .map(|n| (after.a[n / 2][n % 2] - a[n / 2][n % 2]).abs())
+        .fold(0.0, f64::max);
+    let db = (after.b_px[0] - b[0])
+        .abs()
+        .max((after.b_px[1] - b[1]).abs());
+    assert!(da < 2e-3 && db < 0.1, "|dA| {da:.5}, |db| {db:.4} px");
+    // And the stream goes on reusing tracks from there.
+    let (a5, b5) = stream_pose(5);
+    let next = klt.estimate(&frames[4], &warped(a5, b5)).unwrap();
+    assert!(next.reused_tracks);
+}

@@ -1,8 +1,9 @@
 //! `flow-bench`: run affine-flow estimators on recorded-frame folders (PNG sequences or videos,
 //! `data/README.md`) and print the paper's Table I for each (mean and standard deviation of the
 //! error of each term of `A|b`), the error of `w*` from eq (28) against the recorded poses, the
-//! time per frame (median and 99th percentile, on one core unless `--threads` says otherwise)
-//! and the failures, as markdown and JSON.
+//! time per frame (median, mean and 99th percentile, on one core unless `--threads` says
+//! otherwise), the failures and the pairs estimated on the last pair's tracks (`klt`), as
+//! markdown and JSON. Each sequence's frames are given in order, as a stream.
 //!
 //! ```text
 //! flow-bench data/sequences/descent data/sequences/translation data/sequences/rotation
