@@ -205,7 +205,9 @@ fn run_inner(
         }
         _ => None,
     };
-    let mut prev_frame: Option<GrayImage> = None;
+    // The last frame rendered, and its step: after a lost frame the next pair spans two frame
+    // intervals, and eq (28) must be given that interval.
+    let mut prev_frame: Option<(GrayImage, usize)> = None;
     let mut faults = FaultState::new(sc);
     let mut detector = Detector::new(sc.detection, sc.camera, sc.seed);
     let mut wind = Wind::new(sc.wind, sc.seed);
@@ -259,16 +261,17 @@ fn run_inner(
                 // A lost frame: nothing measured (vision keeps its previous frame).
             } else if let (Some(r), Some(est)) = (renderer.as_mut(), estimator.as_deref_mut()) {
                 let frame = r.render(&state.q_body_to_ned, &state.pos_ned_m);
-                if let Some(prev) = &prev_frame {
+                if let Some((prev, k_prev)) = &prev_frame {
                     let (d, quality) = est
                         .estimate_frames(prev, &frame)
                         .unwrap_or((ofcore::affine_flow::AffineDisplacement::identity(), 0));
+                    let interval_s = dt * (k - k_prev) as f64;
                     flow_q.push(
                         t,
-                        faults.flow(t, FlowOut::Affine(d, dt_frame, quality), sc.camera.f_px),
+                        faults.flow(t, FlowOut::Affine(d, interval_s, quality), sc.camera.f_px),
                     );
                 }
-                prev_frame = Some(frame);
+                prev_frame = Some((frame, k));
             } else if flow.frame_based() {
                 let sample = flow.sample(&state, dt_frame);
                 flow_q.push(t, faults.flow(t, sample, sc.camera.f_px));

@@ -54,3 +54,24 @@ fn vision_in_the_loop_avoids_the_obstacle_and_lands() {
         est.frames
     );
 }
+
+/// Lost camera frames with vision: the pair after a lost frame spans two frame intervals, and
+/// eq (28) is given that interval (given one, it doubled the flow and the rotation's share of
+/// `A|b`, and the target left the view). A third of the frames lost, the landing is unchanged.
+#[test]
+fn vision_in_the_loop_lands_through_lost_frames() {
+    let p =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/vision_tracking.toml");
+    let sc = Scenario::load(
+        &p,
+        &[("faults.frame_drop_rate".to_owned(), "0.3".to_owned())],
+    )
+    .unwrap();
+    let (s, est) = ofvision::in_loop::fly(&sc, None, None).unwrap();
+    assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
+    assert!(s.impact_speed_m_s.unwrap() < 0.5);
+    assert!(s.landing_error_m.unwrap() < 0.5);
+    // About 30 % of the ~465 frames lost: the estimator saw about 325.
+    assert!((250..400).contains(&est.frames), "{} frames", est.frames);
+    assert!(est.failures * 20 < est.frames);
+}
