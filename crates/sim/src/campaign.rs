@@ -203,6 +203,28 @@ pub fn campaign(
     runs: u64,
     progress: bool,
 ) -> ProfileSummary {
+    campaign_with(
+        base,
+        &format!("ofsim campaign {scenario_path}"),
+        p,
+        level,
+        runs,
+        progress,
+        |sc| run(sc, None),
+    )
+}
+
+/// [`campaign`] with another way to fly a run (`ofvision` flies them with vision in the loop);
+/// `replay_prefix` is the command that flies one again, before its `--profiles` argument.
+pub fn campaign_with(
+    base: &Scenario,
+    replay_prefix: &str,
+    p: &Profile,
+    level: f64,
+    runs: u64,
+    progress: bool,
+    fly: impl Fn(&Scenario) -> Summary + Sync,
+) -> ProfileSummary {
     let bar = if progress {
         let b = ProgressBar::new(runs);
         if let Ok(style) = ProgressStyle::with_template(&format!(
@@ -219,7 +241,7 @@ pub fn campaign(
         .into_par_iter()
         .map(|i| {
             let sc = run_scenario(base, p, level, i);
-            let s = run(&sc, None);
+            let s = fly(&sc);
             bar.inc(1);
             (i, sc.seed, s)
         })
@@ -235,7 +257,7 @@ pub fn campaign(
             run: *i,
             seed: *seed,
             exit_reason: s.exit_reason.clone(),
-            replay: format!("ofsim campaign {scenario_path} --profiles {} --level {level} --replay {i} --out runs/replay-{}-{i}", p.name, p.name),
+            replay: format!("{replay_prefix} --profiles {} --level {level} --replay {i} --out runs/replay-{}-{i}", p.name, p.name),
         })
         .collect();
     ProfileSummary {

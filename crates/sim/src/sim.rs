@@ -535,10 +535,16 @@ impl FaultState {
 }
 
 fn refused(sc: &Scenario, why: &str) -> Summary {
-    Summary::new(sc, ExitStatus::Diverged, format!("refused: {why}"), 0.0)
+    Summary::refused(sc, why)
 }
 
 impl Summary {
+    /// A run that was not flown: `exit_reason` is `refused: ` and why (its exit status is
+    /// [`ExitStatus::Diverged`], so that no campaign counts it as a success).
+    pub fn refused(sc: &Scenario, why: &str) -> Self {
+        Self::new(sc, ExitStatus::Diverged, format!("refused: {why}"), 0.0)
+    }
+
     /// A summary with nothing measured yet.
     fn new(sc: &Scenario, exit: ExitStatus, exit_reason: String, flight_time_s: f64) -> Self {
         Self {

@@ -3,11 +3,12 @@
 //! ```text
 //! ofvision fly data/scenarios/vision_tracking.toml --out report/vision_tracking [--estimator lk]
 //! ofvision record data/scenarios/seq_descent.toml --out data/sequences/descent --start-s 2 --frames 30
+//! ofvision campaign data/scenarios/vision_tracking.toml --profiles nominal,frame_drop --runs 100
 //! ```
 
 use clap::{Parser, Subcommand};
 use nalgebra::UnitQuaternion;
-use ofsim::render::{true_affine, Renderer, Sphere, Texture};
+use ofsim::render::{true_affine, Renderer, Texture};
 use ofsim::scenario::Scenario;
 use ofvision::recorded::{Camera, FrameRow, SequenceWriter};
 use std::path::PathBuf;
@@ -43,6 +44,36 @@ enum Cmd {
         #[arg(long)]
         append_summary: Option<PathBuf>,
     },
+    /// Fly a campaign with vision in the loop: `ofsim campaign`'s random starts inside the
+    /// field-of-view domain and its fault profiles, every run's frames rendered and estimated.
+    Campaign {
+        /// The scenario file (its flow sensor must be `vision`).
+        scenario: PathBuf,
+        /// Runs per profile (and per level).
+        #[arg(long, default_value_t = 100)]
+        runs: u64,
+        /// Profiles, comma-separated (`all` for every one).
+        #[arg(long, value_delimiter = ',', default_value = "nominal")]
+        profiles: Vec<String>,
+        /// The fault level (default: each profile's own).
+        #[arg(long)]
+        level: Option<f64>,
+        /// Levels to sweep.
+        #[arg(long, value_delimiter = ',')]
+        levels: Vec<f64>,
+        /// Estimator (default: the scenario's).
+        #[arg(long)]
+        estimator: Option<String>,
+        /// Fly one run again, with its log and figure, into --out.
+        #[arg(long)]
+        replay: Option<u64>,
+        /// JSON summary (or, with --replay, the run's folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Render the camera's section along a scenario's flight into a recorded-frame folder, with
     /// the ground truth of every frame pair.
     Record {
@@ -63,14 +94,38 @@ enum Cmd {
     },
 }
 
-fn overrides(v: &[String]) -> Result<Vec<(String, String)>, String> {
-    v.iter()
-        .map(|s| {
-            s.split_once('=')
-                .map(|(k, v)| (k.trim().to_owned(), v.trim().to_owned()))
-                .ok_or_else(|| format!("--set `{s}`: expected KEY=VALUE"))
-        })
-        .collect()
+/// Fly `sc` with vision, write its log, summary and figure into `out`: the summary, the
+/// estimator's statistics and the wall time of the flight, s.
+fn fly_and_write(
+    sc: &Scenario,
+    estimator: Option<&str>,
+    out: &std::path::Path,
+) -> Result<(ofsim::sim::Summary, ofvision::in_loop::InLoop, f64), String> {
+    let mut rows = Vec::new();
+    let t0 = std::time::Instant::now();
+    let (s, est) = ofvision::in_loop::fly(sc, estimator, Some(&mut rows))?;
+    let wall = t0.elapsed().as_secs_f64();
+    ofsim::output::write_run(out, &rows, &s)?;
+    let mut panels = ofsim::report::position_velocity_panels(&rows);
+    let t: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
+    panels.push(ofsim::plot::Panel {
+        y_label: "flow w (1/s)".into(),
+        x_label: "t (s)".into(),
+        series: (0..3)
+            .map(|i| ofsim::plot::Series {
+                name: format!("w_{} from vision (filtered)", ["x", "y", "z"][i]),
+                xs: t.clone(),
+                ys: rows.iter().map(|r| r.w_used_ned_1_s[i]).collect(),
+                color: ofsim::plot::XYZ[i],
+            })
+            .collect(),
+    });
+    ofsim::plot::panels(
+        &out.join("vision_in_the_loop"),
+        &format!("{}: vision in the loop ({})", sc.name, est.estimator.name()),
+        &panels,
+    )?;
+    Ok((s, est, wall))
 }
 
 fn main() -> ExitCode {
@@ -92,31 +147,9 @@ fn real_main() -> Result<ExitCode, String> {
             overrides: o,
             append_summary,
         } => {
-            let sc = Scenario::load(&scenario, &overrides(&o)?).map_err(|e| e.to_string())?;
-            let mut rows = Vec::new();
-            let t0 = std::time::Instant::now();
-            let (s, est) = ofvision::in_loop::fly(&sc, estimator.as_deref(), Some(&mut rows))?;
-            let wall = t0.elapsed().as_secs_f64();
-            ofsim::output::write_run(&out, &rows, &s)?;
-            let mut panels = ofsim::report::position_velocity_panels(&rows);
-            let t: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
-            panels.push(ofsim::plot::Panel {
-                y_label: "flow w (1/s)".into(),
-                x_label: "t (s)".into(),
-                series: (0..3)
-                    .map(|i| ofsim::plot::Series {
-                        name: format!("w_{} from vision (filtered)", ["x", "y", "z"][i]),
-                        xs: t.clone(),
-                        ys: rows.iter().map(|r| r.w_used_ned_1_s[i]).collect(),
-                        color: ofsim::plot::XYZ[i],
-                    })
-                    .collect(),
-            });
-            ofsim::plot::panels(
-                &out.join("vision_in_the_loop"),
-                &format!("{}: vision in the loop ({})", sc.name, est.estimator.name()),
-                &panels,
-            )?;
+            let sc = Scenario::load(&scenario, &ofsim::scenario::parse_set_args(&o)?)
+                .map_err(|e| e.to_string())?;
+            let (s, est, wall) = fly_and_write(&sc, estimator.as_deref(), &out)?;
             println!(
                 "{}",
                 serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?
@@ -163,6 +196,95 @@ fn real_main() -> Result<ExitCode, String> {
                 ExitCode::from(1)
             })
         }
+        Cmd::Campaign {
+            scenario,
+            runs,
+            profiles,
+            level,
+            levels,
+            estimator,
+            replay,
+            out,
+            quiet,
+        } => {
+            use ofsim::campaign::{campaign_with, markdown, profile, run_scenario, PROFILES};
+            let sc = Scenario::load(&scenario, &[]).map_err(|e| e.to_string())?;
+            if !matches!(sc.flow, ofsim::sensors::FlowSensorMode::Vision { .. }) {
+                return Err(format!(
+                    "{}: the flow sensor is not `vision` (`ofsim campaign` flies the others)",
+                    scenario.display()
+                ));
+            }
+            if let Some(name) = &estimator {
+                ofvision::estimators::by_name(name)?;
+            }
+            let profiles: Vec<_> = if profiles.iter().any(|p| p == "all") {
+                PROFILES.to_vec()
+            } else {
+                profiles
+                    .iter()
+                    .map(|p| profile(p))
+                    .collect::<Result<_, _>>()?
+            };
+            if let Some(i) = replay {
+                let p = profiles.first().ok_or("--replay needs one profile")?;
+                let run_sc = run_scenario(&sc, p, level.unwrap_or(p.default_level), i);
+                let dir =
+                    out.unwrap_or_else(|| PathBuf::from(format!("runs/replay-{}-{i}", p.name)));
+                let (s, _, _) = fly_and_write(&run_sc, estimator.as_deref(), &dir)?;
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?
+                );
+                return Ok(ExitCode::SUCCESS);
+            }
+            // Runs in parallel, each estimator on one OpenCV thread.
+            ofvision::set_opencv_threads(1).map_err(|e| e.to_string())?;
+            let replay_prefix = format!(
+                "ofvision campaign {}{}",
+                scenario.display(),
+                estimator
+                    .as_ref()
+                    .map_or(String::new(), |e| format!(" --estimator {e}"))
+            );
+            let mut rows = Vec::new();
+            for p in &profiles {
+                let lv: Vec<f64> = if levels.is_empty() {
+                    vec![level.unwrap_or(p.default_level)]
+                } else {
+                    levels.clone()
+                };
+                for l in lv {
+                    let t0 = std::time::Instant::now();
+                    let r = campaign_with(&sc, &replay_prefix, p, l, runs, !quiet, |run_sc| {
+                        ofvision::in_loop::fly(run_sc, estimator.as_deref(), None)
+                            .map_or_else(|e| ofsim::sim::Summary::refused(run_sc, &e), |(s, _)| s)
+                    });
+                    eprintln!(
+                        "ofvision: {} at {l}: {:.1} % of {runs} in {:.1} s",
+                        p.name,
+                        100.0 * r.success_rate,
+                        t0.elapsed().as_secs_f64()
+                    );
+                    rows.push(r);
+                }
+            }
+            println!("{}", markdown(&rows));
+            for r in &rows {
+                for f in r.failures.iter().take(3) {
+                    println!(
+                        "{} run {} ({}): {}\n    replay: {}",
+                        r.profile, f.run, f.seed, f.exit_reason, f.replay
+                    );
+                }
+            }
+            if let Some(path) = out {
+                let json = serde_json::to_vec_pretty(&rows).map_err(|e| e.to_string())?;
+                ofsim::output::write_atomic(&path, &json)
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Cmd::Record {
             scenario,
             out,
@@ -188,14 +310,7 @@ fn real_main() -> Result<ExitCode, String> {
                 ));
             }
             let cam = sc.camera;
-            let spheres = sc
-                .obstacles
-                .iter()
-                .map(|o| Sphere {
-                    center_ned_m: o.center(),
-                    radius_m: o.collision_radius_m,
-                })
-                .collect();
+            let spheres = ofsim::scenario::obstacle_spheres(&sc.obstacles);
             let mut renderer = Renderer::new(
                 cam,
                 Texture::procedural(sc.seed),
