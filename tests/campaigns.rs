@@ -18,7 +18,7 @@ fn scenario(name: &str) -> (Scenario, String) {
 const CASES: &[(&str, f64, &str, u64)] = &[
     ("nominal", 0.0, "noisy_tracking", 24),    // 100 % of 10 000
     ("frame_drop", 0.3, "noisy_tracking", 22), // 97.4 % of 10 000
-    ("latency", 0.01, "noisy_tracking", 24),   // 100 % of 1000
+    ("latency", 0.03, "noisy_tracking", 23),   // 99.9 % of 1000
     ("gyro_bias", 0.01, "noisy_tracking", 24), // 100 % of 1000
     ("flow_outliers", 0.05, "noisy_tracking", 23), // 99.7 % of 10 000
     ("target_dropout", 0.5, "noisy_tracking", 24), // 100 % of 10 000
@@ -90,4 +90,28 @@ fn the_flow_bias_observer_keeps_a_biased_descent_on_target() {
         "{}",
         without.exit_reason
     );
+}
+
+/// A flow sample 50 ms late: derotated with the IMU of its own frames (ofcore's `FrameImu`, the
+/// simulator's default) the campaign lands 94 % of 1000 runs; derotated with the IMU of the step
+/// it arrives at, as the paper reads eq (28), 30 %.
+#[test]
+fn a_late_flow_sample_derotated_with_its_frame_imu_lands() {
+    let (sc, path) = scenario("noisy_tracking");
+    let p = profile("latency").unwrap();
+    let with = campaign(&sc, &path, &p, 0.05, 24, false);
+    let mut paper = sc.clone();
+    paper.latency.flow_frame_imu = false;
+    let without = campaign(&paper, &path, &p, 0.05, 24, false);
+    assert!(
+        with.succeeded >= 20,
+        "{} of 24 with the frame IMU",
+        with.succeeded
+    );
+    assert!(
+        without.succeeded <= 14,
+        "{} of 24 with this step's IMU",
+        without.succeeded
+    );
+    assert_eq!(with.collisions + with.diverged, 0);
 }

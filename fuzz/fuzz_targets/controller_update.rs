@@ -4,7 +4,7 @@
 
 use libfuzzer_sys::fuzz_target;
 use ofcore::affine_flow::AffineDisplacement;
-use ofcore::controller::{Controller, ControllerParams, FlowSample, Measurements, Mode};
+use ofcore::controller::{Controller, ControllerParams, FlowSample, FrameImu, Measurements, Mode};
 use ofcore::obstacle_avoidance::{ObstacleMeasurement, ObstacleParams};
 use ofcore::{Attitude, Mat2, Vec2};
 use ofcore_fuzz::{finite, Bytes};
@@ -53,6 +53,15 @@ fuzz_target!(|data: &[u8]| {
                 },
                 frame_dt_s: b.f32(),
                 quality: b.u8(),
+                frame_imu: if flags & 64 != 0 {
+                    let q = [b.f32(), b.f32(), b.f32(), b.f32()];
+                    Attitude::from_wxyz(q).ok().map(|attitude| FrameImu {
+                        omega_body_rad_s: b.vec3(),
+                        attitude,
+                    })
+                } else {
+                    None
+                },
             },
         };
         if flags & 4 != 0 {

@@ -199,6 +199,15 @@ typedef struct OfMeasurements {
   float frame_dt_s;
   // Flow quality 0-255.
   uint8_t flow_quality;
+  // Non-zero when `frame_omega_body_rad_s` and `frame_q_body_to_ned_wxyz` hold the IMU of the
+  // affine sample's own frame interval: eq (28) then derotates with them, not with this
+  // step's attitude and rates (give them when the sample arrives late; `FrameImu` in the
+  // Rust docs).
+  uint8_t has_frame_imu;
+  // Body rates averaged over the frame interval, rad/s.
+  struct OfVec3 frame_omega_body_rad_s;
+  // Attitude at the second frame, body to NED, `[w, x, y, z]`.
+  float frame_q_body_to_ned_wxyz[4];
   // Non-zero when `target_bearing_body` is valid.
   uint8_t has_target;
   // Target bearing, body frame.

@@ -34,7 +34,7 @@ use core::mem::{align_of, size_of};
 use ofcore::affine_flow::{flow_from_affine, AffineDisplacement, AffineFlowParams, DivergenceForm};
 use ofcore::command_mapping::{CommandLimits, Inversion};
 use ofcore::controller::{
-    Controller, ControllerParams, Fallback, FlowSample, IntegralGain, Measurements, Mode,
+    Controller, ControllerParams, Fallback, FlowSample, FrameImu, IntegralGain, Measurements, Mode,
     SignalStatus,
 };
 use ofcore::flow_bias_observer::FlowBiasObserverParams;
@@ -416,6 +416,15 @@ pub struct OfMeasurements {
     pub frame_dt_s: f32,
     /// Flow quality 0-255.
     pub flow_quality: u8,
+    /// Non-zero when `frame_omega_body_rad_s` and `frame_q_body_to_ned_wxyz` hold the IMU of the
+    /// affine sample's own frame interval: eq (28) then derotates with them, not with this
+    /// step's attitude and rates (give them when the sample arrives late; `FrameImu` in the
+    /// Rust docs).
+    pub has_frame_imu: u8,
+    /// Body rates averaged over the frame interval, rad/s.
+    pub frame_omega_body_rad_s: OfVec3,
+    /// Attitude at the second frame, body to NED, `[w, x, y, z]`.
+    pub frame_q_body_to_ned_wxyz: [f32; 4],
     /// Non-zero when `target_bearing_body` is valid.
     pub has_target: u8,
     /// Target bearing, body frame.
@@ -449,7 +458,25 @@ fn measurements_from_c(c: &OfMeasurements) -> Measurements<OF_MAX_OBSTACLES> {
                     b_px: Vec2::new(b1, b2),
                 },
                 frame_dt_s: c.frame_dt_s,
-                quality: c.flow_quality,
+                // A frame IMU whose quaternion is not one refuses the sample (quality 0: counted
+                // as rejected), rather than derotating with this step's IMU instead.
+                quality: if c.has_frame_imu != 0
+                    && Attitude::from_wxyz(c.frame_q_body_to_ned_wxyz).is_err()
+                {
+                    0
+                } else {
+                    c.flow_quality
+                },
+                frame_imu: (c.has_frame_imu != 0)
+                    .then(|| {
+                        Attitude::from_wxyz(c.frame_q_body_to_ned_wxyz)
+                            .ok()
+                            .map(|attitude| FrameImu {
+                                omega_body_rad_s: c.frame_omega_body_rad_s.into(),
+                                attitude,
+                            })
+                    })
+                    .flatten(),
             }
         }
     };
@@ -573,6 +600,13 @@ pub unsafe extern "C" fn of_measurements_none(out: *mut OfMeasurements) -> OfSta
         affine_b_px: [0.0; 2],
         frame_dt_s: 0.0,
         flow_quality: 0,
+        has_frame_imu: 0,
+        frame_omega_body_rad_s: OfVec3 {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        },
+        frame_q_body_to_ned_wxyz: [1.0, 0.0, 0.0, 0.0],
         has_target: 0,
         target_bearing_body: OfVec3::default(),
         obstacles: [OfObstacleMeasurement::default(); OF_MAX_OBSTACLES],

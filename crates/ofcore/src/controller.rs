@@ -370,7 +370,8 @@ pub enum FlowSample {
         quality: u8,
     },
     /// The affine displacement of the image section between two frames `frame_dt_s` apart, to
-    /// be turned into `w*` by eq (28) with this step's attitude and rates.
+    /// be turned into `w*` by eq (28): with the IMU of the frame interval when given, else with
+    /// this step's attitude and rates.
     Affine {
         /// `A|b`.
         displacement: AffineDisplacement,
@@ -378,7 +379,31 @@ pub enum FlowSample {
         frame_dt_s: f32,
         /// Quality, 0 (invalid) to 255.
         quality: u8,
+        /// The IMU over the frame interval. Give it when the sample reaches the controller
+        /// later than the frames were taken (see [`FrameImu`]).
+        frame_imu: Option<FrameImu>,
     },
+}
+
+/// The IMU over the interval of an affine flow sample, for eq (28)'s derotation.
+///
+/// Eq (28) removes the rotation `Omega` the camera turned through between the two frames. The
+/// paper evaluates it with the current rates; that is exact only when the sample is used the
+/// moment its second frame is taken. A sample that arrives `tau` late (image processing,
+/// transport) derotated with the rates of `tau` later removes the wrong rotation, and the
+/// error grows with the attitude loop's activity. In `ofsim`'s latency campaigns this, not the
+/// delay of the translational flow itself, cost most of the landings (`ofsim campaign
+/// data/scenarios/noisy_tracking.toml --profiles latency --levels 0.03,0.05,0.08 --runs 1000`:
+/// 82.7 %, 29.7 %, 3.1 % land with this step's IMU; 99.9 %, 94.0 %, 59.3 % with the frame's).
+/// Flow sensors report the gyro integrated over their own interval for this reason (PX4's
+/// `OPTICAL_FLOW_RAD`). Not in the paper.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameImu {
+    /// The body rates averaged over the frame interval (the gyro integrated from the first frame
+    /// to the second, over `frame_dt_s`), rad/s.
+    pub omega_body_rad_s: Vec3,
+    /// The attitude, body to NED, at the second frame.
+    pub attitude: Attitude,
 }
 
 /// Everything measured in one step. Each entry may be missing.
@@ -670,6 +695,32 @@ impl<const N: usize> Controller<N> {
                     displacement,
                     frame_dt_s,
                     quality,
+                    frame_imu: Some(f),
+                },
+                _,
+            ) if quality >= p.validity.min_flow_quality => {
+                let r = (all_finite(&f.omega_body_rad_s)
+                    && f.omega_body_rad_s.amax() <= p.validity.max_rate_rad_s)
+                    .then(|| {
+                        flow_from_affine(
+                            &displacement,
+                            frame_dt_s,
+                            &f.omega_body_rad_s,
+                            &f.attitude,
+                            &p.affine,
+                        )
+                        .ok()
+                    })
+                    .flatten();
+                reject(r.is_none());
+                r
+            }
+            (
+                FlowSample::Affine {
+                    displacement,
+                    frame_dt_s,
+                    quality,
+                    frame_imu: None,
                 },
                 Some(att),
             ) if quality >= p.validity.min_flow_quality && rates.is_some() => {
@@ -1099,6 +1150,7 @@ mod tests {
             displacement: disp,
             frame_dt_s: 0.04,
             quality: 200,
+            frame_imu: None,
         };
         let out = c.update(&m, Mode::Tracking, 0.01);
         assert!(
@@ -1113,6 +1165,62 @@ mod tests {
             c.update(&m, Mode::Tracking, 0.01).status.flow,
             SignalStatus::Lost
         );
+    }
+
+    #[test]
+    fn a_late_affine_sample_is_derotated_with_its_own_frame_imu() {
+        let mut params = ControllerParams::<2>::paper();
+        params.flow_cutoff_hz = 0.0;
+        // GIVEN a sample taken while turning at omega_then, tilted, arriving when the vehicle
+        // turns the other way and is level
+        let att_then = Attitude::from_wxyz([0.995, 0.0998, 0.0, 0.0]).unwrap();
+        let v = Vec3::new(1.0, 0.5, 0.5);
+        let omega_then = Vec3::new(0.3, -0.2, 0.1);
+        let disp = AffineDisplacement::first_order(
+            &att_then,
+            &v,
+            &omega_then,
+            10.0,
+            params.affine.f_px,
+            0.04,
+        );
+        let mut m = good();
+        m.attitude = Some(Attitude::level());
+        m.omega_body_rad_s = Some(Vec3::new(-0.3, 0.2, 0.0));
+        let sample = |frame_imu| FlowSample::Affine {
+            displacement: disp,
+            frame_dt_s: 0.04,
+            quality: 200,
+            frame_imu,
+        };
+        // WHEN it comes with the IMU of its frames THEN eq (28) gives -v/d
+        m.flow = sample(Some(FrameImu {
+            omega_body_rad_s: omega_then,
+            attitude: att_then,
+        }));
+        let w = Controller::new(params)
+            .unwrap()
+            .update(&m, Mode::Tracking, 0.01)
+            .w_ned_1_s;
+        assert!((w + v / 10.0).norm() < 1e-3, "{w:?}");
+        // (with this step's IMU instead the rotation is removed wrongly: off by far more)
+        m.flow = sample(None);
+        let w_now = Controller::new(params)
+            .unwrap()
+            .update(&m, Mode::Tracking, 0.01)
+            .w_ned_1_s;
+        assert!((w_now + v / 10.0).norm() > 0.1, "{w_now:?}");
+        // AND a frame IMU with a NaN or wild rate is refused, never turned into a flow
+        for bad in [f32::NAN, f32::INFINITY, 1e6] {
+            m.flow = sample(Some(FrameImu {
+                omega_body_rad_s: Vec3::new(bad, 0.0, 0.0),
+                attitude: att_then,
+            }));
+            let mut c = Controller::new(params).unwrap();
+            let out = c.update(&m, Mode::Tracking, 0.01);
+            assert_eq!(out.status.flow, SignalStatus::Lost, "{bad}");
+            assert!(all_finite(&out.w_ned_1_s) && out.thrust_n.is_finite());
+        }
     }
 
     #[test]

@@ -10,7 +10,7 @@
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use ofcore::affine_flow::{flow_from_affine, AffineDisplacement, AffineFlowParams, DivergenceForm};
 use ofcore::command_mapping::{map_command, thrust_vector_ned, CommandLimits};
-use ofcore::controller::{Controller, ControllerParams, FlowSample, Measurements, Mode};
+use ofcore::controller::{Controller, ControllerParams, FlowSample, FrameImu, Measurements, Mode};
 use ofcore::obstacle_avoidance::{GammaIntegrator, ObstacleMeasurement, ObstacleParams};
 use ofcore::spherical_flow::{point_set_moments, translational_flow};
 use ofcore::{Attitude, Mat2, Mat3, Vec2, Vec3};
@@ -177,6 +177,11 @@ fn build(flags: &[u8; 10], x: &[f32]) -> (Measurements<2>, Mode, f32) {
             },
             frame_dt_s: x[16],
             quality: flags[3],
+            // The frame's own IMU half the time: wild rates, the step's attitude if any.
+            frame_imu: m.attitude.filter(|_| on(9)).map(|attitude| FrameImu {
+                omega_body_rad_s: v3(7),
+                attitude,
+            }),
         },
     };
     m.target_bearing_body = on(4).then(|| v3(17));

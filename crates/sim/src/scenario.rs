@@ -151,8 +151,9 @@ pub enum VehicleModel {
     IdealAttitude,
 }
 
-/// Sensor latencies, s (each a delay on that measurement).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+/// Sensor latencies, s (each a delay on that measurement), and how a late flow sample is
+/// derotated.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Latency {
     /// IMU, s. Paper: 0.
@@ -161,6 +162,24 @@ pub struct Latency {
     pub flow_s: f64,
     /// Target detection, s. Paper: 0.
     pub target_s: f64,
+    /// An affine flow sample carries the IMU of its own frames (ofcore's `FrameImu`: for
+    /// rendered frames the rates averaged over the frame interval, for the noisy sensor the
+    /// rates it was formed with; the attitude at the later frame), as PX4's flow messages
+    /// carry their integrated gyro, and eq (28) derotates with it. Ours: true. `false`
+    /// derotates with the IMU of the step the sample arrives at, as the paper reads eq (28):
+    /// the same without flow latency, wrong by the rotation of the delay with it.
+    pub flow_frame_imu: bool,
+}
+
+impl Default for Latency {
+    fn default() -> Self {
+        Self {
+            imu_s: 0.0,
+            flow_s: 0.0,
+            target_s: 0.0,
+            flow_frame_imu: true,
+        }
+    }
 }
 
 /// Integration and stopping.

@@ -15,7 +15,7 @@ use crate::sensors::{
 use crate::vehicle::{ActuatorCommand, RigidBody, VehicleState, V3};
 use crate::world::{Wind, SKID_HEIGHT_M};
 use nalgebra::UnitQuaternion;
-use ofcore::controller::{Controller, FlowSample, Measurements, Mode};
+use ofcore::controller::{Controller, FlowSample, FrameImu, Measurements, Mode};
 use ofcore::obstacle_avoidance::ObstacleMeasurement;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -230,7 +230,10 @@ fn run_inner(
     let dt_frame = dt * cam_every as f64;
     let log_every = ((sc.sim.log_every_s / dt).round() as usize).max(1);
     let mut imu_q: Delay<ImuSample> = Delay::new(sc.latency.imu_s);
-    let mut flow_q: Delay<FlowOut> = Delay::new(sc.latency.flow_s);
+    // Each flow sample with the IMU of its frames (when `latency.flow_frame_imu`).
+    let mut flow_q: Delay<(FlowOut, Option<FrameImu>)> = Delay::new(sc.latency.flow_s);
+    let mut last_imu: Option<ImuSample> = None;
+    let mut frame_rates = RateMean::default();
     let mut target_q: Delay<Option<TargetSighting>> = Delay::new(sc.latency.target_s);
 
     let mut cmd = ActuatorCommand {
@@ -253,6 +256,30 @@ fn run_inner(
     for k in 0..steps {
         let t = k as f64 * dt;
         let k = k as usize;
+        // The IMU, before the camera: a frame taken this step carries this step's IMU.
+        let ctrl_now = k.is_multiple_of(ctrl_every);
+        let mut imu_now = None;
+        if ctrl_now {
+            imu_q.push(t, imu.sample(&state));
+            imu_now = imu_q.pop_latest(t);
+            if let Some(s) = imu_now {
+                last_imu = Some(s);
+                frame_rates.add(s.omega_body_rad_s);
+            }
+        }
+        let frame_imu = |omega: Option<V3>| {
+            sc.latency
+                .flow_frame_imu
+                .then(|| {
+                    last_imu.and_then(|s| {
+                        omega.map(|w| FrameImu {
+                            omega_body_rad_s: f32v(&w),
+                            attitude: s.attitude,
+                        })
+                    })
+                })
+                .flatten()
+        };
         // Camera frame: flow and target detection.
         let frame_now = k.is_multiple_of(cam_every);
         let frame_lost = frame_now && faults.frame_lost();
@@ -266,15 +293,25 @@ fn run_inner(
                         .estimate_frames(prev, &frame)
                         .unwrap_or((ofcore::affine_flow::AffineDisplacement::identity(), 0));
                     let interval_s = dt * (k - k_prev) as f64;
+                    // The rates averaged over the pair's interval (the rotation between the two
+                    // frames is their integral).
+                    let imu = frame_imu(frame_rates.mean());
                     flow_q.push(
                         t,
-                        faults.flow(t, FlowOut::Affine(d, interval_s, quality), sc.camera.f_px),
+                        (
+                            faults.flow(t, FlowOut::Affine(d, interval_s, quality), sc.camera.f_px),
+                            imu,
+                        ),
                     );
                 }
                 prev_frame = Some((frame, k));
+                frame_rates.restart();
             } else if flow.frame_based() {
+                // The noisy sensor forms its sample from this instant's rates: its IMU is this
+                // instant's.
                 let sample = flow.sample(&state, dt_frame);
-                flow_q.push(t, faults.flow(t, sample, sc.camera.f_px));
+                let imu = frame_imu(last_imu.map(|s| s.omega_body_rad_s));
+                flow_q.push(t, (faults.flow(t, sample, sc.camera.f_px), imu));
             }
             let sighting = detector.target(&state, &target);
             if sighting.is_none() && sc.sim.stop_when_target_leaves_view {
@@ -288,29 +325,35 @@ fn run_inner(
             }
         }
         // Controller step.
-        if k.is_multiple_of(ctrl_every) {
+        if ctrl_now {
             wind.step(dt_ctrl);
-            imu_q.push(t, imu.sample(&state));
             if !flow.frame_based() {
                 let sample = flow.sample(&state, dt_ctrl);
-                flow_q.push(t, faults.flow(t, sample, sc.camera.f_px));
+                flow_q.push(t, (faults.flow(t, sample, sc.camera.f_px), None));
             }
-            let imu_now = imu_q.pop_latest(t);
             meas.attitude = imu_now.map(|s| s.attitude);
             meas.omega_body_rad_s = imu_now.map(|s| f32v(&s.omega_body_rad_s));
-            meas.flow = match flow_q.pop_latest(t) {
+            let (flow_now, flow_imu) = match flow_q.pop_latest(t) {
+                Some((f, imu)) => (Some(f), imu),
+                None => (None, None),
+            };
+            meas.flow = match flow_now {
                 None => FlowSample::Missing,
                 Some(FlowOut::Ned(w)) => FlowSample::Ned {
                     w_ned_1_s: f32v(&w),
                     quality: 255,
                 },
                 Some(FlowOut::Affine(d, frame_dt_s, quality)) => {
-                    if let Some(s) = imu_now {
+                    // The log's raw flow: eq (28) with the IMU the controller uses.
+                    let derotation = flow_imu
+                        .map(|f| (f.omega_body_rad_s, f.attitude))
+                        .or_else(|| imu_now.map(|s| (f32v(&s.omega_body_rad_s), s.attitude)));
+                    if let Some((omega, attitude)) = derotation {
                         last_w_raw = ofcore::affine_flow::flow_from_affine(
                             &d,
                             frame_dt_s as f32,
-                            &f32v(&s.omega_body_rad_s),
-                            &s.attitude,
+                            &omega,
+                            &attitude,
                             &ctrl.params().affine,
                         )
                         .ok()
@@ -320,6 +363,7 @@ fn run_inner(
                         displacement: d,
                         frame_dt_s: frame_dt_s as f32,
                         quality,
+                        frame_imu: flow_imu,
                     }
                 }
             };
@@ -531,6 +575,48 @@ impl FaultState {
         }
         self.last_flow = Some(out);
         out
+    }
+}
+
+/// The mean of the IMU rates over a frame interval, by the trapezoid rule over the samples from
+/// the one at the earlier frame to the one at the later.
+#[derive(Debug, Default, Clone, Copy)]
+struct RateMean {
+    first: Option<V3>,
+    last: Option<V3>,
+    sum: V3,
+    n: u32,
+}
+
+impl RateMean {
+    fn add(&mut self, omega: V3) {
+        if self.first.is_none() {
+            self.first = Some(omega);
+        } else {
+            self.sum += omega;
+            self.n += 1;
+        }
+        self.last = Some(omega);
+    }
+
+    /// The mean since the last restart (the last sample alone if there is only one).
+    fn mean(&self) -> Option<V3> {
+        match (self.first, self.last) {
+            (Some(first), Some(last)) if self.n > 0 => {
+                Some((first * 0.5 + self.sum - last * 0.5) / f64::from(self.n))
+            }
+            (_, last) => last,
+        }
+    }
+
+    /// A new interval, from the last sample.
+    fn restart(&mut self) {
+        *self = Self {
+            first: self.last,
+            last: self.last,
+            sum: V3::zeros(),
+            n: 0,
+        };
     }
 }
 
