@@ -153,6 +153,12 @@ fn staticlib_is_no_std_without_allocator_and_flies_the_c_landing() {
     }
     assert_eq!(field(avoidance, "entries"), 1.0);
     assert_eq!(field(avoidance, "exits"), 1.0);
+    let frame_imu = stdout.lines().find(|l| l.starts_with("frame_imu")).unwrap();
+    assert_eq!(
+        field(frame_imu, "ok"),
+        1.0,
+        "the frame IMU fields of OfMeasurements"
+    );
 
     // The C ABI flies the same trajectory as the Rust API (same f32 code, same steps).
     let mut ctrl =

@@ -5,7 +5,9 @@
  * program can report the stack the controller used.
  *
  * Prints one line per scenario and exits 0 when both land under 0.5 m/s (and the obstacle
- * scenario enters the influence sphere once and leaves it once).
+ * scenario enters the influence sphere once and leaves it once), and when an affine flow sample
+ * with its frames' IMU is derotated with that IMU (it needs no rates of this step) and one whose
+ * frame quaternion is not a rotation is refused.
  *
  * Build: cc -std=c99 -O2 -Iinclude c/point_mass_landing.c libofcore.a -lpthread -o landing */
 #define _POSIX_C_SOURCE 200809L
@@ -103,6 +105,38 @@ static void *fly(void *arg) {
     return NULL;
 }
 
+/* One step with an affine sample of a still camera (A = I, b = 0): fresh flow (status 0) with the
+ * frames' IMU even without this step's rates; no flow without either; refused (counted in
+ * `rejected`) when the frame quaternion is all zeros. Returns 1 when all three hold. */
+static int frame_imu_check(void) {
+    OfParams params;
+    OfController ctrl;
+    OfMeasurements m;
+    OfOutput out;
+    int ok = 1;
+    of_params_paper(&params);
+    for (int c = 0; c < 3; ++c) {
+        if (of_controller_init(&ctrl, &params) != OF_STATUS_OK) return 0;
+        of_measurements_none(&m);
+        m.has_attitude = 1;
+        m.has_rates = 0;
+        m.flow_kind = OF_FLOW_KIND_AFFINE;
+        m.affine_a[0] = 1.0f;
+        m.affine_a[3] = 1.0f;
+        m.frame_dt_s = 0.04f;
+        m.flow_quality = 200;
+        m.has_target = 1;
+        m.target_bearing_body = (OfVec3){0.0f, 0.0f, 1.0f};
+        m.has_frame_imu = c != 1;
+        m.frame_q_body_to_ned_wxyz[0] = c == 2 ? 0.0f : 1.0f;
+        if (of_controller_update(&ctrl, &m, OF_MODE_TRACKING, 0.01f, &out) != OF_STATUS_OK) return 0;
+        if (c == 0) ok = ok && out.flow_status == 0 && out.rejected == 0 && norm3((float[3]){out.w_ned_1_s.x, out.w_ned_1_s.y, out.w_ned_1_s.z}) < 1e-6f;
+        if (c == 1) ok = ok && out.flow_status != 0;
+        if (c == 2) ok = ok && out.flow_status != 0 && out.rejected >= 1 && isfinite(out.thrust_n);
+    }
+    return ok;
+}
+
 /* Run `fly` on a painted stack; return the bytes of stack it touched. */
 static size_t fly_on_painted_stack(Run *run) {
     unsigned char *stack = malloc(STACK_BYTES);
@@ -135,5 +169,7 @@ int main(void) {
         ok = ok && run.landed && run.impact_speed_m_s < 0.5f;
         if (with_obstacle) ok = ok && run.entries == 1 && run.exits == 1;
     }
-    return ok ? 0 : 1;
+    int frame_imu = frame_imu_check();
+    printf("frame_imu ok=%d\n", frame_imu);
+    return ok && frame_imu ? 0 : 1;
 }
