@@ -653,3 +653,32 @@ impl Summary {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rate_mean_is_the_trapezoid_over_the_frame_interval() {
+        let mut m = RateMean::default();
+        assert_eq!(m.mean(), None);
+        m.add(V3::new(1.0, 0.0, 0.0));
+        // One sample: itself.
+        assert_eq!(m.mean(), Some(V3::new(1.0, 0.0, 0.0)));
+        m.restart();
+        // From the sample at the earlier frame, (1, 0, 0), to the one at the later in four
+        // steps: x a ramp 1..5, whose trapezoid mean is exact (3); y 0, -2, -3, -4, -5 and z 0,
+        // 0.5, ...: the end samples count half.
+        for w in [2.0, 3.0, 4.0, 5.0] {
+            m.add(V3::new(w, -w, 0.5));
+        }
+        let mean = m.mean().unwrap();
+        let expected = V3::new(3.0, (-14.0 + 2.5) / 4.0, (2.0 - 0.25) / 4.0);
+        assert!((mean - expected).norm() < 1e-12, "{mean:?}");
+        // The next interval starts from the last sample.
+        m.restart();
+        m.add(V3::new(7.0, -7.0, 0.5));
+        let mean = m.mean().unwrap();
+        assert!((mean - V3::new(6.0, -6.0, 0.5)).norm() < 1e-12, "{mean:?}");
+    }
+}
