@@ -12,6 +12,10 @@
 //! bearing's kinematics. `flow_bias: FlowBiasObserverParams::DISABLED` flies the paper's law on
 //! the measured flow.
 //!
+//! An affine flow sample is derotated by eq (28) with the IMU of its own frames when it carries
+//! one ([`FrameImu`], also ours), else with this step's attitude and rates (the paper's reading,
+//! exact only when the sample is used the moment its frames are taken).
+//!
 //! A PX4-style pure struct: [`Controller::new`] with validated [`ControllerParams`],
 //! [`Controller::update`] once per step with the [`Measurements`] of that step, the [`Mode`] and
 //! the time since the previous call; [`Controller::reset`] before a new flight. No I/O, no clock,
@@ -31,7 +35,7 @@
 //! | signal | within its hold time | after the hold time (or never seen) |
 //! |---|---|---|
 //! | attitude | last valid attitude | **level hover**: level setpoint at hover thrust, torque from rate damping only ([`Fallback::NoAttitude`]) |
-//! | body rates | last valid rates | rates taken as zero in eq (23); affine flow samples refused (they cannot be derotated) |
+//! | body rates | last valid rates | rates taken as zero in eq (23); affine flow samples without their [`FrameImu`] refused (they cannot be derotated) |
 //! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`] |
 //! | target | last NED direction `R p` | **brake to hover**: the flow term alone, `u = -m g e_z + m k_P w`, drives `v` to zero ([`Fallback::NoTarget`]) |
 //! | obstacle `i` | `gamma_i` frozen, last NED direction repels | no repulsion from it |
