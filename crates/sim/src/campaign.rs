@@ -287,6 +287,72 @@ pub fn campaign_with(
     }
 }
 
+/// The profiles named (`all`: every one), or the first unknown name's error.
+pub fn profiles_named(names: &[String]) -> Result<Vec<Profile>, String> {
+    if names.iter().any(|p| p == "all") {
+        return Ok(PROFILES.to_vec());
+    }
+    names.iter().map(|p| profile(p)).collect()
+}
+
+/// Every profile at its levels (`levels`, else `level`, else the profile's own), each flown by
+/// [`campaign_with`]; a line per profile and level on stderr, after `tool: `.
+#[allow(clippy::too_many_arguments)]
+pub fn campaigns_with(
+    base: &Scenario,
+    replay_prefix: &str,
+    profiles: &[Profile],
+    level: Option<f64>,
+    levels: &[f64],
+    runs: u64,
+    progress: bool,
+    tool: &str,
+    fly: impl Fn(&Scenario) -> Summary + Sync,
+) -> Vec<ProfileSummary> {
+    let mut rows = Vec::new();
+    for p in profiles {
+        let lv: Vec<f64> = if levels.is_empty() {
+            vec![level.unwrap_or(p.default_level)]
+        } else {
+            levels.to_vec()
+        };
+        for l in lv {
+            let t0 = std::time::Instant::now();
+            let r = campaign_with(base, replay_prefix, p, l, runs, progress, &fly);
+            eprintln!(
+                "{tool}: {} at {l}: {:.2} % of {runs} in {:.1} s",
+                p.name,
+                100.0 * r.success_rate,
+                t0.elapsed().as_secs_f64()
+            );
+            rows.push(r);
+        }
+    }
+    rows
+}
+
+/// The markdown table, a blank line, then each profile's first three failures with their replay
+/// commands.
+pub fn report(rows: &[ProfileSummary]) -> String {
+    let mut s = markdown(rows);
+    s.push('\n');
+    for r in rows {
+        for f in r.failures.iter().take(3) {
+            s += &format!(
+                "{} run {} ({}): {}\n    replay: {}\n",
+                r.profile, f.run, f.seed, f.exit_reason, f.replay
+            );
+        }
+    }
+    s
+}
+
+/// The summaries as JSON at `path` (atomically).
+pub fn write_json(path: &std::path::Path, rows: &[ProfileSummary]) -> Result<(), String> {
+    let json = serde_json::to_vec_pretty(rows).map_err(|e| e.to_string())?;
+    crate::output::write_atomic(path, &json).map_err(|e| format!("{}: {e}", path.display()))
+}
+
 /// Markdown table of profile summaries.
 pub fn markdown(rows: &[ProfileSummary]) -> String {
     let mut s = String::from("| profile | level | runs | success | worst impact m/s | min clearance m | B_o entries | collisions | diverged | timeouts | target lost |\n|---|---|---|---|---|---|---|---|---|---|---|\n");

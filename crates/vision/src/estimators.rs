@@ -113,19 +113,8 @@ fn corners(
     Ok(pts)
 }
 
+/// The robust affine fit (`partial`: 4 dof), and the RANSAC inliers' `dst` points.
 fn fit(
-    src: &Vector<Point2f>,
-    dst: &Vector<Point2f>,
-    p: &FeatureParams,
-    partial: bool,
-    w: u32,
-    h: u32,
-) -> Result<Estimate, EstimateError> {
-    fit_with_inliers(src, dst, p, partial, w, h).map(|(e, _)| e)
-}
-
-/// [`fit`], with the RANSAC inliers' `dst` points.
-fn fit_with_inliers(
     src: &Vector<Point2f>,
     dst: &Vector<Point2f>,
     p: &FeatureParams,
@@ -248,7 +237,7 @@ impl AffineEstimator for HarrisRigid {
             src.push(kps[0].get(m.query_idx as usize)?.pt());
             dst.push(kps[1].get(m.train_idx as usize)?.pt());
         }
-        fit(&src, &dst, &self.params, true, prev.width, prev.height)
+        fit(&src, &dst, &self.params, true, prev.width, prev.height).map(|(e, _)| e)
     }
 }
 
@@ -367,9 +356,7 @@ impl PyrLk {
         let reused_tracks = reuse.is_some();
         let fitted = self
             .tracks_on(&m0, &pyr0, &pyr1, reuse)
-            .and_then(|(src, dst)| {
-                fit_with_inliers(&src, &dst, &self.params, false, prev.width, prev.height)
-            });
+            .and_then(|(src, dst)| fit(&src, &dst, &self.params, false, prev.width, prev.height));
         let (result, tracks) = match fitted {
             Ok((e, kept)) => (Ok(Estimate { reused_tracks, ..e }), kept),
             Err(e) => (Err(e), Vector::new()),

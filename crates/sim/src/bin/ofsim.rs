@@ -253,17 +253,11 @@ fn real_main() -> Result<ExitCode, String> {
             out,
             quiet,
         } => {
-            use ofsim::campaign::{campaign, markdown, profile, run_scenario, PROFILES};
-            let sc = load(&scenario, &[])?;
-            let path = scenario.display().to_string();
-            let profiles: Vec<_> = if profiles.iter().any(|p| p == "all") {
-                PROFILES.to_vec()
-            } else {
-                profiles
-                    .iter()
-                    .map(|p| profile(p))
-                    .collect::<Result<_, _>>()?
+            use ofsim::campaign::{
+                campaigns_with, profiles_named, report, run_scenario, write_json,
             };
+            let sc = load(&scenario, &[])?;
+            let profiles = profiles_named(&profiles)?;
             if let Some(i) = replay {
                 let p = profiles.first().ok_or("--replay needs one profile")?;
                 let run_sc = run_scenario(&sc, p, level.unwrap_or(p.default_level), i);
@@ -281,38 +275,21 @@ fn real_main() -> Result<ExitCode, String> {
                 );
                 return Ok(ExitCode::SUCCESS);
             }
-            let mut rows = Vec::new();
-            for p in &profiles {
-                let lv: Vec<f64> = if levels.is_empty() {
-                    vec![level.unwrap_or(p.default_level)]
-                } else {
-                    levels.clone()
-                };
-                for l in lv {
-                    let t0 = std::time::Instant::now();
-                    let r = campaign(&sc, &path, p, l, runs, !quiet);
-                    eprintln!(
-                        "ofsim: {} at {l}: {:.2} % of {runs} in {:.1} s",
-                        p.name,
-                        100.0 * r.success_rate,
-                        t0.elapsed().as_secs_f64()
-                    );
-                    rows.push(r);
-                }
-            }
-            println!("{}", markdown(&rows));
-            for r in &rows {
-                for f in r.failures.iter().take(3) {
-                    println!(
-                        "{} run {} ({}): {}\n    replay: {}",
-                        r.profile, f.run, f.seed, f.exit_reason, f.replay
-                    );
-                }
-            }
+            let replay_prefix = format!("ofsim campaign {}", scenario.display());
+            let rows = campaigns_with(
+                &sc,
+                &replay_prefix,
+                &profiles,
+                level,
+                &levels,
+                runs,
+                !quiet,
+                "ofsim",
+                |run_sc| ofsim::sim::run(run_sc, None),
+            );
+            print!("{}", report(&rows));
             if let Some(o) = out {
-                let json = serde_json::to_vec_pretty(&rows).map_err(|e| e.to_string())?;
-                ofsim::output::write_atomic(&o, &json)
-                    .map_err(|e| format!("{}: {e}", o.display()))?;
+                write_json(&o, &rows)?;
             }
             Ok(ExitCode::SUCCESS)
         }

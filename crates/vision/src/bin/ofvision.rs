@@ -207,7 +207,9 @@ fn real_main() -> Result<ExitCode, String> {
             out,
             quiet,
         } => {
-            use ofsim::campaign::{campaign_with, markdown, profile, run_scenario, PROFILES};
+            use ofsim::campaign::{
+                campaigns_with, profiles_named, report, run_scenario, write_json,
+            };
             let sc = Scenario::load(&scenario, &[]).map_err(|e| e.to_string())?;
             if !matches!(sc.flow, ofsim::sensors::FlowSensorMode::Vision { .. }) {
                 return Err(format!(
@@ -218,14 +220,7 @@ fn real_main() -> Result<ExitCode, String> {
             if let Some(name) = &estimator {
                 ofvision::estimators::by_name(name)?;
             }
-            let profiles: Vec<_> = if profiles.iter().any(|p| p == "all") {
-                PROFILES.to_vec()
-            } else {
-                profiles
-                    .iter()
-                    .map(|p| profile(p))
-                    .collect::<Result<_, _>>()?
-            };
+            let profiles = profiles_named(&profiles)?;
             if let Some(i) = replay {
                 let p = profiles.first().ok_or("--replay needs one profile")?;
                 let run_sc = run_scenario(&sc, p, level.unwrap_or(p.default_level), i);
@@ -247,41 +242,23 @@ fn real_main() -> Result<ExitCode, String> {
                     .as_ref()
                     .map_or(String::new(), |e| format!(" --estimator {e}"))
             );
-            let mut rows = Vec::new();
-            for p in &profiles {
-                let lv: Vec<f64> = if levels.is_empty() {
-                    vec![level.unwrap_or(p.default_level)]
-                } else {
-                    levels.clone()
-                };
-                for l in lv {
-                    let t0 = std::time::Instant::now();
-                    let r = campaign_with(&sc, &replay_prefix, p, l, runs, !quiet, |run_sc| {
-                        ofvision::in_loop::fly(run_sc, estimator.as_deref(), None)
-                            .map_or_else(|e| ofsim::sim::Summary::refused(run_sc, &e), |(s, _)| s)
-                    });
-                    eprintln!(
-                        "ofvision: {} at {l}: {:.1} % of {runs} in {:.1} s",
-                        p.name,
-                        100.0 * r.success_rate,
-                        t0.elapsed().as_secs_f64()
-                    );
-                    rows.push(r);
-                }
-            }
-            println!("{}", markdown(&rows));
-            for r in &rows {
-                for f in r.failures.iter().take(3) {
-                    println!(
-                        "{} run {} ({}): {}\n    replay: {}",
-                        r.profile, f.run, f.seed, f.exit_reason, f.replay
-                    );
-                }
-            }
+            let rows = campaigns_with(
+                &sc,
+                &replay_prefix,
+                &profiles,
+                level,
+                &levels,
+                runs,
+                !quiet,
+                "ofvision",
+                |run_sc| {
+                    ofvision::in_loop::fly(run_sc, estimator.as_deref(), None)
+                        .map_or_else(|e| ofsim::sim::Summary::refused(run_sc, &e), |(s, _)| s)
+                },
+            );
+            print!("{}", report(&rows));
             if let Some(path) = out {
-                let json = serde_json::to_vec_pretty(&rows).map_err(|e| e.to_string())?;
-                ofsim::output::write_atomic(&path, &json)
-                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                write_json(&path, &rows)?;
             }
             Ok(ExitCode::SUCCESS)
         }
