@@ -52,6 +52,15 @@ fn rot(deg: f64, s: f64) -> [[f64; 2]; 2] {
     [[s * cs, -s * sn], [s * sn, s * cs]]
 }
 
+/// The largest error of the `A` terms and of the `b` terms (px) of `e` against `A|b`.
+fn errors(e: &ofvision::Estimate, a: &[[f64; 2]; 2], b: &[f64; 2]) -> (f64, f64) {
+    let da = (0..4)
+        .map(|n| (e.a[n / 2][n % 2] - a[n / 2][n % 2]).abs())
+        .fold(0.0, f64::max);
+    let db = (e.b_px[0] - b[0]).abs().max((e.b_px[1] - b[1]).abs());
+    (da, db)
+}
+
 #[test]
 fn estimators_recover_exact_affine_truth() {
     let cases: [Case; 5] = [
@@ -76,11 +85,7 @@ fn estimators_recover_exact_affine_truth() {
             let e = est
                 .estimate(&prev, &curr)
                 .unwrap_or_else(|err| panic!("{name} {case}: {err}"));
-            let da = (0..2)
-                .flat_map(|i| (0..2).map(move |j| (i, j)))
-                .map(|(i, j)| (e.a[i][j] - a[i][j]).abs())
-                .fold(0.0, f64::max);
-            let db = (e.b_px[0] - b[0]).abs().max((e.b_px[1] - b[1]).abs());
+            let (da, db) = errors(&e, a, b);
             let (tol_a, tol_b) = if name == "harris-rigid" {
                 (5e-3, 0.5)
             } else {
@@ -180,6 +185,16 @@ fn stream_pose(k: i32) -> ([[f64; 2]; 2], [f64; 2]) {
     (a, [1.5 * f64::from(k), -0.7 * f64::from(k)])
 }
 
+/// Frames `0..n` of [`stream_pose`].
+fn stream_frames(n: i32) -> Vec<GrayImage> {
+    (0..n)
+        .map(|k| {
+            let (a, b) = stream_pose(k);
+            warped(a, b)
+        })
+        .collect()
+}
+
 /// The displacement from frame `k` to frame `k + 1` of [`stream_pose`]:
 /// `A = A1 A0^-1`, `b = b1 - A b0`.
 fn stream_step(k: i32) -> ([[f64; 2]; 2], [f64; 2]) {
@@ -202,22 +217,14 @@ fn stream_step(k: i32) -> ([[f64; 2]; 2], [f64; 2]) {
 /// estimate; and a pair out of order detects afresh.
 #[test]
 fn klt_reuses_tracks_on_a_stream_and_stays_accurate() {
-    let frames: Vec<GrayImage> = (0..10)
-        .map(|k| {
-            let (a, b) = stream_pose(k);
-            warped(a, b)
-        })
-        .collect();
+    let frames = stream_frames(10);
     let mut klt = by_name("klt").unwrap();
     let mut reused = 0;
     let mut last_inliers = None;
     for k in 0..frames.len() - 1 {
         let e = klt.estimate(&frames[k], &frames[k + 1]).unwrap();
         let (a, b) = stream_step(k as i32);
-        let da = (0..4)
-            .map(|n| (e.a[n / 2][n % 2] - a[n / 2][n % 2]).abs())
-            .fold(0.0, f64::max);
-        let db = (e.b_px[0] - b[0]).abs().max((e.b_px[1] - b[1]).abs());
+        let (da, db) = errors(&e, &a, &b);
         assert!(
             da < 2e-3 && db < 0.1,
             "pair {k}: |dA| {da:.5}, |db| {db:.4} px"
@@ -255,12 +262,7 @@ fn klt_reuses_tracks_on_a_stream_and_stays_accurate() {
 /// (the tracks of the last good pair are not carried across the gap), as accurate as before.
 #[test]
 fn klt_recovers_after_a_bad_frame_in_the_stream() {
-    let frames: Vec<GrayImage> = (0..5)
-        .map(|k| {
-            let (a, b) = stream_pose(k);
-            warped(a, b)
-        })
-        .collect();
+    let frames = stream_frames(6);
     let black = GrayImage::new(S, S);
     let mut klt = by_name("klt").unwrap();
     klt.estimate(&frames[0], &frames[1]).unwrap();
@@ -271,15 +273,9 @@ fn klt_recovers_after_a_bad_frame_in_the_stream() {
     let after = klt.estimate(&frames[3], &frames[4]).unwrap();
     assert!(!after.reused_tracks, "tracks carried across the bad frame");
     let (a, b) = stream_step(3);
-    let da = (0..4)
-        .map(|n| (after.a[n / 2][n % 2] - a[n / 2][n % 2]).abs())
-        .fold(0.0, f64::max);
-    let db = (after.b_px[0] - b[0])
-        .abs()
-        .max((after.b_px[1] - b[1]).abs());
+    let (da, db) = errors(&after, &a, &b);
     assert!(da < 2e-3 && db < 0.1, "|dA| {da:.5}, |db| {db:.4} px");
     // And the stream goes on reusing tracks from there.
-    let (a5, b5) = stream_pose(5);
-    let next = klt.estimate(&frames[4], &warped(a5, b5)).unwrap();
+    let next = klt.estimate(&frames[4], &frames[5]).unwrap();
     assert!(next.reused_tracks);
 }
