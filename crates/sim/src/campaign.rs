@@ -287,6 +287,30 @@ pub fn campaign_with(
     }
 }
 
+/// The campaign options `ofsim campaign` and `ofvision campaign` share (each adds its scenario
+/// and its own default number of runs).
+#[derive(Debug, Clone, clap::Args)]
+pub struct CampaignArgs {
+    /// Profiles, comma-separated (`all` for every one).
+    #[arg(long, value_delimiter = ',', default_value = "nominal")]
+    pub profiles: Vec<String>,
+    /// The fault level (default: each profile's own).
+    #[arg(long)]
+    pub level: Option<f64>,
+    /// Levels to sweep, to find where a profile stops working.
+    #[arg(long, value_delimiter = ',')]
+    pub levels: Vec<f64>,
+    /// Fly one run again, with its log and a figure, into --out.
+    #[arg(long)]
+    pub replay: Option<u64>,
+    /// JSON summary (or, with --replay, the run's folder).
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
 /// The profiles named (`all`: every one), or the first unknown name's error.
 pub fn profiles_named(names: &[String]) -> Result<Vec<Profile>, String> {
     if names.iter().any(|p| p == "all") {

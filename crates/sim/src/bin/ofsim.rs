@@ -91,24 +91,8 @@ enum Cmd {
         /// Runs per profile (and per level).
         #[arg(long, default_value_t = 1000)]
         runs: u64,
-        /// Profiles, comma-separated (`all` for every one).
-        #[arg(long, value_delimiter = ',', default_value = "nominal")]
-        profiles: Vec<String>,
-        /// The fault level (default: each profile's own).
-        #[arg(long)]
-        level: Option<f64>,
-        /// Levels to sweep, to find where a profile stops working.
-        #[arg(long, value_delimiter = ',')]
-        levels: Vec<f64>,
-        /// Fly one run again, with its log, into --out.
-        #[arg(long)]
-        replay: Option<u64>,
-        /// JSON summary (or, with --replay, the run's folder).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// No progress bar.
-        #[arg(long)]
-        quiet: bool,
+        #[command(flatten)]
+        campaign: ofsim::campaign::CampaignArgs,
     },
     /// The slowest attitude loop that lands every seed of a scenario.
     AttitudeSweep {
@@ -246,12 +230,15 @@ fn real_main() -> Result<ExitCode, String> {
         Cmd::Campaign {
             scenario,
             runs,
-            profiles,
-            level,
-            levels,
-            replay,
-            out,
-            quiet,
+            campaign:
+                ofsim::campaign::CampaignArgs {
+                    profiles,
+                    level,
+                    levels,
+                    replay,
+                    out,
+                    quiet,
+                },
         } => {
             use ofsim::campaign::{
                 campaigns_with, profiles_named, report, run_scenario, write_json,

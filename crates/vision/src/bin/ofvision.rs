@@ -52,27 +52,11 @@ enum Cmd {
         /// Runs per profile (and per level).
         #[arg(long, default_value_t = 100)]
         runs: u64,
-        /// Profiles, comma-separated (`all` for every one).
-        #[arg(long, value_delimiter = ',', default_value = "nominal")]
-        profiles: Vec<String>,
-        /// The fault level (default: each profile's own).
-        #[arg(long)]
-        level: Option<f64>,
-        /// Levels to sweep.
-        #[arg(long, value_delimiter = ',')]
-        levels: Vec<f64>,
         /// Estimator (default: the scenario's).
         #[arg(long)]
         estimator: Option<String>,
-        /// Fly one run again, with its log and figure, into --out.
-        #[arg(long)]
-        replay: Option<u64>,
-        /// JSON summary (or, with --replay, the run's folder).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// No progress bar.
-        #[arg(long)]
-        quiet: bool,
+        #[command(flatten)]
+        campaign: ofsim::campaign::CampaignArgs,
     },
     /// Render the camera's section along a scenario's flight into a recorded-frame folder, with
     /// the ground truth of every frame pair.
@@ -199,13 +183,16 @@ fn real_main() -> Result<ExitCode, String> {
         Cmd::Campaign {
             scenario,
             runs,
-            profiles,
-            level,
-            levels,
             estimator,
-            replay,
-            out,
-            quiet,
+            campaign:
+                ofsim::campaign::CampaignArgs {
+                    profiles,
+                    level,
+                    levels,
+                    replay,
+                    out,
+                    quiet,
+                },
         } => {
             use ofsim::campaign::{
                 campaigns_with, profiles_named, report, run_scenario, write_json,
