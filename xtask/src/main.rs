@@ -9,6 +9,10 @@
 //! * `header` — regenerate `crates/ofcore-capi/include/ofcore.h` with cbindgen.
 //! * `fuzz [SECONDS]` — fuzz every target of `fuzz/` for SECONDS each (default 300); `test`
 //!   replays the checked-in corpus and fuzzes 5 s each.
+//! * `guard [--bless]` — fly what users see (report, campaign, vision flights, flow-bench) and
+//!   compare its SHA-256 hashes with `xtask/guard.sha256` ([`guard`]).
+
+mod guard;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -329,7 +333,11 @@ fn main() -> ExitCode {
         "test" => test(),
         "demo" => demo(),
         "header" => header(),
-        _ => Err("usage: cargo xtask <setup | test | demo [DIR] | header | fuzz [SECONDS]>".into()),
+        "guard" => guard::guard(std::env::args().nth(2).as_deref() == Some("--bless")),
+        _ => Err(
+            "usage: cargo xtask <setup | test | demo [DIR] | header | fuzz [SECONDS] | guard [--bless]>"
+                .into(),
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
