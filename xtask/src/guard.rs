@@ -19,10 +19,21 @@ fn guard_file() -> PathBuf {
     root().join("xtask/guard.sha256")
 }
 
-/// `cargo run --release --bin BIN -- ARGS`, as the README runs it.
+/// The package of each binary the guard runs.
+const PACKAGES: &[(&str, &str)] = &[
+    ("ofsim", "ofsim"),
+    ("ofvision", "ofvision"),
+    ("flow-bench", "ofbench"),
+];
+
+/// `cargo run --release -p PACKAGE --bin BIN -- ARGS`, as the README runs it.
 fn tool(bin: &str, args: &[&str]) -> Result<(), String> {
+    let package = PACKAGES
+        .iter()
+        .find(|(b, _)| *b == bin)
+        .map_or(bin, |(_, p)| p);
     let mut c = cargo();
-    c.args(["run", "--release", "--quiet", "--bin", bin, "--"])
+    c.args(["run", "--release", "--quiet", "-p", package, "--bin", bin, "--"])
         .args(args);
     run(&format!("{bin} {}", args.join(" ")), &mut c)
 }
