@@ -33,8 +33,17 @@ fn tool(bin: &str, args: &[&str]) -> Result<(), String> {
         .find(|(b, _)| *b == bin)
         .map_or(bin, |(_, p)| p);
     let mut c = cargo();
-    c.args(["run", "--release", "--quiet", "-p", package, "--bin", bin, "--"])
-        .args(args);
+    c.args([
+        "run",
+        "--release",
+        "--quiet",
+        "-p",
+        package,
+        "--bin",
+        bin,
+        "--",
+    ])
+    .args(args);
     run(&format!("{bin} {}", args.join(" ")), &mut c)
 }
 
@@ -158,13 +167,13 @@ pub fn guard(bless: bool) -> Result<(), String> {
     let now = hashes(&scratch)?;
     if bless {
         let path = guard_file();
-        std::fs::write(&path, format_hashes(&now)).map_err(|e| format!("{}: {e}", path.display()))?;
+        std::fs::write(&path, format_hashes(&now))
+            .map_err(|e| format!("{}: {e}", path.display()))?;
         eprintln!("xtask: wrote {} ({} files)", path.display(), now.len());
         return Ok(());
     }
     let path = guard_file();
-    let text =
-        std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let before = parse_hashes(&text);
     let mut differences = Vec::new();
     for (file, hash) in &before {

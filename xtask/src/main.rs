@@ -156,6 +156,8 @@ fn header() -> Result<(), String> {
 /// Workspaces kept apart from the main one (see the root Cargo.toml): the C ABI is linted and
 /// documented too; the fuzz crate is only formatted here (it builds under `cargo fuzz`).
 const SEPARATE_MANIFESTS: &[&str] = &["crates/ofcore-capi/Cargo.toml"];
+/// The packages of the C ABI's workspace: the rlib with the code, the static library.
+const CAPI_PACKAGES: &[&str] = &["ofcore-capi", "ofcore-staticlib"];
 const FUZZ_MANIFEST: &str = "fuzz/Cargo.toml";
 
 fn test() -> Result<(), String> {
@@ -190,18 +192,29 @@ fn test() -> Result<(), String> {
         ];
         run(
             &format!("cargo fmt --check ({manifest})"),
-            cargo().args(["fmt", "--check", "--manifest-path", manifest]),
+            cargo().args(["fmt", "--all", "--check", "--manifest-path", manifest]),
         )?;
-        run(
-            &format!("cargo clippy -D warnings ({manifest})"),
-            cargo().arg("clippy").args(sep).args(warnings_denied),
-        )?;
+        // Package by package: the rlib's dev-dependencies (std) must not be unified into the
+        // no_std static library.
+        for package in CAPI_PACKAGES {
+            run(
+                &format!("cargo clippy -D warnings ({package})"),
+                cargo()
+                    .args(["clippy", "--all-targets", "-p", package])
+                    .args(sep)
+                    .args(warnings_denied),
+            )?;
+        }
         run(
             &format!("cargo doc ({manifest})"),
             cargo()
-                .args(["doc", "--no-deps"])
+                .args(["doc", "--no-deps", "-p", "ofcore-capi"])
                 .args(sep)
                 .env("RUSTDOCFLAGS", "-D warnings"),
+        )?;
+        run(
+            &format!("cargo test ({manifest}: the ABI round trip and bad inputs)"),
+            cargo().args(["test", "-p", "ofcore-capi"]).args(sep),
         )?;
     }
     run(

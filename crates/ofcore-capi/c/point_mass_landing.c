@@ -49,7 +49,7 @@ static void *fly(void *arg) {
         params.obstacles[0].alpha = 0.5f / norm3(d0);
         params.obstacles[0].k_o_m_s2 = 21.0f;
     }
-    if (of_controller_init(&ctrl, &params) != OF_STATUS_OK) {
+    if (of_controller_init(&ctrl, &params) != OF_OK) {
         fprintf(stderr, "init failed\n");
         return NULL;
     }
@@ -74,8 +74,8 @@ static void *fly(void *arg) {
             if (d > 0.5f && inside) run->exits++;
             inside = d <= 0.5f;
         }
-        OfMode mode = run->with_obstacle ? OF_MODE_TRACKING_WITH_AVOIDANCE : OF_MODE_TRACKING;
-        if (of_controller_update(&ctrl, &m, mode, dt, &out) != OF_STATUS_OK) {
+        uint8_t mode = run->with_obstacle ? OF_MODE_TRACKING_WITH_AVOIDANCE : OF_MODE_TRACKING;
+        if (of_controller_update(&ctrl, &m, mode, dt, &out) != OF_OK) {
             fprintf(stderr, "update failed\n");
             return NULL;
         }
@@ -116,7 +116,7 @@ static int frame_imu_check(void) {
     int ok = 1;
     of_params_paper(&params);
     for (int c = 0; c < 3; ++c) {
-        if (of_controller_init(&ctrl, &params) != OF_STATUS_OK) return 0;
+        if (of_controller_init(&ctrl, &params) != OF_OK) return 0;
         of_measurements_none(&m);
         m.has_attitude = 1;
         m.has_rates = 0;
@@ -129,7 +129,7 @@ static int frame_imu_check(void) {
         m.target_bearing_body = (OfVec3){0.0f, 0.0f, 1.0f};
         m.has_frame_imu = c != 1;
         m.frame_q_body_to_ned_wxyz[0] = c == 2 ? 0.0f : 1.0f;
-        if (of_controller_update(&ctrl, &m, OF_MODE_TRACKING, 0.01f, &out) != OF_STATUS_OK) return 0;
+        if (of_controller_update(&ctrl, &m, OF_MODE_TRACKING, 0.01f, &out) != OF_OK) return 0;
         if (c == 0) ok = ok && out.flow_status == 0 && out.rejected == 0 && norm3((float[3]){out.w_ned_1_s.x, out.w_ned_1_s.y, out.w_ned_1_s.z}) < 1e-6f;
         if (c == 1) ok = ok && out.flow_status != 0;
         if (c == 2) ok = ok && out.flow_status != 0 && out.rejected >= 1 && isfinite(out.thrust_n);

@@ -14,47 +14,102 @@
 #define OF_ALIGNED(n) __attribute__((aligned(n)))
 #endif
 
-// Obstacle slots of the C controller.
-#define OF_MAX_OBSTACLES 16
-
 // Bytes of [`OfController`] storage.
 #define OF_CONTROLLER_STORAGE_BYTES 1536
 
-// Result of every call.
-typedef enum OfStatus {
-  // Success.
-  OF_STATUS_OK = 0,
-  // A pointer argument was null.
-  OF_STATUS_NULL_POINTER = 1,
-  // The controller was not initialised by [`of_controller_init`].
-  OF_STATUS_NOT_INITIALISED = 2,
-  // A parameter is invalid (see the Rust `ParamError` for which).
-  OF_STATUS_BAD_PARAMS = 3,
-  // An input is invalid (non-finite, zero time step, ...).
-  OF_STATUS_BAD_INPUT = 4,
-} OfStatus;
+// The version of this ABI: a caller compiled against another header must not call in.
+// Bumped on every change of a struct's layout or a function's signature.
+#define OF_ABI_VERSION 2
 
-// Flow sample kind.
-typedef enum OfFlowKind {
-  // No flow this step.
-  OF_FLOW_KIND_NONE = 0,
-  // `w_ned_1_s` holds the translational flow.
-  OF_FLOW_KIND_NED = 1,
-  // `affine_a`, `affine_b_px` and `frame_dt_s` hold an affine displacement for eq (28).
-  OF_FLOW_KIND_AFFINE = 2,
-} OfFlowKind;
+// Obstacle slots of the C controller.
+#define OF_MAX_OBSTACLES 16
 
-// Control mode.
-typedef enum OfMode {
-  // Eq (9).
-  OF_MODE_TRACKING = 0,
-  // Eq (13)/(18).
-  OF_MODE_TRACKING_WITH_AVOIDANCE = 1,
-  // Eq (29).
-  OF_MODE_CONSTANT_FLOW = 2,
-  // Flow braking to zero velocity.
-  OF_MODE_HOVER = 3,
-} OfMode;
+// Mode: eq (9), tracking.
+#define OF_MODE_TRACKING 0
+
+// Mode: eq (13)/(18), tracking with obstacle avoidance.
+#define OF_MODE_TRACKING_WITH_AVOIDANCE 1
+
+// Mode: eq (29), constant flow with the vertical hold.
+#define OF_MODE_CONSTANT_FLOW 2
+
+// Mode: flow braking to zero velocity.
+#define OF_MODE_HOVER 3
+
+// Flow kind: no flow this step.
+#define OF_FLOW_KIND_NONE 0
+
+// Flow kind: `w_ned_1_s` holds the translational flow.
+#define OF_FLOW_KIND_NED 1
+
+// Flow kind: `affine_a`, `affine_b_px` and `frame_dt_s` hold an affine displacement for eq (28).
+#define OF_FLOW_KIND_AFFINE 2
+
+// Signal state: a valid measurement arrived this step.
+#define OF_SIGNAL_FRESH 0
+
+// Signal state: none arrived; the last valid one stands in.
+#define OF_SIGNAL_HELD 1
+
+// Signal state: none within the hold time.
+#define OF_SIGNAL_LOST 2
+
+// Fallback: the mode's own law ran.
+#define OF_FALLBACK_NONE 0
+
+// Fallback: no attitude, level hover.
+#define OF_FALLBACK_NO_ATTITUDE 1
+
+// Fallback: no flow, climb then level hover.
+#define OF_FALLBACK_NO_FLOW 2
+
+// Fallback: no target, brake to hover on the flow.
+#define OF_FALLBACK_NO_TARGET 3
+
+// Saturation bit: the force did not point up (level attitude at minimum thrust).
+#define OF_SATURATION_NOT_UPWARD 1
+
+// Saturation bit: the tilt limit scaled the horizontal force down.
+#define OF_SATURATION_TILT 2
+
+// Saturation bit: the thrust was clamped to its maximum.
+#define OF_SATURATION_THRUST_MAX 4
+
+// Saturation bit: the thrust was raised to its minimum.
+#define OF_SATURATION_THRUST_MIN 8
+
+// `k_I`: fixed.
+#define OF_INTEGRAL_GAIN_FIXED 0
+
+// `k_I`: `k_I' / <p, eta>` latched at the first target sighting.
+#define OF_INTEGRAL_GAIN_FROM_LINE_OF_SIGHT 1
+
+// Eq (22): the exact inversion.
+#define OF_INVERSION_EXACT 0
+
+// Eq (22): the paper's small-angle law.
+#define OF_INVERSION_PAPER 1
+
+// Eq (28): the divergence from `A_11` only, as printed.
+#define OF_DIVERGENCE_A11 0
+
+// Eq (28): the divergence from `(A_11 + A_22) / 2`.
+#define OF_DIVERGENCE_MEAN_DIAGONAL 1
+
+// The result of every call.
+typedef int32_t OfStatus;
+
+// How `k_I` is set (ofcore's `IntegralGain`).
+typedef struct OfIntegralGain {
+  // `OF_INTEGRAL_GAIN_FIXED` or `OF_INTEGRAL_GAIN_FROM_LINE_OF_SIGHT`.
+  uint8_t kind;
+  // `k_I`, 1/s (kind fixed).
+  float k_i_1_s;
+  // `k_I'`, 1/s: `k_I = k_I' / <p, eta>` latched at the first sighting (kind line of sight).
+  float k_i_prime_1_s;
+  // Floor of `<p, eta>`, in (0, 1] (kind line of sight).
+  float min_cos_line_of_sight;
+} OfIntegralGain;
 
 // One obstacle slot's parameters.
 typedef struct OfObstacleParams {
@@ -66,6 +121,34 @@ typedef struct OfObstacleParams {
   float k_o_m_s2;
 } OfObstacleParams;
 
+// Parameters of the constant-flow mode.
+typedef struct OfConstantFlowParams {
+  // `alpha`, the flow order on x, 1/s. Paper: 0.15.
+  float flow_ref_x_1_s;
+  // `k_I` of the lateral integral, 1/s. Paper: not given; we use the tracking `k_I'` 0.25.
+  float k_i_1_s;
+  // Clamp of `int w_y dt`, dimensionless (about a lateral offset over the height). Ours: 1.
+  float max_integral;
+  // Height reference, m above ground. Paper: 20 (`xi(0) = (0, 0, -20)`).
+  float height_ref_m;
+  // `k_h`, vertical stiffness, 1/s^2. Ours: 0.25 (`omega_n = 0.5` rad/s).
+  float k_h_1_s2;
+  // `k_v`, vertical damping, 1/s. Ours: 0.7 (`zeta = 0.7` with `k_h`).
+  float k_v_1_s;
+} OfConstantFlowParams;
+
+// The limits of eq (22) (ofcore's `CommandLimits`).
+typedef struct OfCommandLimits {
+  // Largest thrust, N.
+  float max_thrust_n;
+  // Smallest thrust, N.
+  float min_thrust_n;
+  // Largest tilt, rad.
+  float max_tilt_rad;
+  // `OF_INVERSION_EXACT` or `OF_INVERSION_PAPER` (the printed small-angle law).
+  uint8_t inversion;
+} OfCommandLimits;
+
 // A 3-vector.
 typedef struct OfVec3 {
   // x (north in NED, forward in body).
@@ -76,8 +159,102 @@ typedef struct OfVec3 {
   float z;
 } OfVec3;
 
-// Controller parameters (the Rust `ControllerParams`, flattened). Start from
-// [`of_params_paper`] and change what you need.
+// The gains of eq (23) (ofcore's `AttitudeGains`), per axis roll, pitch, yaw.
+typedef struct OfAttitudeGains {
+  // `k1`, N m/rad.
+  struct OfVec3 k1_nm_rad;
+  // `k2`, s.
+  struct OfVec3 k2_s;
+  // Clip of the angle error per axis, rad (positive; infinity: the bare eq (23)).
+  float max_angle_error_rad;
+} OfAttitudeGains;
+
+// Eq (28)'s settings (ofcore's `AffineFlowParams`).
+typedef struct OfAffineFlowParams {
+  // Focal length, px.
+  float f_px;
+  // `OF_DIVERGENCE_A11` (the paper's) or `OF_DIVERGENCE_MEAN_DIAGONAL`.
+  uint8_t divergence;
+  // Non-zero: use the attitude's ground normal in eq (28).
+  uint8_t tilt_compensation;
+  // Smallest accepted `cos(tilt)`, in (0, 1].
+  float min_cos_tilt;
+} OfAffineFlowParams;
+
+// How long a signal's last valid value stands in for a missing one, s.
+typedef struct OfHoldTimes {
+  // Attitude, s. Ours: 0.1 (ten 100 Hz IMU samples).
+  float attitude_s;
+  // Body rates, s. Ours: 0.1.
+  float rates_s;
+  // Flow, s. Ours: 0.25 (six frames at 25 Hz).
+  float flow_s;
+  // Target bearing, s. Ours: 1.0.
+  float target_s;
+  // Each obstacle, s. Ours: 0.5.
+  float obstacle_s;
+} OfHoldTimes;
+
+// Bounds that make a measurement invalid.
+typedef struct OfValidity {
+  // Largest accepted translational flow `|w|`, 1/s. Ours: 10 (PX4 rejects ~8 rad/s, GUIDE
+  // section 4; `w` near the skid height reaches a few 1/s).
+  float max_flow_1_s;
+  // Largest accepted body rate per axis, rad/s. Ours: 35 (2000 deg/s, full scale of common
+  // MEMS gyros).
+  float max_rate_rad_s;
+  // Largest accepted height measurement, m. Ours: 1000 (above the RMAX's working ceiling).
+  float max_height_m;
+  // Largest accepted time step, s: a longer one is a firmware fault and is treated as a bad
+  // `dt` (nothing integrates). Ours: 1.0.
+  float max_dt_s;
+  // Innovation gate: a flow sample farther than this from the filtered flow is refused as an
+  // outlier, 1/s; infinite turns the gate off. Ours: 0.5 (about 5 sigma of Table I's EVA
+  // noise carried to our camera; the true flow moves far less between frames).
+  float max_flow_innovation_1_s;
+  // Smallest accepted flow quality, 0-255 (PX4 convention). Ours: 1 (only quality 0 refused).
+  uint8_t min_flow_quality;
+  // After this many consecutive gated samples the gate re-opens (the filter restarts on the
+  // new sample), so that a real jump cannot lock the flow out. Ours: 4.
+  uint8_t gate_reopen_after;
+  // A flow sensor that repeats the same sample bit for bit this many times is stuck: its
+  // samples are refused until they change. 0 turns the check off. Ours: 8 (a third of a
+  // second at 25 Hz; noisy measurements never repeat).
+  uint8_t max_identical_flow_samples;
+} OfValidity;
+
+// What the controller does when the flow is lost (after its hold time).
+typedef struct OfNoFlowFallback {
+  // Extra upward acceleration commanded right after the loss, m/s^2: arrests a descent the
+  // vehicle can no longer measure. Ours: 1.0.
+  float climb_m_s2;
+  // How long the climb lasts, s; hover thrust after. Ours: 2.0 (arrests up to 2 m/s of descent).
+  float climb_s;
+} OfNoFlowFallback;
+
+// Parameters of the observer.
+typedef struct OfFlowBiasObserverParams {
+  // `omega_o`, rad/s: the natural frequency of the error dynamics; 0 disables the observer.
+  // Ours: 0.5 (the bias settles in about 10 s of a 20 s descent; the nominal 10 000-run
+  // campaign of the simulator lands every run, against 97.7 % without the observer).
+  float omega_rad_s;
+  // `zeta`, the damping ratio. Ours: 1 (no overshoot).
+  float damping;
+  // Largest `|beta^|`, 1/s. Ours: 0.1 (five times the EVA bias in our flow).
+  float max_bias_1_s;
+  // Floor of `p_z` in the gain `1 / p_z`, dimensionless. Ours: 0.3 (the target 73 deg from the
+  // vertical, beyond our camera's field of view).
+  float min_cos_line_of_sight;
+  // A bearing innovation above this, rad, restarts the bearing estimate on the measurement
+  // (after a long loss of the target), keeping `beta^`. Ours: 0.2.
+  float max_innovation_rad;
+  // Longest time, s, a correction is spread over; longer gaps between sightings count as
+  // this. Ours: 0.2 (five camera frames at 25 Hz).
+  float max_correction_dt_s;
+} OfFlowBiasObserverParams;
+
+// Controller parameters (ofcore's `ControllerParams`; its docs give every unit and source).
+// Start from [`crate::of_params_paper`] and change what you need.
 typedef struct OfParams {
   // Vehicle mass, kg.
   float mass_kg;
@@ -85,89 +262,33 @@ typedef struct OfParams {
   float gravity_m_s2;
   // `k_P`, m/s.
   float k_p_m_s;
-  // Non-zero: `k_I = k_I' / <p, eta>` latched at the first target bearing; zero: `k_I` fixed.
-  uint8_t k_i_from_line_of_sight;
-  // `k_I'` (line of sight) or `k_I` (fixed), 1/s.
-  float k_i_1_s;
-  // Floor of `<p, eta>` for the line-of-sight latch.
-  float min_cos_line_of_sight;
+  // `k_I`.
+  struct OfIntegralGain k_i;
   // Obstacle slots.
   struct OfObstacleParams obstacles[OF_MAX_OBSTACLES];
-  // Constant-flow order `alpha` on x, 1/s.
-  float cf_flow_ref_x_1_s;
-  // Constant-flow lateral `k_I`, 1/s.
-  float cf_k_i_1_s;
-  // Constant-flow integral clamp.
-  float cf_max_integral;
-  // Constant-flow height reference, m.
-  float cf_height_ref_m;
-  // Constant-flow vertical stiffness, 1/s^2.
-  float cf_k_h_1_s2;
-  // Constant-flow vertical damping, 1/s.
-  float cf_k_v_1_s;
-  // Largest thrust, N.
-  float max_thrust_n;
-  // Smallest thrust, N.
-  float min_thrust_n;
-  // Largest tilt, rad.
-  float max_tilt_rad;
-  // Non-zero: the paper's small-angle inversion of eq (22); zero: exact.
-  uint8_t paper_inversion;
+  // The constant-flow mode, eq (29).
+  struct OfConstantFlowParams constant_flow;
+  // Limits of eq (22).
+  struct OfCommandLimits command;
   // Yaw setpoint, rad.
   float yaw_sp_rad;
-  // Attitude loop `k1` (roll, pitch, yaw), N m/rad.
-  struct OfVec3 att_k1_nm_rad;
-  // Attitude loop `k2` (roll, pitch, yaw), s.
-  struct OfVec3 att_k2_s;
-  // Attitude loop angle-error clip, rad (infinity: the bare eq (23)).
-  float att_max_angle_error_rad;
-  // Focal length, px.
-  float f_px;
-  // Non-zero: divergence from `A_11` only (paper); zero: `(A_11 + A_22)/2`.
-  uint8_t divergence_a11_only;
-  // Non-zero: use the attitude's ground normal in eq (28).
-  uint8_t tilt_compensation;
-  // Smallest accepted `cos(tilt)` for eq (28).
-  float min_cos_tilt;
+  // Gains of eq (23).
+  struct OfAttitudeGains attitude_gains;
+  // Eq (28).
+  struct OfAffineFlowParams affine;
   // Flow filter cut-off, Hz (0: off).
   float flow_cutoff_hz;
-  // Hold times, s: attitude, rates, flow, target, obstacle.
-  float hold_s[5];
-  // Largest accepted `|w|`, 1/s.
-  float max_flow_1_s;
-  // Largest accepted body rate, rad/s.
-  float max_rate_rad_s;
-  // Smallest accepted flow quality.
-  uint8_t min_flow_quality;
-  // Largest accepted height, m.
-  float max_height_m;
-  // Largest accepted time step, s.
-  float max_dt_s;
-  // Innovation gate on the flow, 1/s (infinity: off).
-  float max_flow_innovation_1_s;
-  // Consecutive gated samples after which the gate re-opens.
-  uint8_t gate_reopen_after;
-  // Identical flow samples that mark the sensor stuck (0: off).
-  uint8_t max_identical_flow_samples;
-  // No-flow fallback climb, m/s^2.
-  float no_flow_climb_m_s2;
-  // No-flow fallback climb duration, s.
-  float no_flow_climb_s;
-  // Flow-bias observer natural frequency, rad/s (0: off, the paper's law).
-  float flow_bias_omega_rad_s;
-  // Flow-bias observer damping ratio.
-  float flow_bias_damping;
-  // Largest flow-bias estimate, 1/s.
-  float flow_bias_max_1_s;
-  // Floor of `p_z` in the observer's gain.
-  float flow_bias_min_cos_line_of_sight;
-  // Bearing innovation above which the observer restarts its bearing, rad.
-  float flow_bias_max_innovation_rad;
-  // Longest time a correction is spread over, s.
-  float flow_bias_max_correction_dt_s;
+  // Hold times of missing signals.
+  struct OfHoldTimes hold;
+  // Validity bounds of the measurements.
+  struct OfValidity validity;
+  // The flow-loss fallback.
+  struct OfNoFlowFallback no_flow;
+  // The flow-bias observer.
+  struct OfFlowBiasObserverParams flow_bias;
 } OfParams;
 
-// One obstacle measurement.
+// One obstacle's measurement.
 typedef struct OfObstacleMeasurement {
   // Non-zero when this slot was measured this step.
   uint8_t valid;
@@ -177,18 +298,20 @@ typedef struct OfObstacleMeasurement {
   struct OfVec3 w_ned_1_s;
 } OfObstacleMeasurement;
 
-// Everything measured in one step. Start from [`of_measurements_none`].
+// Everything measured in one step. Start from [`crate::of_measurements_none`]. A `has_*` flag
+// is true when non-zero (any value).
 typedef struct OfMeasurements {
   // Non-zero when `q_body_to_ned_wxyz` is valid.
   uint8_t has_attitude;
-  // Attitude quaternion, body to NED, `[w, x, y, z]`.
+  // Attitude quaternion, body to NED, `[w, x, y, z]` (norm within 1 % of one, else refused).
   float q_body_to_ned_wxyz[4];
   // Non-zero when `omega_body_rad_s` is valid.
   uint8_t has_rates;
   // Body rates, rad/s.
   struct OfVec3 omega_body_rad_s;
-  // Which flow fields are valid.
-  enum OfFlowKind flow_kind;
+  // `OF_FLOW_KIND_NONE`, `OF_FLOW_KIND_NED` or `OF_FLOW_KIND_AFFINE` (any other value:
+  // `OF_ERR_BAD_INPUT`).
+  uint8_t flow_kind;
   // Translational flow, NED, 1/s.
   struct OfVec3 w_ned_1_s;
   // `A`, row-major `[A_xx, A_xy, A_yx, A_yy]`.
@@ -222,17 +345,17 @@ typedef struct OfMeasurements {
 
 // Caller-owned storage for one controller: declare one (static, global or on the stack) and
 // pass it to [`of_controller_init`] before any other call. Its fields are private to the
-// library: do not read or write them. Zeroed storage (a C static) is recognised as
-// uninitialised ([`OfStatus::NotInitialised`]); garbage is not, so always init first.
+// library: do not read, write or copy them.
 typedef struct OF_ALIGNED(16) OfController {
   // Private: set once the storage holds a controller.
   uint32_t magic;
+  // Private.
+  uint32_t reserved;
+  // Private: the block's own address at initialisation.
+  uint64_t self_addr;
   // Private: the controller.
   uint8_t storage[OF_CONTROLLER_STORAGE_BYTES];
 } OfController;
-
-// State of a signal: 0 fresh, 1 held, 2 lost.
-typedef uint8_t OfSignal;
 
 // The controller's output.
 typedef struct OfOutput {
@@ -248,21 +371,21 @@ typedef struct OfOutput {
   struct OfVec3 force_limited_ned_n;
   // Flow the law used (filtered, less the bias estimate), NED, 1/s.
   struct OfVec3 w_ned_1_s;
-  // Attitude signal state.
-  OfSignal attitude_status;
-  // Rates signal state.
-  OfSignal rates_status;
-  // Flow signal state.
-  OfSignal flow_status;
-  // Target signal state.
-  OfSignal target_status;
-  // Fallback: 0 none, 1 no attitude, 2 no flow, 3 no target.
+  // Attitude signal state (`OF_SIGNAL_*`).
+  uint8_t attitude_status;
+  // Rates signal state (`OF_SIGNAL_*`).
+  uint8_t rates_status;
+  // Flow signal state (`OF_SIGNAL_*`).
+  uint8_t flow_status;
+  // Target signal state (`OF_SIGNAL_*`).
+  uint8_t target_status;
+  // The fallback in force (`OF_FALLBACK_*`).
   uint8_t fallback;
   // Measurements refused as invalid this step.
   uint8_t rejected;
   // Non-zero when inside some influence sphere.
   uint8_t inside_influence_sphere;
-  // Saturation bits: 1 not upward, 2 tilt, 4 thrust max, 8 thrust min.
+  // Which limits of eq (22) acted (`OF_SATURATION_*` bits).
   uint8_t saturation;
   // Non-zero when `dt_s` was invalid.
   uint8_t bad_dt;
@@ -270,59 +393,133 @@ typedef struct OfOutput {
   uint8_t flow_gated;
   // Non-zero when the flow sensor is stuck.
   uint8_t flow_stuck;
+  // Non-zero when a non-finite output was replaced by level hover (a bug if ever set).
+  uint8_t internal_fault;
   // `k_I` in use, 1/s.
   float k_i_1_s;
   // Flow-bias estimate subtracted from the flow, NED, 1/s.
   struct OfVec3 flow_bias_ned_1_s;
 } OfOutput;
 
+// Success.
+#define OF_OK 0
+
+// A pointer argument was null.
+#define OF_ERR_NULL_POINTER 1
+
+// The controller storage was not initialised by `of_controller_init` (or was copied
+// elsewhere since: initialise the copy).
+#define OF_ERR_NOT_INITIALISED 2
+
+// A parameter is invalid (ofcore's `ControllerParams::validate`), or a parameter code names
+// no value. The controller is left uninitialised.
+#define OF_ERR_BAD_PARAMS 3
+
+// An input is invalid: a time step outside `(0, validity.max_dt_s]`, a mode or flow-kind code
+// that names none, a slot out of range, a non-finite argument. Functions that produce a command
+// still write a finite one.
+#define OF_ERR_BAD_INPUT 4
+
+// The controller storage is not aligned to 16 bytes.
+#define OF_ERR_MISALIGNED 5
+
+
+
+
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
 
+// The ABI version of the library: compare it with `OF_ABI_VERSION` of the header you built
+// against before any other call.
+uint32_t of_abi_version(void);
+
 // Fill `out` with the paper's parameters (`ControllerParams::paper`).
-enum OfStatus of_params_paper(struct OfParams *out);
+//
+// # Safety
+// `out` must be null or point to writable memory for an [`OfParams`].
+OfStatus of_params_paper(struct OfParams *out);
+
+// Check `params` as [`of_controller_init`] would, without a controller: `OF_OK` or
+// `OF_ERR_BAD_PARAMS`.
+//
+// # Safety
+// `params` must be null or point to a readable [`OfParams`].
+OfStatus of_params_check(const struct OfParams *params);
 
 // Fill `out` with "nothing measured".
-enum OfStatus of_measurements_none(struct OfMeasurements *out);
+//
+// # Safety
+// `out` must be null or point to writable memory for an [`OfMeasurements`].
+OfStatus of_measurements_none(struct OfMeasurements *out);
 
 // Initialise `ctrl` with `params`. On failure `ctrl` is left uninitialised.
-enum OfStatus of_controller_init(struct OfController *ctrl, const struct OfParams *params);
+//
+// # Safety
+// `ctrl` must be null or point to an [`OfController`] the caller owns; `params` must be null
+// or point to a readable [`OfParams`].
+OfStatus of_controller_init(struct OfController *ctrl, const struct OfParams *params);
 
 // Reset `ctrl` to its state after init.
-enum OfStatus of_controller_reset(struct OfController *ctrl);
+//
+// # Safety
+// `ctrl` must be null or point to an [`OfController`] the caller owns.
+OfStatus of_controller_reset(struct OfController *ctrl);
 
-// One control step: `dt_s` seconds after the previous one. Always writes a finite `out` when
-// it returns [`OfStatus::Ok`].
-enum OfStatus of_controller_update(struct OfController *ctrl,
-                                   const struct OfMeasurements *meas,
-                                   enum OfMode mode,
-                                   float dt_s,
-                                   struct OfOutput *out);
+// One control step, `dt_s` seconds after the previous one, in mode `mode` (`OF_MODE_*`).
+//
+// Returns `OF_OK`; `OF_ERR_BAD_INPUT` for a time step outside `(0, validity.max_dt_s]` (the
+// step integrates nothing, `out.bad_dt` is set), a mode or flow kind that names none, or a
+// misaligned argument (then nothing is integrated and `out` is the level-hover command);
+// `OF_ERR_NULL_POINTER` for a null `meas` (`out` is the level-hover command) or `out`. Whenever
+// `ctrl` is initialised and `out` is not null, `out` holds a finite command.
+//
+// # Safety
+// `ctrl` must be null or point to an [`OfController`] the caller owns; `meas` null or a
+// readable [`OfMeasurements`]; `out` null or writable memory for an [`OfOutput`].
+OfStatus of_controller_update(struct OfController *ctrl,
+                              const struct OfMeasurements *meas,
+                              uint8_t mode,
+                              float dt_s,
+                              struct OfOutput *out);
 
-// `gamma_i` of obstacle slot `slot` into `out` (eq (13)); [`OfStatus::BadInput`] for an unused slot.
-enum OfStatus of_controller_gamma(struct OfController *ctrl,
-                                  uint32_t slot,
-                                  float *out);
+// `gamma_i` of obstacle slot `slot` into `out` (eq (13)); `OF_ERR_BAD_INPUT` for a slot that
+// is out of range or unused.
+//
+// # Safety
+// `ctrl` must be null or point to an [`OfController`] the caller owns; `out` null or
+// writable memory for an `f32`.
+OfStatus of_controller_gamma(struct OfController *ctrl, uint32_t slot, float *out);
 
 // Eq (21): `k_P` (m/s) and `k_I'` (1/s) from a double pole at `-pole_rad_s`, damping `zeta` at
-// `design_height_m`. The paper's (0.5, 5, 1/sqrt(2)) gives 2.5 and 0.25.
-enum OfStatus of_design_tracking_gains(float pole_rad_s,
-                                       float design_height_m,
-                                       float zeta,
-                                       float *k_p_m_s,
-                                       float *k_i_prime_1_s);
+// `design_height_m`. The paper's (0.5, 5, 1/sqrt(2)) gives 2.5 and 0.25. `OF_ERR_BAD_INPUT`
+// for a requirement that is not a positive finite number or gains that overflow.
+//
+// # Safety
+// `k_p_m_s` and `k_i_prime_1_s` must each be null or writable memory for an `f32`.
+OfStatus of_design_tracking_gains(float pole_rad_s,
+                                  float design_height_m,
+                                  float zeta,
+                                  float *k_p_m_s,
+                                  float *k_i_prime_1_s);
 
 // Eq (28) on its own: `w*` (NED, 1/s) from an affine displacement (`a` row-major), the frame
 // interval, the body rates and the attitude quaternion, with the default eq (28) settings
-// (mean-diagonal divergence, tilt compensation) and focal length `f_px`.
-enum OfStatus of_flow_from_affine(const float (*a)[4],
-                                  const float (*b_px)[2],
-                                  float frame_dt_s,
-                                  struct OfVec3 omega_body_rad_s,
-                                  const float (*q_body_to_ned_wxyz)[4],
-                                  float f_px,
-                                  struct OfVec3 *out_w_ned_1_s);
+// (mean-diagonal divergence, tilt compensation) and focal length `f_px`. `OF_ERR_BAD_INPUT`
+// when eq (28) refuses them (non-finite values, a bad interval or focal length, a quaternion
+// that is not one, a camera tilted away from the ground).
+//
+// # Safety
+// `a`, `b_px` and `q_body_to_ned_wxyz` must each be null or point to readable arrays of 4, 2
+// and 4 `f32`; `out_w_ned_1_s` null or writable memory for an [`OfVec3`].
+OfStatus of_flow_from_affine(const float (*a)[4],
+                             const float (*b_px)[2],
+                             float frame_dt_s,
+                             struct OfVec3 omega_body_rad_s,
+                             const float (*q_body_to_ned_wxyz)[4],
+                             float f_px,
+                             struct OfVec3 *out_w_ned_1_s);
 
 #ifdef __cplusplus
 }  // extern "C"

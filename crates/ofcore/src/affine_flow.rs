@@ -93,17 +93,38 @@ impl AffineDisplacement {
     }
 }
 
-/// Which diagonal terms of `A` estimate the divergence `V_z / Z`.
+/// Which diagonal terms of `A` estimate the divergence `V_z / Z`. Its discriminant is its code
+/// at the C ABI.
+#[repr(u8)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum DivergenceForm {
     /// `A_11` only, as printed in eq (28).
-    A11,
+    A11 = 0,
     /// `(A_11 + A_22) / 2`: half the variance for independent errors. The default.
-    MeanDiagonal,
+    MeanDiagonal = 1,
+}
+
+impl DivergenceForm {
+    /// The form of a code (its discriminant), `None` for any other value.
+    pub fn from_code(code: u8) -> Option<Self> {
+        [Self::A11, Self::MeanDiagonal]
+            .into_iter()
+            .find(|d| *d as u8 == code)
+    }
 }
 
 /// Parameters of the affine-to-flow conversion.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct AffineFlowParams {
     /// Focal length, pixels. Default 300 px: the simulator's camera (900 x 900 px, 56 deg
     /// half field of view), our choice; the paper does not give its camera's (GUIDE section 3).
@@ -126,6 +147,16 @@ impl Default for AffineFlowParams {
             tilt_compensation: true,
             min_cos_tilt: 0.5,
         }
+    }
+}
+
+impl AffineFlowParams {
+    /// Whether every value is usable: a positive finite focal length, `min_cos_tilt` in `(0, 1]`.
+    pub fn is_valid(&self) -> bool {
+        self.f_px > 0.0
+            && self.f_px.is_finite()
+            && self.min_cos_tilt > 0.0
+            && self.min_cos_tilt <= 1.0
     }
 }
 

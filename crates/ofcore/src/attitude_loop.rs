@@ -58,6 +58,11 @@ pub const RMAX_MAX_ANGLE_ERROR_RAD: f32 = 0.1;
 
 /// The gains of eq (23), per axis (roll, pitch, yaw).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct AttitudeGains {
     /// `k1`, N m/rad.
     pub k1_nm_rad: Vec3,
@@ -95,12 +100,21 @@ impl AttitudeGains {
         )
     }
 
-    /// Check: every gain positive and finite.
+    /// Check: every gain positive and finite, the angle-error clip positive (infinity is the
+    /// bare eq (23)).
     pub fn is_valid(&self) -> bool {
         self.k1_nm_rad
             .iter()
             .chain(self.k2_s.iter())
             .all(|g| *g > 0.0 && g.is_finite())
+            && self.max_angle_error_rad > 0.0
+    }
+}
+
+impl Default for AttitudeGains {
+    /// [`AttitudeGains::rmax`].
+    fn default() -> Self {
+        Self::rmax()
     }
 }
 
@@ -129,7 +143,8 @@ pub fn attitude_torque_body(
         setpoint_rpy_rad.y - attitude_rpy_rad.y,
         wrap_pi(setpoint_rpy_rad.z - attitude_rpy_rad.z),
     )
-    .map(|e| e.clamp(-m, m));
+    // `max`/`min`, not `clamp`: an unvalidated clip (NaN, negative) cannot panic here.
+    .map(|e| e.max(-m).min(m));
     gains
         .k1_nm_rad
         .component_mul(&(err - gains.k2_s.component_mul(omega_body_rad_s)))

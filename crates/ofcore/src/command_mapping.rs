@@ -23,17 +23,37 @@
 use crate::{all_finite, Vec3};
 use core::fmt;
 
-/// Which inversion of (22) to use.
+/// Which inversion of (22) to use. Its discriminant is its code at the C ABI.
+#[repr(u8)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum Inversion {
     /// Thrust of the commanded attitude exactly parallel to `u`.
-    Exact,
+    Exact = 0,
     /// The printed small-angle law.
-    Paper,
+    Paper = 1,
+}
+
+impl Inversion {
+    /// The inversion of a code (its discriminant), `None` for any other value.
+    pub fn from_code(code: u8) -> Option<Self> {
+        [Self::Exact, Self::Paper]
+            .into_iter()
+            .find(|i| *i as u8 == code)
+    }
 }
 
 /// Limits of the command mapping.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct CommandLimits {
     /// Largest thrust, N. RMAX default 1500 N: about 1.6 g at 94 kg, our estimate from the
     /// payload figures (GUIDE section 4); an assumption.

@@ -17,7 +17,13 @@
 use crate::Vec3;
 
 /// Parameters of the constant-flow mode.
+#[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct ConstantFlowParams {
     /// `alpha`, the flow order on x, 1/s. Paper: 0.15.
     pub flow_ref_x_1_s: f32,
@@ -33,6 +39,7 @@ pub struct ConstantFlowParams {
     pub k_v_1_s: f32,
 }
 
+/// cbindgen:ignore
 impl ConstantFlowParams {
     /// The flight test of Sec. VI.
     pub const PAPER: Self = Self {
@@ -57,6 +64,13 @@ impl ConstantFlowParams {
             && self.k_h_1_s2.is_finite()
             && self.k_v_1_s >= 0.0
             && self.k_v_1_s.is_finite()
+    }
+}
+
+impl Default for ConstantFlowParams {
+    /// [`ConstantFlowParams::PAPER`].
+    fn default() -> Self {
+        Self::PAPER
     }
 }
 
@@ -98,8 +112,10 @@ impl ConstantFlow {
         let (params, mass_kg, gravity_m_s2, k_p_m_s) =
             (&self.params, self.mass_kg, self.gravity_m_s2, self.k_p_m_s);
         if dt_s > 0.0 && dt_s.is_finite() {
+            // `max`/`min`, not `clamp`: an unvalidated bound (NaN, negative) cannot panic here.
             self.integral_w_y = (self.integral_w_y + w_ned_1_s.y * dt_s)
-                .clamp(-params.max_integral, params.max_integral);
+                .max(-params.max_integral)
+                .min(params.max_integral);
         }
         let u_x = mass_kg * k_p_m_s * (w_ned_1_s.x + params.flow_ref_x_1_s);
         let u_y = mass_kg * k_p_m_s * (w_ned_1_s.y + params.k_i_1_s * self.integral_w_y);

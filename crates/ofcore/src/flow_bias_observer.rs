@@ -31,7 +31,13 @@
 use crate::Vec3;
 
 /// Parameters of the observer.
+#[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct FlowBiasObserverParams {
     /// `omega_o`, rad/s: the natural frequency of the error dynamics; 0 disables the observer.
     /// Ours: 0.5 (the bias settles in about 10 s of a 20 s descent; the nominal 10 000-run
@@ -52,6 +58,7 @@ pub struct FlowBiasObserverParams {
     pub max_correction_dt_s: f32,
 }
 
+/// cbindgen:ignore
 impl FlowBiasObserverParams {
     /// Off: `beta^` stays zero (the paper's controller).
     pub const DISABLED: Self = Self {
@@ -80,6 +87,13 @@ impl FlowBiasObserverParams {
             && self.min_cos_line_of_sight <= 1.0
             && pos(self.max_innovation_rad)
             && pos(self.max_correction_dt_s)
+    }
+}
+
+impl Default for FlowBiasObserverParams {
+    /// [`FlowBiasObserverParams::OURS`].
+    fn default() -> Self {
+        Self::OURS
     }
 }
 

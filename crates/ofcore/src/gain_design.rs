@@ -23,6 +23,8 @@ pub enum GainDesignError {
     NonPositive,
     /// `<p, eta>` is not in `(0, 1]`: the target is not below the horizon.
     TargetNotBelowHorizon,
+    /// The requirements are finite but the gains they give are not (`f32` overflow).
+    Overflow,
 }
 
 impl fmt::Display for GainDesignError {
@@ -32,6 +34,7 @@ impl fmt::Display for GainDesignError {
             Self::TargetNotBelowHorizon => {
                 "target bearing is not below the horizon (<p, eta> <= 0)"
             }
+            Self::Overflow => "the gains overflow f32",
         })
     }
 }
@@ -78,11 +81,17 @@ pub fn design_tracking_gains(spec: &TrackingGainSpec) -> Result<TrackingGains, G
     let lambda = spec.double_pole_rad_s;
     let k_i_prime = lambda / 2.0;
     let k_p = 2.0 * spec.damping_ratio * spec.damping_ratio * lambda * spec.design_height_m;
-    Ok(TrackingGains {
+    let gains = TrackingGains {
         k_p_m_s: k_p,
         k_i_prime_1_s: k_i_prime,
         double_pole_height_m: k_p / (2.0 * lambda),
-    })
+    };
+    let finite = |x: f32| x > 0.0 && x.is_finite();
+    if finite(gains.k_p_m_s) && finite(gains.k_i_prime_1_s) && finite(gains.double_pole_height_m) {
+        Ok(gains)
+    } else {
+        Err(GainDesignError::Overflow)
+    }
 }
 
 /// `k_I = k_I' / <p, eta>` (1/s), `<p, eta>` the cosine between the line of sight to the target
@@ -162,5 +171,12 @@ mod tests {
             design_tracking_gains(&bad),
             Err(GainDesignError::NonPositive)
         );
+        // Finite requirements whose gains overflow f32 (found through the C ABI).
+        let huge = TrackingGainSpec {
+            double_pole_rad_s: 0.5,
+            design_height_m: 1e30,
+            damping_ratio: 1e10,
+        };
+        assert_eq!(design_tracking_gains(&huge), Err(GainDesignError::Overflow));
     }
 }

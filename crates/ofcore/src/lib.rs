@@ -9,6 +9,11 @@
 //! crate). It depends on `nalgebra` (without `std`) and `libm` only. A C ABI lives in the
 //! `ofcore-capi` crate.
 //!
+//! Feature `serde` (off by default, still `no_std` and allocation-free): `Serialize` and
+//! `Deserialize` for every parameter struct and the [`controller::Mode`], with the field names of
+//! the Rust structs and the defaults of [`controller::ControllerParams::paper`]. The simulator's
+//! scenario files are these structs.
+//!
 //! ## Conventions (one place, kept everywhere)
 //!
 //! * Inertial frame **NED** (x north, y east, z down); gravity is `+g e_z`; altitude is `-z`; the
@@ -84,6 +89,9 @@ pub mod low_pass;
 pub mod obstacle_avoidance;
 pub mod spherical_flow;
 pub mod target_tracking;
+
+#[cfg(feature = "serde")]
+mod serde_array;
 
 pub use attitude::Attitude;
 

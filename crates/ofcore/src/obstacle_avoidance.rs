@@ -205,6 +205,11 @@ impl GammaIntegrator {
 
 /// One obstacle's parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct ObstacleParams {
     /// Whether this slot is in use.
     pub enabled: bool,
@@ -252,6 +257,13 @@ impl ObstacleParams {
             return Err(ObstacleError::BadGain);
         }
         Ok(())
+    }
+}
+
+impl Default for ObstacleParams {
+    /// [`ObstacleParams::DISABLED`].
+    fn default() -> Self {
+        Self::DISABLED
     }
 }
 

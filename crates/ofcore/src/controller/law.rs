@@ -1,0 +1,126 @@
+//! The law of the mode, or the fallback that replaces it when a signal is lost (the module
+//! doc's table of [`crate::controller`]).
+
+use super::measurements::Mode;
+use super::params::ControllerParams;
+use super::status::Fallback;
+use crate::constant_flow::ConstantFlow;
+use crate::target_tracking::tracking_force_ned;
+use crate::{e_z, Vec3};
+
+/// What the law is given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LawInputs {
+    /// An attitude is in force.
+    pub has_attitude: bool,
+    /// The flow the law flies on (filtered, less the bias), NED, 1/s.
+    pub w_ned_1_s: Option<Vec3>,
+    /// `R p`, NED, unit.
+    pub target_dir_ned: Option<Vec3>,
+    /// `k_I`, 1/s.
+    pub k_i_1_s: f32,
+    /// The summed repulsion of eq (18), NED, N.
+    pub repulsion_ned_n: Vec3,
+    /// Height above ground, m (validated).
+    pub height_m: Option<f32>,
+    /// Time since the flow was last valid, s.
+    pub flow_age_s: f32,
+}
+
+/// Level hover: `-m g e_z`, N.
+pub(crate) fn hover_force_ned<const N: usize>(p: &ControllerParams<N>) -> Vec3 {
+    -e_z() * (p.mass_kg * p.gravity_m_s2)
+}
+
+/// The force `u` (NED, N) and the fallback in force.
+pub(crate) fn command_force<const N: usize>(
+    p: &ControllerParams<N>,
+    mode: Mode,
+    x: &LawInputs,
+    constant_flow: &mut ConstantFlow,
+    dt_s: f32,
+) -> (Vec3, Fallback) {
+    let hover = hover_force_ned(p);
+    let (Some(w), true) = (x.w_ned_1_s, x.has_attitude) else {
+        return if x.has_attitude {
+            (no_flow_force(p, x.flow_age_s), Fallback::NoFlow)
+        } else {
+            (hover, Fallback::NoAttitude)
+        };
+    };
+    let brake = hover + w * (p.mass_kg * p.k_p_m_s);
+    let track =
+        |dir: &Vec3| tracking_force_ned(p.mass_kg, p.gravity_m_s2, p.k_p_m_s, x.k_i_1_s, &w, dir);
+    match (mode, x.target_dir_ned) {
+        (Mode::Hover, _) => (brake, Fallback::None),
+        (Mode::ConstantFlow, _) => (constant_flow.update(&w, x.height_m, dt_s), Fallback::None),
+        (Mode::Tracking | Mode::TrackingWithAvoidance, None) => (brake, Fallback::NoTarget),
+        (Mode::Tracking, Some(dir)) => (track(&dir), Fallback::None),
+        (Mode::TrackingWithAvoidance, Some(dir)) => {
+            (track(&dir) + x.repulsion_ned_n, Fallback::None)
+        }
+    }
+}
+
+/// Without flow: climb at `no_flow.climb_m_s2` for `no_flow.climb_s` after the hold time,
+/// then level hover.
+fn no_flow_force<const N: usize>(p: &ControllerParams<N>, flow_age_s: f32) -> Vec3 {
+    let lost_for_s = flow_age_s - p.hold.flow_s;
+    if lost_for_s <= p.no_flow.climb_s {
+        -e_z() * (p.mass_kg * (p.gravity_m_s2 + p.no_flow.climb_m_s2))
+    } else {
+        hover_force_ned(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::constant_flow::ConstantFlowParams;
+
+    fn inputs() -> LawInputs {
+        LawInputs {
+            has_attitude: true,
+            w_ned_1_s: Some(Vec3::new(-0.2, 0.0, 0.0)),
+            target_dir_ned: Some(Vec3::z()),
+            k_i_1_s: 0.25,
+            repulsion_ned_n: Vec3::new(0.0, 5.0, 0.0),
+            height_m: None,
+            flow_age_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn each_fallback_replaces_the_law_when_its_signal_is_lost() {
+        let p = ControllerParams::<1>::paper();
+        let mut cf = ConstantFlow::new(ConstantFlowParams::PAPER, 94.0, 9.8, 2.5);
+        let run = |x: &LawInputs, mode, cf: &mut ConstantFlow| command_force(&p, mode, x, cf, 0.01);
+        let no_att = LawInputs {
+            has_attitude: false,
+            ..inputs()
+        };
+        assert_eq!(
+            run(&no_att, Mode::Tracking, &mut cf).1,
+            Fallback::NoAttitude
+        );
+        let no_flow = LawInputs {
+            w_ned_1_s: None,
+            flow_age_s: 1.0,
+            ..inputs()
+        };
+        let (u, fb) = run(&no_flow, Mode::Tracking, &mut cf);
+        assert_eq!(fb, Fallback::NoFlow);
+        assert!(u.z < hover_force_ned(&p).z, "climbs: {u:?}");
+        let no_target = LawInputs {
+            target_dir_ned: None,
+            ..inputs()
+        };
+        let (u, fb) = run(&no_target, Mode::TrackingWithAvoidance, &mut cf);
+        assert_eq!(fb, Fallback::NoTarget);
+        assert!(u.x < 0.0 && u.y == 0.0, "brakes, no repulsion: {u:?}");
+        // Only the avoidance mode adds the repulsion.
+        let (a, _) = run(&inputs(), Mode::TrackingWithAvoidance, &mut cf);
+        let (b, _) = run(&inputs(), Mode::Tracking, &mut cf);
+        assert_eq!(a - b, Vec3::new(0.0, 5.0, 0.0));
+    }
+}

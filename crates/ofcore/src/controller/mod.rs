@@ -1,0 +1,530 @@
+//! The one controller a firmware loop calls every step (the paper's Fig. 3 minus the vehicle).
+//!
+//! ```text
+//! measurements ──► validation / hold ──► flow (eq 28 + low-pass, or given) ─ bias ──┐
+//!                                        target bearing R p ─► bias observer ───────┼─► law of the mode ─► u
+//!                                        obstacle gamma_i (eq 13/18) ────────┘   (9) (13) (18) (29)
+//! u ──► command mapping (22) ──► thrust T, (phi_c, theta_c, psi_c) ──► attitude loop (23) ──► torque
+//! ```
+//!
+//! The laws fly on the flow less the estimate of [`crate::flow_bias_observer`] (ours, not the
+//! paper's): the part of a constant flow bias across the line of sight, observed from the target
+//! bearing's kinematics. `flow_bias: FlowBiasObserverParams::DISABLED` flies the paper's law on
+//! the measured flow.
+//!
+//! An affine flow sample is derotated by eq (28) with the IMU of its own frames when it carries
+//! one ([`FrameImu`], also ours), else with this step's attitude and rates (the paper's reading,
+//! exact only when the sample is used the moment its frames are taken).
+//!
+//! A PX4-style pure struct: [`Controller::new`] with validated [`ControllerParams`],
+//! [`Controller::update`] once per step with the [`Measurements`] of that step, the [`Mode`] and
+//! the time since the previous call; [`Controller::reset`] before a new flight. No I/O, no clock,
+//! no allocation, no panic.
+//!
+//! `update` is a pipeline of stages, each a module with its own tests, in this order (the order
+//! matters: each stage sees what the earlier ones decided):
+//!
+//! | stage | module | what |
+//! |---|---|---|
+//! | time step | here | a `dt_s` outside `(0, max_dt_s]` integrates nothing ([`Status::bad_dt`]) |
+//! | IMU | `imu_stage` | attitude and rates, validated and held |
+//! | flow | `flow_stage` (with `flow_derotation`, `flow_gates`) | eq (28) with the sample's own IMU, validity bounds, stuck sensor, innovation gate, the low-pass filter, the hold |
+//! | target | `target_stage` | `R p`, held; the `k_I` latch |
+//! | bias | [`crate::flow_bias_observer`] | the flow less the bias estimate |
+//! | obstacles | `obstacle_stage` | the `gamma_i` integrators and the repulsion |
+//! | law | `law` | the mode's law or its fallback |
+//! | output | `output_guard` | eq (22), eq (23), and the guard that every output is finite |
+//!
+//! # What the controller does with missing or invalid measurements
+//!
+//! Every measurement may be absent (`None`, [`FlowSample::Missing`]) or invalid: a NaN or
+//! infinite component, a zero bearing, a flow above `validity.max_flow_1_s`, a rate above
+//! `validity.max_rate_rad_s`, a flow quality below `validity.min_flow_quality`, an affine sample
+//! that eq (28) refuses, a flow sample farther than `validity.max_flow_innovation_1_s` from the
+//! filtered flow (an outlier: [`Status::flow_gated`]; after `validity.gate_reopen_after` refusals in
+//! a row the filter restarts on the new sample), a flow sample repeated bit for bit
+//! `validity.max_identical_flow_samples` times (a stuck sensor: [`Status::flow_stuck`]). Invalid
+//! is treated as absent and counted in [`Status`]. Then:
+//!
+//! | signal | within its hold time | after the hold time (or never seen) |
+//! |---|---|---|
+//! | attitude | last valid attitude | **level hover**: level setpoint at hover thrust, torque from rate damping only ([`Fallback::NoAttitude`]) |
+//! | body rates | last valid rates | rates taken as zero in eq (23); affine flow samples without their [`FrameImu`] refused (they cannot be derotated) |
+//! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`] |
+//! | target | last NED direction `R p` | **brake to hover**: the flow term alone, `u = -m g e_z + m k_P w`, drives `v` to zero ([`Fallback::NoTarget`]) |
+//! | obstacle `i` | `gamma_i` frozen, last NED direction repels | no repulsion from it |
+//! | height (constant flow) | — | flow damping holds the vertical speed at zero |
+//!
+//! A `dt_s` that is not a positive number up to `validity.max_dt_s` integrates nothing, ages
+//! nothing, and is flagged ([`Status::bad_dt`]). The outputs are finite whatever the inputs (property-tested); a
+//! last check replaces any non-finite output by the level-hover command and flags
+//! [`Status::internal_fault`] (never seen in tests).
+
+mod flow_derotation;
+mod flow_gates;
+mod flow_stage;
+mod hold;
+mod imu_stage;
+mod law;
+mod measurements;
+mod obstacle_stage;
+mod output_guard;
+mod params;
+#[cfg(feature = "serde")]
+mod params_serde;
+mod status;
+mod target_stage;
+
+pub use measurements::{FlowSample, FrameImu, Measurements, Mode};
+pub use params::{
+    ControllerParams, HoldTimes, IntegralGain, NoFlowFallback, ParamError, Validity,
+    MAX_FLOW_BIAS_OMEGA_RAD_S, MAX_LAW_FORCE_N, MAX_LAW_TORQUE_NM,
+};
+pub use status::{Fallback, Output, SignalStatus, Status};
+
+use crate::constant_flow::ConstantFlow;
+use crate::flow_bias_observer::FlowBiasObserver;
+use crate::obstacle_avoidance::{ObstacleAvoidance, DEFAULT_OBSTACLE_CAPACITY};
+use flow_stage::FlowStage;
+use imu_stage::ImuStage;
+use law::LawInputs;
+use target_stage::TargetStage;
+
+/// The controller. `N` obstacle slots (default [`DEFAULT_OBSTACLE_CAPACITY`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Controller<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
+    params: ControllerParams<N>,
+    imu: ImuStage,
+    flow: FlowStage,
+    target: TargetStage,
+    flow_bias: FlowBiasObserver,
+    obstacles: ObstacleAvoidance<N>,
+    constant_flow: ConstantFlow,
+}
+
+impl<const N: usize> Controller<N> {
+    /// A controller with validated parameters.
+    pub fn new(params: ControllerParams<N>) -> Result<Self, ParamError> {
+        params.validate()?;
+        let obstacles = ObstacleAvoidance::new(
+            &params.obstacles,
+            params.hold.obstacle_s,
+            params.validity.max_flow_1_s,
+        )
+        .map_err(|error| ParamError::Obstacle { index: 0, error })?;
+        Ok(Self {
+            params,
+            imu: ImuStage::new(),
+            flow: FlowStage::new(params.flow_cutoff_hz),
+            target: TargetStage::new(&params.k_i),
+            flow_bias: FlowBiasObserver::new(params.flow_bias),
+            obstacles,
+            constant_flow: ConstantFlow::new(
+                params.constant_flow,
+                params.mass_kg,
+                params.gravity_m_s2,
+                params.k_p_m_s,
+            ),
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &ControllerParams<N> {
+        &self.params
+    }
+
+    /// The obstacle integrators (for logging `gamma_i`).
+    pub fn obstacles(&self) -> &ObstacleAvoidance<N> {
+        &self.obstacles
+    }
+
+    /// `int w_y dt` of the constant-flow mode.
+    pub fn constant_flow_integral(&self) -> f32 {
+        self.constant_flow.integral_w_y()
+    }
+
+    /// The level-hover command (hover thrust, a level setpoint, no torque), flagged
+    /// [`Fallback::NoAttitude`]: what a caller flies in a step it cannot call
+    /// [`update`](Self::update) for (a measurement it cannot decode, say). Changes no state.
+    pub fn hover_command(&self) -> Output {
+        let status = Status {
+            fallback: Fallback::NoAttitude,
+            ..Status::default()
+        };
+        let z = crate::Vec3::zeros();
+        let hover = law::hover_force_ned(&self.params);
+        output_guard::guarded(&self.params, hover, None, z, z, status)
+    }
+
+    /// Back to the state after [`new`](Self::new): integrators at their initial values, filters
+    /// and held values cleared, `k_I` unlatched.
+    pub fn reset(&mut self) {
+        let p = &self.params;
+        self.imu = ImuStage::new();
+        self.flow = FlowStage::new(p.flow_cutoff_hz);
+        self.target = TargetStage::new(&p.k_i);
+        self.flow_bias.reset();
+        self.obstacles.reset();
+        self.constant_flow.reset();
+    }
+
+    /// One control step. `dt_s` is the time since the previous call, s.
+    pub fn update(&mut self, meas: &Measurements<N>, mode: Mode, dt_s: f32) -> Output {
+        let p = &self.params;
+        let mut status = Status::default();
+        let dt_ok = dt_s > 0.0 && dt_s <= p.validity.max_dt_s;
+        status.bad_dt = !dt_ok;
+        let dt = if dt_ok { dt_s } else { 0.0 };
+        let imu = self.imu.update(
+            meas.attitude,
+            meas.omega_body_rad_s,
+            dt,
+            &p.hold,
+            &p.validity,
+            &mut status,
+        );
+        let w = self.flow.update(&meas.flow, &imu, dt, p, &mut status);
+        let r = imu.r_body_to_ned.as_ref();
+        let target = self.target.update(
+            meas.target_bearing_body,
+            r,
+            &p.k_i,
+            dt,
+            p.hold.target_s,
+            &mut status,
+        );
+        // The laws fly on the flow less the estimated bias.
+        let bias = self
+            .flow_bias
+            .update(w.as_ref(), target.fresh_dir_ned.as_ref(), dt);
+        status.flow_bias_ned_1_s = bias;
+        let w = w.map(|w| w - bias);
+        status.k_i_1_s = self.target.k_i_1_s();
+        let repulsion = obstacle_stage::repulsion(
+            &mut self.obstacles,
+            &meas.obstacles,
+            r,
+            p.mass_kg,
+            dt,
+            &mut status,
+        );
+        let height_m = meas
+            .height_m
+            .filter(|h| *h > 0.0 && *h <= p.validity.max_height_m);
+        status.reject(meas.height_m.is_some() && height_m.is_none());
+        let inputs = LawInputs {
+            has_attitude: imu.attitude.is_some(),
+            w_ned_1_s: w,
+            target_dir_ned: target.dir_ned,
+            k_i_1_s: status.k_i_1_s,
+            repulsion_ned_n: repulsion,
+            height_m,
+            flow_age_s: self.flow.age_s(),
+        };
+        let (u, fallback) = law::command_force(p, mode, &inputs, &mut self.constant_flow, dt);
+        status.fallback = fallback;
+        let w_used = w.unwrap_or_else(crate::Vec3::zeros);
+        output_guard::guarded(p, u, imu.attitude, imu.omega_or_zero(), w_used, status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::affine_flow::AffineDisplacement;
+    use crate::obstacle_avoidance::{ObstacleError, ObstacleMeasurement, ObstacleParams};
+    use crate::{all_finite, Attitude, Vec3};
+
+    fn ctrl() -> Controller<2> {
+        Controller::new(ControllerParams::paper()).unwrap()
+    }
+
+    fn good() -> Measurements<2> {
+        let mut m = Measurements::none();
+        m.attitude = Some(Attitude::level());
+        m.omega_body_rad_s = Some(Vec3::zeros());
+        m.flow = FlowSample::Ned {
+            w_ned_1_s: Vec3::zeros(),
+            quality: 255,
+        };
+        m.target_bearing_body = Some(Vec3::new(-1.0, -1.0, 1.0));
+        m
+    }
+
+    #[test]
+    fn latches_k_i_from_the_first_line_of_sight() {
+        // GIVEN the paper's start: target at 1/sqrt(3) from the vertical
+        let mut c = ctrl();
+        let out = c.update(&good(), Mode::Tracking, 0.01);
+        assert!((out.status.k_i_1_s - 0.25 * libm::sqrtf(3.0)).abs() < 1e-5);
+        // THEN the force is -m g e_z + m k_P k_I R p
+        let dir = Vec3::new(-1.0, -1.0, 1.0).normalize();
+        let expected = Vec3::new(0.0, 0.0, -94.0 * crate::STANDARD_GRAVITY_M_S2)
+            + dir * (94.0 * 2.5 * out.status.k_i_1_s);
+        assert!((out.force_ned_n - expected).norm() < 1e-2);
+        assert_eq!(out.status.fallback, Fallback::None);
+        // k_I stays latched when the line of sight changes
+        let mut m = good();
+        m.target_bearing_body = Some(Vec3::z());
+        let out2 = c.update(&m, Mode::Tracking, 0.01);
+        assert_eq!(out2.status.k_i_1_s, out.status.k_i_1_s);
+        c.reset();
+        let out3 = c.update(&m, Mode::Tracking, 0.01);
+        assert!((out3.status.k_i_1_s - 0.25).abs() < 1e-6);
+    }
+
+    #[test]
+    fn missing_flow_is_held_then_climbs_then_hovers_level() {
+        let g = crate::STANDARD_GRAVITY_M_S2;
+        let mut c = ctrl();
+        c.update(&good(), Mode::Tracking, 0.01);
+        let mut m = good();
+        m.flow = FlowSample::Missing;
+        let out = c.update(&m, Mode::Tracking, 0.1);
+        assert_eq!(out.status.flow, SignalStatus::Held);
+        assert_eq!(out.status.fallback, Fallback::None);
+        // Lost: level, climbing at 1 m/s^2 for 2 s ...
+        let out = c.update(&m, Mode::Tracking, 0.2);
+        assert_eq!(out.status.flow, SignalStatus::Lost);
+        assert_eq!(out.status.fallback, Fallback::NoFlow);
+        assert_eq!(out.attitude_sp_rad, Vec3::zeros());
+        assert!((out.thrust_n - 94.0 * (g + 1.0)).abs() < 1e-2);
+        // ... then hover thrust
+        for _ in 0..25 {
+            c.update(&m, Mode::Tracking, 0.1);
+        }
+        let out = c.update(&m, Mode::Tracking, 0.1);
+        assert!((out.thrust_n - 94.0 * g).abs() < 1e-2);
+    }
+
+    #[test]
+    fn an_absurd_time_step_integrates_nothing() {
+        // Found by the fuzzer: a finite dt of 9e37 s drove gamma to -1.8e35 and the repulsion
+        // to infinity. Now it is a bad dt.
+        let mut p = ControllerParams::<2>::paper();
+        p.obstacles[0] = ObstacleParams {
+            enabled: true,
+            alpha: 0.1,
+            k_o_m_s2: 21.0,
+        };
+        let mut c = Controller::new(p).unwrap();
+        let mut m = good();
+        m.obstacles[0] = Some(ObstacleMeasurement {
+            bearing_body: Vec3::x(),
+            w_ned_1_s: Vec3::new(-1.0, 0.0, 0.0),
+        });
+        c.update(&m, Mode::TrackingWithAvoidance, 0.01);
+        let g = c.obstacles().gamma(0).unwrap();
+        let out = c.update(&m, Mode::TrackingWithAvoidance, 9.47e37);
+        assert!(out.status.bad_dt && !out.status.internal_fault);
+        assert_eq!(c.obstacles().gamma(0), Some(g));
+    }
+
+    #[test]
+    fn outliers_are_gated_and_the_gate_reopens() {
+        let mut c = ctrl();
+        let flow = |w: Vec3| FlowSample::Ned {
+            w_ned_1_s: w,
+            quality: 255,
+        };
+        let mut m = good();
+        m.flow = flow(Vec3::new(0.1, 0.0, 0.0));
+        c.update(&m, Mode::Tracking, 0.04);
+        // One wild sample: refused, the filtered flow unchanged
+        m.flow = flow(Vec3::new(3.0, 0.0, 0.0));
+        let out = c.update(&m, Mode::Tracking, 0.04);
+        assert!(out.status.flow_gated);
+        let filtered = |o: &Output| o.w_ned_1_s + o.status.flow_bias_ned_1_s;
+        assert!((filtered(&out).x - 0.1).abs() < 1e-6);
+        // A real jump that persists: accepted after gate_reopen_after refusals
+        let mut accepted = false;
+        for _ in 0..6 {
+            let out = c.update(&m, Mode::Tracking, 0.04);
+            accepted |= !out.status.flow_gated && (filtered(&out).x - 3.0).abs() < 1e-6;
+        }
+        assert!(accepted, "the gate never re-opened");
+    }
+
+    #[test]
+    fn a_stuck_flow_sensor_is_refused() {
+        let mut c = ctrl();
+        let mut m = good();
+        m.flow = FlowSample::Ned {
+            w_ned_1_s: Vec3::new(-0.05, 0.02, 0.01),
+            quality: 255,
+        };
+        let mut stuck = false;
+        for _ in 0..20 {
+            stuck |= c.update(&m, Mode::Tracking, 0.04).status.flow_stuck;
+        }
+        assert!(stuck);
+        // A changing sample is accepted again
+        m.flow = FlowSample::Ned {
+            w_ned_1_s: Vec3::new(-0.051, 0.02, 0.01),
+            quality: 255,
+        };
+        assert!(!c.update(&m, Mode::Tracking, 0.04).status.flow_stuck);
+    }
+
+    #[test]
+    fn lost_target_brakes_on_the_flow() {
+        let mut c = ctrl();
+        let mut m = good();
+        m.target_bearing_body = None;
+        m.flow = FlowSample::Ned {
+            w_ned_1_s: Vec3::new(-0.2, 0.0, 0.0),
+            quality: 255,
+        };
+        let out = c.update(&m, Mode::Tracking, 0.01);
+        assert_eq!(out.status.fallback, Fallback::NoTarget);
+        // Moving north: the braking force points south
+        assert!(out.force_ned_n.x < 0.0);
+    }
+
+    #[test]
+    fn invalid_measurements_are_rejected_and_counted() {
+        let mut c = ctrl();
+        let mut m = good();
+        m.omega_body_rad_s = Some(Vec3::new(f32::NAN, 0.0, 0.0));
+        m.flow = FlowSample::Ned {
+            w_ned_1_s: Vec3::new(100.0, 0.0, 0.0),
+            quality: 255,
+        };
+        m.target_bearing_body = Some(Vec3::zeros());
+        let out = c.update(&m, Mode::Tracking, 0.01);
+        assert_eq!(out.status.rejected, 3);
+        assert_eq!(out.status.fallback, Fallback::NoFlow);
+        assert!(out.thrust_n.is_finite());
+        // quality 0 refused
+        let mut m = good();
+        m.flow = FlowSample::Ned {
+            w_ned_1_s: Vec3::zeros(),
+            quality: 0,
+        };
+        assert_eq!(c.update(&m, Mode::Tracking, 0.01).status.rejected, 1);
+    }
+
+    #[test]
+    fn no_attitude_gives_level_hover_with_rate_damping() {
+        let mut c = ctrl();
+        let mut m = good();
+        m.attitude = None;
+        m.omega_body_rad_s = Some(Vec3::new(0.1, 0.0, 0.0));
+        let out = c.update(&m, Mode::TrackingWithAvoidance, 0.01);
+        assert_eq!(out.status.fallback, Fallback::NoAttitude);
+        assert!(out.torque_body_nm.x < 0.0);
+        assert!(f32::NAN.is_nan() && !c.update(&m, Mode::Tracking, f32::NAN).thrust_n.is_nan());
+    }
+
+    #[test]
+    fn affine_flow_goes_through_eq_28_and_the_filter() {
+        let mut params = ControllerParams::<2>::paper();
+        params.flow_cutoff_hz = 0.0;
+        let mut c = Controller::new(params).unwrap();
+        let att = Attitude::level();
+        let v = Vec3::new(1.0, 0.5, 0.5);
+        let omega = Vec3::new(0.05, -0.02, 0.1);
+        let disp =
+            AffineDisplacement::first_order(&att, &v, &omega, 10.0, params.affine.f_px, 0.04);
+        let mut m = good();
+        m.omega_body_rad_s = Some(omega);
+        m.flow = FlowSample::Affine {
+            displacement: disp,
+            frame_dt_s: 0.04,
+            quality: 200,
+            frame_imu: None,
+        };
+        let out = c.update(&m, Mode::Tracking, 0.01);
+        assert!(
+            (out.w_ned_1_s + v / 10.0).norm() < 1e-4,
+            "{:?}",
+            out.w_ned_1_s
+        );
+        // Without rates an affine sample cannot be derotated
+        let mut c = Controller::new(params).unwrap();
+        m.omega_body_rad_s = None;
+        assert_eq!(
+            c.update(&m, Mode::Tracking, 0.01).status.flow,
+            SignalStatus::Lost
+        );
+    }
+
+    #[test]
+    fn a_late_affine_sample_is_derotated_with_its_own_frame_imu() {
+        let mut params = ControllerParams::<2>::paper();
+        params.flow_cutoff_hz = 0.0;
+        // GIVEN a sample taken while turning at omega_then, tilted, arriving when the vehicle
+        // turns the other way and is level
+        let att_then = Attitude::from_wxyz([0.995, 0.0998, 0.0, 0.0]).unwrap();
+        let v = Vec3::new(1.0, 0.5, 0.5);
+        let omega_then = Vec3::new(0.3, -0.2, 0.1);
+        let disp = AffineDisplacement::first_order(
+            &att_then,
+            &v,
+            &omega_then,
+            10.0,
+            params.affine.f_px,
+            0.04,
+        );
+        let mut m = good();
+        m.attitude = Some(Attitude::level());
+        m.omega_body_rad_s = Some(Vec3::new(-0.3, 0.2, 0.0));
+        let sample = |frame_imu| FlowSample::Affine {
+            displacement: disp,
+            frame_dt_s: 0.04,
+            quality: 200,
+            frame_imu,
+        };
+        // WHEN it comes with the IMU of its frames THEN eq (28) gives -v/d
+        m.flow = sample(Some(FrameImu {
+            omega_body_rad_s: omega_then,
+            attitude: att_then,
+        }));
+        let w = Controller::new(params)
+            .unwrap()
+            .update(&m, Mode::Tracking, 0.01)
+            .w_ned_1_s;
+        assert!((w + v / 10.0).norm() < 1e-3, "{w:?}");
+        // (with this step's IMU instead the rotation is removed wrongly: off by far more)
+        m.flow = sample(None);
+        let w_now = Controller::new(params)
+            .unwrap()
+            .update(&m, Mode::Tracking, 0.01)
+            .w_ned_1_s;
+        assert!((w_now + v / 10.0).norm() > 0.1, "{w_now:?}");
+        // AND a frame IMU with a NaN or wild rate is refused, never turned into a flow
+        for bad in [f32::NAN, f32::INFINITY, 1e6] {
+            m.flow = sample(Some(FrameImu {
+                omega_body_rad_s: Vec3::new(bad, 0.0, 0.0),
+                attitude: att_then,
+            }));
+            let mut c = Controller::new(params).unwrap();
+            let out = c.update(&m, Mode::Tracking, 0.01);
+            assert_eq!(out.status.flow, SignalStatus::Lost, "{bad}");
+            assert!(all_finite(&out.w_ned_1_s) && out.thrust_n.is_finite());
+        }
+    }
+
+    #[test]
+    fn bad_params_are_refused() {
+        let mut p = ControllerParams::<2>::paper();
+        p.mass_kg = 0.0;
+        assert_eq!(Controller::new(p).err(), Some(ParamError::Mass));
+        let mut p = ControllerParams::<2>::paper();
+        p.obstacles[1] = ObstacleParams {
+            enabled: true,
+            alpha: 1.5,
+            k_o_m_s2: 21.0,
+        };
+        assert_eq!(
+            Controller::new(p).err(),
+            Some(ParamError::Obstacle {
+                index: 1,
+                error: ObstacleError::BadAlpha
+            })
+        );
+        let mut p = ControllerParams::<2>::paper();
+        p.hold.flow_s = f32::NAN;
+        assert_eq!(Controller::new(p).err(), Some(ParamError::HoldTimes));
+    }
+}
