@@ -3,35 +3,45 @@
 //! 10 000-run figures and the limits are in the closing notes (`ofsim campaign ... --runs 10000`).
 #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
 
-use ofsim::campaign::{campaign, profile};
+use ofsim::campaign::{Plan, Profile, ProfileSummary};
 use ofsim::scenario::Scenario;
 use std::path::PathBuf;
 
-fn scenario(name: &str) -> (Scenario, String) {
+fn scenario(name: &str) -> Scenario {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("data/scenarios/{name}.toml"));
-    (Scenario::load(&p, &[]).unwrap(), p.display().to_string())
+    Scenario::load(&p, &[]).unwrap()
+}
+
+/// `runs` runs of profile `p` at `level`, flown by ofsim.
+fn campaign(sc: &Scenario, p: Profile, level: f64, runs: u64) -> ProfileSummary {
+    let plan = Plan {
+        base: sc,
+        replay_prefix: "ofsim campaign test".into(),
+        runs,
+    };
+    ofsim::campaign::campaign(&plan, p, level, &|s| ofsim::sim::run(s, None), &|| ()).unwrap()
 }
 
 /// (profile, level, scenario, least successes of 24): the level and rate measured over 1000 or
 /// 10 000 runs (`ofsim campaign --runs 1000 --levels ...`; the closing notes), with a binomial
 /// margin for 24 runs.
-const CASES: &[(&str, f64, &str, u64)] = &[
-    ("nominal", 0.0, "noisy_tracking", 24),    // 100 % of 10 000
-    ("frame_drop", 0.3, "noisy_tracking", 22), // 97.4 % of 10 000
-    ("latency", 0.03, "noisy_tracking", 23),   // 99.9 % of 1000
-    ("gyro_bias", 0.01, "noisy_tracking", 24), // 100 % of 1000
-    ("flow_outliers", 0.05, "noisy_tracking", 23), // 99.7 % of 10 000
-    ("target_dropout", 0.5, "noisy_tracking", 24), // 100 % of 10 000
-    ("wind", 1.5, "noisy_tracking", 24),       // 99.97 % of 10 000
-    ("thrust_saturation", 1.15, "noisy_tracking", 24), // 100 % of 10 000
-    ("late_obstacle", 1.0, "avoidance_on_path", 24), // 100 % of 10 000
+const CASES: &[(Profile, f64, &str, u64)] = &[
+    (Profile::Nominal, 0.0, "noisy_tracking", 24), // 100 % of 10 000
+    (Profile::FrameDrop, 0.3, "noisy_tracking", 22), // 97.4 % of 10 000
+    (Profile::Latency, 0.03, "noisy_tracking", 23), // 99.9 % of 1000
+    (Profile::GyroBias, 0.01, "noisy_tracking", 24), // 100 % of 1000
+    (Profile::FlowOutliers, 0.05, "noisy_tracking", 23), // 99.7 % of 10 000
+    (Profile::TargetDropout, 0.5, "noisy_tracking", 24), // 100 % of 10 000
+    (Profile::Wind, 1.5, "noisy_tracking", 24),    // 99.97 % of 10 000
+    (Profile::ThrustSaturation, 1.15, "noisy_tracking", 24), // 100 % of 10 000
+    (Profile::LateObstacle, 1.0, "avoidance_on_path", 24), // 100 % of 10 000
 ];
 
 #[test]
 fn every_fault_profile_flies_at_its_stated_rate_without_collision() {
     for (name, level, sc_name, least) in CASES {
-        let (sc, path) = scenario(sc_name);
-        let s = campaign(&sc, &path, &profile(name).unwrap(), *level, 24, false);
+        let sc = scenario(sc_name);
+        let s = campaign(&sc, *name, *level, 24);
         println!(
             "{name} at {level}: {}/24 (worst impact {:?})",
             s.succeeded, s.worst_impact_m_s
@@ -53,8 +63,8 @@ fn a_stuck_flow_sensor_is_detected_and_the_vehicle_climbs_to_hover() {
     // hover thrust, so the vehicle neither lands on stale flow nor diverges. (A sensor that sticks
     // in the last metre can still end in a hard touchdown: detection, hold and climb need about
     // a metre; the 10 000-run campaign in the notes counts them.)
-    let (sc, path) = scenario("noisy_tracking");
-    let s = campaign(&sc, &path, &profile("stuck_flow").unwrap(), 10.0, 12, false);
+    let sc = scenario("noisy_tracking");
+    let s = campaign(&sc, Profile::StuckFlow, 10.0, 12);
     assert_eq!(s.collisions + s.diverged, 0);
     assert!(
         s.timeouts >= 8,
@@ -65,11 +75,32 @@ fn a_stuck_flow_sensor_is_detected_and_the_vehicle_climbs_to_hover() {
 }
 
 #[test]
+fn a_level_the_scenario_refuses_is_an_error_before_any_run() {
+    let sc = scenario("noisy_tracking");
+    let plan = Plan {
+        base: &sc,
+        replay_prefix: String::new(),
+        runs: 10,
+    };
+    let fly = |s: &Scenario| ofsim::sim::run(s, None);
+    for (p, level) in [
+        (Profile::FrameDrop, 1.0),
+        (Profile::FrameDrop, f64::NAN),
+        (Profile::Latency, -0.1),
+        (Profile::ThrustSaturation, f64::INFINITY),
+    ] {
+        let e = ofsim::campaign::campaign(&plan, p, level, &fly, &|| ()).unwrap_err();
+        assert!(e.key.is_some(), "{p} at {level}: {e}");
+    }
+}
+
+#[test]
 fn a_failing_run_replays_bit_for_bit() {
-    let (sc, _) = scenario("noisy_tracking");
-    let p = profile("frame_drop").unwrap();
-    let a = ofsim::sim::run(&ofsim::campaign::run_scenario(&sc, &p, 0.5, 7), None);
-    let b = ofsim::sim::run(&ofsim::campaign::run_scenario(&sc, &p, 0.5, 7), None);
+    let sc = scenario("noisy_tracking");
+    let p = Profile::FrameDrop;
+    let run = || ofsim::campaign::run_scenario(&sc, p, 0.5, 7).unwrap();
+    let a = ofsim::sim::run(&run(), None);
+    let b = ofsim::sim::run(&run(), None);
     assert_eq!(a, b);
 }
 
@@ -78,11 +109,11 @@ fn a_failing_run_replays_bit_for_bit() {
 /// flow-bias observer lands it.
 #[test]
 fn the_flow_bias_observer_keeps_a_biased_descent_on_target() {
-    let (sc, _) = scenario("noisy_tracking");
-    let mut run = ofsim::campaign::run_scenario(&sc, &profile("nominal").unwrap(), 0.0, 63);
+    let sc = scenario("noisy_tracking");
+    let mut run = ofsim::campaign::run_scenario(&sc, Profile::Nominal, 0.0, 63).unwrap();
     let with = ofsim::sim::run(&run, None);
-    assert!(ofsim::campaign::succeeded(&with), "{}", with.exit_reason);
-    run.controller.flow_bias_omega_rad_s = 0.0;
+    assert!(with.landed_safely(), "{}", with.exit_reason);
+    run.controller.params.flow_bias.omega_rad_s = 0.0;
     let without = ofsim::sim::run(&run, None);
     assert_eq!(
         without.exit,
@@ -97,12 +128,11 @@ fn the_flow_bias_observer_keeps_a_biased_descent_on_target() {
 /// it arrives at, as the paper reads eq (28), 30 %.
 #[test]
 fn a_late_flow_sample_derotated_with_its_frame_imu_lands() {
-    let (sc, path) = scenario("noisy_tracking");
-    let p = profile("latency").unwrap();
-    let with = campaign(&sc, &path, &p, 0.05, 24, false);
+    let sc = scenario("noisy_tracking");
+    let with = campaign(&sc, Profile::Latency, 0.05, 24);
     let mut paper = sc.clone();
     paper.latency.flow_frame_imu = false;
-    let without = campaign(&paper, &path, &p, 0.05, 24, false);
+    let without = campaign(&paper, Profile::Latency, 0.05, 24);
     assert!(
         with.succeeded >= 20,
         "{} of 24 with the frame IMU",

@@ -8,19 +8,17 @@
     clippy::panic
 )]
 
-use ofsim::scenario::{ModeSpec, Scenario, VehicleModel};
+use ofcore::controller::Mode;
+use ofsim::scenario::{overrides, Scenario};
 use ofsim::sim::{run, ExitStatus, LogRow, Summary};
-use ofsim::sweep::{merge, run_sweep, write_rows, Shard};
+use ofsim::sweep::{merge, run_sweep, write_rows, Shard, SweepError};
+use ofsim::vehicle::VehicleModel;
 use std::path::PathBuf;
 
-fn scenario(name: &str, overrides: &[(&str, &str)]) -> Scenario {
+fn scenario(name: &str, pairs: &[(&str, &str)]) -> Scenario {
     let path =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("data/scenarios/{name}.toml"));
-    let o: Vec<(String, String)> = overrides
-        .iter()
-        .map(|(k, v)| ((*k).to_owned(), (*v).to_owned()))
-        .collect();
-    Scenario::load(&path, &o).unwrap()
+    Scenario::load(&path, &overrides(pairs)).unwrap()
 }
 
 fn fly(sc: &Scenario) -> (Summary, Vec<LogRow>) {
@@ -64,7 +62,7 @@ fn avoidance_enters_once_leaves_never_collides_and_lands() {
         );
         // The repulsion acted: same start without it passes closer and stays longer.
         let mut off = sc.clone();
-        off.controller.mode = ModeSpec::Tracking;
+        off.controller.mode = Mode::Tracking;
         let (w, _) = fly(&off);
         assert_eq!(
             w.influence_entries, 1,
@@ -132,7 +130,7 @@ fn field_of_view_domain_is_bounded_and_shards_merge_to_the_whole() {
     spec.x_m.count = 9;
     spec.y_m.count = 9;
     sc.sweep = Some(spec);
-    let all = run_sweep(&sc, &spec, Shard::ALL, false);
+    let all = run_sweep(&sc, &spec, Shard::ALL, &|| ());
     let inside: Vec<_> = all.iter().filter(|r| r.in_domain()).collect();
     assert!(!inside.is_empty(), "the domain is empty");
     assert!(
@@ -156,19 +154,21 @@ fn field_of_view_domain_is_bounded_and_shards_merge_to_the_whole() {
     let parts: Vec<PathBuf> = (0..2)
         .map(|k| {
             let p = dir.join(format!("part{k}.csv"));
-            write_rows(&p, &run_sweep(&sc, &spec, Shard { k, n: 2 }, false)).unwrap();
+            write_rows(&p, &run_sweep(&sc, &spec, Shard { k, n: 2 }, &|| ())).unwrap();
             p
         })
         .collect();
     let refs: Vec<&std::path::Path> = parts.iter().map(PathBuf::as_path).collect();
     let merged = merge(&refs, Some(spec.len())).unwrap();
     assert_eq!(merged, all);
-    assert!(merge(&refs[..1], Some(spec.len()))
-        .unwrap_err()
-        .contains("missing"));
-    assert!(merge(&[refs[0], refs[0]], None)
-        .unwrap_err()
-        .contains("twice"));
+    assert!(matches!(
+        merge(&refs[..1], Some(spec.len())),
+        Err(SweepError::Missing { .. })
+    ));
+    assert!(matches!(
+        merge(&[refs[0], refs[0]], None),
+        Err(SweepError::Duplicate { .. })
+    ));
     std::fs::remove_dir_all(dir).ok();
 }
 
@@ -183,13 +183,13 @@ fn same_seed_gives_a_bit_identical_log() {
         ("vehicle.drag_n_per_m2_s2", "0.37"),
     ];
     let sc = scenario("noisy_tracking", &overrides);
-    let a = ofsim::output::log_csv(&fly(&sc).1).unwrap();
-    let b = ofsim::output::log_csv(&fly(&sc).1).unwrap();
+    let a = ofsim::log::log_csv(&fly(&sc).1).unwrap();
+    let b = ofsim::log::log_csv(&fly(&sc).1).unwrap();
     assert!(a.len() > 10_000);
     assert!(a == b, "same seed, different logs");
     let mut other = sc.clone();
     other.seed += 1;
-    let c = ofsim::output::log_csv(&fly(&other).1).unwrap();
+    let c = ofsim::log::log_csv(&fly(&other).1).unwrap();
     assert!(a != c, "a different seed must change the noise");
 }
 
@@ -199,7 +199,7 @@ fn broken_assumptions_are_refused_with_a_clear_error() {
     // Assumption 2: the start inside B_o
     let e = Scenario::load(
         &path,
-        &[("initial.position_ned_m".into(), "[3.2, 3.0, -2.5]".into())],
+        &overrides(&[("initial.position_ned_m", "[3.2, 3.0, -2.5]")]),
     )
     .unwrap_err();
     assert!(
@@ -208,18 +208,15 @@ fn broken_assumptions_are_refused_with_a_clear_error() {
     );
     // Assumptions 2/4: the target inside B_o
     let o = "[{position_ned_m = [0.1, 0.0, -0.3]}]";
-    let e = Scenario::load(&path, &[("obstacles".into(), o.into())]).unwrap_err();
+    let e = Scenario::load(&path, &overrides(&[("obstacles", o)])).unwrap_err();
     assert!(e.to_string().contains("target lies inside"), "{e}");
     // Assumption 4: intersecting spheres, unless a merge is asked for
     let o = "[{position_ned_m = [3.0, 3.0, -2.5]}, {position_ned_m = [3.6, 3.0, -2.5]}]";
-    let e = Scenario::load(&path, &[("obstacles".into(), o.into())]).unwrap_err();
+    let e = Scenario::load(&path, &overrides(&[("obstacles", o)])).unwrap_err();
     assert!(e.to_string().contains("Assumption 4"), "{e}");
     let merged = Scenario::load(
         &path,
-        &[
-            ("obstacles".into(), o.into()),
-            ("merge_obstacles".into(), "true".into()),
-        ],
+        &overrides(&[("obstacles", o), ("merge_obstacles", "true")]),
     )
     .unwrap();
     assert_eq!(merged.influence_spheres().unwrap().len(), 1);

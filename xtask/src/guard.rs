@@ -21,8 +21,8 @@ fn guard_file() -> PathBuf {
 
 /// The package of each binary the guard runs.
 const PACKAGES: &[(&str, &str)] = &[
-    ("ofsim", "ofsim"),
-    ("ofvision", "ofvision"),
+    ("ofsim", "ofcli"),
+    ("ofvision", "ofcli"),
     ("flow-bench", "ofbench"),
 ];
 

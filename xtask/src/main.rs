@@ -269,11 +269,13 @@ fn demo() -> Result<(), String> {
     setup()?;
     let out = std::env::args().nth(2).unwrap_or_else(|| "report".into());
     run(
-        &format!("the paper's scenarios on the rigid-body simulator -> {out}/"),
+        &format!("the paper's scenarios, and two with vision in the loop -> {out}/"),
         cargo().args([
             "run",
             "--release",
             "-p",
+            "ofcli",
+            "--bin",
             "ofsim",
             "--",
             "report",
@@ -281,34 +283,6 @@ fn demo() -> Result<(), String> {
             &out,
         ]),
     )?;
-    let summary = format!("{out}/summary.md");
-    for (what, name) in [
-        ("tracking", "vision_tracking"),
-        ("tracking with avoidance", "vision_avoidance"),
-    ] {
-        let vision = format!("{out}/{name}");
-        run(
-            &format!("{what} with vision in the loop -> {vision}/"),
-            cargo()
-                .args([
-                    "run",
-                    "--release",
-                    "-p",
-                    "ofvision",
-                    "--bin",
-                    "ofvision",
-                    "--",
-                    "fly",
-                ])
-                .args([
-                    &format!("data/scenarios/{name}.toml"),
-                    "--out",
-                    &vision,
-                    "--append-summary",
-                    &summary,
-                ]),
-        )?;
-    }
     let json = format!("{out}/flow_bench.json");
     run(
         &format!("Table I on data/sequences -> {json}"),

@@ -3,7 +3,7 @@
 
 use ofcore::affine_flow::{flow_from_affine, AffineDisplacement, AffineFlowParams};
 use ofcore::{Attitude, Mat2, Vec2, Vec3};
-use ofvision::recorded::Sequence;
+use ofvision::recorded::{RecordedError, RecordedErrorKind, Sequence};
 use ofvision::AffineEstimator;
 use serde::Serialize;
 
@@ -88,7 +88,11 @@ fn disp(a: [[f64; 2]; 2], b: [f64; 2]) -> AffineDisplacement {
 
 impl Collect {
     /// Run `est` over every consecutive pair of `seq`.
-    pub fn run(&mut self, est: &mut dyn AffineEstimator, seq: &mut Sequence) -> Result<(), String> {
+    pub fn run(
+        &mut self,
+        est: &mut dyn AffineEstimator,
+        seq: &mut Sequence,
+    ) -> Result<(), RecordedError> {
         let mut prev = seq.section(0)?;
         let f_px = seq.camera.f_px as f32;
         for i in 1..seq.rows.len() {
@@ -116,7 +120,11 @@ impl Collect {
                 let omega = Vec3::new(r1.p_rad_s as f32, r1.q_rad_s as f32, r1.r_rad_s as f32);
                 let att =
                     Attitude::from_wxyz([r1.qw as f32, r1.qx as f32, r1.qy as f32, r1.qz as f32])
-                        .map_err(|x| x.to_string())?;
+                        .map_err(|_| RecordedError {
+                        path: seq.dir.join("frames.csv"),
+                        row: Some(i + 2),
+                        kind: RecordedErrorKind::Invalid("the quaternion is not a rotation in f32"),
+                    })?;
                 let params = AffineFlowParams {
                     f_px,
                     ..AffineFlowParams::default()

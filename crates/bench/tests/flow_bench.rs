@@ -4,7 +4,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
 use ofbench::table::Collect;
-use ofvision::recorded::Sequence;
+use ofvision::recorded::{RecordedErrorKind, Sequence};
+use ofvision::EstimatorKind;
 use std::path::{Path, PathBuf};
 
 fn data() -> PathBuf {
@@ -14,7 +15,7 @@ fn data() -> PathBuf {
 #[test]
 fn default_estimator_beats_table_i_on_the_sequences() {
     let mut all = Collect::default();
-    let mut est = ofvision::estimators::by_name("default").unwrap();
+    let mut est = EstimatorKind::default().build().unwrap();
     for s in ["descent", "translation", "rotation"] {
         let mut seq = Sequence::open(&data().join(s)).unwrap();
         all.run(est.as_mut(), &mut seq).unwrap();
@@ -54,8 +55,9 @@ fn default_estimator_beats_table_i_on_the_sequences() {
 
 #[test]
 fn every_estimator_runs_on_every_sequence() {
-    for name in ofvision::estimators::NAMES {
-        let mut est = ofvision::estimators::by_name(name).unwrap();
+    for kind in EstimatorKind::ALL {
+        let name = kind.name();
+        let mut est = kind.build().unwrap();
         let mut c = Collect::default();
         let mut seq = Sequence::open(&data().join("translation")).unwrap();
         c.run(est.as_mut(), &mut seq).unwrap();
@@ -97,7 +99,8 @@ fn bad_recorded_folders_get_clear_errors() {
         .map(|i| seq.section(i))
         .find_map(Result::err)
         .unwrap();
-    assert!(err.contains("000007.png"), "{err}");
+    assert!(err.to_string().contains("000007.png"), "{err}");
+    assert!(matches!(err.kind, RecordedErrorKind::Image(_)), "{err}");
     // A frame of the wrong size
     let d = fresh("size");
     ofvision::GrayImage::new(64, 64)
@@ -108,7 +111,17 @@ fn bad_recorded_folders_get_clear_errors() {
         .map(|i| seq.section(i))
         .find_map(Result::err)
         .unwrap();
-    assert!(err.contains("000003.png") && err.contains("64x64"), "{err}");
+    assert!(err.to_string().contains("000003.png"), "{err}");
+    assert!(
+        matches!(
+            err.kind,
+            RecordedErrorKind::FrameSize {
+                found: (64, 64),
+                ..
+            }
+        ),
+        "{err}"
+    );
     // A bad CSV row, a skipped frame, a non-unit quaternion
     let d = fresh("csv");
     let text = std::fs::read_to_string(d.join("frames.csv")).unwrap();
@@ -116,13 +129,26 @@ fn bad_recorded_folders_get_clear_errors() {
     lines[5] = lines[5].replacen(',', ",oops,", 1);
     std::fs::write(d.join("frames.csv"), lines.join("\n")).unwrap();
     let err = Sequence::open(&d).unwrap_err();
-    assert!(err.contains("frames.csv") && err.contains("row 6"), "{err}");
+    assert!(
+        err.path.ends_with("frames.csv") && err.row == Some(6),
+        "{err}"
+    );
+    assert!(matches!(err.kind, RecordedErrorKind::Csv(_)), "{err}");
     let d = fresh("skip");
     let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
     lines.remove(4);
     std::fs::write(d.join("frames.csv"), lines.join("\n")).unwrap();
     let err = Sequence::open(&d).unwrap_err();
-    assert!(err.contains("missing frame"), "{err}");
+    assert!(
+        matches!(
+            err.kind,
+            RecordedErrorKind::MissingFrame {
+                expected: 3,
+                found: 4
+            }
+        ),
+        "{err}"
+    );
     // A malformed camera file, a missing one
     let d = fresh("camera");
     std::fs::write(
@@ -131,9 +157,14 @@ fn bad_recorded_folders_get_clear_errors() {
     )
     .unwrap();
     let err = Sequence::open(&d).unwrap_err();
-    assert!(err.contains("camera.toml") && err.contains("zoom"), "{err}");
+    assert!(
+        err.path.ends_with("camera.toml") && err.to_string().contains("zoom"),
+        "{err}"
+    );
+    assert!(matches!(err.kind, RecordedErrorKind::Camera(_)), "{err}");
     std::fs::remove_file(d.join("camera.toml")).unwrap();
-    assert!(Sequence::open(&d).unwrap_err().contains("cannot read"));
+    let err = Sequence::open(&d).unwrap_err();
+    assert!(matches!(err.kind, RecordedErrorKind::Read(_)), "{err}");
     std::fs::remove_dir_all(base).ok();
 }
 

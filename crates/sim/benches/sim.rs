@@ -19,7 +19,7 @@ fn scenario(name: &str) -> Scenario {
 }
 
 fn rk4(c: &mut Criterion) {
-    let params = ofsim::params::VehicleParams::default();
+    let params = ofsim::vehicle::VehicleParams::default();
     let body = RigidBody::new(params, 9.80665);
     let mut s = VehicleState::hovering(V3::new(0.0, 0.0, -20.0), &params, 9.80665);
     s.omega_body_rad_s = V3::new(0.1, -0.2, 0.05);
@@ -61,7 +61,7 @@ fn sweep(c: &mut Criterion) {
     g.sample_size(10);
     g.throughput(Throughput::Elements(spec.len() as u64));
     g.bench_function("10000_starts_all_cores", |b| {
-        b.iter(|| black_box(run_sweep(&sc, &spec, Shard::ALL, false)))
+        b.iter(|| black_box(run_sweep(&sc, &spec, Shard::ALL, &|| ())))
     });
     g.finish();
 }
@@ -69,7 +69,7 @@ fn sweep(c: &mut Criterion) {
 fn render(c: &mut Criterion) {
     use nalgebra::UnitQuaternion;
     use ofsim::render::{Renderer, Sphere, Texture};
-    let cam = ofsim::sensors::CameraParams::default();
+    let cam = ofsim::camera::CameraParams::default();
     let tex = Texture::procedural(1);
     let q = UnitQuaternion::from_euler_angles(0.05, -0.1, 0.3);
     let pos = V3::new(0.0, 0.0, -20.0);

@@ -3,8 +3,8 @@
 //! `cargo run --release -p ofsim --example render_frame -- OUT.png [HEIGHT_M]`
 
 use nalgebra::UnitQuaternion;
+use ofsim::camera::CameraParams;
 use ofsim::render::{Renderer, Sphere, Texture};
-use ofsim::sensors::CameraParams;
 use ofsim::vehicle::V3;
 
 fn main() -> Result<(), String> {
@@ -36,4 +36,5 @@ fn main() -> Result<(), String> {
     );
     eprintln!("rendered {}x{} in {:?}", img.width, img.height, t.elapsed());
     img.save_png(std::path::Path::new(&out))
+        .map_err(|e| e.to_string())
 }

@@ -5,101 +5,185 @@
 //! Run `i` of a campaign has the seed `scenario.seed * 1_000_003 + i`; its start and its fault
 //! draws come from that seed alone, so `--replay i` flies exactly that run again.
 
-use crate::scenario::Scenario;
-use crate::sensors::{rng, Stream};
-use crate::sim::{run, ExitStatus, Summary};
-use indicatif::{ProgressBar, ProgressStyle};
+use crate::metrics::Summary;
+use crate::rng::{rng, Stream};
+use crate::scenario::{Scenario, ScenarioError};
+use crate::sim::ExitStatus;
 use rand::Rng;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use std::fmt;
 
-/// A fault profile: what it changes, at which level.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Profile {
-    /// Name on the command line.
-    pub name: &'static str,
-    /// What the level means.
-    pub level_meaning: &'static str,
-    /// The level campaigns use by default.
-    pub default_level: f64,
+/// A fault profile: what a campaign changes in each run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[cfg_attr(
+    feature = "clap",
+    derive(clap::ValueEnum),
+    value(rename_all = "snake_case")
+)]
+pub enum Profile {
+    /// None (IMU noise 0.002 rad, 0.005 rad/s; the scenario's flow noise).
+    Nominal,
+    /// Probability that a camera frame is lost.
+    FrameDrop,
+    /// Flow and target latency, s.
+    Latency,
+    /// Gyro bias sigma per axis, rad/s (plus 0.01 rad/s of noise).
+    GyroBias,
+    /// Probability of a Cauchy outlier of scale 0.5 1/s on a flow sample.
+    FlowOutliers,
+    /// Probability that the target is missed in a frame.
+    TargetDropout,
+    /// Time the flow sensor freezes, s.
+    StuckFlow,
+    /// Gust sigma per axis, m/s (2 s correlation, drag on).
+    Wind,
+    /// Largest thrust over the weight.
+    ThrustSaturation,
+    /// Obstacle detection range, m.
+    LateObstacle,
 }
 
-/// The profiles.
-pub const PROFILES: &[Profile] = &[
-    Profile {
-        name: "nominal",
-        level_meaning: "none (IMU noise 0.002 rad, 0.005 rad/s; the scenario's flow noise)",
-        default_level: 0.0,
-    },
-    Profile {
-        name: "frame_drop",
-        level_meaning: "probability that a camera frame is lost",
-        default_level: 0.3,
-    },
-    Profile {
-        name: "latency",
-        level_meaning: "flow and target latency, s",
-        default_level: 0.08,
-    },
-    Profile {
-        name: "gyro_bias",
-        level_meaning: "gyro bias sigma per axis, rad/s (plus 0.01 rad/s of noise)",
-        default_level: 0.02,
-    },
-    Profile {
-        name: "flow_outliers",
-        level_meaning: "probability of a Cauchy outlier of scale 0.5 1/s on a flow sample",
-        default_level: 0.05,
-    },
-    Profile {
-        name: "target_dropout",
-        level_meaning: "probability that the target is missed in a frame",
-        default_level: 0.5,
-    },
-    Profile {
-        name: "stuck_flow",
-        level_meaning: "time the flow sensor freezes, s",
-        default_level: 10.0,
-    },
-    Profile {
-        name: "wind",
-        level_meaning: "gust sigma per axis, m/s (2 s correlation, drag on)",
-        default_level: 1.5,
-    },
-    Profile {
-        name: "thrust_saturation",
-        level_meaning: "largest thrust over the weight",
-        default_level: 1.15,
-    },
-    Profile {
-        name: "late_obstacle",
-        level_meaning: "obstacle detection range, m (from the scenario's own start: random starts rarely pass an obstacle)",
-        default_level: 1.0,
-    },
-];
+impl Profile {
+    /// Every profile.
+    pub const ALL: [Self; 10] = [
+        Self::Nominal,
+        Self::FrameDrop,
+        Self::Latency,
+        Self::GyroBias,
+        Self::FlowOutliers,
+        Self::TargetDropout,
+        Self::StuckFlow,
+        Self::Wind,
+        Self::ThrustSaturation,
+        Self::LateObstacle,
+    ];
 
-/// A profile by name.
-pub fn profile(name: &str) -> Result<Profile, String> {
-    PROFILES
-        .iter()
-        .copied()
-        .find(|p| p.name == name)
-        .ok_or_else(|| {
-            format!(
-                "unknown profile `{name}` (known: {})",
-                PROFILES
-                    .iter()
-                    .map(|p| p.name)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )
-        })
+    /// Its name on the command line and in the JSON.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Nominal => "nominal",
+            Self::FrameDrop => "frame_drop",
+            Self::Latency => "latency",
+            Self::GyroBias => "gyro_bias",
+            Self::FlowOutliers => "flow_outliers",
+            Self::TargetDropout => "target_dropout",
+            Self::StuckFlow => "stuck_flow",
+            Self::Wind => "wind",
+            Self::ThrustSaturation => "thrust_saturation",
+            Self::LateObstacle => "late_obstacle",
+        }
+    }
+
+    /// What its level means.
+    pub fn level_meaning(&self) -> &'static str {
+        match self {
+            Self::Nominal => "none (IMU noise 0.002 rad, 0.005 rad/s; the scenario's flow noise)",
+            Self::FrameDrop => "probability that a camera frame is lost",
+            Self::Latency => "flow and target latency, s",
+            Self::GyroBias => "gyro bias sigma per axis, rad/s (plus 0.01 rad/s of noise)",
+            Self::FlowOutliers => "probability of a Cauchy outlier of scale 0.5 1/s on a flow sample",
+            Self::TargetDropout => "probability that the target is missed in a frame",
+            Self::StuckFlow => "time the flow sensor freezes, s",
+            Self::Wind => "gust sigma per axis, m/s (2 s correlation, drag on)",
+            Self::ThrustSaturation => "largest thrust over the weight",
+            Self::LateObstacle => "obstacle detection range, m (from the scenario's own start: random starts rarely pass an obstacle)",
+        }
+    }
+
+    /// The level campaigns use by default.
+    pub fn default_level(&self) -> f64 {
+        match self {
+            Self::Nominal => 0.0,
+            Self::FrameDrop => 0.3,
+            Self::Latency => 0.08,
+            Self::GyroBias => 0.02,
+            Self::FlowOutliers => 0.05,
+            Self::TargetDropout => 0.5,
+            Self::StuckFlow => 10.0,
+            Self::Wind => 1.5,
+            Self::ThrustSaturation => 1.15,
+            Self::LateObstacle => 1.0,
+        }
+    }
+
+    /// Set the profile's faults at `level` in `sc`.
+    fn apply(&self, sc: &mut Scenario, level: f64) {
+        match self {
+            Self::Nominal => {}
+            Self::FrameDrop => sc.faults.frame_drop_rate = level,
+            Self::Latency => {
+                sc.latency.flow_s = level;
+                sc.latency.target_s = level;
+            }
+            Self::GyroBias => {
+                sc.imu.gyro_bias_sigma_rad_s = level;
+                sc.imu.gyro_noise_rad_s = 0.01;
+            }
+            Self::FlowOutliers => {
+                sc.faults.flow_outlier_rate = level;
+                sc.faults.flow_outlier_scale_1_s = 0.5;
+            }
+            Self::TargetDropout => sc.faults.target_dropout_rate = level,
+            Self::StuckFlow => sc.faults.flow_stuck_after_s = level,
+            Self::Wind => {
+                sc.wind.gust_sigma_m_s = level;
+                sc.wind.gust_time_constant_s = 2.0;
+                sc.vehicle.drag_n_per_m2_s2 = 0.37;
+            }
+            Self::ThrustSaturation => {
+                sc.vehicle.max_thrust_n = level * sc.vehicle.mass_kg * sc.sim.gravity_m_s2
+            }
+            Self::LateObstacle => sc.faults.obstacle_detection_range_m = level,
+        }
+    }
+}
+
+impl fmt::Display for Profile {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is no profile.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UnknownProfile(pub String);
+
+impl fmt::Display for UnknownProfile {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let known: Vec<&str> = Profile::ALL.iter().map(Profile::name).collect();
+        write!(
+            f,
+            "unknown profile `{}` (known: {})",
+            self.0,
+            known.join(", ")
+        )
+    }
+}
+
+impl std::error::Error for UnknownProfile {}
+
+impl std::str::FromStr for Profile {
+    type Err = UnknownProfile;
+    fn from_str(s: &str) -> Result<Self, UnknownProfile> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| UnknownProfile(s.to_owned()))
+    }
 }
 
 /// Run `i`'s scenario: a random start inside the field-of-view domain (height 10-25 m, the
 /// target within 35 deg of the vertical; `late_obstacle` keeps the scenario's start), the
-/// profile's faults at `level`, the run's seed.
-pub fn run_scenario(base: &Scenario, p: &Profile, level: f64, i: u64) -> Scenario {
+/// profile's faults at `level`, the run's seed. A level the scenario's checks refuse (a rate of
+/// 1, a NaN) is that error.
+pub fn run_scenario(
+    base: &Scenario,
+    p: Profile,
+    level: f64,
+    i: u64,
+) -> Result<Scenario, ScenarioError> {
     let mut sc = base.clone();
     sc.seed = base.seed.wrapping_mul(1_000_003).wrapping_add(i);
     let mut r = rng(sc.seed, Stream::Campaign);
@@ -107,44 +191,24 @@ pub fn run_scenario(base: &Scenario, p: &Profile, level: f64, i: u64) -> Scenari
     let ratio: f64 = r.random_range(0.0..0.7);
     let az: f64 = r.random_range(0.0..std::f64::consts::TAU);
     let t = base.target.position_ned_m;
-    if p.name != "late_obstacle" {
+    if p != Profile::LateObstacle {
         sc.initial.position_ned_m = [t[0] + h * ratio * az.cos(), t[1] + h * ratio * az.sin(), -h];
         sc.initial.velocity_ned_m_s = [0.0; 3];
     }
     sc.imu.attitude_noise_rad = sc.imu.attitude_noise_rad.max(0.002);
     sc.imu.gyro_noise_rad_s = sc.imu.gyro_noise_rad_s.max(0.005);
-    match p.name {
-        "frame_drop" => sc.faults.frame_drop_rate = level,
-        "latency" => {
-            sc.latency.flow_s = level;
-            sc.latency.target_s = level;
-        }
-        "gyro_bias" => {
-            sc.imu.gyro_bias_sigma_rad_s = level;
-            sc.imu.gyro_noise_rad_s = 0.01;
-        }
-        "flow_outliers" => {
-            sc.faults.flow_outlier_rate = level;
-            sc.faults.flow_outlier_scale_1_s = 0.5;
-        }
-        "target_dropout" => sc.faults.target_dropout_rate = level,
-        "stuck_flow" => sc.faults.flow_stuck_after_s = level,
-        "wind" => {
-            sc.wind.gust_sigma_m_s = level;
-            sc.wind.gust_time_constant_s = 2.0;
-            sc.vehicle.drag_n_per_m2_s2 = 0.37;
-        }
-        "thrust_saturation" => {
-            sc.vehicle.max_thrust_n = level * sc.vehicle.mass_kg * sc.sim.gravity_m_s2
-        }
-        "late_obstacle" => sc.faults.obstacle_detection_range_m = level,
-        _ => {}
-    }
-    sc
+    p.apply(&mut sc, level);
+    sc.validate().map_err(|e| ScenarioError {
+        origin: crate::scenario::Origin::Override(format!("--profiles {p} --level {level}")),
+        key: e.key,
+        line: None,
+        kind: e.kind,
+    })?;
+    Ok(sc)
 }
 
 /// A run that did not succeed.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Failure {
     /// Run index.
     pub run: u64,
@@ -157,7 +221,7 @@ pub struct Failure {
 }
 
 /// A profile's figures.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProfileSummary {
     /// Profile.
     pub profile: String,
@@ -189,84 +253,75 @@ pub struct ProfileSummary {
     pub failures: Vec<Failure>,
 }
 
-/// Success: landed under 0.5 m/s without touching an obstacle.
-pub fn succeeded(s: &Summary) -> bool {
-    s.exit == ExitStatus::Landed && s.impact_speed_m_s.is_some_and(|v| v < 0.5)
+/// What a campaign flies: a scenario, how many runs of each profile and level, and the command
+/// that replays one (before its `--profiles` argument, for the failures' replay lines).
+#[derive(Debug, Clone)]
+pub struct Plan<'a> {
+    /// The scenario the runs start from.
+    pub base: &'a Scenario,
+    /// The replay command's prefix, e.g. `ofsim campaign data/scenarios/noisy_tracking.toml`.
+    pub replay_prefix: String,
+    /// Runs of each profile and level.
+    pub runs: u64,
 }
 
-/// Fly `runs` runs of one profile.
+/// How many failures a profile's summary lists.
+pub const LISTED_FAILURES: usize = 10;
+
+/// Fly the plan's runs of profile `p` at `level` with `fly`, in parallel; `progress` is called
+/// after each run. A level the scenario refuses is that error, before any run.
 pub fn campaign(
-    base: &Scenario,
-    scenario_path: &str,
-    p: &Profile,
+    plan: &Plan<'_>,
+    p: Profile,
     level: f64,
-    runs: u64,
-    progress: bool,
-) -> ProfileSummary {
-    campaign_with(
-        base,
-        &format!("ofsim campaign {scenario_path}"),
-        p,
-        level,
-        runs,
-        progress,
-        |sc| run(sc, None),
-    )
-}
-
-/// [`campaign`] with another way to fly a run (`ofvision` flies them with vision in the loop);
-/// `replay_prefix` is the command that flies one again, before its `--profiles` argument.
-pub fn campaign_with(
-    base: &Scenario,
-    replay_prefix: &str,
-    p: &Profile,
-    level: f64,
-    runs: u64,
-    progress: bool,
-    fly: impl Fn(&Scenario) -> Summary + Sync,
-) -> ProfileSummary {
-    let bar = if progress {
-        let b = ProgressBar::new(runs);
-        if let Ok(style) = ProgressStyle::with_template(&format!(
-            "{:>18} {{bar:40}} {{pos}}/{{len}} runs, eta {{eta}}",
-            p.name
-        )) {
-            b.set_style(style);
-        }
-        b
-    } else {
-        ProgressBar::hidden()
-    };
-    let results: Vec<(u64, u64, Summary)> = (0..runs)
+    fly: &(dyn Fn(&Scenario) -> Summary + Sync),
+    progress: &(dyn Fn() + Sync),
+) -> Result<ProfileSummary, ScenarioError> {
+    run_scenario(plan.base, p, level, 0)?;
+    let results: Vec<(u64, u64, Summary)> = (0..plan.runs)
         .into_par_iter()
         .map(|i| {
-            let sc = run_scenario(base, p, level, i);
-            let s = fly(&sc);
-            bar.inc(1);
-            (i, sc.seed, s)
+            let s = match run_scenario(plan.base, p, level, i) {
+                Ok(sc) => fly(&sc),
+                Err(e) => Summary::refused(plan.base, &e.to_string()),
+            };
+            progress();
+            (i, plan.base.seed.wrapping_mul(1_000_003).wrapping_add(i), s)
         })
         .collect();
-    bar.finish_and_clear();
+    Ok(summarise(plan, p, level, &results))
+}
+
+fn summarise(
+    plan: &Plan<'_>,
+    p: Profile,
+    level: f64,
+    results: &[(u64, u64, Summary)],
+) -> ProfileSummary {
     let count = |e: ExitStatus| results.iter().filter(|(_, _, s)| s.exit == e).count() as u64;
-    let ok = results.iter().filter(|(_, _, s)| succeeded(s)).count() as u64;
+    let ok = results.iter().filter(|(_, _, s)| s.landed_safely()).count() as u64;
+    let name = p.name();
     let failures = results
         .iter()
-        .filter(|(_, _, s)| !succeeded(s))
-        .take(10)
+        .filter(|(_, _, s)| !s.landed_safely())
+        .take(LISTED_FAILURES)
         .map(|(i, seed, s)| Failure {
             run: *i,
             seed: *seed,
             exit_reason: s.exit_reason.clone(),
-            replay: format!("{replay_prefix} --profiles {} --level {level} --replay {i} --out runs/replay-{}-{i}", p.name, p.name),
+            replay: format!(
+                "{} --profiles {name} --level {level} --replay {i} --out runs/replay-{name}-{i}",
+                plan.replay_prefix
+            ),
         })
         .collect();
     ProfileSummary {
-        profile: p.name.into(),
+        profile: name.into(),
         level,
-        level_meaning: p.level_meaning.into(),
-        runs,
+        level_meaning: p.level_meaning().into(),
+        runs: plan.runs,
         succeeded: ok,
-        success_rate: ok as f64 / runs.max(1) as f64,
+        success_rate: ok as f64 / plan.runs.max(1) as f64,
         worst_impact_m_s: results
             .iter()
             .filter_map(|(_, _, s)| s.impact_speed_m_s)
@@ -287,74 +342,6 @@ pub fn campaign_with(
     }
 }
 
-/// The campaign options `ofsim campaign` and `ofvision campaign` share (each adds its scenario
-/// and its own default number of runs).
-#[derive(Debug, Clone, clap::Args)]
-pub struct CampaignArgs {
-    /// Profiles, comma-separated (`all` for every one).
-    #[arg(long, value_delimiter = ',', default_value = "nominal")]
-    pub profiles: Vec<String>,
-    /// The fault level (default: each profile's own).
-    #[arg(long)]
-    pub level: Option<f64>,
-    /// Levels to sweep, to find where a profile stops working.
-    #[arg(long, value_delimiter = ',')]
-    pub levels: Vec<f64>,
-    /// Fly one run again, with its log and a figure, into --out.
-    #[arg(long)]
-    pub replay: Option<u64>,
-    /// JSON summary (or, with --replay, the run's folder).
-    #[arg(long)]
-    pub out: Option<std::path::PathBuf>,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
-}
-
-/// The profiles named (`all`: every one), or the first unknown name's error.
-pub fn profiles_named(names: &[String]) -> Result<Vec<Profile>, String> {
-    if names.iter().any(|p| p == "all") {
-        return Ok(PROFILES.to_vec());
-    }
-    names.iter().map(|p| profile(p)).collect()
-}
-
-/// Every profile at its levels (`levels`, else `level`, else the profile's own), each flown by
-/// [`campaign_with`]; a line per profile and level on stderr, after `tool: `.
-#[allow(clippy::too_many_arguments)]
-pub fn campaigns_with(
-    base: &Scenario,
-    replay_prefix: &str,
-    profiles: &[Profile],
-    level: Option<f64>,
-    levels: &[f64],
-    runs: u64,
-    progress: bool,
-    tool: &str,
-    fly: impl Fn(&Scenario) -> Summary + Sync,
-) -> Vec<ProfileSummary> {
-    let mut rows = Vec::new();
-    for p in profiles {
-        let lv: Vec<f64> = if levels.is_empty() {
-            vec![level.unwrap_or(p.default_level)]
-        } else {
-            levels.to_vec()
-        };
-        for l in lv {
-            let t0 = std::time::Instant::now();
-            let r = campaign_with(base, replay_prefix, p, l, runs, progress, &fly);
-            eprintln!(
-                "{tool}: {} at {l}: {:.2} % of {runs} in {:.1} s",
-                p.name,
-                100.0 * r.success_rate,
-                t0.elapsed().as_secs_f64()
-            );
-            rows.push(r);
-        }
-    }
-    rows
-}
-
 /// The markdown table, a blank line, then each profile's first three failures with their replay
 /// commands.
 pub fn report(rows: &[ProfileSummary]) -> String {
@@ -371,10 +358,9 @@ pub fn report(rows: &[ProfileSummary]) -> String {
     s
 }
 
-/// The summaries as JSON at `path` (atomically).
-pub fn write_json(path: &std::path::Path, rows: &[ProfileSummary]) -> Result<(), String> {
-    let json = serde_json::to_vec_pretty(rows).map_err(|e| e.to_string())?;
-    crate::output::write_atomic(path, &json).map_err(|e| format!("{}: {e}", path.display()))
+/// The summaries as JSON.
+pub fn to_json(rows: &[ProfileSummary]) -> Result<Vec<u8>, serde_json::Error> {
+    serde_json::to_vec_pretty(rows)
 }
 
 /// Markdown table of profile summaries.
@@ -398,4 +384,20 @@ pub fn markdown(rows: &[ProfileSummary]) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn profiles_parse_by_name_and_a_misspelt_one_is_refused() {
+        for p in Profile::ALL {
+            assert_eq!(p.name().parse::<Profile>(), Ok(p));
+        }
+        assert_eq!(
+            "frame_dorp".parse::<Profile>(),
+            Err(UnknownProfile("frame_dorp".into()))
+        );
+    }
 }

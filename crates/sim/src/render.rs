@@ -1,5 +1,5 @@
 //! The camera's view, rendered in pure Rust: a textured ground plane (and textured spheres for
-//! obstacles) seen from a pose through the pinhole camera of [`crate::sensors::CameraParams`].
+//! obstacles) seen from a pose through the pinhole camera of [`crate::camera::CameraParams`].
 //!
 //! Only the central section the flow is estimated on is rendered (the estimators never see the
 //! rest). Pixel `(col, row)` of a section of side `S` has image coordinates
@@ -23,60 +23,27 @@
 //! poses, fitted by least squares with an affine map over the section's pixel grid (GUIDE
 //! section 3).
 
-use crate::sensors::{gauss, rng, CameraParams, Stream};
+use crate::camera::CameraParams;
+use crate::rng::{gauss, rng, Stream};
 use crate::vehicle::V3;
+use crate::world::Obstacle;
 use nalgebra::{Matrix3, UnitQuaternion};
+pub use ofio::GrayImage;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use std::path::Path;
 
-/// An 8-bit grayscale image, row-major.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct GrayImage {
-    /// Width, px.
-    pub width: u32,
-    /// Height, px.
-    pub height: u32,
-    /// `width * height` bytes, row after row.
-    pub data: Vec<u8>,
-}
+/// A texture image under 8 x 8 px or a scale that is not a positive finite number.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TextureError;
 
-impl GrayImage {
-    /// A black image.
-    pub fn new(width: u32, height: u32) -> Self {
-        Self {
-            width,
-            height,
-            data: vec![0; width as usize * height as usize],
-        }
-    }
-
-    /// Read a PNG (any colour type; converted to 8-bit gray).
-    pub fn load_png(path: &Path) -> Result<Self, String> {
-        let img = image::open(path)
-            .map_err(|e| format!("{}: {e}", path.display()))?
-            .into_luma8();
-        Ok(Self {
-            width: img.width(),
-            height: img.height(),
-            data: img.into_raw(),
-        })
-    }
-
-    /// Write as an 8-bit gray PNG (atomically).
-    pub fn save_png(&self, path: &Path) -> Result<(), String> {
-        let mut bytes = Vec::new();
-        let img = image::GrayImage::from_raw(self.width, self.height, self.data.clone())
-            .ok_or("image size mismatch")?;
-        img.write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-        crate::output::write_atomic(path, &bytes).map_err(|e| format!("{}: {e}", path.display()))
+impl std::fmt::Display for TextureError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a texture must be at least 8 x 8 px with a positive finite scale")
     }
 }
+
+impl std::error::Error for TextureError {}
 
 /// A tiled, mip-mapped ground texture, with optional detail layers: the same pyramid sampled at
 /// finer scales so that the ground keeps texture down to the skid height (the section covers
@@ -108,11 +75,12 @@ struct DetailLayer {
 
 impl Texture {
     /// From an image tiled over the ground, `meters_per_texel` on the ground per pixel. The side
-    /// is cropped to a power of two.
-    pub fn from_image(img: &GrayImage, meters_per_texel: f64) -> Result<Self, String> {
+    /// is cropped to a power of two; a side under 8 px or a scale that is not a positive finite
+    /// number is refused.
+    pub fn from_image(img: &GrayImage, meters_per_texel: f64) -> Result<Self, TextureError> {
         let side = img.width.min(img.height);
-        if side < 8 || meters_per_texel.is_nan() || meters_per_texel <= 0.0 {
-            return Err("texture must be at least 8 x 8 px with a positive scale".into());
+        if side < 8 || !(meters_per_texel > 0.0 && meters_per_texel.is_finite()) {
+            return Err(TextureError);
         }
         let n = 1usize << (31 - side.leading_zeros());
         let base: Vec<f32> = (0..n * n)
@@ -345,6 +313,17 @@ pub struct Sphere {
     pub radius_m: f64,
 }
 
+/// The obstacles as the renderer draws them: spheres of their collision radius.
+pub fn obstacle_spheres(obstacles: &[Obstacle]) -> Vec<Sphere> {
+    obstacles
+        .iter()
+        .map(|o| Sphere {
+            center_ned_m: o.center(),
+            radius_m: o.collision_radius_m,
+        })
+        .collect()
+}
+
 /// Renders the section of the camera.
 #[derive(Debug, Clone)]
 pub struct Renderer {
@@ -484,76 +463,114 @@ impl Renderer {
         out: &mut [u8],
         noise: &mut ChaCha8Rng,
     ) {
-        let s = out.len();
-        let half = s as f64 / 2.0;
-        let tex = &self.texture;
-        let top = tex.top as f64;
+        let half = out.len() as f64 / 2.0;
         for (k, out) in out.chunks_mut(CHUNK).enumerate() {
             let c0 = k * CHUNK;
-            let mut u = [0.0f64; CHUNK];
-            let mut v = [0.0f64; CHUNK];
-            let mut lod = [0.0f64; CHUNK];
-            let mut edge = [false; CHUNK];
-            let mut value = [0.0f32; CHUNK];
+            let mut chunk = Chunk::default();
             let m = out.len();
             for i in 0..m {
-                let col = c0 + i;
-                let (Some(a), Some(b), Some(c), Some(d)) = (
-                    above.get(col),
-                    above.get(col + 1),
-                    below.get(col),
-                    below.get(col + 1),
-                ) else {
-                    edge[i] = true;
-                    continue;
-                };
-                if a[0].is_nan() || b[0].is_nan() || c[0].is_nan() || d[0].is_nan() {
-                    edge[i] = true;
-                    continue;
-                }
-                // All four corners on the ground: the centre, and the footprint (the longer
-                // diagonal, in texels: its log2 is the level of detail).
-                let diag1 = (a[0] - d[0]).powi(2) + (a[1] - d[1]).powi(2);
-                let diag2 = (b[0] - c[0]).powi(2) + (b[1] - c[1]).powi(2);
-                let footprint2 = diag1.max(diag2).max(MIN_FOOTPRINT_TEXELS.powi(2));
-                lod[i] = 0.5 * fast_log2(footprint2);
-                u[i] = 0.25 * (a[0] + b[0] + c[0] + d[0]);
-                v[i] = 0.25 * (a[1] + b[1] + c[1] + d[1]);
+                chunk.footprint(i, c0 + i, above, below);
             }
-            let (u, v, lod) = (&u[..m], &v[..m], &lod[..m]);
-            let value = &mut value[..m];
-            for (((value, u), v), lod) in value.iter_mut().zip(u).zip(v).zip(lod) {
-                *value = tex.sample_layer(*u, *v, lod.clamp(0.0, top));
-            }
-            for layer in &tex.detail {
-                for (((value, u), v), lod) in value.iter_mut().zip(u).zip(v).zip(lod) {
-                    let lod_d = lod + layer.lod_offset;
-                    // At the top level a layer is its mean: it adds nothing.
-                    if lod_d < top {
-                        let t = tex.sample_layer(u * layer.scale, v * layer.scale, lod_d.max(0.0));
-                        *value += layer.amplitude * (t - tex.mean);
-                    }
-                }
-            }
+            self.texture.sample_chunk(&mut chunk, m);
             for (i, px) in out.iter_mut().enumerate() {
-                let value = if edge[i] {
+                let value = if chunk.edge[i] {
                     // An edge (sphere, horizon): trace the centre.
                     let (u, v) = ((c0 + i) as f64 + 0.5 - half, row as f64 + 0.5 - half);
                     match self.trace(r, pos_ned_m, u, v) {
-                        Some((p, None)) => tex.sample(p.x, p.y, 0.0),
+                        Some((p, None)) => self.texture.sample(p.x, p.y, 0.0),
                         Some((_, Some(shade))) => shade,
                         None => 0.5,
                     }
                 } else {
-                    value[i].clamp(0.0, 1.0)
+                    chunk.value[i].clamp(0.0, 1.0)
                 };
-                let mut g = f64::from(value) * 255.0;
-                if self.noise_sigma > 0.0 {
-                    g += self.noise_sigma * gauss(noise);
+                *px = self.gray_level(value, noise);
+            }
+        }
+    }
+
+    /// A texture value in `[0, 1]` to a gray level, with the sensor noise.
+    #[inline]
+    fn gray_level(&self, value: f32, noise: &mut ChaCha8Rng) -> u8 {
+        let mut g = f64::from(value) * 255.0;
+        if self.noise_sigma > 0.0 {
+            g += self.noise_sigma * gauss(noise);
+        }
+        // Rounded to the nearest gray level: the floor of `g + 1/2` (`f64::round` is a libm call
+        // on baseline x86-64).
+        (to_fixed(g.clamp(0.0, 255.0) + 0.5) >> FRAC_BITS) as u8
+    }
+}
+
+/// The pixels of a chunk of a row: their ground points and footprints, then their values.
+struct Chunk {
+    u: [f64; CHUNK],
+    v: [f64; CHUNK],
+    lod: [f64; CHUNK],
+    /// A corner's ray misses the ground (a sphere, the horizon): traced one by one.
+    edge: [bool; CHUNK],
+    value: [f32; CHUNK],
+}
+
+impl Default for Chunk {
+    fn default() -> Self {
+        Self {
+            u: [0.0; CHUNK],
+            v: [0.0; CHUNK],
+            lod: [0.0; CHUNK],
+            edge: [false; CHUNK],
+            value: [0.0; CHUNK],
+        }
+    }
+}
+
+impl Chunk {
+    /// Pixel `i` of the chunk, column `col` of the row: its centre and level of detail from the
+    /// ground points under its four corners.
+    #[inline]
+    fn footprint(&mut self, i: usize, col: usize, above: &[[f64; 2]], below: &[[f64; 2]]) {
+        let (Some(a), Some(b), Some(c), Some(d)) = (
+            above.get(col),
+            above.get(col + 1),
+            below.get(col),
+            below.get(col + 1),
+        ) else {
+            self.edge[i] = true;
+            return;
+        };
+        if a[0].is_nan() || b[0].is_nan() || c[0].is_nan() || d[0].is_nan() {
+            self.edge[i] = true;
+            return;
+        }
+        // All four corners on the ground: the centre, and the footprint (the longer diagonal,
+        // in texels: its log2 is the level of detail).
+        let diag1 = (a[0] - d[0]).powi(2) + (a[1] - d[1]).powi(2);
+        let diag2 = (b[0] - c[0]).powi(2) + (b[1] - c[1]).powi(2);
+        let footprint2 = diag1.max(diag2).max(MIN_FOOTPRINT_TEXELS.powi(2));
+        self.lod[i] = 0.5 * fast_log2(footprint2);
+        self.u[i] = 0.25 * (a[0] + b[0] + c[0] + d[0]);
+        self.v[i] = 0.25 * (a[1] + b[1] + c[1] + d[1]);
+    }
+}
+
+impl Texture {
+    /// The values of the first `m` pixels of `chunk`: the base layer, then each detail layer,
+    /// one pass each.
+    fn sample_chunk(&self, chunk: &mut Chunk, m: usize) {
+        let top = self.top as f64;
+        let (u, v, lod) = (&chunk.u[..m], &chunk.v[..m], &chunk.lod[..m]);
+        let value = &mut chunk.value[..m];
+        for (((value, u), v), lod) in value.iter_mut().zip(u).zip(v).zip(lod) {
+            *value = self.sample_layer(*u, *v, lod.clamp(0.0, top));
+        }
+        for layer in &self.detail {
+            for (((value, u), v), lod) in value.iter_mut().zip(u).zip(v).zip(lod) {
+                let lod_d = lod + layer.lod_offset;
+                // At the top level a layer is its mean: it adds nothing.
+                if lod_d < top {
+                    let t = self.sample_layer(u * layer.scale, v * layer.scale, lod_d.max(0.0));
+                    *value += layer.amplitude * (t - self.mean);
                 }
-                // Rounded to the nearest gray level: the floor of `g + 1/2` (`f64::round` is a
-                // libm call on baseline x86-64).
-                *px = (to_fixed(g.clamp(0.0, 255.0) + 0.5) >> FRAC_BITS) as u8;
             }
         }
     }

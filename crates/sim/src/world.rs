@@ -1,6 +1,6 @@
 //! The world: flat ground at `z = 0`, the target on it, spherical obstacles, and the wind.
 
-use crate::sensors::{gauss, rng, Stream};
+use crate::rng::{gauss, rng, Stream};
 use crate::vehicle::V3;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};

@@ -3,8 +3,8 @@
 #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
 
 use nalgebra::UnitQuaternion;
+use ofsim::camera::CameraParams;
 use ofsim::render::{true_affine, Renderer, Sphere, Texture};
-use ofsim::sensors::CameraParams;
 use ofsim::vehicle::V3;
 
 fn level() -> UnitQuaternion<f64> {

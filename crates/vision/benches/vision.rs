@@ -1,31 +1,16 @@
-//! Vision speed: the paper's tracking flown with vision in the loop (rendering, the default
-//! estimator, eq (28), the filter and the controller; the whole landing, so that the real-time
-//! factor is the flight time over the median), and each estimator on the frames of
-//! `data/sequences/translation` in order (a stream, as a flight gives them; one core for OpenCV).
+//! Estimator speed: each estimator on the frames of `data/sequences/translation` in order (a
+//! stream, as a flight gives them; one core for OpenCV). Vision in the loop is timed by
+//! `cargo bench -p ofloop --bench loop`.
 //!
 //! `cargo bench -p ofvision --bench vision`
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use ofsim::scenario::Scenario;
 use ofvision::recorded::Sequence;
 use std::hint::black_box;
 use std::path::PathBuf;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn in_loop(c: &mut Criterion) {
-    let sc =
-        Scenario::load(&root().join("data/scenarios/vision_tracking.toml"), &[]).expect("scenario");
-    let (s, _) = ofvision::in_loop::fly(&sc, None, None).expect("vision in the loop");
-    let mut g = c.benchmark_group("vision_in_the_loop");
-    g.sample_size(10);
-    g.bench_function(
-        format!("tracking_landing_{:.1}_s_of_flight", s.flight_time_s),
-        |b| b.iter(|| black_box(ofvision::in_loop::fly(&sc, None, None))),
-    );
-    g.finish();
 }
 
 fn estimators(c: &mut Criterion) {
@@ -35,8 +20,9 @@ fn estimators(c: &mut Criterion) {
         .map(|i| seq.section(i).expect("frame"))
         .collect();
     let mut g = c.benchmark_group("estimators_per_pair");
-    for &name in ofvision::estimators::NAMES {
-        let mut est = ofvision::estimators::by_name(name).expect("estimator");
+    for kind in ofvision::EstimatorKind::ALL {
+        let name = kind.name();
+        let mut est = kind.build().expect("estimator");
         let mut k = 0;
         g.bench_function(name, |b| {
             b.iter(|| {
@@ -50,5 +36,5 @@ fn estimators(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, in_loop, estimators);
+criterion_group!(benches, estimators);
 criterion_main!(benches);

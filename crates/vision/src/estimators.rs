@@ -12,6 +12,7 @@ use crate::{centre, check_pair, AffineEstimator, Estimate, EstimateError, GrayIm
 use opencv::core::{self, Mat, Point2f, Size, TermCriteria, Vector};
 use opencv::prelude::*;
 use opencv::{calib3d, features2d, imgproc, video};
+use serde::{Deserialize, Serialize};
 
 fn mat(img: &GrayImage) -> Result<opencv::boxed_ref::BoxedRef<'_, Mat>, EstimateError> {
     Ok(Mat::new_rows_cols_with_data(
@@ -590,10 +591,7 @@ impl AffineEstimator for LkEcc {
     }
 }
 
-/// All estimator names.
-pub const NAMES: &[&str] = &["harris-rigid", "lk", "klt", "ecc", "lk-ecc"];
-
-/// The default estimator's name, chosen by `flow-bench` on `data/sequences` (all 87 pairs of the
+/// The estimators, by name. The default, [`EstimatorKind::Klt`], was chosen by `flow-bench` on `data/sequences` (all 87 pairs of the
 /// three sequences, three passes, one core;
 /// `cargo run --release -p ofbench --bin flow-bench -- --repeat 3 data/sequences/*`):
 ///
@@ -611,22 +609,87 @@ pub const NAMES: &[&str] = &["harris-rigid", "lk", "klt", "ecc", "lk-ecc"];
 /// detects. It meets the goals on every sequence (A under 0.002, b under 0.1 px, under 1 ms).
 /// `lk` is the choice for pairs that are not a stream. `ecc` is five times more accurate on b
 /// and far slower, with a long tail: the choice for offline work.
-pub const DEFAULT: &str = "klt";
 
-/// An estimator by name (`default` is [`DEFAULT`]).
-pub fn by_name(name: &str) -> Result<Box<dyn AffineEstimator>, String> {
-    let name = if name == "default" { DEFAULT } else { name };
-    Ok(match name {
-        "harris-rigid" => Box::new(HarrisRigid::new().map_err(|e| e.to_string())?),
-        "lk" => Box::new(PyrLk::default()),
-        "klt" => Box::new(PyrLk::klt(FeatureParams::default())),
-        "ecc" => Box::new(Ecc::default()),
-        "lk-ecc" => Box::new(LkEcc::default()),
-        other => {
-            return Err(format!(
-                "unknown estimator `{other}` (known: {})",
-                NAMES.join(", ")
-            ))
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum EstimatorKind {
+    /// The paper's OpenCV chain.
+    HarrisRigid,
+    /// Pyramidal Lucas-Kanade on each pair.
+    Lk,
+    /// `lk` on a stream, reusing its tracks (the default).
+    #[default]
+    Klt,
+    /// Dense ECC from the identity.
+    Ecc,
+    /// `lk`, then ECC from it.
+    LkEcc,
+}
+
+impl EstimatorKind {
+    /// Every estimator.
+    pub const ALL: [Self; 5] = [
+        Self::HarrisRigid,
+        Self::Lk,
+        Self::Klt,
+        Self::Ecc,
+        Self::LkEcc,
+    ];
+
+    /// Its name (`harris-rigid`, `lk`, `klt`, `ecc`, `lk-ecc`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::HarrisRigid => "harris-rigid",
+            Self::Lk => "lk",
+            Self::Klt => "klt",
+            Self::Ecc => "ecc",
+            Self::LkEcc => "lk-ecc",
         }
-    })
+    }
+
+    /// A new estimator of this kind with its default parameters.
+    pub fn build(&self) -> Result<Box<dyn AffineEstimator>, EstimateError> {
+        Ok(match self {
+            Self::HarrisRigid => Box::new(HarrisRigid::new()?),
+            Self::Lk => Box::new(PyrLk::default()),
+            Self::Klt => Box::new(PyrLk::klt(FeatureParams::default())),
+            Self::Ecc => Box::new(Ecc::default()),
+            Self::LkEcc => Box::new(LkEcc::default()),
+        })
+    }
+}
+
+impl std::fmt::Display for EstimatorKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is no estimator.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UnknownEstimator(pub String);
+
+impl std::fmt::Display for UnknownEstimator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let known: Vec<&str> = EstimatorKind::ALL.iter().map(EstimatorKind::name).collect();
+        write!(
+            f,
+            "unknown estimator `{}` (known: {})",
+            self.0,
+            known.join(", ")
+        )
+    }
+}
+
+impl std::error::Error for UnknownEstimator {}
+
+impl std::str::FromStr for EstimatorKind {
+    type Err = UnknownEstimator;
+    fn from_str(s: &str) -> Result<Self, UnknownEstimator> {
+        Self::ALL
+            .into_iter()
+            .find(|e| e.name() == s)
+            .ok_or_else(|| UnknownEstimator(s.to_owned()))
+    }
 }

@@ -7,18 +7,19 @@
 //! * [`AffineEstimator`]: two grayscale sections in, `A|b` (centred coordinates, image x along
 //!   body x, image y along body y) with a quality 0-255 and the counts behind it out, or a
 //!   clear [`EstimateError`]; implementations in [`estimators`] (OpenCV 4.6);
-//! * [`recorded`]: the recorded-frame format (`data/README.md`), reader and writer;
-//! * [`in_loop`]: vision in the simulator's loop.
+//! * [`recorded`]: the recorded-frame format (`data/README.md`), reader and writer.
+//!
+//! It knows no simulator: vision in the simulator's loop is the `ofloop` crate's.
 //!
 //! Coordinates: OpenCV's points have the pixel centre of column `c`, row `r` at `(c, r)`; a
 //! section of side `S` is centred at `((S-1)/2, (S-1)/2)`, so `u = x - (S-1)/2`. With
 //! `p' = A p + b` in OpenCV coordinates the centred displacement is `b_c = b + A c - c`.
 
 pub mod estimators;
-pub mod in_loop;
 pub mod recorded;
 
-pub use ofsim::render::GrayImage;
+pub use estimators::EstimatorKind;
+pub use ofio::GrayImage;
 use std::fmt;
 
 /// The result of one estimate.

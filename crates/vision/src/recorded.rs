@@ -11,12 +11,128 @@
 //!   pose `x_ned_m, y_ned_m, z_ned_m`; an optional value is an empty cell;
 //! * `frames/000000.png`, `frames/000001.png`, ...: 8-bit (or colour, converted) frames.
 //!
-//! Every error names the file, the row and the reason.
+//! Every error names the file, the row (the CSV's line) and the reason ([`RecordedError`]).
+//! Every file is read only if it is a regular file within its size limit.
 
 use crate::GrayImage;
+use ofio::input::{read_regular, read_text};
+use ofio::output::{write_atomic, OutputError};
 use opencv::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::fmt;
 use std::path::{Path, PathBuf};
+
+/// The largest `camera.toml` read, bytes.
+pub const MAX_CAMERA_BYTES: u64 = 64 << 10;
+
+/// The largest `frames.csv` read, bytes (256 MiB: millions of frames).
+pub const MAX_FRAMES_CSV_BYTES: u64 = 256 << 20;
+
+/// What is wrong with a recorded folder.
+#[derive(Debug)]
+pub enum RecordedErrorKind {
+    /// A file could not be read (missing, not a regular file, too large).
+    Read(ofio::input::InputError),
+    /// `camera.toml` is not valid (TOML, a key that does not exist, a wrong type).
+    Camera(String),
+    /// A value out of range.
+    Invalid(&'static str),
+    /// A CSV row that does not parse.
+    Csv(String),
+    /// A frame number out of sequence.
+    MissingFrame {
+        /// The number expected.
+        expected: usize,
+        /// The number found.
+        found: u32,
+    },
+    /// The quaternion's norm is not within 1e-3 of one.
+    QuaternionNorm(f64),
+    /// Fewer than two frames.
+    TooFewFrames,
+    /// A video that OpenCV cannot open or that ends early.
+    Video(String),
+    /// A frame of another size than `camera.toml` says.
+    FrameSize {
+        /// The frame's (width, height).
+        found: (u32, u32),
+        /// `camera.toml`'s.
+        expected: (u32, u32),
+    },
+    /// A frame image that cannot be read.
+    Image(ofio::ImageError),
+    /// A file could not be written.
+    Output(OutputError),
+}
+
+/// An error in a recorded folder: the file, the row (line of `frames.csv`, from 1) when there
+/// is one, and what is wrong.
+#[derive(Debug)]
+pub struct RecordedError {
+    /// The file (or the folder).
+    pub path: PathBuf,
+    /// The line of `frames.csv`.
+    pub row: Option<usize>,
+    /// What is wrong.
+    pub kind: RecordedErrorKind,
+}
+
+impl fmt::Display for RecordedErrorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Read(e) => e.fmt(f),
+            Self::Camera(e) | Self::Csv(e) | Self::Video(e) => f.write_str(e),
+            Self::Invalid(r) => f.write_str(r),
+            Self::MissingFrame { expected, found } => write!(
+                f,
+                "frame {found} where {expected} was expected (missing frame?)"
+            ),
+            Self::QuaternionNorm(n) => write!(f, "the quaternion's norm is {n}, not 1"),
+            Self::TooFewFrames => f.write_str("needs at least two frames"),
+            Self::FrameSize { found, expected } => write!(
+                f,
+                "frame is {}x{}, camera.toml says {}x{}",
+                found.0, found.1, expected.0, expected.1
+            ),
+            Self::Image(e) => e.fmt(f),
+            Self::Output(e) => e.fmt(f),
+        }
+    }
+}
+
+impl fmt::Display for RecordedError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // A read error already names its file.
+        if let RecordedErrorKind::Read(e) | RecordedErrorKind::Image(ofio::ImageError::Input(e)) =
+            &self.kind
+        {
+            return e.fmt(f);
+        }
+        write!(f, "{}", self.path.display())?;
+        if let Some(r) = self.row {
+            write!(f, ": row {r}")?;
+        }
+        write!(f, ": {}", self.kind)
+    }
+}
+
+impl std::error::Error for RecordedError {}
+
+fn e(path: &Path, kind: RecordedErrorKind) -> RecordedError {
+    RecordedError {
+        path: path.to_owned(),
+        row: None,
+        kind,
+    }
+}
+
+fn at_row(path: &Path, row: usize, kind: RecordedErrorKind) -> RecordedError {
+    RecordedError {
+        path: path.to_owned(),
+        row: Some(row),
+        kind,
+    }
+}
 
 /// `camera.toml`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -116,87 +232,105 @@ pub struct Sequence {
     video: Option<opencv::videoio::VideoCapture>,
 }
 
-fn e(path: &Path, what: impl std::fmt::Display) -> String {
-    format!("{}: {what}", path.display())
+/// `camera.toml`'s checks: positive finite focal length, sides up to ofio's limit, a section of
+/// 32 px or more inside the frame, a principal point inside the frame.
+fn check_camera(c: &Camera) -> Result<(), &'static str> {
+    let side = |s: u32| (1..=ofio::image::MAX_IMAGE_SIDE_PX).contains(&s);
+    if !(c.f_px > 0.0 && c.f_px.is_finite() && side(c.width_px) && side(c.height_px)) {
+        return Err("f_px must be a positive finite number, width_px and height_px 1 to 16384");
+    }
+    if c.section_px < 32 || c.section_px > c.width_px.min(c.height_px) {
+        return Err("section_px must be at least 32 and fit in the frame");
+    }
+    let inside =
+        |p: Option<f64>, n: u32| p.is_none_or(|p| p.is_finite() && p >= 0.0 && p <= f64::from(n));
+    if !(inside(c.cx_px, c.width_px) && inside(c.cy_px, c.height_px)) {
+        return Err("cx_px and cy_px must be finite and inside the frame");
+    }
+    Ok(())
+}
+
+fn read_camera(dir: &Path) -> Result<Camera, RecordedError> {
+    let path = dir.join("camera.toml");
+    let text =
+        read_text(&path, MAX_CAMERA_BYTES).map_err(|x| e(&path, RecordedErrorKind::Read(x)))?;
+    let camera: Camera = toml::from_str(&text)
+        .map_err(|x| e(&path, RecordedErrorKind::Camera(x.message().to_owned())))?;
+    check_camera(&camera).map_err(|r| e(&path, RecordedErrorKind::Invalid(r)))?;
+    Ok(camera)
+}
+
+/// One row's checks (`i` its index, `line` its line in the file).
+fn check_row(r: &FrameRow, i: usize, prev: Option<&FrameRow>) -> Result<(), RecordedErrorKind> {
+    let finite = [
+        r.t_s, r.p_rad_s, r.q_rad_s, r.r_rad_s, r.qw, r.qx, r.qy, r.qz,
+    ]
+    .iter()
+    .all(|x| x.is_finite());
+    if !finite {
+        return Err(RecordedErrorKind::Invalid("a value is not finite"));
+    }
+    let qn = (r.qw * r.qw + r.qx * r.qx + r.qy * r.qy + r.qz * r.qz).sqrt();
+    if (qn - 1.0).abs() > 1e-3 {
+        return Err(RecordedErrorKind::QuaternionNorm(qn));
+    }
+    if r.frame as usize != i {
+        return Err(RecordedErrorKind::MissingFrame {
+            expected: i,
+            found: r.frame,
+        });
+    }
+    if prev.is_some_and(|p| r.t_s <= p.t_s) {
+        return Err(RecordedErrorKind::Invalid("time does not increase"));
+    }
+    Ok(())
+}
+
+fn read_rows(dir: &Path) -> Result<Vec<FrameRow>, RecordedError> {
+    let path = dir.join("frames.csv");
+    let bytes = read_regular(&path, MAX_FRAMES_CSV_BYTES)
+        .map_err(|x| e(&path, RecordedErrorKind::Read(x)))?;
+    let mut reader = csv::Reader::from_reader(bytes.as_slice());
+    let mut rows: Vec<FrameRow> = Vec::new();
+    for (i, rec) in reader.deserialize::<FrameRow>().enumerate() {
+        let line = i + 2;
+        let r = rec.map_err(|x| at_row(&path, line, RecordedErrorKind::Csv(x.to_string())))?;
+        check_row(&r, i, rows.last()).map_err(|k| at_row(&path, line, k))?;
+        rows.push(r);
+    }
+    if rows.len() < 2 {
+        return Err(e(&path, RecordedErrorKind::TooFewFrames));
+    }
+    Ok(rows)
+}
+
+fn open_video(dir: &Path, name: &str) -> Result<opencv::videoio::VideoCapture, RecordedError> {
+    let p = dir.join(name);
+    if !p.is_file() {
+        return Err(e(&p, RecordedErrorKind::Video("not a regular file".into())));
+    }
+    let video = |x: String| e(&p, RecordedErrorKind::Video(x));
+    let cap = opencv::videoio::VideoCapture::from_file(
+        p.to_string_lossy().as_ref(),
+        opencv::videoio::CAP_ANY,
+    )
+    .map_err(|x| video(x.to_string()))?;
+    if !cap.is_opened().unwrap_or(false) {
+        return Err(video("OpenCV cannot open this video".into()));
+    }
+    Ok(cap)
 }
 
 impl Sequence {
     /// Open and validate a sequence folder.
-    pub fn open(dir: &Path) -> Result<Self, String> {
-        let cam_path = dir.join("camera.toml");
-        let text = std::fs::read_to_string(&cam_path)
-            .map_err(|x| e(&cam_path, format!("cannot read: {x}")))?;
-        let camera: Camera = toml::from_str(&text).map_err(|x| e(&cam_path, x.message()))?;
-        if !(camera.f_px > 0.0 && camera.f_px.is_finite())
-            || camera.width_px == 0
-            || camera.height_px == 0
-        {
-            return Err(e(
-                &cam_path,
-                "f_px, width_px and height_px must be positive",
-            ));
-        }
-        if camera.section_px < 32 || camera.section_px > camera.width_px.min(camera.height_px) {
-            return Err(e(
-                &cam_path,
-                "section_px must be at least 32 and fit in the frame",
-            ));
-        }
-        let csv_path = dir.join("frames.csv");
-        let mut reader = csv::Reader::from_path(&csv_path).map_err(|x| e(&csv_path, x))?;
-        let mut rows: Vec<FrameRow> = Vec::new();
-        for (i, rec) in reader.deserialize::<FrameRow>().enumerate() {
-            let line = i + 2;
-            let r = rec.map_err(|x| e(&csv_path, format!("row {line}: {x}")))?;
-            let finite = [
-                r.t_s, r.p_rad_s, r.q_rad_s, r.r_rad_s, r.qw, r.qx, r.qy, r.qz,
-            ]
-            .iter()
-            .all(|x| x.is_finite());
-            if !finite {
-                return Err(e(&csv_path, format!("row {line}: a value is not finite")));
-            }
-            let qn = (r.qw * r.qw + r.qx * r.qx + r.qy * r.qy + r.qz * r.qz).sqrt();
-            if (qn - 1.0).abs() > 1e-3 {
-                return Err(e(
-                    &csv_path,
-                    format!("row {line}: the quaternion's norm is {qn}, not 1"),
-                ));
-            }
-            if r.frame as usize != i {
-                return Err(e(
-                    &csv_path,
-                    format!(
-                        "row {line}: frame {} where {i} was expected (missing frame?)",
-                        r.frame
-                    ),
-                ));
-            }
-            if let Some(prev) = rows.last() {
-                if r.t_s <= prev.t_s {
-                    return Err(e(&csv_path, format!("row {line}: time does not increase")));
-                }
-            }
-            rows.push(r);
-        }
-        if rows.len() < 2 {
-            return Err(e(&csv_path, "needs at least two frames"));
-        }
-        let video = match &camera.video {
-            Some(v) => {
-                let p = dir.join(v);
-                let cap = opencv::videoio::VideoCapture::from_file(
-                    p.to_string_lossy().as_ref(),
-                    opencv::videoio::CAP_ANY,
-                )
-                .map_err(|x| e(&p, x))?;
-                if !cap.is_opened().unwrap_or(false) {
-                    return Err(e(&p, "OpenCV cannot open this video"));
-                }
-                Some(cap)
-            }
-            None => None,
-        };
+    pub fn open(dir: &Path) -> Result<Self, RecordedError> {
+        let camera = read_camera(dir)?;
+        let rows = read_rows(dir)?;
+        let video = camera
+            .video
+            .as_deref()
+            .map(|v| open_video(dir, v))
+            .transpose()?;
         Ok(Self {
             dir: dir.to_owned(),
             camera,
@@ -210,40 +344,44 @@ impl Sequence {
         self.dir.join("frames").join(format!("{i:06}.png"))
     }
 
-    /// The next frame's central section (frames are read in order).
-    pub fn section(&mut self, i: usize) -> Result<GrayImage, String> {
-        let full = match &mut self.video {
-            None => GrayImage::load_png(&self.frame_path(i))?,
-            Some(cap) => {
-                let mut m = opencv::core::Mat::default();
-                let ok = cap.read(&mut m).map_err(|x| e(&self.dir, x))?;
-                if !ok || m.empty() {
-                    return Err(e(&self.dir, format!("video ended before frame {i}")));
-                }
-                let mut g = opencv::core::Mat::default();
-                if m.channels() == 1 {
-                    g = m;
-                } else {
-                    opencv::imgproc::cvt_color_def(&m, &mut g, opencv::imgproc::COLOR_BGR2GRAY)
-                        .map_err(|x| e(&self.dir, x))?;
-                }
-                let data = g.data_bytes().map_err(|x| e(&self.dir, x))?.to_vec();
-                GrayImage {
-                    width: g.cols() as u32,
-                    height: g.rows() as u32,
-                    data,
-                }
-            }
+    /// Frame `i` whole (frames are read in order).
+    fn frame(&mut self, i: usize) -> Result<GrayImage, RecordedError> {
+        let Some(cap) = &mut self.video else {
+            let p = self.frame_path(i);
+            return GrayImage::load_png(&p).map_err(|x| e(&p, RecordedErrorKind::Image(x)));
         };
+        let video = |x: String| e(&self.dir, RecordedErrorKind::Video(x));
+        let mut m = opencv::core::Mat::default();
+        let ok = cap.read(&mut m).map_err(|x| video(x.to_string()))?;
+        if !ok || m.empty() {
+            return Err(video(format!("video ended before frame {i}")));
+        }
+        let mut g = opencv::core::Mat::default();
+        if m.channels() == 1 {
+            g = m;
+        } else {
+            opencv::imgproc::cvt_color_def(&m, &mut g, opencv::imgproc::COLOR_BGR2GRAY)
+                .map_err(|x| video(x.to_string()))?;
+        }
+        let data = g.data_bytes().map_err(|x| video(x.to_string()))?.to_vec();
+        let (w, h) = (
+            u32::try_from(g.cols()).unwrap_or(0),
+            u32::try_from(g.rows()).unwrap_or(0),
+        );
+        GrayImage::from_raw(w, h, data).map_err(|x| e(&self.dir, RecordedErrorKind::Image(x)))
+    }
+
+    /// Frame `i`'s central section (frames are read in order).
+    pub fn section(&mut self, i: usize) -> Result<GrayImage, RecordedError> {
+        let full = self.frame(i)?;
         let c = &self.camera;
         if (full.width, full.height) != (c.width_px, c.height_px) {
-            return Err(format!(
-                "{}: frame is {}x{}, camera.toml says {}x{}",
-                self.frame_path(i).display(),
-                full.width,
-                full.height,
-                c.width_px,
-                c.height_px
+            return Err(e(
+                &self.frame_path(i),
+                RecordedErrorKind::FrameSize {
+                    found: (full.width, full.height),
+                    expected: (c.width_px, c.height_px),
+                },
             ));
         }
         let s = c.section_px;
@@ -251,18 +389,26 @@ impl Sequence {
         let cy = c.cy_px.unwrap_or((f64::from(c.height_px) - 1.0) / 2.0);
         let x0 = (cx - (f64::from(s) - 1.0) / 2.0).round();
         let y0 = (cy - (f64::from(s) - 1.0) / 2.0).round();
-        if x0 < 0.0 || y0 < 0.0 || x0 as u32 + s > full.width || y0 as u32 + s > full.height {
+        if x0 < 0.0
+            || y0 < 0.0
+            || x0 + f64::from(s) > f64::from(full.width)
+            || y0 + f64::from(s) > f64::from(full.height)
+        {
             return Err(e(
                 &self.dir,
-                "the section around the principal point leaves the frame",
+                RecordedErrorKind::Invalid(
+                    "the section around the principal point leaves the frame",
+                ),
             ));
         }
-        let (x0, y0) = (x0 as usize, y0 as usize);
-        let mut out = GrayImage::new(s, s);
-        for r in 0..s as usize {
-            let src = (y0 + r) * full.width as usize + x0;
-            out.data[r * s as usize..(r + 1) * s as usize]
-                .copy_from_slice(&full.data[src..src + s as usize]);
+        let (x0, y0, s) = (x0 as usize, y0 as usize, s as usize);
+        let w = full.width as usize;
+        let mut out = GrayImage::new(s as u32, s as u32);
+        for (r, row) in out.data.chunks_mut(s).enumerate() {
+            let src = (y0 + r) * w + x0;
+            if let Some(from) = full.data.get(src..src + s) {
+                row.copy_from_slice(from);
+            }
         }
         Ok(out)
     }
@@ -276,11 +422,11 @@ pub struct SequenceWriter {
 
 impl SequenceWriter {
     /// Create the folder and write `camera.toml`.
-    pub fn create(dir: &Path, camera: &Camera) -> Result<Self, String> {
-        std::fs::create_dir_all(dir.join("frames")).map_err(|x| e(dir, x))?;
-        let text = toml::to_string(camera).map_err(|x| e(dir, x))?;
-        ofsim::output::write_atomic(&dir.join("camera.toml"), text.as_bytes())
-            .map_err(|x| e(dir, x))?;
+    pub fn create(dir: &Path, camera: &Camera) -> Result<Self, RecordedError> {
+        let text = toml::to_string(camera)
+            .map_err(|x| e(dir, RecordedErrorKind::Camera(x.to_string())))?;
+        write_atomic(&dir.join("camera.toml"), text.as_bytes())
+            .map_err(|x| e(dir, RecordedErrorKind::Output(x)))?;
         Ok(Self {
             dir: dir.to_owned(),
             rows: Vec::new(),
@@ -288,26 +434,28 @@ impl SequenceWriter {
     }
 
     /// Add a frame and its row (`row.frame` is set here).
-    pub fn push(&mut self, frame: &GrayImage, mut row: FrameRow) -> Result<(), String> {
-        row.frame = self.rows.len() as u32;
-        frame.save_png(
-            &self
-                .dir
-                .join("frames")
-                .join(format!("{:06}.png", row.frame)),
-        )?;
+    pub fn push(&mut self, frame: &GrayImage, mut row: FrameRow) -> Result<(), RecordedError> {
+        row.frame = u32::try_from(self.rows.len()).unwrap_or(u32::MAX);
+        let p = self
+            .dir
+            .join("frames")
+            .join(format!("{:06}.png", row.frame));
+        frame
+            .save_png(&p)
+            .map_err(|x| e(&p, RecordedErrorKind::Image(x)))?;
         self.rows.push(row);
         Ok(())
     }
 
     /// Write `frames.csv`.
-    pub fn finish(self) -> Result<(), String> {
+    pub fn finish(self) -> Result<(), RecordedError> {
+        let csv_err = |x: String| e(&self.dir, RecordedErrorKind::Csv(x));
         let mut w = csv::Writer::from_writer(Vec::new());
         for r in &self.rows {
-            w.serialize(r).map_err(|x| e(&self.dir, x))?;
+            w.serialize(r).map_err(|x| csv_err(x.to_string()))?;
         }
-        let bytes = w.into_inner().map_err(|x| e(&self.dir, x))?;
-        ofsim::output::write_atomic(&self.dir.join("frames.csv"), &bytes)
-            .map_err(|x| e(&self.dir, x))
+        let bytes = w.into_inner().map_err(|x| csv_err(x.to_string()))?;
+        write_atomic(&self.dir.join("frames.csv"), &bytes)
+            .map_err(|x| e(&self.dir, RecordedErrorKind::Output(x)))
     }
 }

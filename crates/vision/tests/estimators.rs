@@ -3,7 +3,15 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
 use ofsim::render::Texture;
-use ofvision::estimators::by_name;
+use ofvision::EstimatorKind;
+
+/// A new estimator by name (the names users type).
+fn by_name(name: &str) -> Result<Box<dyn AffineEstimator>, String> {
+    let kind: EstimatorKind = name
+        .parse()
+        .map_err(|e: ofvision::estimators::UnknownEstimator| e.to_string())?;
+    kind.build().map_err(|e| e.to_string())
+}
 use ofvision::{AffineEstimator, EstimateError, GrayImage};
 
 const S: u32 = 200;
@@ -75,7 +83,7 @@ fn estimators_recover_exact_affine_truth() {
             false,
         ),
     ];
-    for &name in ofvision::estimators::NAMES {
+    for name in EstimatorKind::ALL.map(|k| k.name()) {
         let mut est = by_name(name).unwrap();
         for (case, a, b, similarity) in &cases {
             if name == "harris-rigid" && !similarity {
@@ -109,7 +117,7 @@ fn bad_frames_give_a_clear_error_or_quality_zero() {
         data: vec![v; (w * h) as usize],
     };
     let (good, _) = pair(rot(0.0, 1.0), [0.0, 0.0]);
-    for &name in ofvision::estimators::NAMES {
+    for name in EstimatorKind::ALL.map(|k| k.name()) {
         let mut est = by_name(name).unwrap();
         for (what, a, b) in [
             ("textureless", flat(128, S, S), flat(128, S, S)),

@@ -3,6 +3,7 @@
 //! sections, with the same estimates; a video that is not one is a clear error.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use ofvision::recorded::RecordedErrorKind;
 use ofvision::recorded::Sequence;
 use opencv::core::{Mat, Size};
 use opencv::prelude::*;
@@ -50,8 +51,8 @@ fn a_video_gives_the_frames_and_the_estimates_of_the_png_sequence() {
     let mut video = as_video(dir.path(), "flight.avi");
     let mut png = Sequence::open(&translation()).unwrap();
     let n = png.rows.len();
-    let mut est_video = ofvision::estimators::by_name("default").unwrap();
-    let mut est_png = ofvision::estimators::by_name("default").unwrap();
+    let mut est_video = ofvision::EstimatorKind::default().build().unwrap();
+    let mut est_png = ofvision::EstimatorKind::default().build().unwrap();
     let (mut prev_v, mut prev_p) = (video.section(0).unwrap(), png.section(0).unwrap());
     assert_eq!(prev_v, prev_p);
     for i in 1..n {
@@ -65,7 +66,10 @@ fn a_video_gives_the_frames_and_the_estimates_of_the_png_sequence() {
     }
     // Past the last frame: a clear error, not a panic.
     let err = video.section(n).unwrap_err();
-    assert!(err.contains("video ended"), "{err}");
+    assert!(
+        matches!(&err.kind, RecordedErrorKind::Video(m) if m.contains("video ended")),
+        "{err}"
+    );
 }
 
 #[test]
@@ -81,15 +85,16 @@ fn a_file_that_is_not_a_video_is_a_clear_error() {
     std::fs::copy(src.join("frames.csv"), dir.path().join("frames.csv")).unwrap();
     // Missing.
     let err = Sequence::open(dir.path()).unwrap_err();
-    assert!(err.contains("flight.avi"), "{err}");
+    assert!(err.path.ends_with("flight.avi"), "{err}");
+    assert!(matches!(err.kind, RecordedErrorKind::Video(_)), "{err}");
     // Garbage.
     std::fs::write(dir.path().join("flight.avi"), b"RIFF not really a video").unwrap();
     let opened = Sequence::open(dir.path());
     match opened {
-        Err(err) => assert!(err.contains("flight.avi"), "{err}"),
+        Err(err) => assert!(err.path.ends_with("flight.avi"), "{err}"),
         Ok(mut seq) => {
             let err = seq.section(0).unwrap_err();
-            assert!(err.contains("video"), "{err}");
+            assert!(matches!(err.kind, RecordedErrorKind::Video(_)), "{err}");
         }
     }
 }

@@ -13,6 +13,7 @@
 use clap::Parser;
 use ofbench::table::{markdown, Collect};
 use ofvision::recorded::Sequence;
+use ofvision::EstimatorKind;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -26,13 +27,9 @@ struct Cli {
     /// Recorded-frame folders.
     #[arg(required = true)]
     sequences: Vec<PathBuf>,
-    /// Estimators, comma-separated.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "harris-rigid,lk,klt,ecc,lk-ecc"
-    )]
-    estimators: Vec<String>,
+    /// Estimators, comma-separated (default: every one).
+    #[arg(long, value_delimiter = ',')]
+    estimators: Vec<EstimatorKind>,
     /// Also write the rows as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -58,14 +55,19 @@ fn run() -> Result<(), String> {
     let cli = Cli::parse();
     ofvision::set_opencv_threads(cli.threads).map_err(|e| e.to_string())?;
     let mut rows = Vec::new();
-    for name in &cli.estimators {
-        let mut est = ofvision::estimators::by_name(name)?;
+    let kinds = if cli.estimators.is_empty() {
+        EstimatorKind::ALL.to_vec()
+    } else {
+        cli.estimators.clone()
+    };
+    for kind in &kinds {
+        let mut est = kind.build().map_err(|e| e.to_string())?;
         let mut all = Collect::default();
         for path in &cli.sequences {
             let mut c = Collect::default();
             for _ in 0..cli.repeat.max(1) {
-                let mut seq = Sequence::open(path)?;
-                c.run(est.as_mut(), &mut seq)?;
+                let mut seq = Sequence::open(path).map_err(|e| e.to_string())?;
+                c.run(est.as_mut(), &mut seq).map_err(|e| e.to_string())?;
             }
             let label = path.file_name().map_or_else(
                 || path.display().to_string(),
@@ -81,7 +83,7 @@ fn run() -> Result<(), String> {
     println!("{}", markdown(&rows));
     if let Some(p) = cli.json {
         let json = serde_json::to_vec_pretty(&rows).map_err(|e| e.to_string())?;
-        std::fs::write(&p, json).map_err(|e| format!("{}: {e}", p.display()))?;
+        ofio::output::write_atomic(&p, &json).map_err(|e| e.to_string())?;
     }
     Ok(())
 }

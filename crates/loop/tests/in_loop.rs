@@ -3,7 +3,7 @@
 //! 0.5 m/s (and clear of the obstacle).
 #![allow(clippy::unwrap_used)]
 
-use ofsim::scenario::Scenario;
+use ofsim::scenario::{overrides, Scenario, ScenarioErrorKind};
 use ofsim::sim::ExitStatus;
 use std::path::PathBuf;
 
@@ -12,7 +12,7 @@ fn vision_in_the_loop_lands_at_the_target() {
     let p =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/vision_tracking.toml");
     let sc = Scenario::load(&p, &[]).unwrap();
-    let (s, est) = ofvision::in_loop::fly(&sc, None, None).unwrap();
+    let (s, est) = ofloop::fly(&sc, None, None).unwrap();
     assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
     assert!(s.impact_speed_m_s.unwrap() < 0.5);
     assert!(s.landing_error_m.unwrap() < 0.5);
@@ -40,7 +40,7 @@ fn vision_in_the_loop_avoids_the_obstacle_and_lands() {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../data/scenarios/vision_avoidance.toml");
     let sc = Scenario::load(&p, &[]).unwrap();
-    let (s, est) = ofvision::in_loop::fly(&sc, None, None).unwrap();
+    let (s, est) = ofloop::fly(&sc, None, None).unwrap();
     assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
     assert!(s.impact_speed_m_s.unwrap() < 0.5);
     assert!(s.landing_error_m.unwrap() < 0.5);
@@ -62,16 +62,33 @@ fn vision_in_the_loop_avoids_the_obstacle_and_lands() {
 fn vision_in_the_loop_lands_through_lost_frames() {
     let p =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/vision_tracking.toml");
-    let sc = Scenario::load(
-        &p,
-        &[("faults.frame_drop_rate".to_owned(), "0.3".to_owned())],
-    )
-    .unwrap();
-    let (s, est) = ofvision::in_loop::fly(&sc, None, None).unwrap();
+    let sc = Scenario::load(&p, &overrides(&[("faults.frame_drop_rate", "0.3")])).unwrap();
+    let (s, est) = ofloop::fly(&sc, None, None).unwrap();
     assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
     assert!(s.impact_speed_m_s.unwrap() < 0.5);
     assert!(s.landing_error_m.unwrap() < 0.5);
     // About 30 % of the ~465 frames lost: the estimator saw about 325.
     assert!((250..400).contains(&est.frames), "{} frames", est.frames);
     assert!(est.failures * 20 < est.frames);
+}
+
+/// The estimator a scenario names is one of ofvision's, checked when the scenario is loaded for
+/// vision: a misspelt one is refused with its key, as a scenario that is not a vision one.
+#[test]
+fn a_misspelt_estimator_is_refused_at_load() {
+    let p =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/vision_tracking.toml");
+    let e = ofloop::load(&p, &overrides(&[("flow.estimator", "sift")])).unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("flow.estimator"));
+    assert!(matches!(e.kind, ScenarioErrorKind::WrongType(_)), "{e}");
+    assert!(e.to_string().contains("vision_tracking.toml"), "{e}");
+    let klt = ofloop::load(&p, &overrides(&[("flow.estimator", "lk")])).unwrap();
+    assert_eq!(
+        ofloop::estimator_of(&klt).unwrap(),
+        ofvision::EstimatorKind::Lk
+    );
+    let not_vision =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/tracking.toml");
+    let e = ofloop::load(&not_vision, &[]).unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("flow.mode"));
 }

@@ -84,6 +84,24 @@ fn bounds(it: impl Iterator<Item = f64>) -> (f64, f64) {
 
 type DrawResult = Result<(), String>;
 
+/// A figure that could not be drawn or written.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlotError(pub String);
+
+impl std::fmt::Display for PlotError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "figure: {}", self.0)
+    }
+}
+
+impl std::error::Error for PlotError {}
+
+impl From<PlotError> for crate::exit::CliError {
+    fn from(e: PlotError) -> Self {
+        Self::output(e)
+    }
+}
+
 /// The legend box every figure uses.
 fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
     chart: &mut ChartContext<'a, DB, CT>,
@@ -175,7 +193,7 @@ fn both(
 }
 
 /// Stacked time-series panels.
-pub fn panels(stem: &Path, title: &str, panels: &[Panel]) -> DrawResult {
+pub fn panels(stem: &Path, title: &str, panels: &[Panel]) -> Result<(), PlotError> {
     let h = 300 * panels.len().max(1) as u32 + 40;
     both(
         stem,
@@ -183,6 +201,7 @@ pub fn panels(stem: &Path, title: &str, panels: &[Panel]) -> DrawResult {
         |r| draw_panels(r, title, panels),
         |r| draw_panels(r, title, panels),
     )
+    .map_err(PlotError)
 }
 
 /// The 3-D trajectory with influence spheres (centre, radius) drawn as three great circles.
@@ -192,13 +211,14 @@ pub fn trajectory_3d(
     path_ned: &[[f64; 3]],
     spheres: &[([f64; 3], f64)],
     zoom: Option<f64>,
-) -> DrawResult {
+) -> Result<(), PlotError> {
     both(
         stem,
         (900, 800),
         |r| draw_3d(r, title, path_ned, spheres, zoom),
         |r| draw_3d(r, title, path_ned, spheres, zoom),
     )
+    .map_err(PlotError)
 }
 
 fn draw_3d<DB: DrawingBackend>(
@@ -272,13 +292,14 @@ fn draw_3d<DB: DrawingBackend>(
 }
 
 /// The field-of-view domain: starts that kept the target in view (green) or lost it (red).
-pub fn fov_domain(stem: &Path, title: &str, starts: &[(f64, f64, bool)]) -> DrawResult {
+pub fn fov_domain(stem: &Path, title: &str, starts: &[(f64, f64, bool)]) -> Result<(), PlotError> {
     both(
         stem,
         (800, 800),
         |r| draw_domain(r, title, starts),
         |r| draw_domain(r, title, starts),
     )
+    .map_err(PlotError)
 }
 
 fn draw_domain<DB: DrawingBackend>(

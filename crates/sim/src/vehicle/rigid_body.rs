@@ -10,11 +10,9 @@
 //! T_dot = (T_cmd - T) / tau_T,  Gamma_dot = (Gamma_cmd - Gamma) / tau_Gamma
 //! ```
 
-use crate::params::VehicleParams;
-use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
-
-/// A 3-vector of f64.
-pub type V3 = Vector3<f64>;
+use super::params::VehicleParams;
+use super::V3;
+use nalgebra::{Quaternion, SVector, UnitQuaternion};
 
 /// Index layout of the packed state.
 const POS: usize = 0;

@@ -102,7 +102,7 @@ fn bad_input_is_a_clear_error() {
         "1",
     ]);
     assert_eq!(code, 2);
-    assert!(stderr.contains("unknown estimator `sift`"), "{stderr}");
+    assert!(stderr.contains("sift"), "{stderr}");
     let (code, _, stderr) = ofvision(&["campaign", sc.to_str().unwrap(), "--profiles", "rain"]);
     assert_eq!(code, 2);
     assert!(stderr.contains("rain"), "{stderr}");

@@ -62,9 +62,10 @@ fn bad_input_gets_a_clear_error() {
         "--set",
         "controller.k_p_m_s=-1",
     ]);
+    // The bad value came from the flag: the error names the flag, not the file.
     assert_eq!(code, 2);
     assert!(
-        err.contains("tracking.toml") && err.contains("controller.k_p_m_s"),
+        err.contains("--set `controller.k_p_m_s=-1`") && err.contains("`controller.k_p_m_s`"),
         "{err}"
     );
     let (code, _, err) = ofsim(&["fly", sc, "--set", "nonsense"]);
@@ -95,7 +96,7 @@ fn bad_input_gets_a_clear_error() {
     let (code, _, err) = ofsim(&["merge", bad.to_str().unwrap(), "--out", "/tmp/ofsim-y.csv"]);
     assert_eq!(code, 2);
     assert!(
-        err.contains(bad.to_str().unwrap()) && err.contains("row 2"),
+        err.contains(bad.to_str().unwrap()) && err.contains("line 2"),
         "{err}"
     );
     std::fs::remove_file(bad).ok();

@@ -1,11 +1,16 @@
 //! The main job: fly the paper's scenarios, draw the paper's figures from our runs, and write a
 //! summary that puts our figures beside the paper's statements.
 
-use crate::output::{write_atomic, write_run};
+use crate::exit::CliError;
 use crate::plot::{self, Panel, Series, GREY, XYZ};
-use crate::scenario::{ModeSpec, Scenario};
-use crate::sim::{run, ExitStatus, LogRow, Summary};
-use crate::sweep::{run_sweep, write_rows, Shard};
+use crate::run_folder;
+use ofcore::controller::Mode;
+use ofio::output::write_atomic;
+use ofsim::log::LogRow;
+use ofsim::metrics::Summary;
+use ofsim::scenario::Scenario;
+use ofsim::sim::run;
+use ofsim::sweep::{run_sweep, write_rows, Shard};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -63,11 +68,12 @@ pub fn position_velocity_panels(rows: &[LogRow]) -> Vec<Panel> {
     ]
 }
 
-/// Fly one scenario with a log; write its run folder.
-pub fn fly_and_write(sc: &Scenario, dir: &Path) -> Result<(Summary, Vec<LogRow>), String> {
+/// Fly one scenario with a log; write its run's files into `dir` (inside the report being
+/// built).
+pub fn fly_and_write(sc: &Scenario, dir: &Path) -> Result<(Summary, Vec<LogRow>), CliError> {
     let mut rows = Vec::new();
     let s = run(sc, Some(&mut rows));
-    write_run(dir, &rows, &s)?;
+    run_folder::write_into(dir, &rows, &s, None)?;
     Ok((s, rows))
 }
 
@@ -90,9 +96,8 @@ pub fn attitude_sweep(
                 .filter(|&&seed| {
                     let mut s = sc.clone();
                     s.seed = seed;
-                    s.controller.attitude_omega_n_rad_s = w;
-                    let r = run(&s, None);
-                    r.exit == ExitStatus::Landed && r.impact_speed_m_s.is_some_and(|v| v < 0.5)
+                    s.controller.attitude_response.omega_n_rad_s = w;
+                    run(&s, None).landed_safely()
                 })
                 .count();
             (w, landed)
@@ -110,23 +115,34 @@ pub fn attitude_sweep(
     (slowest, table)
 }
 
-/// Write the report into `out` from the scenario files in `scenarios`.
-pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>, String> {
-    let load = |name: &str| {
-        Scenario::load(&scenarios.join(format!("{name}.toml")), &[]).map_err(|e| e.to_string())
-    };
-    let mut checks = Vec::new();
-    let mut summaries = Vec::new();
+/// Write the report into `out` (a folder being built) from the scenario files in `scenarios`.
+pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>, CliError> {
+    let load = |name: &str| Scenario::load(&scenarios.join(format!("{name}.toml")), &[]);
+    let mut runs = Vec::new();
+    let mut checks = vec![fig4(&load("tracking")?, out, &mut runs)?];
+    for (name, figs) in [("avoidance", true), ("avoidance_on_path", false)] {
+        checks.push(fig5_6(&load(name)?, name, figs, out, &mut runs)?);
+    }
+    checks.push(fig7(&load("noisy_tracking")?, out, &mut runs)?);
+    checks.push(fig11_12(&load("constant_flow")?, out, &mut runs)?);
+    checks.push(fig8(&load("fov_domain")?, out, progress)?);
+    checks.push(attitude_check(&load("noisy_tracking")?));
+    for name in ["vision_tracking", "vision_avoidance"] {
+        checks.push(vision_check(&load(name)?, &out.join(name))?);
+    }
+    write_summary(out, &checks, &runs)?;
+    Ok(checks)
+}
 
-    // Fig. 4: tracking.
-    let sc = load("tracking")?;
-    let (s, rows) = fly_and_write(&sc, &out.join("tracking"))?;
+/// Fig. 4: tracking.
+fn fig4(sc: &Scenario, out: &Path, runs: &mut Vec<Summary>) -> Result<Check, CliError> {
+    let (s, rows) = fly_and_write(sc, &out.join("tracking"))?;
     plot::panels(
         &out.join("fig4_tracking"),
         "Fig. 4: target tracking, xi(0) = [20; 20; -20]",
         &position_velocity_panels(&rows),
     )?;
-    checks.push(Check {
+    let check = Check {
         what: "Fig. 4 tracking".into(),
         paper: "lands at the target, impact under 0.5 m/s".into(),
         ours: format!(
@@ -136,83 +152,90 @@ pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>
             fmt_opt(s.landing_error_m, "m"),
             s.flight_time_s
         ),
-        agrees: s.exit == ExitStatus::Landed && s.impact_speed_m_s.is_some_and(|v| v < 0.5),
-    });
-    summaries.push(s);
+        agrees: s.landed_safely(),
+    };
+    runs.push(s);
+    Ok(check)
+}
 
-    // Fig. 5-6: avoidance, each scenario also flown without the repulsion on the same start.
-    for (name, figs) in [("avoidance", true), ("avoidance_on_path", false)] {
-        let sc = load(name)?;
-        let (s, rows) = fly_and_write(&sc, &out.join(name))?;
-        let mut without = sc.clone();
-        without.controller.mode = ModeSpec::Tracking;
-        without.name = format!("{name}_off");
-        let (w, _) = fly_and_write(&without, &out.join(&without.name))?;
-        let stem = if figs {
-            "fig5_avoidance".to_owned()
-        } else {
-            format!("fig5_{name}")
-        };
-        plot::panels(
-            &out.join(&stem),
-            &format!("Fig. 5: tracking with obstacle avoidance ({name})"),
-            &position_velocity_panels(&rows),
-        )?;
-        let path: Vec<[f64; 3]> = rows
-            .iter()
-            .map(|r| [r.pos_ned_m.x, r.pos_ned_m.y, r.pos_ned_m.z])
-            .collect();
-        let spheres: Vec<([f64; 3], f64)> = sc
-            .obstacles
-            .iter()
-            .map(|o| (o.position_ned_m, o.influence_radius_m))
-            .collect();
-        let stem6 = if figs {
-            "fig6_avoidance_3d".to_owned()
-        } else {
-            format!("fig6_{name}_3d")
-        };
-        plot::trajectory_3d(
-            &out.join(&stem6),
-            &format!("Fig. 6: 3-D trajectory and B_o ({name})"),
-            &path,
-            &spheres,
-            None,
-        )?;
-        plot::trajectory_3d(
-            &out.join(format!("{stem6}_zoom")),
-            "Fig. 6 (zoom): the repulsive area",
-            &path,
-            &spheres,
-            Some(1.5),
-        )?;
-        checks.push(Check {
-            what: format!("Fig. 5-6 {name}"),
-            paper: "obstacle avoided: leaves B_o, never returns, lands".into(),
-            ours: format!(
-                "{:?}, impact {}; entered B_o {}x, left {}x, {:.2} s inside; closest {} (without repulsion: {}, {:.2} s inside)",
-                s.exit,
-                fmt_opt(s.impact_speed_m_s, "m/s"),
-                s.influence_entries,
-                s.influence_exits,
-                s.time_inside_influence_s,
-                fmt_opt(s.min_obstacle_distance_m, "m"),
-                fmt_opt(w.min_obstacle_distance_m, "m"),
-                w.time_inside_influence_s
-            ),
-            agrees: s.exit == ExitStatus::Landed
-                && s.impact_speed_m_s.is_some_and(|v| v < 0.5)
-                && s.influence_entries <= 1
-                && s.influence_exits == s.influence_entries
-                && s.min_obstacle_distance_m > w.min_obstacle_distance_m,
-        });
-        summaries.push(s);
-        summaries.push(w);
-    }
+/// Fig. 5-6: avoidance, the scenario also flown without the repulsion on the same start.
+fn fig5_6(
+    sc: &Scenario,
+    name: &str,
+    figs: bool,
+    out: &Path,
+    runs: &mut Vec<Summary>,
+) -> Result<Check, CliError> {
+    let (s, rows) = fly_and_write(sc, &out.join(name))?;
+    let mut without = sc.clone();
+    without.controller.mode = Mode::Tracking;
+    without.name = format!("{name}_off");
+    let (w, _) = fly_and_write(&without, &out.join(&without.name))?;
+    let stem = if figs {
+        "fig5_avoidance".to_owned()
+    } else {
+        format!("fig5_{name}")
+    };
+    plot::panels(
+        &out.join(&stem),
+        &format!("Fig. 5: tracking with obstacle avoidance ({name})"),
+        &position_velocity_panels(&rows),
+    )?;
+    let path: Vec<[f64; 3]> = rows
+        .iter()
+        .map(|r| [r.pos_ned_m.x, r.pos_ned_m.y, r.pos_ned_m.z])
+        .collect();
+    let spheres: Vec<([f64; 3], f64)> = sc
+        .obstacles
+        .iter()
+        .map(|o| (o.position_ned_m, o.influence_radius_m))
+        .collect();
+    let stem6 = if figs {
+        "fig6_avoidance_3d".to_owned()
+    } else {
+        format!("fig6_{name}_3d")
+    };
+    plot::trajectory_3d(
+        &out.join(&stem6),
+        &format!("Fig. 6: 3-D trajectory and B_o ({name})"),
+        &path,
+        &spheres,
+        None,
+    )?;
+    plot::trajectory_3d(
+        &out.join(format!("{stem6}_zoom")),
+        "Fig. 6 (zoom): the repulsive area",
+        &path,
+        &spheres,
+        Some(1.5),
+    )?;
+    let check = Check {
+        what: format!("Fig. 5-6 {name}"),
+        paper: "obstacle avoided: leaves B_o, never returns, lands".into(),
+        ours: format!(
+            "{:?}, impact {}; entered B_o {}x, left {}x, {:.2} s inside; closest {} (without repulsion: {}, {:.2} s inside)",
+            s.exit,
+            fmt_opt(s.impact_speed_m_s, "m/s"),
+            s.influence_entries,
+            s.influence_exits,
+            s.time_inside_influence_s,
+            fmt_opt(s.min_obstacle_distance_m, "m"),
+            fmt_opt(w.min_obstacle_distance_m, "m"),
+            w.time_inside_influence_s
+        ),
+        agrees: s.landed_safely()
+            && s.influence_entries <= 1
+            && s.influence_exits == s.influence_entries
+            && s.min_obstacle_distance_m > w.min_obstacle_distance_m,
+    };
+    runs.push(s);
+    runs.push(w);
+    Ok(check)
+}
 
-    // Fig. 7: noisy flow.
-    let sc = load("noisy_tracking")?;
-    let (s, rows) = fly_and_write(&sc, &out.join("noisy_tracking"))?;
+/// Fig. 7: noisy flow, and 16 seeds of it.
+fn fig7(sc: &Scenario, out: &Path, runs: &mut Vec<Summary>) -> Result<Check, CliError> {
+    let (s, rows) = fly_and_write(sc, &out.join("noisy_tracking"))?;
     let mut panels = position_velocity_panels(&rows);
     let t = col(&rows, |r| r.t_s);
     panels.push(Panel {
@@ -250,11 +273,10 @@ pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>
         .filter(|&&seed| {
             let mut x = sc.clone();
             x.seed = seed;
-            let r = run(&x, None);
-            r.exit == ExitStatus::Landed && r.impact_speed_m_s.is_some_and(|v| v < 0.5)
+            run(&x, None).landed_safely()
         })
         .count();
-    checks.push(Check {
+    let check = Check {
         what: "Fig. 7 noisy flow".into(),
         paper: "tracking correctly realised with noise".into(),
         ours: format!(
@@ -265,14 +287,16 @@ pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>
             seeds.len()
         ),
         agrees: landed == seeds.len(),
-    });
-    summaries.push(s);
+    };
+    runs.push(s);
+    Ok(check)
+}
 
-    // Fig. 11-12: constant flow.
-    let sc = load("constant_flow")?;
-    let (s, rows) = fly_and_write(&sc, &out.join("constant_flow"))?;
+/// Fig. 11-12: constant flow.
+fn fig11_12(sc: &Scenario, out: &Path, runs: &mut Vec<Summary>) -> Result<Check, CliError> {
+    let (s, rows) = fly_and_write(sc, &out.join("constant_flow"))?;
     let t = col(&rows, |r| r.t_s);
-    let reference = -sc.controller.flow_ref_x_1_s;
+    let reference = -f64::from(sc.controller.params.constant_flow.flow_ref_x_1_s);
     plot::panels(
         &out.join("fig11_constant_flow"),
         "Fig. 11: constant optical flow in x, alpha = 0.15",
@@ -311,7 +335,7 @@ pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>
     let vx: Vec<f64> = tail.iter().map(|r| r.vel_ned_m_s.x).collect();
     let vx_spread = vx.iter().copied().fold(f64::NEG_INFINITY, f64::max)
         - vx.iter().copied().fold(f64::INFINITY, f64::min);
-    checks.push(Check {
+    let check = Check {
         what: "Fig. 11-12 constant flow".into(),
         paper: "w_x reaches its reference; the velocity becomes constant".into(),
         ours: format!(
@@ -319,16 +343,22 @@ pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>
             vx.last().copied().unwrap_or(f64::NAN)
         ),
         agrees: wx_err < 0.005 && vx_spread < 0.05,
-    });
-    summaries.push(s);
+    };
+    runs.push(s);
+    Ok(check)
+}
 
-    // Fig. 8: field-of-view domain.
-    let sc = load("fov_domain")?;
-    let spec = sc.sweep.ok_or("fov_domain.toml has no [sweep]")?;
+/// Fig. 8: the field-of-view domain.
+fn fig8(sc: &Scenario, out: &Path, progress: bool) -> Result<Check, CliError> {
+    let spec = sc
+        .sweep
+        .ok_or_else(|| CliError::refused("fov_domain.toml has no [sweep]"))?;
     let t0 = std::time::Instant::now();
-    let rows = run_sweep(&sc, &spec, Shard::ALL, progress);
+    let bar = crate::progress::bar(spec.len() as u64, "Fig. 8 sweep", progress);
+    let rows = run_sweep(sc, &spec, Shard::ALL, &|| bar.inc(1));
+    bar.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
-    write_rows(&out.join("fov_domain.csv"), &rows)?;
+    write_rows(&out.join("fov_domain.csv"), &rows).map_err(CliError::output)?;
     let pts: Vec<(f64, f64, bool)> = rows
         .iter()
         .map(|r| (r.x0_ned_m, r.y0_ned_m, r.in_domain()))
@@ -347,7 +377,7 @@ pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>
         .iter()
         .filter(|r| r.x0_ned_m.abs() >= 40.0 && r.y0_ned_m.abs() >= 40.0)
         .all(|r| !r.in_domain());
-    checks.push(Check {
+    let check = Check {
         what: "Fig. 8 field-of-view domain".into(),
         paper: "a bounded domain of starts keeps the target in view".into(),
         ours: format!(
@@ -356,15 +386,17 @@ pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>
             paper_start_in.map_or("not in grid".into(), |b| b.to_string())
         ),
         agrees: inside > 0 && inside < rows.len() && far_out,
-    });
+    };
+    Ok(check)
+}
 
-    // The attitude loop's speed (GUIDE: the slowest that still lands, with a margin).
-    let noisy = load("noisy_tracking")?;
+/// The attitude loop's speed (GUIDE: the slowest that still lands, with a margin).
+fn attitude_check(noisy: &Scenario) -> Check {
     let omegas = [6.0, 7.0, 8.0, 9.0, 10.0, 12.0, 14.0];
     let seeds: Vec<u64> = (1..=16).collect();
-    let (slowest, table) = attitude_sweep(&noisy, &omegas, &seeds);
-    let ours = noisy.controller.attitude_omega_n_rad_s;
-    checks.push(Check {
+    let (slowest, table) = attitude_sweep(noisy, &omegas, &seeds);
+    let ours = noisy.controller.attitude_response.omega_n_rad_s;
+    let check = Check {
         what: "attitude loop (23)".into(),
         paper: "k1 = 3, k2 = 960 (unusable: a 960 s time constant)".into(),
         ours: format!(
@@ -374,8 +406,12 @@ pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>
             slowest.map_or("none".into(), |w| format!("{w} rad/s (margin {:.2})", ours / w))
         ),
         agrees: slowest.is_some_and(|w| ours >= w),
-    });
+    };
+    check
+}
 
+/// `summary.md` and `summary.json` of the report.
+fn write_summary(out: &Path, checks: &[Check], runs: &[Summary]) -> Result<(), CliError> {
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -385,7 +421,7 @@ pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>
         md,
         "| scenario | the paper says | we measured | agrees |\n|---|---|---|---|"
     );
-    for c in &checks {
+    for c in checks {
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} |",
@@ -397,14 +433,64 @@ pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>
     }
     let _ = writeln!(
         md,
-        "\nFigures: fig4_tracking, fig5_avoidance(_on_path), fig6_avoidance(_on_path)_3d(_zoom), fig7_noisy_tracking, fig8_fov_domain, fig11_constant_flow, fig12_constant_flow_velocity (.png and .svg). Each run's log.csv and summary.json are in its folder."
+        "\nFigures: fig4_tracking, fig5_avoidance(_on_path), fig6_avoidance(_on_path)_3d(_zoom), fig7_noisy_tracking, fig8_fov_domain, fig11_constant_flow, fig12_constant_flow_velocity (.png and .svg); vision_*/vision_in_the_loop. Each run's log.csv and summary.json are in its folder."
     );
-    write_atomic(&out.join("summary.md"), md.as_bytes()).map_err(|e| e.to_string())?;
-    let json =
-        serde_json::to_vec_pretty(&serde_json::json!({ "checks": checks, "runs": summaries }))
-            .map_err(|e| e.to_string())?;
-    write_atomic(&out.join("summary.json"), &json).map_err(|e| e.to_string())?;
-    Ok(checks)
+    write_atomic(&out.join("summary.md"), md.as_bytes())?;
+    let json = serde_json::to_vec_pretty(&serde_json::json!({ "checks": checks, "runs": runs }))
+        .map_err(CliError::output)?;
+    write_atomic(&out.join("summary.json"), &json)?;
+    Ok(())
+}
+
+/// The figure of a vision flight: position, velocity and the flow from vision.
+pub fn vision_figure(scenario: &str, estimator: &str, rows: &[LogRow]) -> run_folder::Figure {
+    let mut panels = position_velocity_panels(rows);
+    let t: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
+    panels.push(Panel {
+        y_label: "flow w (1/s)".into(),
+        x_label: "t (s)".into(),
+        series: (0..3)
+            .map(|i| Series {
+                name: format!("w_{} from vision (filtered)", ["x", "y", "z"][i]),
+                xs: t.clone(),
+                ys: rows.iter().map(|r| r.w_used_ned_1_s[i]).collect(),
+                color: XYZ[i],
+            })
+            .collect(),
+    });
+    run_folder::Figure {
+        stem: "vision_in_the_loop",
+        title: format!("{scenario}: vision in the loop ({estimator})"),
+        panels,
+    }
+}
+
+/// A vision flight of the report: flown with its scenario's estimator, written into `dir`, and
+/// its line of the summary.
+fn vision_check(sc: &Scenario, dir: &Path) -> Result<Check, CliError> {
+    let mut rows = Vec::new();
+    let t0 = std::time::Instant::now();
+    let (s, est) = ofloop::fly(sc, None, Some(&mut rows)).map_err(CliError::refused)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let figure = vision_figure(&sc.name, est.estimator.name(), &rows);
+    run_folder::write_into(dir, &rows, &s, Some(&figure))?;
+    Ok(Check {
+        what: format!("vision in the loop: {} ({})", sc.name, est.estimator.name()),
+        paper: "(not flown in the paper's simulation)".into(),
+        ours: format!(
+            "{:?}, impact {}, {} from the target{}; {} frames, {} failed, {:.2} ms per estimate, {:.0}x real time",
+            s.exit,
+            s.impact_speed_m_s.map_or("-".into(), |v| format!("{v:.3} m/s")),
+            s.landing_error_m.map_or("-".into(), |v| format!("{v:.2} m")),
+            s.min_obstacle_clearance_m
+                .map_or(String::new(), |c| format!(", obstacle clearance {c:.2} m")),
+            est.frames,
+            est.failures,
+            est.ms_per_estimate(),
+            s.flight_time_s / wall,
+        ),
+        agrees: s.landed_safely(),
+    })
 }
 
 const RGBA_GREY: plotters::style::RGBColor = plotters::style::RGBColor(0xb0, 0xb0, 0xb0);

@@ -1,6 +1,7 @@
 //! Vehicle parameters: the Yamaha RMAX, with a unit and a source for every number.
 
 use serde::{Deserialize, Serialize};
+use std::fmt;
 
 /// The rigid body and its actuators.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -41,31 +42,74 @@ impl Default for VehicleParams {
     }
 }
 
+/// What is wrong with a vehicle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VehicleError {
+    /// `mass_kg` is not a positive finite number.
+    Mass,
+    /// An inertia is not a positive finite number.
+    Inertia,
+    /// The inertia breaks the triangle inequality of a rigid body.
+    InertiaTriangle,
+    /// `max_thrust_n` or a `max_torque_nm` is not a positive finite number.
+    Limits,
+    /// A time constant is negative or not finite.
+    TimeConstant,
+    /// `drag_n_per_m2_s2` is negative or not finite.
+    Drag,
+}
+
+impl VehicleError {
+    /// The key, as in a scenario's `[vehicle]` table.
+    pub fn key(&self) -> &'static str {
+        match self {
+            Self::Mass => "mass_kg",
+            Self::Inertia | Self::InertiaTriangle => "inertia_kg_m2",
+            Self::Limits => "max_thrust_n",
+            Self::TimeConstant => "thrust_time_constant_s",
+            Self::Drag => "drag_n_per_m2_s2",
+        }
+    }
+}
+
+impl fmt::Display for VehicleError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Mass => "mass_kg must be a positive finite number",
+            Self::Inertia => "inertia_kg_m2 must be positive and finite",
+            Self::InertiaTriangle => "inertia_kg_m2 breaks the triangle inequality of a rigid body",
+            Self::Limits => "max_thrust_n and max_torque_nm must be positive and finite",
+            Self::TimeConstant => "the time constants must be non-negative and finite",
+            Self::Drag => "drag_n_per_m2_s2 must be non-negative and finite",
+        })
+    }
+}
+
+impl std::error::Error for VehicleError {}
+
 impl VehicleParams {
-    /// Check the parameters; the error names the field.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Check the parameters.
+    pub fn validate(&self) -> Result<(), VehicleError> {
         let pos = |x: f64| x > 0.0 && x.is_finite();
         let nonneg = |x: f64| x >= 0.0 && x.is_finite();
         if !pos(self.mass_kg) {
-            return Err("vehicle.mass_kg must be positive".into());
+            return Err(VehicleError::Mass);
         }
         if !self.inertia_kg_m2.iter().all(|j| pos(*j)) {
-            return Err("vehicle.inertia_kg_m2 must be positive".into());
+            return Err(VehicleError::Inertia);
         }
         let [a, b, c] = self.inertia_kg_m2;
         if a + b < c || b + c < a || a + c < b {
-            return Err(
-                "vehicle.inertia_kg_m2 breaks the triangle inequality of a rigid body".into(),
-            );
+            return Err(VehicleError::InertiaTriangle);
         }
         if !pos(self.max_thrust_n) || !self.max_torque_nm.iter().all(|t| pos(*t)) {
-            return Err("vehicle.max_thrust_n and max_torque_nm must be positive".into());
+            return Err(VehicleError::Limits);
         }
         if !nonneg(self.thrust_time_constant_s) || !nonneg(self.torque_time_constant_s) {
-            return Err("vehicle time constants must be non-negative".into());
+            return Err(VehicleError::TimeConstant);
         }
         if !nonneg(self.drag_n_per_m2_s2) {
-            return Err("vehicle.drag_n_per_m2_s2 must be non-negative".into());
+            return Err(VehicleError::Drag);
         }
         Ok(())
     }

@@ -1,0 +1,107 @@
+//! The options both binaries share: scenario overrides and the campaign's.
+
+use clap::builder::PossibleValue;
+use clap::ValueEnum;
+use ofsim::campaign::Profile;
+use ofsim::scenario::{parse_set_args, Scenario};
+use std::path::{Path, PathBuf};
+
+/// Load a scenario with its `--set` overrides.
+pub fn load(path: &Path, set: &[String]) -> Result<Scenario, crate::exit::CliError> {
+    Ok(Scenario::load(path, &parse_set_args(set)?)?)
+}
+
+/// Load a scenario for the simulator alone: one whose flow sensor is `vision` is refused (it
+/// needs an estimator: `ofvision` flies it).
+pub fn load_for_sim(path: &Path, set: &[String]) -> Result<Scenario, crate::exit::CliError> {
+    let sc = load(path, set)?;
+    if matches!(sc.flow, ofsim::sensors::FlowSensorMode::Vision { .. }) {
+        return Err(crate::exit::CliError::refused(format!(
+            "{}: `flow.mode`: `vision` needs an image estimator: fly it with `ofvision`",
+            path.display()
+        )));
+    }
+    Ok(sc)
+}
+
+/// A value of `--profiles`: a profile, or `all` of them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProfileArg {
+    /// Every profile.
+    All,
+    /// One.
+    One(Profile),
+}
+
+impl ValueEnum for ProfileArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        const V: [ProfileArg; 11] = {
+            let mut v = [ProfileArg::All; 11];
+            let mut i = 0;
+            while i < 10 {
+                v[i + 1] = ProfileArg::One(Profile::ALL[i]);
+                i += 1;
+            }
+            v
+        };
+        &V
+    }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        Some(PossibleValue::new(match self {
+            Self::All => "all",
+            Self::One(p) => p.name(),
+        }))
+    }
+}
+
+/// The profiles named (`all`: every one), without repeats, in the order given.
+pub fn profiles(args: &[ProfileArg]) -> Vec<Profile> {
+    if args.contains(&ProfileArg::All) {
+        return Profile::ALL.to_vec();
+    }
+    let mut out = Vec::new();
+    for a in args {
+        if let ProfileArg::One(p) = a {
+            if !out.contains(p) {
+                out.push(*p);
+            }
+        }
+    }
+    out
+}
+
+/// The campaign options `ofsim campaign` and `ofvision campaign` share (each adds its scenario
+/// and its own default number of runs).
+#[derive(Debug, Clone, clap::Args)]
+pub struct CampaignArgs {
+    /// Profiles, comma-separated (`all` for every one).
+    #[arg(long, value_delimiter = ',', default_value = "nominal")]
+    pub profiles: Vec<ProfileArg>,
+    /// The fault level (default: each profile's own).
+    #[arg(long)]
+    pub level: Option<f64>,
+    /// Levels to sweep, to find where a profile stops working.
+    #[arg(long, value_delimiter = ',')]
+    pub levels: Vec<f64>,
+    /// Fly one run again, with its log and a figure, into --out.
+    #[arg(long)]
+    pub replay: Option<u64>,
+    /// JSON summary (or, with --replay, the run's folder).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl CampaignArgs {
+    /// The levels of profile `p`: `--levels`, else `--level`, else the profile's own.
+    pub fn levels_of(&self, p: Profile) -> Vec<f64> {
+        if self.levels.is_empty() {
+            vec![self.level.unwrap_or(p.default_level())]
+        } else {
+            self.levels.clone()
+        }
+    }
+}

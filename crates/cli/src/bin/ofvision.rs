@@ -1,0 +1,197 @@
+//! `ofvision`: fly a scenario with vision in the loop; fly campaigns with it; record a frame
+//! sequence from a scenario.
+//!
+//! ```text
+//! ofvision fly data/scenarios/vision_tracking.toml --out report/vision_tracking [--estimator lk]
+//! ofvision record data/scenarios/seq_descent.toml --out data/sequences/descent --start-s 2 --frames 30
+//! ofvision campaign data/scenarios/vision_tracking.toml --profiles nominal,frame_drop --runs 100
+//! ```
+//!
+//! Exit codes: 0 success, 1 the run failed (no safe landing), 2 refused input, 3 an output that
+//! could not be written.
+
+use clap::{Parser, Subcommand};
+use ofcli::args::{load, profiles, CampaignArgs};
+use ofcli::exit::{main_with, CliError, Outcome};
+use ofcli::report::vision_figure;
+use ofcli::run_folder;
+use ofio::output::StagedDir;
+use ofloop::record::{record, Recording};
+use ofsim::campaign::{report, run_scenario, to_json, Plan};
+use ofsim::metrics::Summary;
+use ofsim::scenario::Scenario;
+use ofvision::EstimatorKind;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "ofvision",
+    version,
+    about = "Vision in the loop and recorded frames for ofuav"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Fly a scenario whose flow sensor is `vision`; write log.csv, summary.json and a figure.
+    Fly {
+        /// The scenario file.
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Estimator (default: the scenario's).
+        #[arg(long)]
+        estimator: Option<EstimatorKind>,
+        /// Override a scenario value: KEY=VALUE, repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+    },
+    /// Fly a campaign with vision in the loop: `ofsim campaign`'s random starts inside the
+    /// field-of-view domain and its fault profiles, every run's frames rendered and estimated.
+    Campaign {
+        /// The scenario file (its flow sensor must be `vision`).
+        scenario: PathBuf,
+        /// Runs per profile (and per level).
+        #[arg(long, default_value_t = 100)]
+        runs: u64,
+        /// Estimator (default: the scenario's).
+        #[arg(long)]
+        estimator: Option<EstimatorKind>,
+        #[command(flatten)]
+        campaign: CampaignArgs,
+    },
+    /// Render the camera's section along a scenario's flight into a recorded-frame folder, with
+    /// the ground truth of every frame pair.
+    Record {
+        /// The scenario file (its flight gives the poses).
+        scenario: PathBuf,
+        /// Output folder (replaced whole).
+        #[arg(long)]
+        out: PathBuf,
+        /// First frame's time, s.
+        #[arg(long, default_value_t = 0.0)]
+        start_s: f64,
+        /// Number of frames.
+        #[arg(long, default_value_t = 30)]
+        frames: usize,
+        /// Sensor noise, gray levels.
+        #[arg(long, default_value_t = 2.0)]
+        pixel_noise: f64,
+    },
+}
+
+fn main() -> ExitCode {
+    main_with("ofvision", || match Cli::parse().cmd {
+        Cmd::Fly {
+            scenario,
+            out,
+            estimator,
+            overrides,
+        } => fly(&vision_scenario(&scenario, &overrides)?, estimator, &out),
+        Cmd::Campaign {
+            scenario,
+            runs,
+            estimator,
+            campaign,
+        } => run_campaign(&scenario, runs, estimator, &campaign),
+        Cmd::Record {
+            scenario,
+            out,
+            start_s,
+            frames,
+            pixel_noise,
+        } => {
+            let rec = Recording {
+                start_s,
+                frames,
+                pixel_noise,
+            };
+            record_into(&load(&scenario, &[])?, &rec, &out)
+        }
+    })
+}
+
+/// A scenario whose flow sensor is `vision` with an estimator ofvision has.
+fn vision_scenario(path: &Path, set: &[String]) -> Result<Scenario, CliError> {
+    Ok(ofloop::load(path, &ofsim::scenario::parse_set_args(set)?)?)
+}
+
+/// Fly `sc` with vision into `out`; print its summary and the estimator's figures.
+fn fly(sc: &Scenario, estimator: Option<EstimatorKind>, out: &Path) -> Result<Outcome, CliError> {
+    let mut rows = Vec::new();
+    let t0 = std::time::Instant::now();
+    let (s, est) = ofloop::fly(sc, estimator, Some(&mut rows)).map_err(CliError::refused)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let figure = vision_figure(&sc.name, est.estimator.name(), &rows);
+    run_folder::write(out, &rows, &s, Some(&figure))?;
+    run_folder::print_summary(&s)?;
+    eprintln!(
+        "ofvision: {} frames, {} failed, {:.2} ms per estimate; {:.1} s of flight in {wall:.2} s ({:.0}x real time); wrote {}",
+        est.frames,
+        est.failures,
+        est.ms_per_estimate(),
+        s.flight_time_s,
+        s.flight_time_s / wall,
+        out.display()
+    );
+    Ok(Outcome::from_ok(s.landed_safely()))
+}
+
+fn run_campaign(
+    scenario: &Path,
+    runs: u64,
+    estimator: Option<EstimatorKind>,
+    args: &CampaignArgs,
+) -> Result<Outcome, CliError> {
+    let sc = vision_scenario(scenario, &[])?;
+    let profiles = profiles(&args.profiles);
+    if let Some(i) = args.replay {
+        let p = *profiles
+            .first()
+            .ok_or_else(|| CliError::refused("--replay needs one profile"))?;
+        let run_sc = run_scenario(&sc, p, args.level.unwrap_or(p.default_level()), i)?;
+        let dir = args
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from(format!("runs/replay-{p}-{i}")));
+        return fly(&run_sc, estimator, &dir);
+    }
+    // Runs in parallel, each estimator on one OpenCV thread.
+    ofvision::set_opencv_threads(1).map_err(CliError::refused)?;
+    let plan = Plan {
+        base: &sc,
+        replay_prefix: format!(
+            "ofvision campaign {}{}",
+            scenario.display(),
+            estimator.map_or(String::new(), |e| format!(" --estimator {e}"))
+        ),
+        runs,
+    };
+    let fly_run = |run_sc: &Scenario| {
+        ofloop::fly(run_sc, estimator, None)
+            .map_or_else(|e| Summary::refused(run_sc, &e.to_string()), |(s, _)| s)
+    };
+    let rows = ofcli::campaigns::campaigns(&plan, &profiles, args, "ofvision", &fly_run)?;
+    print!("{}", report(&rows));
+    if let Some(path) = &args.out {
+        ofio::output::write_atomic(path, &to_json(&rows).map_err(CliError::output)?)?;
+    }
+    Ok(Outcome::Success)
+}
+
+/// Record into `out`, replaced whole (an old recording never survives beside a new one).
+fn record_into(sc: &Scenario, rec: &Recording, out: &Path) -> Result<Outcome, CliError> {
+    let stage = StagedDir::create(out)?;
+    record(sc, rec, stage.path()).map_err(|e| match e {
+        ofloop::record::RecordError::Write(w) => CliError::output(w),
+        other => CliError::refused(other),
+    })?;
+    stage.commit()?;
+    eprintln!("ofvision: wrote {} frames to {}", rec.frames, out.display());
+    Ok(Outcome::Success)
+}

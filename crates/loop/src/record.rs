@@ -1,0 +1,162 @@
+//! Recorded sequences from a scenario: the camera's section rendered along the scenario's
+//! flight, with the ground truth of every frame pair, in ofvision's recorded-frame format.
+
+use nalgebra::UnitQuaternion;
+use ofsim::render::{obstacle_spheres, true_affine, Renderer, Texture};
+use ofsim::scenario::Scenario;
+use ofvision::recorded::{Camera, FrameRow, RecordedError, SequenceWriter};
+use std::fmt;
+use std::path::Path;
+
+/// The most frames a recording takes (100 000: over an hour at 25 Hz).
+pub const MAX_FRAMES: usize = 100_000;
+
+/// What to record.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Recording {
+    /// The first frame's time, s.
+    pub start_s: f64,
+    /// Frames, 1 to [`MAX_FRAMES`].
+    pub frames: usize,
+    /// Sensor noise, gray levels (0-255), 1 sigma.
+    pub pixel_noise: f64,
+}
+
+/// Why a recording could not be made.
+#[derive(Debug)]
+pub enum RecordError {
+    /// A setting out of range.
+    Invalid(&'static str),
+    /// The flight ends before the frames asked for.
+    TooShort {
+        /// Frames the flight gives after `start_s`.
+        available: usize,
+    },
+    /// A file could not be written.
+    Write(RecordedError),
+}
+
+impl fmt::Display for RecordError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Invalid(r) => f.write_str(r),
+            Self::TooShort { available } => {
+                write!(
+                    f,
+                    "the flight gives only {available} frames after the start time"
+                )
+            }
+            Self::Write(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for RecordError {}
+
+impl Recording {
+    fn check(&self) -> Result<(), RecordError> {
+        if !(self.start_s >= 0.0 && self.start_s.is_finite()) {
+            return Err(RecordError::Invalid(
+                "the start time must be a non-negative finite number",
+            ));
+        }
+        if !(1..=MAX_FRAMES).contains(&self.frames) {
+            return Err(RecordError::Invalid("frames must be 1 to 100000"));
+        }
+        if !(self.pixel_noise >= 0.0 && self.pixel_noise.is_finite()) {
+            return Err(RecordError::Invalid(
+                "the pixel noise must be a non-negative finite number",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Render `rec.frames` frames of `sc`'s flight from `rec.start_s` into the folder `dir` (which
+/// the caller stages: the folder is complete only when this returns).
+pub fn record(sc: &Scenario, rec: &Recording, dir: &Path) -> Result<(), RecordError> {
+    rec.check()?;
+    let mut sc = sc.clone();
+    let frame_dt = 1.0 / sc.camera.rate_hz;
+    sc.sim.log_every_s = frame_dt;
+    sc.sim.stop_when_target_leaves_view = false;
+    let mut rows = Vec::new();
+    ofsim::sim::run(&sc, Some(&mut rows));
+    let picked: Vec<_> = rows
+        .iter()
+        .filter(|r| r.t_s + 1e-9 >= rec.start_s)
+        .take(rec.frames)
+        .collect();
+    if picked.len() < rec.frames {
+        return Err(RecordError::TooShort {
+            available: picked.len(),
+        });
+    }
+    let cam = sc.camera;
+    let mut renderer = Renderer::new(
+        cam,
+        Texture::procedural(sc.seed),
+        obstacle_spheres(&sc.obstacles),
+        rec.pixel_noise,
+        sc.seed,
+    );
+    let camera = Camera {
+        f_px: cam.f_px,
+        width_px: cam.section_px,
+        height_px: cam.section_px,
+        cx_px: None,
+        cy_px: None,
+        section_px: cam.section_px,
+        video: None,
+    };
+    let mut w = SequenceWriter::create(dir, &camera).map_err(RecordError::Write)?;
+    let mut prev: Option<(UnitQuaternion<f64>, nalgebra::Vector3<f64>)> = None;
+    for r in picked {
+        let q = UnitQuaternion::from_euler_angles(r.rpy_rad.x, r.rpy_rad.y, r.rpy_rad.z);
+        let img = renderer.render(&q, &r.pos_ned_m);
+        let truth = prev.map(|(q0, p0)| true_affine(&cam, &q0, &p0, &q, &r.pos_ned_m));
+        // The body rate over the interval from the previous frame (what a gyro integrated
+        // between frames gives, and what eq (28) derotates with); the first frame has none.
+        let omega = match prev {
+            Some((q0, _)) => (q0.inverse() * q).scaled_axis() / frame_dt,
+            None => r.omega_body_rad_s,
+        };
+        w.push(&img, frame_row(r.t_s, &omega, &q, &r.pos_ned_m, truth))
+            .map_err(RecordError::Write)?;
+        prev = Some((q, r.pos_ned_m));
+    }
+    w.finish().map_err(RecordError::Write)
+}
+
+type Truth = ([[f64; 2]; 2], [f64; 2]);
+
+fn frame_row(
+    t_s: f64,
+    omega: &nalgebra::Vector3<f64>,
+    q: &UnitQuaternion<f64>,
+    pos: &nalgebra::Vector3<f64>,
+    truth: Option<Truth>,
+) -> FrameRow {
+    let qq = q.quaternion();
+    FrameRow {
+        frame: 0,
+        t_s,
+        p_rad_s: omega.x,
+        q_rad_s: omega.y,
+        r_rad_s: omega.z,
+        qw: qq.w,
+        qx: qq.i,
+        qy: qq.j,
+        qz: qq.k,
+        height_m: Some(-pos.z),
+        a11: truth.map(|t| t.0[0][0]),
+        a12: truth.map(|t| t.0[0][1]),
+        a21: truth.map(|t| t.0[1][0]),
+        a22: truth.map(|t| t.0[1][1]),
+        bx_px: truth.map(|t| t.1[0]),
+        by_px: truth.map(|t| t.1[1]),
+        x_ned_m: Some(pos.x),
+        y_ned_m: Some(pos.y),
+        z_ned_m: Some(pos.z),
+    }
+}

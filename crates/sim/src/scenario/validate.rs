@@ -1,0 +1,227 @@
+//! A scenario's checks: every number finite and in range, the sampling rates whole numbers of
+//! physics steps, counts within their limits, Assumptions 2 and 4, and ofcore's own checks of
+//! the controller parameters.
+
+use super::error::ScenarioErrorKind as K;
+use super::{Scenario, CAPACITY};
+use crate::sensors::FlowSensorMode;
+use crate::world::SKID_HEIGHT_M;
+
+/// The shortest physics step, s (1 us: a 1 MHz integration, far finer than the rigid body needs).
+pub const MIN_DT_S: f64 = 1e-6;
+
+/// The most physics steps of a run (1e8: 28 hours of flight at 1 kHz).
+pub const MAX_STEPS: f64 = 1e8;
+
+/// A failed check: the key (dotted) and what is wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Invalid {
+    /// The key.
+    pub key: Option<String>,
+    /// What is wrong.
+    pub kind: K,
+}
+
+fn at(key: &str, kind: K) -> Invalid {
+    Invalid {
+        key: Some(key.to_owned()),
+        kind,
+    }
+}
+
+fn finite3(v: &[f64; 3]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn pos(x: f64) -> bool {
+    x > 0.0 && x.is_finite()
+}
+
+fn nonneg(x: f64) -> bool {
+    x >= 0.0 && x.is_finite()
+}
+
+impl Scenario {
+    /// Check ranges, the sampling rates, the counts and Assumptions 2 and 4.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        self.validate_start_and_target()?;
+        self.validate_obstacles()?;
+        self.validate_timing()?;
+        self.vehicle
+            .validate()
+            .map_err(|e| at(&format!("vehicle.{}", e.key()), K::Vehicle(e)))?;
+        self.camera
+            .validate()
+            .map_err(|e| at(&format!("camera.{}", e.key()), K::Camera(e)))?;
+        self.validate_noise()?;
+        self.validate_sweep()?;
+        self.faults
+            .validate()
+            .map_err(|(key, reason)| at(key, K::Invalid(reason)))?;
+        self.controller_params().map(|_| ()).map_err(|kind| {
+            let key = match &kind {
+                K::Controller(e) => e.field().map(|f| format!("controller.{f}")),
+                K::Assumption(_) => Some("obstacles".to_owned()),
+                _ => Some("controller".to_owned()),
+            };
+            Invalid { key, kind }
+        })
+    }
+
+    fn validate_start_and_target(&self) -> Result<(), Invalid> {
+        let i = &self.initial;
+        for (key, v) in [
+            ("initial.position_ned_m", &i.position_ned_m),
+            ("initial.velocity_ned_m_s", &i.velocity_ned_m_s),
+            ("initial.attitude_rpy_rad", &i.attitude_rpy_rad),
+        ] {
+            if !finite3(v) {
+                return Err(at(key, K::Invalid("values must be finite")));
+            }
+        }
+        if -i.position_ned_m[2] <= SKID_HEIGHT_M {
+            return Err(at(
+                "initial.position_ned_m",
+                K::Invalid("start must be above the skid height (0.2 m): z < -0.2"),
+            ));
+        }
+        if i.attitude_rpy_rad[0].abs() >= 1.2 || i.attitude_rpy_rad[1].abs() >= 1.2 {
+            return Err(at(
+                "initial.attitude_rpy_rad",
+                K::Invalid("roll and pitch must be below 1.2 rad"),
+            ));
+        }
+        let t = &self.target.position_ned_m;
+        if !finite3(t) || t[2] != 0.0 {
+            return Err(at(
+                "target.position_ned_m",
+                K::Invalid("the target sits on the ground: z must be 0"),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_obstacles(&self) -> Result<(), Invalid> {
+        if self.obstacles.len() > CAPACITY {
+            return Err(at("obstacles", K::TooMany { limit: CAPACITY }));
+        }
+        for (k, o) in self.obstacles.iter().enumerate() {
+            let ok = finite3(&o.position_ned_m)
+                && o.collision_radius_m >= 0.0
+                && o.influence_radius_m > o.collision_radius_m
+                && o.influence_radius_m.is_finite()
+                && o.k_o_m_s2 >= 0.0
+                && o.k_o_m_s2.is_finite();
+            if !ok {
+                return Err(at(
+                    &format!("obstacles[{k}]"),
+                    K::Invalid(
+                        "needs a finite position, 0 <= collision radius < influence radius, k_o >= 0",
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_timing(&self) -> Result<(), Invalid> {
+        let c = &self.controller;
+        for (key, v) in [
+            ("controller.rate_hz", c.rate_hz),
+            (
+                "controller.attitude_response.omega_n_rad_s",
+                c.attitude_response.omega_n_rad_s,
+            ),
+            (
+                "controller.attitude_response.zeta",
+                c.attitude_response.zeta,
+            ),
+            (
+                "controller.attitude_response.max_angle_error_rad",
+                c.attitude_response.max_angle_error_rad,
+            ),
+            ("sim.t_max_s", self.sim.t_max_s),
+            ("sim.gravity_m_s2", self.sim.gravity_m_s2),
+        ] {
+            if !pos(v) {
+                return Err(at(key, K::Invalid("must be a positive finite number")));
+            }
+        }
+        if !(self.sim.dt_s >= MIN_DT_S && self.sim.dt_s.is_finite()) {
+            return Err(at(
+                "sim.dt_s",
+                K::Invalid("must be at least 1e-6 s and finite"),
+            ));
+        }
+        if self.sim.t_max_s / self.sim.dt_s > MAX_STEPS {
+            return Err(at(
+                "sim.t_max_s",
+                K::Invalid("t_max_s / dt_s is above the 1e8 steps a run may take"),
+            ));
+        }
+        self.steps_per("controller.rate_hz", c.rate_hz)?;
+        self.steps_per("camera.rate_hz", self.camera.rate_hz)?;
+        Ok(())
+    }
+
+    fn steps_per(&self, key: &str, rate_hz: f64) -> Result<usize, Invalid> {
+        let n = 1.0 / (rate_hz * self.sim.dt_s);
+        if !(0.999..=MAX_STEPS).contains(&n) || (n - n.round()).abs() > 1e-6 * n {
+            return Err(at(
+                key,
+                K::Invalid("1 / (rate * sim.dt_s) must be a whole number of steps, at least 1"),
+            ));
+        }
+        Ok(n.round() as usize)
+    }
+
+    fn validate_noise(&self) -> Result<(), Invalid> {
+        for (key, v) in [
+            ("latency.imu_s", self.latency.imu_s),
+            ("latency.flow_s", self.latency.flow_s),
+            ("latency.target_s", self.latency.target_s),
+            ("imu.attitude_noise_rad", self.imu.attitude_noise_rad),
+            ("imu.gyro_noise_rad_s", self.imu.gyro_noise_rad_s),
+            ("imu.gyro_bias_sigma_rad_s", self.imu.gyro_bias_sigma_rad_s),
+            ("detection.target_noise_px", self.detection.target_noise_px),
+            ("wind.gust_sigma_m_s", self.wind.gust_sigma_m_s),
+            ("sim.log_every_s", self.sim.log_every_s),
+        ] {
+            if !nonneg(v) {
+                return Err(at(key, K::Invalid("must be a non-negative finite number")));
+            }
+        }
+        match &self.flow {
+            FlowSensorMode::Vision { pixel_noise, .. } if !nonneg(*pixel_noise) => Err(at(
+                "flow.pixel_noise",
+                K::Invalid("must be a non-negative finite number"),
+            )),
+            FlowSensorMode::Noisy {
+                paper_f_px,
+                paper_frame_dt_s,
+                ..
+            } if !(pos(*paper_f_px) && pos(*paper_frame_dt_s)) => Err(at(
+                "flow",
+                K::Invalid("paper_f_px and paper_frame_dt_s must be positive"),
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    fn validate_sweep(&self) -> Result<(), Invalid> {
+        let Some(s) = &self.sweep else {
+            return Ok(());
+        };
+        if s.x_m.count == 0
+            || s.y_m.count == 0
+            || !pos(s.altitude_m)
+            || s.altitude_m <= SKID_HEIGHT_M
+        {
+            return Err(at(
+                "sweep",
+                K::Invalid("counts must be >= 1 and the altitude above the skid height"),
+            ));
+        }
+        Ok(())
+    }
+}
