@@ -99,6 +99,13 @@ fn staticlib_is_no_std_without_allocator_and_flies_the_c_landing() {
             "allocator symbol in the staticlib: {l}"
         );
         assert!(!n.contains("3std"), "std symbol in the staticlib: {l}");
+        // No panic machinery: core's panicking functions, the panic handler, unwinding.
+        for panic in ["panic", "begin_unwind", "eh_personality", "unwind_resume"] {
+            assert!(
+                !n.to_lowercase().contains(panic),
+                "panic machinery in the firmware library: {l}"
+            );
+        }
     }
     for api in [
         "of_controller_init",
@@ -159,6 +166,38 @@ fn staticlib_is_no_std_without_allocator_and_flies_the_c_landing() {
         1.0,
         "the frame IMU fields of OfMeasurements"
     );
+
+    // The hostile-input program: every bad-input class through C.
+    let hostile = root().join("target/capi-test/hostile_input");
+    let status = Command::new("cc")
+        .args([
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            "-O2",
+            "-I",
+        ])
+        .arg(capi().join("include"))
+        .arg(capi().join("c/hostile_input.c"))
+        .arg(&lib)
+        .args(["-lm", "-o"])
+        .arg(&hostile)
+        .status()
+        .expect("a C compiler is needed: cargo xtask setup");
+    assert!(
+        status.success(),
+        "the hostile-input program failed to compile or link"
+    );
+    let out = Command::new(&hostile).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    println!("{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success() && text.starts_with("hostile ok"),
+        "{text}"
+    );
+    assert!(field(&text, "cases") > 5000.0, "{text}");
 
     // The C ABI flies the same trajectory as the Rust API (same f32 code, same steps).
     let mut ctrl =

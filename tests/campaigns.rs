@@ -3,8 +3,9 @@
 //! 10 000-run figures and the limits are in the closing notes (`ofsim campaign ... --runs 10000`).
 #![allow(clippy::unwrap_used, clippy::indexing_slicing)]
 
-use ofsim::campaign::{Plan, Profile, ProfileSummary};
+use ofsim::campaign::{campaign_tally, merge_parts, Plan, Profile, ProfileSummary, ShardPart};
 use ofsim::scenario::Scenario;
+use ofsim::sweep::Shard;
 use std::path::PathBuf;
 
 fn scenario(name: &str) -> Scenario {
@@ -18,6 +19,7 @@ fn campaign(sc: &Scenario, p: Profile, level: f64, runs: u64) -> ProfileSummary 
         base: sc,
         replay_prefix: "ofsim campaign test".into(),
         runs,
+        shard: Shard::ALL,
     };
     ofsim::campaign::campaign(&plan, p, level, &|s| ofsim::sim::run(s, None), &|| ()).unwrap()
 }
@@ -81,6 +83,7 @@ fn a_level_the_scenario_refuses_is_an_error_before_any_run() {
         base: &sc,
         replay_prefix: String::new(),
         runs: 10,
+        shard: Shard::ALL,
     };
     let fly = |s: &Scenario| ofsim::sim::run(s, None);
     for (p, level) in [
@@ -90,8 +93,72 @@ fn a_level_the_scenario_refuses_is_an_error_before_any_run() {
         (Profile::ThrustSaturation, f64::INFINITY),
     ] {
         let e = ofsim::campaign::campaign(&plan, p, level, &fly, &|| ()).unwrap_err();
-        assert!(e.key.is_some(), "{p} at {level}: {e}");
+        let named = match &e {
+            ofsim::campaign::CampaignError::Scenario(s) => s.key.is_some(),
+            ofsim::campaign::CampaignError::Level(_) => true,
+            _ => false,
+        };
+        assert!(named, "{p} at {level}: {e}");
     }
+    for runs in [0, u64::MAX] {
+        let plan = Plan {
+            runs,
+            ..plan.clone()
+        };
+        let e = ofsim::campaign::campaign(&plan, Profile::Nominal, 0.0, &fly, &|| ()).unwrap_err();
+        assert_eq!(e, ofsim::campaign::CampaignError::Runs(runs));
+    }
+}
+
+/// A campaign split into shards and merged gives the unsharded summaries, bit for bit (the
+/// failures listed, the extremes, every count), whatever the order of the parts.
+#[test]
+fn shards_merge_to_the_unsharded_campaign() {
+    let sc = scenario("noisy_tracking");
+    let fly = |s: &Scenario| ofsim::sim::run(s, None);
+    let whole_plan = Plan {
+        base: &sc,
+        replay_prefix: "ofsim campaign x".into(),
+        runs: 40,
+        shard: Shard::ALL,
+    };
+    let cases = [(Profile::FrameDrop, 0.5), (Profile::Latency, 0.08)];
+    let whole: Vec<ProfileSummary> = cases
+        .iter()
+        .map(|(p, l)| ofsim::campaign::campaign(&whole_plan, *p, *l, &fly, &|| ()).unwrap())
+        .collect();
+    assert!(
+        whole.iter().any(|r| !r.failures.is_empty()),
+        "no failure to merge"
+    );
+    let mut parts: Vec<ShardPart> = (0..3)
+        .map(|k| {
+            let plan = Plan {
+                shard: Shard { k, n: 3 },
+                ..whole_plan.clone()
+            };
+            ShardPart {
+                replay_prefix: plan.replay_prefix.clone(),
+                seed: sc.seed,
+                runs: plan.runs,
+                shard: (k, 3),
+                tallies: cases
+                    .iter()
+                    .map(|(p, l)| (*p, *l, campaign_tally(&plan, *p, *l, &fly, &|| ()).unwrap()))
+                    .collect(),
+            }
+        })
+        .collect();
+    parts.reverse();
+    let merged = merge_parts(&parts).unwrap();
+    assert_eq!(
+        serde_json::to_vec(&merged).unwrap(),
+        serde_json::to_vec(&whole).unwrap()
+    );
+    // A shard missing, or twice, is refused.
+    assert!(merge_parts(&parts[..2]).is_err());
+    let twice = vec![parts[0].clone(), parts[0].clone(), parts[1].clone()];
+    assert!(merge_parts(&twice).is_err());
 }
 
 #[test]

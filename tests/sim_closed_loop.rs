@@ -202,10 +202,12 @@ fn broken_assumptions_are_refused_with_a_clear_error() {
         &overrides(&[("initial.position_ned_m", "[3.2, 3.0, -2.5]")]),
     )
     .unwrap_err();
-    assert!(
-        e.to_string().contains("avoidance.toml") && e.to_string().contains("Assumption 2"),
-        "{e}"
+    // The file alone is sound: the override that moved the start is to blame.
+    assert_eq!(
+        e.origin,
+        ofsim::scenario::Origin::Override("initial.position_ned_m=[3.2, 3.0, -2.5]".into())
     );
+    assert!(e.to_string().contains("Assumption 2"), "{e}");
     // Assumptions 2/4: the target inside B_o
     let o = "[{position_ned_m = [0.1, 0.0, -0.3]}]";
     let e = Scenario::load(&path, &overrides(&[("obstacles", o)])).unwrap_err();

@@ -224,12 +224,14 @@ fn test() -> Result<(), String> {
     fuzz_smoke(5)
 }
 
-/// The fuzz targets of `fuzz/`.
-const FUZZ_TARGETS: &[&str] = &[
-    "controller_update",
-    "spherical_flow",
-    "affine_to_flow",
-    "command_mapping",
+/// The fuzz targets of `fuzz/`, with the longest input each is given (the C ABI's raw structs
+/// need more bytes than the decoded inputs of the others).
+const FUZZ_TARGETS: &[(&str, usize)] = &[
+    ("controller_update", 512),
+    ("spherical_flow", 512),
+    ("affine_to_flow", 512),
+    ("command_mapping", 512),
+    ("c_abi", 4096),
 ];
 
 /// Replay the checked-in corpus of every fuzz target, then fuzz each for `seconds` (new inputs
@@ -249,7 +251,7 @@ fn fuzz_smoke(seconds: u32) -> Result<(), String> {
         )?;
     }
     let fuzz_dir = root().join("fuzz");
-    for t in FUZZ_TARGETS {
+    for (t, max_len) in FUZZ_TARGETS {
         let scratch = fuzz_dir.join("target/smoke-corpus").join(t);
         std::fs::create_dir_all(&scratch).map_err(|e| format!("{}: {e}", scratch.display()))?;
         run(
@@ -259,7 +261,11 @@ fn fuzz_smoke(seconds: u32) -> Result<(), String> {
                 .args(["+nightly", "fuzz", "run", "-O", t])
                 .arg(&scratch)
                 .arg(fuzz_dir.join("corpus").join(t))
-                .args(["--", &format!("-max_total_time={seconds}"), "-max_len=512"]),
+                .args([
+                    "--",
+                    &format!("-max_total_time={seconds}"),
+                    &format!("-max_len={max_len}"),
+                ]),
         )?;
     }
     Ok(())

@@ -7,13 +7,14 @@ use ofvision::recorded::{RecordedError, RecordedErrorKind, Sequence};
 use ofvision::AffineEstimator;
 use serde::Serialize;
 
-/// Mean and standard deviation.
+/// Mean and standard deviation of `n` samples; both absent (`null` in JSON, "n/a" in the
+/// tables) when there are none: a sequence without truth has no error, not an error of 0.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct Stat {
     /// Mean.
-    pub mean: f64,
+    pub mean: Option<f64>,
     /// Standard deviation (population).
-    pub std: f64,
+    pub std: Option<f64>,
     /// Samples.
     pub n: usize,
 }
@@ -28,11 +29,21 @@ impl Stat {
         let mean = x.iter().sum::<f64>() / n as f64;
         let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
         Self {
-            mean,
-            std: var.sqrt(),
+            mean: Some(mean),
+            std: Some(var.sqrt()),
             n,
         }
     }
+
+    /// The standard deviation, for tests and figures: `f64::NAN` when there is none.
+    pub fn std_or_nan(&self) -> f64 {
+        self.std.unwrap_or(f64::NAN)
+    }
+}
+
+/// `x` in `format`, or "n/a".
+fn or_na(x: Option<f64>, format: impl Fn(f64) -> String) -> String {
+    x.map_or_else(|| "n/a".to_owned(), format)
 }
 
 /// One estimator on one or more sequences.
@@ -203,9 +214,16 @@ pub fn markdown(rows: &[Row]) -> String {
         let t: Vec<String> = r
             .table_i
             .iter()
-            .map(|s| format!("{:.2e} / {:.2e}", s.mean, s.std))
+            .map(|s| {
+                let e = |v: f64| format!("{v:.2e}");
+                format!("{} / {}", or_na(s.mean, e), or_na(s.std, e))
+            })
             .collect();
-        let w = |x: &[Stat; 3]| format!("{:.4} / {:.4} / {:.4}", x[0].std, x[1].std, x[2].std);
+        let w = |x: &[Stat; 3]| {
+            let f = |v: f64| format!("{v:.4}");
+            let [a, b, c] = x.map(|s| or_na(s.std, f));
+            format!("{a} / {b} / {c}")
+        };
         s += &format!(
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {}/{} | {} |\n",
             r.estimator,

@@ -26,29 +26,29 @@ fn default_estimator_beats_table_i_on_the_sequences() {
     // The goal: sigma of the A terms under 0.002, of b under 0.1 px (EVA: 0.0022-0.0038, 2-3 px)
     for k in 0..4 {
         assert!(
-            row.table_i[k].std < 0.002,
+            row.table_i[k].std.unwrap() < 0.002,
             "A term {k}: std {}",
-            row.table_i[k].std
+            row.table_i[k].std.unwrap()
         );
         assert!(
-            row.table_i[k].mean.abs() < 0.001,
+            row.table_i[k].mean.unwrap().abs() < 0.001,
             "A term {k}: mean {}",
-            row.table_i[k].mean
+            row.table_i[k].mean.unwrap()
         );
     }
     for k in 4..6 {
         assert!(
-            row.table_i[k].std < 0.1,
+            row.table_i[k].std.unwrap() < 0.1,
             "b term {k}: std {} px",
-            row.table_i[k].std
+            row.table_i[k].std.unwrap()
         );
     }
     // w* from eq (28) within 0.03 1/s of -v/d (the model's own error is ~0.01)
     for k in 0..3 {
         assert!(
-            row.w_error[k].std < 0.03,
+            row.w_error[k].std.unwrap() < 0.03,
             "w axis {k}: {}",
-            row.w_error[k].std
+            row.w_error[k].std.unwrap()
         );
     }
 }
@@ -64,9 +64,9 @@ fn every_estimator_runs_on_every_sequence() {
         let row = c.finish(name, "translation");
         assert_eq!(row.failures, 0, "{name}");
         assert!(
-            row.table_i[4].std < 0.3,
+            row.table_i[4].std.unwrap() < 0.3,
             "{name}: b_x std {}",
-            row.table_i[4].std
+            row.table_i[4].std.unwrap()
         );
     }
 }
@@ -166,6 +166,47 @@ fn bad_recorded_folders_get_clear_errors() {
     let err = Sequence::open(&d).unwrap_err();
     assert!(matches!(err.kind, RecordedErrorKind::Read(_)), "{err}");
     std::fs::remove_dir_all(base).ok();
+}
+
+/// A folder without ground truth (a real flight's frames): its error columns are n/a with
+/// n = 0, never 0 (which would read as a perfect estimator).
+#[test]
+fn a_folder_without_truth_has_no_errors_not_zero_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_seq(dir.path());
+    let text = std::fs::read_to_string(dir.path().join("frames.csv")).unwrap();
+    let stripped: Vec<String> = text
+        .lines()
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            // frame..qz, height, then empty truth and pose cells
+            let mut kept: Vec<&str> = cells[..10].to_vec();
+            kept.extend(std::iter::repeat_n("", cells.len() - 10));
+            if l.starts_with("frame") {
+                l.to_owned()
+            } else {
+                kept.join(",")
+            }
+        })
+        .collect();
+    std::fs::write(dir.path().join("frames.csv"), stripped.join("\n")).unwrap();
+    let mut seq = Sequence::open(dir.path()).unwrap();
+    let mut c = Collect::default();
+    let mut est = EstimatorKind::Lk.build().unwrap();
+    c.run(est.as_mut(), &mut seq).unwrap();
+    let row = c.finish("lk", "no truth");
+    assert_eq!(row.pairs, 29);
+    for s in row.table_i.iter().chain(row.w_error.iter()) {
+        assert_eq!((s.n, s.mean, s.std), (0, None, None));
+    }
+    let table = ofbench::table::markdown(std::slice::from_ref(&row));
+    assert!(
+        table.contains("n/a / n/a") && !table.contains("0.00e0"),
+        "{table}"
+    );
+    let json = serde_json::to_value(&row).unwrap();
+    assert!(json["table_i"][0]["mean"].is_null());
+    assert_eq!(json["table_i"][0]["n"], 0);
 }
 
 #[test]

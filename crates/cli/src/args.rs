@@ -93,6 +93,10 @@ pub struct CampaignArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Fly only shard K/N of the runs (index = K mod N) and write its part into --out, for
+    /// `ofsim campaign-merge` (a cluster's job array: one shard a task).
+    #[arg(long, default_value = "0/1")]
+    pub shard: ofsim::sweep::Shard,
 }
 
 impl CampaignArgs {

@@ -81,14 +81,18 @@ fn fmt_opt(x: Option<f64>, unit: &str) -> String {
     x.map_or_else(|| "-".into(), |v| format!("{v:.3} {unit}"))
 }
 
-/// The slowest attitude natural frequency that lands every seed of `sc` (and the table).
+/// The slowest attitude natural frequency that lands every seed of `sc`, with every faster one
+/// of `omegas` (and the table, slowest first).
 pub fn attitude_sweep(
     sc: &Scenario,
     omegas: &[f64],
     seeds: &[u64],
 ) -> (Option<f64>, Vec<(f64, usize)>) {
     use rayon::prelude::*;
-    let table: Vec<(f64, usize)> = omegas
+    let mut sorted = omegas.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted.dedup();
+    let table: Vec<(f64, usize)> = sorted
         .iter()
         .map(|&w| {
             let landed = seeds

@@ -32,18 +32,24 @@ pub fn write_into(
     Ok(())
 }
 
-/// Write a run's folder `out` whole: staged, then moved into place (an old folder there is
-/// replaced; a file, a link or a device is refused; a second writer is refused).
-pub fn write(
+/// Fly into the run folder `out`, written whole: staged (and locked) before `fly` runs, so that
+/// a second writer is refused at once and a folder that is not replaceable (a file, a link, a
+/// device) is refused before any work; moved into place when its files are written.
+pub fn fly_into<T>(
     out: &Path,
-    rows: &[LogRow],
-    summary: &Summary,
-    figure: Option<&Figure>,
-) -> Result<(), CliError> {
+    fly: impl FnOnce() -> Result<(Summary, Vec<LogRow>, T), CliError>,
+    figure: impl FnOnce(&[LogRow], &T) -> Option<Figure>,
+) -> Result<(Summary, T), CliError> {
     let stage = StagedDir::create(out)?;
-    write_into(stage.path(), rows, summary, figure)?;
+    let (summary, rows, extra) = fly()?;
+    write_into(
+        stage.path(),
+        &rows,
+        &summary,
+        figure(&rows, &extra).as_ref(),
+    )?;
     stage.commit()?;
-    Ok(())
+    Ok((summary, extra))
 }
 
 /// The summary as pretty JSON on stdout.

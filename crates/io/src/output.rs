@@ -129,18 +129,23 @@ fn sync_dir(dir: &Path) {
     }
 }
 
+/// Check, before a long computation, that `path` may later be written as a file: absent or a
+/// regular file (a folder, a device, a FIFO, a socket or a link is refused).
+pub fn check_file_target(path: &Path) -> Result<(), OutputError> {
+    match what_is_at(path)? {
+        Some(t) if !t.is_file() => Err(OutputError::NotReplaceable {
+            path: path.to_owned(),
+            found: describe(&t),
+        }),
+        _ => Ok(()),
+    }
+}
+
 /// Write `bytes` to `path` atomically: a temporary file in the same folder, synced, renamed
 /// over `path`. The folder is created if missing. `path` may be absent or a regular file;
 /// anything else is refused.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    if let Some(t) = what_is_at(path)? {
-        if !t.is_file() {
-            return Err(OutputError::NotReplaceable {
-                path: path.to_owned(),
-                found: describe(&t),
-            });
-        }
-    }
+    check_file_target(path)?;
     let dir = parent_of(path);
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let name = file_name(path)?;

@@ -9,6 +9,7 @@ use crate::metrics::Summary;
 use crate::rng::{rng, Stream};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sim::ExitStatus;
+use crate::sweep::Shard;
 use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -185,7 +186,7 @@ pub fn run_scenario(
     i: u64,
 ) -> Result<Scenario, ScenarioError> {
     let mut sc = base.clone();
-    sc.seed = base.seed.wrapping_mul(1_000_003).wrapping_add(i);
+    sc.seed = run_seed(base, i);
     let mut r = rng(sc.seed, Stream::Campaign);
     let h: f64 = r.random_range(10.0..25.0);
     let ratio: f64 = r.random_range(0.0..0.7);
@@ -231,87 +232,234 @@ pub struct ProfileSummary {
     pub level_meaning: String,
     /// Runs.
     pub runs: u64,
-    /// Landed with an impact under 0.5 m/s and no collision.
+    /// Landed: touched down under 0.5 m/s, no collision.
     pub succeeded: u64,
     /// `succeeded / runs`.
     pub success_rate: f64,
-    /// Worst impact speed of the landed runs, m/s.
+    /// Worst impact speed of the runs that touched down (landed or crashed), m/s.
     pub worst_impact_m_s: Option<f64>,
     /// Smallest obstacle clearance, m.
     pub min_obstacle_clearance_m: Option<f64>,
     /// Entries into influence spheres, summed.
     pub influence_entries: u64,
+    /// Touchdowns at or above 0.5 m/s.
+    pub crashed: u64,
     /// Collisions.
     pub collisions: u64,
-    /// Diverged runs.
+    /// Diverged runs (and refused ones).
     pub diverged: u64,
     /// Timeouts.
     pub timeouts: u64,
     /// Target lost from view.
     pub target_lost: u64,
-    /// The first failures.
+    /// The first failures (lowest run indices).
     pub failures: Vec<Failure>,
 }
 
-/// What a campaign flies: a scenario, how many runs of each profile and level, and the command
-/// that replays one (before its `--profiles` argument, for the failures' replay lines).
+/// What a campaign flies: a scenario, how many runs of each profile and level, which of them
+/// (a shard), and the command that replays one (before its `--profiles` argument, for the
+/// failures' replay lines).
 #[derive(Debug, Clone)]
 pub struct Plan<'a> {
     /// The scenario the runs start from.
     pub base: &'a Scenario,
     /// The replay command's prefix, e.g. `ofsim campaign data/scenarios/noisy_tracking.toml`.
     pub replay_prefix: String,
-    /// Runs of each profile and level.
+    /// Runs of each profile and level, 1 to [`MAX_RUNS`].
     pub runs: u64,
+    /// The runs this process flies: index `i` when `i % n == k`.
+    pub shard: Shard,
 }
+
+/// The most runs of a campaign (1e8: a day on a hundred cores).
+pub const MAX_RUNS: u64 = 100_000_000;
 
 /// How many failures a profile's summary lists.
 pub const LISTED_FAILURES: usize = 10;
 
-/// Fly the plan's runs of profile `p` at `level` with `fly`, in parallel; `progress` is called
-/// after each run. A level the scenario refuses is that error, before any run.
+/// Why a campaign is refused before it flies.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CampaignError {
+    /// The number of runs is 0 or above [`MAX_RUNS`].
+    Runs(u64),
+    /// A level that is not a finite number.
+    Level(f64),
+    /// The profile's faults at this level break the scenario's checks.
+    Scenario(ScenarioError),
+    /// Shards of different campaigns, or not every shard once.
+    Shards(&'static str),
+}
+
+impl fmt::Display for CampaignError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Runs(n) => write!(f, "runs must be 1 to {MAX_RUNS}, not {n}"),
+            Self::Level(l) => write!(f, "a level must be a finite number, not {l}"),
+            Self::Scenario(e) => e.fmt(f),
+            Self::Shards(why) => write!(f, "campaign shards: {why}"),
+        }
+    }
+}
+
+impl std::error::Error for CampaignError {}
+
+/// The mergeable figures of some runs of one profile and level: counts, extremes, and the
+/// failures of lowest index. Tallies of disjoint runs merge into the tally of their union, in
+/// any order, to the same figures (the extremes are order-free and the failures are sorted).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Tally {
+    /// Runs tallied.
+    pub runs: u64,
+    /// Landed.
+    pub succeeded: u64,
+    /// Worst impact, m/s.
+    pub worst_impact_m_s: Option<f64>,
+    /// Smallest obstacle clearance, m.
+    pub min_obstacle_clearance_m: Option<f64>,
+    /// Influence-sphere entries.
+    pub influence_entries: u64,
+    /// Hard touchdowns.
+    pub crashed: u64,
+    /// Collisions.
+    pub collisions: u64,
+    /// Divergences.
+    pub diverged: u64,
+    /// Timeouts.
+    pub timeouts: u64,
+    /// Target lost.
+    pub target_lost: u64,
+    /// `(run, seed, exit reason)` of the failures of lowest index, at most [`LISTED_FAILURES`].
+    pub failures: Vec<(u64, u64, String)>,
+}
+
+fn max_opt(a: Option<f64>, b: Option<f64>, pick: fn(f64, f64) -> f64) -> Option<f64> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(pick(x, y)),
+        (x, None) => x,
+        (None, y) => y,
+    }
+}
+
+impl Tally {
+    /// Run `i` (seed `seed`) ended as `s`.
+    pub fn one(i: u64, seed: u64, s: &Summary) -> Self {
+        let is = |e: ExitStatus| u64::from(s.exit == e);
+        let ok = s.landed_safely();
+        Self {
+            runs: 1,
+            succeeded: u64::from(ok),
+            worst_impact_m_s: s.impact_speed_m_s,
+            min_obstacle_clearance_m: s.min_obstacle_clearance_m,
+            influence_entries: u64::from(s.influence_entries),
+            crashed: is(ExitStatus::Crashed),
+            collisions: is(ExitStatus::Collision),
+            diverged: is(ExitStatus::Diverged),
+            timeouts: is(ExitStatus::Timeout),
+            target_lost: is(ExitStatus::TargetLeftView),
+            failures: if ok {
+                Vec::new()
+            } else {
+                vec![(i, seed, s.exit_reason.clone())]
+            },
+        }
+    }
+
+    /// The tally of both (disjoint runs).
+    pub fn merge(mut self, o: Self) -> Self {
+        self.runs += o.runs;
+        self.succeeded += o.succeeded;
+        self.worst_impact_m_s = max_opt(self.worst_impact_m_s, o.worst_impact_m_s, f64::max);
+        self.min_obstacle_clearance_m = max_opt(
+            self.min_obstacle_clearance_m,
+            o.min_obstacle_clearance_m,
+            f64::min,
+        );
+        self.influence_entries += o.influence_entries;
+        self.crashed += o.crashed;
+        self.collisions += o.collisions;
+        self.diverged += o.diverged;
+        self.timeouts += o.timeouts;
+        self.target_lost += o.target_lost;
+        self.failures.extend(o.failures);
+        self.failures.sort_by_key(|f| f.0);
+        self.failures.truncate(LISTED_FAILURES);
+        self
+    }
+}
+
+/// The seed of run `i` of a campaign of `base`.
+pub fn run_seed(base: &Scenario, i: u64) -> u64 {
+    base.seed.wrapping_mul(1_000_003).wrapping_add(i)
+}
+
+/// Check a plan's runs and a level before any run.
+fn check(plan: &Plan<'_>, p: Profile, level: f64) -> Result<(), CampaignError> {
+    if !(1..=MAX_RUNS).contains(&plan.runs) {
+        return Err(CampaignError::Runs(plan.runs));
+    }
+    if !level.is_finite() {
+        return Err(CampaignError::Level(level));
+    }
+    run_scenario(plan.base, p, level, 0).map_err(CampaignError::Scenario)?;
+    Ok(())
+}
+
+/// Fly the runs of the plan's shard of profile `p` at `level` with `fly`, in parallel;
+/// `progress` is called after each run. A plan or level the scenario refuses is that error,
+/// before any run. Memory does not grow with the number of runs (the runs are tallied as they
+/// end).
+pub fn campaign_tally(
+    plan: &Plan<'_>,
+    p: Profile,
+    level: f64,
+    fly: &(dyn Fn(&Scenario) -> Summary + Sync),
+    progress: &(dyn Fn() + Sync),
+) -> Result<Tally, CampaignError> {
+    check(plan, p, level)?;
+    let (k, n) = (plan.shard.k as u64, plan.shard.n as u64);
+    let count = (plan.runs + n - 1 - k) / n;
+    Ok((0..count)
+        .into_par_iter()
+        .map(|j| {
+            let i = k + j * n;
+            let s = match run_scenario(plan.base, p, level, i) {
+                Ok(sc) => fly(&sc),
+                Err(e) => Summary::refused(plan.base, &e.to_string()),
+            };
+            progress();
+            Tally::one(i, run_seed(plan.base, i), &s)
+        })
+        .reduce(Tally::default, Tally::merge))
+}
+
+/// [`campaign_tally`] of the whole campaign (every shard), as its summary.
 pub fn campaign(
     plan: &Plan<'_>,
     p: Profile,
     level: f64,
     fly: &(dyn Fn(&Scenario) -> Summary + Sync),
     progress: &(dyn Fn() + Sync),
-) -> Result<ProfileSummary, ScenarioError> {
-    run_scenario(plan.base, p, level, 0)?;
-    let results: Vec<(u64, u64, Summary)> = (0..plan.runs)
-        .into_par_iter()
-        .map(|i| {
-            let s = match run_scenario(plan.base, p, level, i) {
-                Ok(sc) => fly(&sc),
-                Err(e) => Summary::refused(plan.base, &e.to_string()),
-            };
-            progress();
-            (i, plan.base.seed.wrapping_mul(1_000_003).wrapping_add(i), s)
-        })
-        .collect();
-    Ok(summarise(plan, p, level, &results))
+) -> Result<ProfileSummary, CampaignError> {
+    let whole = Plan {
+        shard: Shard::ALL,
+        ..plan.clone()
+    };
+    let t = campaign_tally(&whole, p, level, fly, progress)?;
+    Ok(summary(&plan.replay_prefix, p, level, t))
 }
 
-fn summarise(
-    plan: &Plan<'_>,
-    p: Profile,
-    level: f64,
-    results: &[(u64, u64, Summary)],
-) -> ProfileSummary {
-    let count = |e: ExitStatus| results.iter().filter(|(_, _, s)| s.exit == e).count() as u64;
-    let ok = results.iter().filter(|(_, _, s)| s.landed_safely()).count() as u64;
+/// A profile's summary from the tally of all its runs.
+pub fn summary(replay_prefix: &str, p: Profile, level: f64, t: Tally) -> ProfileSummary {
     let name = p.name();
-    let failures = results
-        .iter()
-        .filter(|(_, _, s)| !s.landed_safely())
-        .take(LISTED_FAILURES)
-        .map(|(i, seed, s)| Failure {
-            run: *i,
-            seed: *seed,
-            exit_reason: s.exit_reason.clone(),
+    let failures = t
+        .failures
+        .into_iter()
+        .map(|(i, seed, exit_reason)| Failure {
+            run: i,
+            seed,
+            exit_reason,
             replay: format!(
-                "{} --profiles {name} --level {level} --replay {i} --out runs/replay-{name}-{i}",
-                plan.replay_prefix
+                "{replay_prefix} --profiles {name} --level {level} --replay {i} --out runs/replay-{name}-{i}"
             ),
         })
         .collect();
@@ -319,27 +467,78 @@ fn summarise(
         profile: name.into(),
         level,
         level_meaning: p.level_meaning().into(),
-        runs: plan.runs,
-        succeeded: ok,
-        success_rate: ok as f64 / plan.runs.max(1) as f64,
-        worst_impact_m_s: results
-            .iter()
-            .filter_map(|(_, _, s)| s.impact_speed_m_s)
-            .reduce(f64::max),
-        min_obstacle_clearance_m: results
-            .iter()
-            .filter_map(|(_, _, s)| s.min_obstacle_clearance_m)
-            .reduce(f64::min),
-        influence_entries: results
-            .iter()
-            .map(|(_, _, s)| u64::from(s.influence_entries))
-            .sum(),
-        collisions: count(ExitStatus::Collision),
-        diverged: count(ExitStatus::Diverged),
-        timeouts: count(ExitStatus::Timeout),
-        target_lost: count(ExitStatus::TargetLeftView),
+        runs: t.runs,
+        succeeded: t.succeeded,
+        success_rate: t.succeeded as f64 / t.runs.max(1) as f64,
+        worst_impact_m_s: t.worst_impact_m_s,
+        min_obstacle_clearance_m: t.min_obstacle_clearance_m,
+        influence_entries: t.influence_entries,
+        crashed: t.crashed,
+        collisions: t.collisions,
+        diverged: t.diverged,
+        timeouts: t.timeouts,
+        target_lost: t.target_lost,
         failures,
     }
+}
+
+/// One shard's part of a campaign: each profile and level's tally, and what identifies the
+/// campaign, so that [`merge_parts`] joins only parts of one campaign, each shard once.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShardPart {
+    /// The replay prefix (names the scenario).
+    pub replay_prefix: String,
+    /// The base scenario's seed.
+    pub seed: u64,
+    /// Runs of the whole campaign per profile and level.
+    pub runs: u64,
+    /// This part's shard, `K/N`.
+    pub shard: (usize, usize),
+    /// `(profile, level, tally)` in the campaign's order.
+    pub tallies: Vec<(Profile, f64, Tally)>,
+}
+
+/// Join the parts of every shard of one campaign into its summaries: bit-identical to the
+/// unsharded campaign's.
+pub fn merge_parts(parts: &[ShardPart]) -> Result<Vec<ProfileSummary>, CampaignError> {
+    let Some(first) = parts.first() else {
+        return Err(CampaignError::Shards("no part given"));
+    };
+    let n = first.shard.1;
+    let same = |p: &ShardPart| {
+        p.replay_prefix == first.replay_prefix
+            && p.seed == first.seed
+            && p.runs == first.runs
+            && p.shard.1 == n
+            && p.tallies.len() == first.tallies.len()
+            && p.tallies
+                .iter()
+                .zip(&first.tallies)
+                .all(|(a, b)| a.0 == b.0 && a.1.to_bits() == b.1.to_bits())
+    };
+    if !parts.iter().all(same) {
+        return Err(CampaignError::Shards(
+            "the parts are of different campaigns",
+        ));
+    }
+    let mut shards: Vec<usize> = parts.iter().map(|p| p.shard.0).collect();
+    shards.sort_unstable();
+    if shards != (0..n).collect::<Vec<_>>() {
+        return Err(CampaignError::Shards("every shard 0..N must be given once"));
+    }
+    Ok(first
+        .tallies
+        .iter()
+        .enumerate()
+        .map(|(t, (p, level, _))| {
+            let tally = parts
+                .iter()
+                .filter_map(|part| part.tallies.get(t))
+                .map(|(_, _, tally)| tally.clone())
+                .fold(Tally::default(), Tally::merge);
+            summary(&first.replay_prefix, *p, *level, tally)
+        })
+        .collect())
 }
 
 /// The markdown table, a blank line, then each profile's first three failures with their replay
@@ -365,10 +564,10 @@ pub fn to_json(rows: &[ProfileSummary]) -> Result<Vec<u8>, serde_json::Error> {
 
 /// Markdown table of profile summaries.
 pub fn markdown(rows: &[ProfileSummary]) -> String {
-    let mut s = String::from("| profile | level | runs | success | worst impact m/s | min clearance m | B_o entries | collisions | diverged | timeouts | target lost |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut s = String::from("| profile | level | runs | success | worst impact m/s | min clearance m | B_o entries | crashed | collisions | diverged | timeouts | target lost |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         s += &format!(
-            "| {} | {} | {} | {:.2} % | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {:.2} % | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.profile,
             r.level,
             r.runs,
@@ -377,6 +576,7 @@ pub fn markdown(rows: &[ProfileSummary]) -> String {
             r.min_obstacle_clearance_m
                 .map_or("-".into(), |v| format!("{v:.3}")),
             r.influence_entries,
+            r.crashed,
             r.collisions,
             r.diverged,
             r.timeouts,

@@ -7,8 +7,10 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ExitStatus {
-    /// The skids touched the ground.
+    /// The skids touched the ground under the safe impact speed (0.5 m/s).
     Landed,
+    /// The skids touched the ground at or above the safe impact speed: a crash, not a landing.
+    Crashed,
     /// The target left the camera's field of view.
     TargetLeftView,
     /// The vehicle hit an obstacle.
@@ -71,18 +73,28 @@ impl Exit {
         )
     }
 
-    /// Touchdown at `t_s` with velocity `v_ned_m_s`, `error_m` from the target horizontally.
-    pub fn landed(t_s: f64, v_ned_m_s: &V3, error_m: f64) -> Self {
+    /// Touchdown at `t_s` with velocity `v_ned_m_s`, `error_m` from the target horizontally: a
+    /// landing under `safe_impact_m_s`, else a crash.
+    pub fn touchdown(t_s: f64, v_ned_m_s: &V3, error_m: f64, safe_impact_m_s: f64) -> Self {
         let impact = v_ned_m_s.norm();
-        Self {
-            touchdown: Some((impact, error_m)),
-            ..Self::new(
+        let (status, reason) = if impact < safe_impact_m_s {
+            (
                 ExitStatus::Landed,
                 format!(
                     "landed at t = {t_s:.2} s, impact {impact:.3} m/s, {error_m:.2} m from the target"
                 ),
-                t_s,
             )
+        } else {
+            (
+                ExitStatus::Crashed,
+                format!(
+                    "crashed at t = {t_s:.2} s: impact {impact:.3} m/s (a landing is under {safe_impact_m_s} m/s), {error_m:.2} m from the target"
+                ),
+            )
+        };
+        Self {
+            touchdown: Some((impact, error_m)),
+            ..Self::new(status, reason, t_s)
         }
     }
 

@@ -44,6 +44,9 @@ pub struct Summary {
     pub fallback_steps: u64,
     /// Measurements the controller refused as invalid.
     pub rejected_measurements: u64,
+    /// Controller steps whose command was not finite (the vehicle then flies none; a fault of
+    /// the controller, never seen).
+    pub non_finite_commands: u64,
 }
 
 impl Summary {
@@ -72,6 +75,7 @@ impl Summary {
             max_speed_m_s: 0.0,
             fallback_steps: 0,
             rejected_measurements: 0,
+            non_finite_commands: 0,
         }
         .finish(Exit::timeout(sc.sim.t_max_s))
     }
@@ -88,11 +92,10 @@ impl Summary {
         self
     }
 
-    /// Landed under [`SAFE_IMPACT_M_S`] (and so without a collision, which ends a run first):
-    /// what every success count of the project means.
+    /// Landed (a touchdown under [`SAFE_IMPACT_M_S`], without a collision, which ends a run
+    /// first): what every success count of the project means.
     pub fn landed_safely(&self) -> bool {
         self.exit == ExitStatus::Landed
-            && self.impact_speed_m_s.is_some_and(|v| v < SAFE_IMPACT_M_S)
     }
 }
 

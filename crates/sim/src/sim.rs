@@ -17,7 +17,7 @@
 
 use crate::exits::Exit;
 use crate::faults::FaultState;
-use crate::metrics::Metrics;
+use crate::metrics::{Metrics, SAFE_IMPACT_M_S};
 use crate::render::{obstacle_spheres, GrayImage, Renderer, Texture};
 use crate::scenario::{Scenario, CAPACITY};
 use crate::sensors::{
@@ -300,6 +300,12 @@ impl<'a> Flight<'a> {
             thrust_n: f64::from(out.thrust_n),
             torque_body_nm: f64v(&out.torque_body_nm),
         };
+        // ofcore promises a finite command; should one ever not be, the vehicle flies none
+        // (its actuators take zero) and the fault is counted, not hidden.
+        if !(self.cmd.thrust_n.is_finite() && self.cmd.torque_body_nm.iter().all(|x| x.is_finite()))
+        {
+            self.summary.non_finite_commands += 1;
+        }
         self.vehicle
             .on_command(&mut self.state, &self.cmd, &f64v(&out.attitude_sp_rad));
         self.last_out = Some(out);
@@ -427,7 +433,12 @@ impl<'a> Flight<'a> {
         let x = prev.pos_ned_m + (s.pos_ned_m - prev.pos_ned_m) * frac;
         let err = x - self.target;
         let error_m = (err.x * err.x + err.y * err.y).sqrt();
-        Some(Exit::landed(t + self.dt * frac, &v, error_m))
+        Some(Exit::touchdown(
+            t + self.dt * frac,
+            &v,
+            error_m,
+            SAFE_IMPACT_M_S,
+        ))
     }
 }
 

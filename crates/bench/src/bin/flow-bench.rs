@@ -43,7 +43,11 @@ struct Cli {
 
 fn main() -> ExitCode {
     match run() {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(0) => ExitCode::SUCCESS,
+        Ok(bad) => {
+            eprintln!("flow-bench: {bad} folder(s) refused (above); the others are benched");
+            ExitCode::from(2)
+        }
         Err(e) => {
             eprintln!("flow-bench: {e}");
             ExitCode::from(2)
@@ -51,23 +55,53 @@ fn main() -> ExitCode {
     }
 }
 
-fn run() -> Result<(), String> {
+/// The most repeats of a sequence.
+const MAX_REPEAT: usize = 1000;
+
+/// Bench every folder; a folder that cannot be read is reported and skipped. Returns how many
+/// were skipped.
+fn run() -> Result<usize, String> {
     let cli = Cli::parse();
+    if !(1..=MAX_REPEAT).contains(&cli.repeat) {
+        return Err(format!("--repeat must be 1 to {MAX_REPEAT}"));
+    }
+    if let Some(p) = &cli.json {
+        ofio::output::check_file_target(p).map_err(|e| e.to_string())?;
+    }
     ofvision::set_opencv_threads(cli.threads).map_err(|e| e.to_string())?;
     let mut rows = Vec::new();
+    let mut bad = std::collections::BTreeSet::new();
     let kinds = if cli.estimators.is_empty() {
         EstimatorKind::ALL.to_vec()
     } else {
         cli.estimators.clone()
     };
+    // A folder that does not open is reported once and left out.
+    let good: Vec<&PathBuf> = cli
+        .sequences
+        .iter()
+        .filter(|p| match Sequence::open(p) {
+            Ok(_) => true,
+            Err(e) => {
+                eprintln!("flow-bench: {e}");
+                bad.insert((*p).clone());
+                false
+            }
+        })
+        .collect();
     for kind in &kinds {
         let mut est = kind.build().map_err(|e| e.to_string())?;
         let mut all = Collect::default();
-        for path in &cli.sequences {
+        for path in good.iter().copied() {
             let mut c = Collect::default();
-            for _ in 0..cli.repeat.max(1) {
-                let mut seq = Sequence::open(path).map_err(|e| e.to_string())?;
-                c.run(est.as_mut(), &mut seq).map_err(|e| e.to_string())?;
+            let benched = (0..cli.repeat).try_for_each(|_| {
+                let mut seq = Sequence::open(path)?;
+                c.run(est.as_mut(), &mut seq)
+            });
+            if let Err(e) = benched {
+                eprintln!("flow-bench: {}: {e}", kind.name());
+                bad.insert(path.clone());
+                continue;
             }
             let label = path.file_name().map_or_else(
                 || path.display().to_string(),
@@ -76,7 +110,7 @@ fn run() -> Result<(), String> {
             rows.push(c.finish(est.name(), &label));
             all.extend(&c);
         }
-        if cli.sequences.len() > 1 {
+        if good.len() > 1 {
             rows.push(all.finish(est.name(), "all"));
         }
     }
@@ -85,5 +119,5 @@ fn run() -> Result<(), String> {
         let json = serde_json::to_vec_pretty(&rows).map_err(|e| e.to_string())?;
         ofio::output::write_atomic(&p, &json).map_err(|e| e.to_string())?;
     }
-    Ok(())
+    Ok(bad.len())
 }

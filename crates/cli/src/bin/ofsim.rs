@@ -20,7 +20,7 @@ use ofcli::plot;
 use ofcli::report::position_velocity_panels;
 use ofcli::run_folder::{self, Figure};
 use ofio::output::StagedDir;
-use ofsim::campaign::{report, run_scenario, to_json, Plan};
+use ofsim::campaign::{run_scenario, Plan};
 use ofsim::scenario::Scenario;
 use ofsim::sweep::{merge, run_sweep, write_rows, Shard};
 use std::path::{Path, PathBuf};
@@ -107,6 +107,16 @@ enum Cmd {
         #[command(flatten)]
         campaign: CampaignArgs,
     },
+    /// Join the parts of a sharded campaign (`campaign --shard K/N --out part-K.json`) into its
+    /// summary: the same JSON as the unsharded campaign's, bit for bit.
+    CampaignMerge {
+        /// The parts, every shard once.
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// The campaign's JSON.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// The slowest attitude loop that lands every seed of a scenario.
     AttitudeSweep {
         /// The scenario file.
@@ -158,6 +168,10 @@ fn main() -> ExitCode {
             runs,
             campaign,
         } => run_campaign(&scenario, runs, &campaign),
+        Cmd::CampaignMerge { parts, out } => {
+            ofcli::campaigns::merge(&parts, &out)?;
+            Ok(Outcome::Success)
+        }
         Cmd::AttitudeSweep {
             scenario,
             omegas,
@@ -170,14 +184,19 @@ fn main() -> ExitCode {
 /// touchdown: it succeeds when it flies to the time limit.
 fn fly(sc: &Scenario, out: Option<PathBuf>, figure: bool) -> Result<Outcome, CliError> {
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&sc.name));
-    let mut rows = Vec::new();
-    let s = ofsim::sim::run(sc, Some(&mut rows));
-    let fig = figure.then(|| Figure {
-        stem: "position_velocity",
-        title: sc.name.clone(),
-        panels: position_velocity_panels(&rows),
-    });
-    run_folder::write(&out, &rows, &s, fig.as_ref())?;
+    let fly = || {
+        let mut rows = Vec::new();
+        let s = ofsim::sim::run(sc, Some(&mut rows));
+        Ok((s, rows, ()))
+    };
+    let fig = |rows: &[_], _: &()| {
+        figure.then(|| Figure {
+            stem: "position_velocity",
+            title: sc.name.clone(),
+            panels: position_velocity_panels(rows),
+        })
+    };
+    let (s, ()) = run_folder::fly_into(&out, fly, fig)?;
     run_folder::print_summary(&s)?;
     eprintln!("ofsim: wrote {}", out.display());
     let constant_flow_ok = sc.controller.mode == ofcore::controller::Mode::ConstantFlow
@@ -280,22 +299,38 @@ fn run_campaign(scenario: &Path, runs: u64, args: &CampaignArgs) -> Result<Outco
             .unwrap_or_else(|| PathBuf::from(format!("runs/replay-{p}-{i}")));
         return fly(&run_sc, Some(dir), true);
     }
+    if let Some(o) = &args.out {
+        ofio::output::check_file_target(o)?;
+    }
     let plan = Plan {
         base: &sc,
         replay_prefix: format!("ofsim campaign {}", scenario.display()),
         runs,
+        shard: args.shard,
     };
-    let rows = ofcli::campaigns::campaigns(&plan, &profiles, args, "ofsim", &|run_sc| {
+    let result = ofcli::campaigns::campaigns(&plan, &profiles, args, "ofsim", &|run_sc| {
         ofsim::sim::run(run_sc, None)
     })?;
-    print!("{}", report(&rows));
-    if let Some(o) = &args.out {
-        ofio::output::write_atomic(o, &to_json(&rows).map_err(CliError::output)?)?;
-    }
+    ofcli::campaigns::write(&result, args.out.as_deref())?;
     Ok(Outcome::Success)
 }
 
+/// The most seeds and natural frequencies of an attitude sweep.
+const MAX_ATTITUDE_SEEDS: u64 = 10_000;
+const MAX_ATTITUDE_OMEGAS: usize = 100;
+
 fn attitude_sweep(sc: &Scenario, omegas: &[f64], seeds: u64) -> Result<Outcome, CliError> {
+    if !(1..=MAX_ATTITUDE_SEEDS).contains(&seeds) {
+        return Err(CliError::refused(format!(
+            "--seeds must be 1 to {MAX_ATTITUDE_SEEDS}, not {seeds}"
+        )));
+    }
+    let ok = |w: &f64| *w > 0.0 && *w <= 1000.0;
+    if omegas.is_empty() || omegas.len() > MAX_ATTITUDE_OMEGAS || !omegas.iter().all(ok) {
+        return Err(CliError::refused(format!(
+            "--omegas must be 1 to {MAX_ATTITUDE_OMEGAS} natural frequencies in (0, 1000] rad/s"
+        )));
+    }
     let seeds: Vec<u64> = (1..=seeds).collect();
     let (slowest, table) = ofcli::report::attitude_sweep(sc, omegas, &seeds);
     for (w, n) in &table {

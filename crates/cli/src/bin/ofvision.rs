@@ -17,7 +17,7 @@ use ofcli::report::vision_figure;
 use ofcli::run_folder;
 use ofio::output::StagedDir;
 use ofloop::record::{record, Recording};
-use ofsim::campaign::{report, run_scenario, to_json, Plan};
+use ofsim::campaign::{run_scenario, Plan};
 use ofsim::metrics::Summary;
 use ofsim::scenario::Scenario;
 use ofvision::EstimatorKind;
@@ -123,12 +123,16 @@ fn vision_scenario(path: &Path, set: &[String]) -> Result<Scenario, CliError> {
 
 /// Fly `sc` with vision into `out`; print its summary and the estimator's figures.
 fn fly(sc: &Scenario, estimator: Option<EstimatorKind>, out: &Path) -> Result<Outcome, CliError> {
-    let mut rows = Vec::new();
     let t0 = std::time::Instant::now();
-    let (s, est) = ofloop::fly(sc, estimator, Some(&mut rows)).map_err(CliError::refused)?;
-    let wall = t0.elapsed().as_secs_f64();
-    let figure = vision_figure(&sc.name, est.estimator.name(), &rows);
-    run_folder::write(out, &rows, &s, Some(&figure))?;
+    let fly = || {
+        let mut rows = Vec::new();
+        let (s, est) = ofloop::fly(sc, estimator, Some(&mut rows)).map_err(CliError::refused)?;
+        Ok((s, rows, (est, t0.elapsed().as_secs_f64())))
+    };
+    let figure = |rows: &[_], (est, _): &(ofloop::InLoop, f64)| {
+        Some(vision_figure(&sc.name, est.estimator.name(), rows))
+    };
+    let (s, (est, wall)) = run_folder::fly_into(out, fly, figure)?;
     run_folder::print_summary(&s)?;
     eprintln!(
         "ofvision: {} frames, {} failed, {:.2} ms per estimate; {:.1} s of flight in {wall:.2} s ({:.0}x real time); wrote {}",
@@ -161,9 +165,13 @@ fn run_campaign(
             .unwrap_or_else(|| PathBuf::from(format!("runs/replay-{p}-{i}")));
         return fly(&run_sc, estimator, &dir);
     }
+    if let Some(o) = &args.out {
+        ofio::output::check_file_target(o)?;
+    }
     // Runs in parallel, each estimator on one OpenCV thread.
     ofvision::set_opencv_threads(1).map_err(CliError::refused)?;
     let plan = Plan {
+        shard: args.shard,
         base: &sc,
         replay_prefix: format!(
             "ofvision campaign {}{}",
@@ -176,11 +184,8 @@ fn run_campaign(
         ofloop::fly(run_sc, estimator, None)
             .map_or_else(|e| Summary::refused(run_sc, &e.to_string()), |(s, _)| s)
     };
-    let rows = ofcli::campaigns::campaigns(&plan, &profiles, args, "ofvision", &fly_run)?;
-    print!("{}", report(&rows));
-    if let Some(path) = &args.out {
-        ofio::output::write_atomic(path, &to_json(&rows).map_err(CliError::output)?)?;
-    }
+    let result = ofcli::campaigns::campaigns(&plan, &profiles, args, "ofvision", &fly_run)?;
+    ofcli::campaigns::write(&result, args.out.as_deref())?;
     Ok(Outcome::Success)
 }
 

@@ -13,7 +13,7 @@ mod validate;
 pub use controller_spec::{AttitudeResponse, ControllerSpec, DERIVED};
 pub use error::{Origin, ScenarioError, ScenarioErrorKind};
 pub use overrides::{apply as set_override, overrides, parse_set_args, Override};
-pub use validate::{MAX_STEPS, MIN_DT_S};
+pub use validate::{Invalid, MAX_LATENCY_S, MAX_STEPS, MAX_SWEEP_STARTS, MIN_DT_S};
 
 use crate::camera::CameraParams;
 use crate::faults::Faults;
@@ -150,9 +150,9 @@ pub struct SweepSpec {
 }
 
 impl SweepSpec {
-    /// Number of starts.
+    /// Number of starts (saturating: validation refuses grids above [`MAX_SWEEP_STARTS`]).
     pub fn len(&self) -> usize {
-        self.x_m.count * self.y_m.count
+        self.x_m.count.saturating_mul(self.y_m.count)
     }
 
     /// True when the grid is empty.
@@ -294,7 +294,19 @@ impl Scenario {
                 blame(Some(path).filter(|k| k != "."), classify(&message))
             })?;
         s.controller = controller;
-        s.validate().map_err(|e| blame(e.key.clone(), e.kind))?;
+        s.validate().map_err(|e| {
+            let mut err = blame(e.key.clone(), e.kind);
+            // A check that the overrides broke although none of them set its key (wind set,
+            // the drag it needs not; a mass whose products overflow): if the file alone
+            // passes, the overrides are to blame.
+            let by_file = err.origin == Origin::File(file.to_owned());
+            if by_file && !overrides.is_empty() && Self::from_toml(text, file, &[]).is_ok() {
+                let all: Vec<String> = overrides.iter().map(Override::text).collect();
+                err.origin = Origin::Override(all.join(" --set "));
+                err.line = None;
+            }
+            err
+        })?;
         Ok(s)
     }
 

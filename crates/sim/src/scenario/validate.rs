@@ -13,6 +13,16 @@ pub const MIN_DT_S: f64 = 1e-6;
 /// The most physics steps of a run (1e8: 28 hours of flight at 1 kHz).
 pub const MAX_STEPS: f64 = 1e8;
 
+/// The longest sensor latency, s (10: far beyond any camera pipeline; a latency queue holds a
+/// sample per step of it).
+pub const MAX_LATENCY_S: f64 = 10.0;
+
+/// The most starts of a sweep (1e7: a 3162 x 3162 grid, an hour on 2 cores).
+pub const MAX_SWEEP_STARTS: usize = 10_000_000;
+
+/// The farthest a start may be from the origin, m (the loop's divergence limit).
+pub const MAX_START_DISTANCE_M: f64 = 1e4;
+
 /// A failed check: the key (dotted) and what is wrong.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Invalid {
@@ -54,6 +64,7 @@ impl Scenario {
             .validate()
             .map_err(|e| at(&format!("camera.{}", e.key()), K::Camera(e)))?;
         self.validate_noise()?;
+        self.validate_wind()?;
         self.validate_sweep()?;
         self.faults
             .validate()
@@ -78,6 +89,13 @@ impl Scenario {
             if !finite3(v) {
                 return Err(at(key, K::Invalid("values must be finite")));
             }
+        }
+        let distance = i.position_ned_m.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if distance >= MAX_START_DISTANCE_M {
+            return Err(at(
+                "initial.position_ned_m",
+                K::Invalid("the start must be within 1e4 m of the origin (the divergence limit)"),
+            ));
         }
         if -i.position_ned_m[2] <= SKID_HEIGHT_M {
             return Err(at(
@@ -184,11 +202,27 @@ impl Scenario {
             ("imu.gyro_noise_rad_s", self.imu.gyro_noise_rad_s),
             ("imu.gyro_bias_sigma_rad_s", self.imu.gyro_bias_sigma_rad_s),
             ("detection.target_noise_px", self.detection.target_noise_px),
-            ("wind.gust_sigma_m_s", self.wind.gust_sigma_m_s),
+            (
+                "detection.obstacle_bearing_noise_rad",
+                self.detection.obstacle_bearing_noise_rad,
+            ),
+            (
+                "detection.obstacle_flow_noise_1_s",
+                self.detection.obstacle_flow_noise_1_s,
+            ),
             ("sim.log_every_s", self.sim.log_every_s),
         ] {
             if !nonneg(v) {
                 return Err(at(key, K::Invalid("must be a non-negative finite number")));
+            }
+        }
+        for (key, v) in [
+            ("latency.imu_s", self.latency.imu_s),
+            ("latency.flow_s", self.latency.flow_s),
+            ("latency.target_s", self.latency.target_s),
+        ] {
+            if v > MAX_LATENCY_S {
+                return Err(at(key, K::Invalid("must be at most 10 s")));
             }
         }
         match &self.flow {
@@ -208,18 +242,66 @@ impl Scenario {
         }
     }
 
+    /// Wind acts on the vehicle through the drag only: wind without drag would silently do
+    /// nothing, and is refused.
+    fn validate_wind(&self) -> Result<(), Invalid> {
+        let w = &self.wind;
+        if !finite3(&w.steady_ned_m_s) {
+            return Err(at(
+                "wind.steady_ned_m_s",
+                K::Invalid("values must be finite"),
+            ));
+        }
+        if !nonneg(w.gust_sigma_m_s) {
+            return Err(at(
+                "wind.gust_sigma_m_s",
+                K::Invalid("must be a non-negative finite number"),
+            ));
+        }
+        if w.gust_sigma_m_s > 0.0 && !pos(w.gust_time_constant_s) {
+            return Err(at(
+                "wind.gust_time_constant_s",
+                K::Invalid("gusts need a positive finite correlation time"),
+            ));
+        }
+        let windy = w.gust_sigma_m_s > 0.0 || w.steady_ned_m_s.iter().any(|x| *x != 0.0);
+        if windy && self.vehicle.drag_n_per_m2_s2 <= 0.0 {
+            return Err(at(
+                "vehicle.drag_n_per_m2_s2",
+                K::Invalid(
+                    "wind acts through the drag: set it (the RMAX's estimate is 0.37 N/(m/s)^2, 0.5 rho Cd A with rho 1.225 kg/m^3, Cd 1, A 0.6 m^2)",
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     fn validate_sweep(&self) -> Result<(), Invalid> {
         let Some(s) = &self.sweep else {
             return Ok(());
         };
-        if s.x_m.count == 0
-            || s.y_m.count == 0
-            || !pos(s.altitude_m)
-            || s.altitude_m <= SKID_HEIGHT_M
-        {
+        let finite = [s.x_m.min, s.x_m.max, s.y_m.min, s.y_m.max]
+            .iter()
+            .all(|x| x.is_finite());
+        if !finite || s.x_m.count == 0 || s.y_m.count == 0 {
             return Err(at(
                 "sweep",
-                K::Invalid("counts must be >= 1 and the altitude above the skid height"),
+                K::Invalid("axis bounds must be finite and counts at least 1"),
+            ));
+        }
+        let starts = s.x_m.count.checked_mul(s.y_m.count);
+        if starts.is_none_or(|n| n > MAX_SWEEP_STARTS) {
+            return Err(at(
+                "sweep",
+                K::TooMany {
+                    limit: MAX_SWEEP_STARTS,
+                },
+            ));
+        }
+        if !pos(s.altitude_m) || s.altitude_m <= SKID_HEIGHT_M {
+            return Err(at(
+                "sweep.altitude_m",
+                K::Invalid("must be above the skid height (0.2 m) and finite"),
             ));
         }
         Ok(())
