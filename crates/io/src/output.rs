@@ -141,6 +141,24 @@ pub fn check_file_target(path: &Path) -> Result<(), OutputError> {
     }
 }
 
+/// An output is created with `mode` before the umask (on Unix): 0666 for a file and 0777 for
+/// a folder give the user's usual 0644 and 0755, not a temporary file's 0600 and 0700.
+fn with_mode<'a, 'b, 'c>(
+    b: &'c mut tempfile::Builder<'a, 'b>,
+    mode: u32,
+) -> &'c mut tempfile::Builder<'a, 'b> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(mode))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = mode;
+        b
+    }
+}
+
 /// Write `bytes` to `path` atomically: a temporary file in the same folder, synced, renamed
 /// over `path`. The folder is created if missing. `path` may be absent or a regular file;
 /// anything else is refused.
@@ -149,7 +167,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     let dir = parent_of(path);
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let name = file_name(path)?;
-    let mut tmp = tempfile::Builder::new()
+    let mut builder = tempfile::Builder::new();
+    let mut tmp = with_mode(&mut builder, 0o666)
         .prefix(&format!(".{name}."))
         .suffix(".tmp")
         .tempfile_in(dir)
@@ -217,7 +236,8 @@ impl StagedDir {
         let name = file_name(target)?;
         let prefix = format!(".{name}.staging-");
         remove_stale(dir, &prefix);
-        let staging = tempfile::Builder::new()
+        let mut builder = tempfile::Builder::new();
+        let staging = with_mode(&mut builder, 0o777)
             .prefix(&prefix)
             .tempdir_in(dir)
             .map_err(io(dir))?;
@@ -304,6 +324,26 @@ fn remove_stale(dir: &Path, staging_prefix: &str) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Outputs are the user's files: created 0666 and 0777 less the umask (here the test
+    /// process's), like any file a program writes, not a temporary file's 0600 and 0700.
+    #[cfg(unix)]
+    #[test]
+    fn outputs_get_the_usual_modes_not_a_temporary_files() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let probe = dir.path().join("probe");
+        std::fs::write(&probe, b"").unwrap();
+        std::fs::create_dir(dir.path().join("probe-dir")).unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        let (file_mode, dir_mode) = (mode(&probe), mode(&dir.path().join("probe-dir")));
+        let p = dir.path().join("a.json");
+        write_atomic(&p, b"x").unwrap();
+        assert_eq!(mode(&p), file_mode);
+        let staged = StagedDir::create(&dir.path().join("run")).unwrap();
+        let target = staged.commit().unwrap();
+        assert_eq!(mode(&target), dir_mode);
+    }
 
     #[test]
     fn a_file_is_replaced_whole_and_a_non_regular_target_is_refused() {
