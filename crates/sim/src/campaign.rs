@@ -590,6 +590,25 @@ pub fn markdown(rows: &[ProfileSummary]) -> String {
 mod tests {
     use super::*;
 
+    /// A shard's part carries its figures as JSON numbers; the merge must read back the very
+    /// bits written, or a merged campaign differs from the unsharded one in a last digit
+    /// (serde_json's default float parser is not correctly rounded: ofsim turns on its
+    /// `float_roundtrip`).
+    #[test]
+    fn json_numbers_read_back_the_bits_written() {
+        use rand::Rng;
+        let mut r = crate::rng::rng(3, crate::rng::Stream::Campaign);
+        for _ in 0..100_000 {
+            let x: f64 = r.random::<f64>() * 10f64.powi(r.random_range(-8..8));
+            let back: f64 = serde_json::from_str(&serde_json::to_string(&x).unwrap()).unwrap();
+            assert_eq!(back.to_bits(), x.to_bits(), "{x:e}");
+        }
+        // The value that showed it (10 000 noisy runs in four shards).
+        let x = 0.205_193_357_961_180_18_f64;
+        let back: f64 = serde_json::from_str(&serde_json::to_string(&x).unwrap()).unwrap();
+        assert_eq!(back.to_bits(), x.to_bits());
+    }
+
     #[test]
     fn profiles_parse_by_name_and_a_misspelt_one_is_refused() {
         for p in Profile::ALL {
