@@ -11,6 +11,51 @@ pub const MAX_IMAGE_FILE_BYTES: u64 = 256 << 20;
 /// The largest side of an image, px (16384: beyond any camera frame this library benches).
 pub const MAX_IMAGE_SIDE_PX: u32 = 16_384;
 
+/// Which part of a camera's image an image holds, and at what scale: a crop (a region of
+/// interest) and a binning of the full frame.
+///
+/// Coordinates are the camera's, in pixels from its principal point (image x to the right,
+/// image y down). The output pixel `(col, row)` covers camera pixels
+/// `[u0 + col step, u0 + (col + 1) step) x [v0 + row step, v0 + (row + 1) step)`: its centre is at
+/// `u = u0 + (col + 0.5) step`, `v = v0 + (row + 0.5) step`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct View {
+    /// Camera `u` of the left edge of the first column, px.
+    pub u0: f64,
+    /// Camera `v` of the top edge of the first row, px.
+    pub v0: f64,
+    /// Camera pixels per image pixel (1: full resolution; 2: 2 x 2 binning).
+    pub step: f64,
+    /// Image width, px.
+    pub width: u32,
+    /// Image height, px.
+    pub height: u32,
+}
+
+impl View {
+    /// The `side x side` pixels around the principal point at full resolution (the section the
+    /// flow is estimated on).
+    pub fn centred(side: u32) -> Self {
+        let half = f64::from(side) / 2.0;
+        Self {
+            u0: -half,
+            v0: -half,
+            step: 1.0,
+            width: side,
+            height: side,
+        }
+    }
+
+    /// The camera coordinates (px from the principal point) of the image point `(x, y)` in
+    /// OpenCV's convention (the centre of pixel `(col, row)` at `(col, row)`).
+    pub fn to_camera(&self, x: f64, y: f64) -> (f64, f64) {
+        (
+            self.u0 + (x + 0.5) * self.step,
+            self.v0 + (y + 0.5) * self.step,
+        )
+    }
+}
+
 /// An 8-bit grayscale image, row-major.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct GrayImage {

@@ -19,4 +19,4 @@ pub mod image;
 pub mod input;
 pub mod output;
 
-pub use image::{GrayImage, ImageError};
+pub use image::{GrayImage, ImageError, View};

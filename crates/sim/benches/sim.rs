@@ -68,7 +68,7 @@ fn sweep(c: &mut Criterion) {
 
 fn render(c: &mut Criterion) {
     use nalgebra::UnitQuaternion;
-    use ofsim::render::{Renderer, Sphere, Texture};
+    use ofsim::render::{RenderMode, Renderer, Sphere, Texture};
     let cam = ofsim::camera::CameraParams::default();
     let tex = Texture::procedural(1);
     let q = UnitQuaternion::from_euler_angles(0.05, -0.1, 0.3);
@@ -77,14 +77,35 @@ fn render(c: &mut Criterion) {
         center_ned_m: V3::new(1.0, 0.5, -17.0),
         radius_m: 0.3,
     };
+    // A descent from 20 m to 0.5 m in 500 frames (4 cm a frame sideways): each iteration the
+    // next pose, so that the atlas renders the tiles a flight needs, not one cached frame.
+    let descent: Vec<V3> = (0..500)
+        .map(|k| {
+            let s = f64::from(k) / 500.0;
+            V3::new(8.0 * s, 12.0 * s, -20.0 * (0.025f64).powf(s))
+        })
+        .collect();
     let mut g = c.benchmark_group("render_200x200");
-    for (name, spheres, noise) in [
-        ("ground", vec![], 0.0),
-        ("ground_noise_2", vec![], 2.0),
-        ("ground_sphere_noise_2", vec![sphere], 2.0),
-    ] {
-        let mut r = Renderer::new(cam, tex.clone(), spheres, noise, 1);
-        g.bench_function(name, |b| b.iter(|| black_box(r.render(&q, &pos))));
+    for mode in [RenderMode::Exact, RenderMode::Atlas] {
+        let tag = format!("{mode:?}").to_lowercase();
+        for (name, spheres, noise) in [
+            ("ground", vec![], 0.0),
+            ("ground_noise_2", vec![], 2.0),
+            ("ground_sphere_noise_2", vec![sphere], 2.0),
+        ] {
+            let mut r = Renderer::new(cam, tex.clone(), spheres, noise, 1).with_mode(mode);
+            g.bench_function(format!("{tag}/{name}"), |b| {
+                b.iter(|| black_box(r.render(&q, &pos)))
+            });
+        }
+        let mut r = Renderer::new(cam, tex.clone(), vec![], 2.0, 1).with_mode(mode);
+        let mut k = 0;
+        g.bench_function(format!("{tag}/descent_noise_2"), |b| {
+            b.iter(|| {
+                k = (k + 1) % descent.len();
+                black_box(r.render(&q, &descent[k]))
+            })
+        });
     }
     g.finish();
 }

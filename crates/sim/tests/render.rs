@@ -4,7 +4,7 @@
 
 use nalgebra::UnitQuaternion;
 use ofsim::camera::CameraParams;
-use ofsim::render::{true_affine, Renderer, Sphere, Texture};
+use ofsim::render::{true_affine, RenderMode, Renderer, Sphere, Texture, View};
 use ofsim::vehicle::V3;
 
 fn level() -> UnitQuaternion<f64> {
@@ -181,4 +181,208 @@ fn true_affine_of_a_level_translation_is_a_shift() {
         "{a:?}"
     );
     assert!(b[0].abs() < 1e-9 && b[1].abs() < 1e-9, "{b:?}");
+}
+
+fn atlas(seed: u64, spheres: Vec<Sphere>) -> Renderer {
+    Renderer::new(
+        CameraParams::default(),
+        Texture::procedural(seed),
+        spheres,
+        0.0,
+        seed,
+    )
+    .with_mode(RenderMode::Atlas)
+}
+
+fn exact(seed: u64, spheres: Vec<Sphere>) -> Renderer {
+    Renderer::new(
+        CameraParams::default(),
+        Texture::procedural(seed),
+        spheres,
+        0.0,
+        seed,
+    )
+}
+
+fn to_f64(img: &ofsim::render::GrayImage) -> Vec<f64> {
+    img.data.iter().map(|&v| f64::from(v)).collect()
+}
+
+/// Pearson correlation of two equally long samples.
+fn correlation(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+    let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+    cov / (va * vb).sqrt()
+}
+
+/// The atlas draws the same ground as the exact path, a little softer: from 20 m down to the
+/// skids, level and tilted, the frames agree to a few gray levels on average and correlate
+/// above 0.97 (the same texture at the same place, not merely the same brightness).
+#[test]
+fn the_atlas_draws_what_the_exact_path_draws() {
+    for (h, rpy) in [
+        (20.0, (0.0, 0.0, 0.0)),
+        (20.0, (0.1, -0.15, 0.7)),
+        (5.0, (-0.05, 0.1, 2.0)),
+        (1.0, (0.2, 0.0, -1.0)),
+        (0.25, (0.0, 0.05, 0.3)),
+    ] {
+        let q = UnitQuaternion::from_euler_angles(rpy.0, rpy.1, rpy.2);
+        let pos = V3::new(2.5, -1.5, -h);
+        let a = to_f64(&atlas(4, vec![]).render(&q, &pos));
+        let e = to_f64(&exact(4, vec![]).render(&q, &pos));
+        let (diff, corr) = (mean_abs_diff(&a, &e), correlation(&a, &e));
+        assert!(
+            diff < 4.0 && corr > 0.97,
+            "{h} m {rpy:?}: {diff:.2} gray levels, r = {corr:.4}"
+        );
+    }
+}
+
+/// At 150 m the atlas too averages a pixel's ground (the box-filtered reference of
+/// `frames_taken_at_altitude_do_not_alias`), and does not point sample it.
+#[test]
+fn the_atlas_does_not_alias_at_altitude() {
+    let cam = CameraParams::default();
+    let pos = V3::new(0.0, 0.0, -150.0);
+    let a = to_f64(&atlas(2, vec![]).render(&level(), &pos));
+    let e = to_f64(&exact(2, vec![]).render(&level(), &pos));
+    // (The exact path itself is about 9 gray levels from a box filter over the pixel.)
+    assert!(mean_abs_diff(&a, &e) < 6.0, "{}", mean_abs_diff(&a, &e));
+    let s = cam.section_px as usize;
+    // A point-sampled frame varies far more from pixel to pixel than an averaged one.
+    let roughness = |img: &[f64]| {
+        (0..s * s - 1)
+            .filter(|k| (k + 1) % s != 0)
+            .map(|k| (img[k + 1] - img[k]).abs())
+            .sum::<f64>()
+            / (s * s) as f64
+    };
+    assert!(
+        roughness(&a) <= 1.5 * roughness(&e),
+        "{} {}",
+        roughness(&a),
+        roughness(&e)
+    );
+}
+
+/// The atlas keeps tiles between frames; a frame is still a function of its pose alone.
+#[test]
+fn an_atlas_frame_does_not_depend_on_the_frames_before() {
+    let q = UnitQuaternion::from_euler_angles(0.05, -0.1, 0.3);
+    let pos = V3::new(1.0, 2.0, -7.0);
+    let fresh = atlas(5, vec![]).render(&q, &pos);
+    let mut r = atlas(5, vec![]);
+    for h in [30.0, 12.0, 3.0, 0.5] {
+        r.render(&level(), &V3::new(-4.0, 9.0, -h));
+    }
+    // The frame keys differ (the renderer has drawn four frames): compare without noise,
+    // which both renderers here have none of.
+    assert_eq!(r.render(&q, &pos), fresh);
+    assert!(r.atlas().tiles_rendered > 0);
+}
+
+/// A binned view is the camera's pixels averaged 2 x 2: against the full-resolution view of the
+/// same window, binned by hand, within 6 gray levels on average.
+#[test]
+fn a_binned_view_is_the_full_view_binned() {
+    let q = UnitQuaternion::from_euler_angles(0.1, 0.05, -0.6);
+    let pos = V3::new(0.0, 3.0, -9.0);
+    for mut r in [atlas(7, vec![]), exact(7, vec![])] {
+        let full = View {
+            u0: -300.0,
+            v0: 100.0,
+            step: 1.0,
+            width: 160,
+            height: 120,
+        };
+        let binned = View {
+            step: 2.0,
+            width: 80,
+            height: 60,
+            ..full
+        };
+        let f = r.render_view(&q, &pos, &full).unwrap();
+        let b = r.render_view(&q, &pos, &binned).unwrap();
+        let mut by_hand = vec![];
+        for row in 0..60 {
+            for col in 0..80 {
+                let at =
+                    |dr: usize, dc: usize| f64::from(f.data[(2 * row + dr) * 160 + 2 * col + dc]);
+                by_hand.push(0.25 * (at(0, 0) + at(0, 1) + at(1, 0) + at(1, 1)));
+            }
+        }
+        let d = mean_abs_diff(&to_f64(&b), &by_hand);
+        assert!(d < 6.0, "{:?}: {d:.2} gray levels", r.mode());
+        assert!(correlation(&to_f64(&b), &by_hand) > 0.97);
+    }
+}
+
+#[test]
+fn a_view_that_cannot_be_drawn_is_refused() {
+    let mut r = atlas(1, vec![]);
+    let good = View::centred(64);
+    for bad in [
+        View { width: 0, ..good },
+        View { step: 0.0, ..good },
+        View {
+            step: f64::NAN,
+            ..good
+        },
+        View {
+            u0: f64::INFINITY,
+            ..good
+        },
+        View {
+            height: 100_000,
+            ..good
+        },
+    ] {
+        let e = r
+            .render_view(&level(), &V3::new(0.0, 0.0, -5.0), &bad)
+            .unwrap_err();
+        assert!(e.to_string().contains("cannot render a view"), "{e}");
+    }
+    assert!(r
+        .render_view(&level(), &V3::new(0.0, 0.0, -5.0), &good)
+        .is_ok());
+}
+
+/// The atlas draws spheres exactly where the exact path does: the pixels a sphere changes
+/// (the frame with it against the frame without) are the same to 0.5 % of the frame (the exact
+/// path point-samples the ground of the pixels on the rim: a ring of changed pixels).
+#[test]
+fn the_atlas_draws_spheres_where_the_exact_path_does() {
+    let sphere = Sphere {
+        center_ned_m: V3::new(0.5, -0.3, -10.0),
+        radius_m: 1.0,
+    };
+    let q = UnitQuaternion::from_euler_angles(0.05, 0.02, 0.4);
+    let pos = V3::new(0.0, 0.0, -20.0);
+    let mask = |with: ofsim::render::GrayImage, without: ofsim::render::GrayImage| -> Vec<bool> {
+        with.data
+            .iter()
+            .zip(&without.data)
+            .map(|(a, b)| a != b)
+            .collect()
+    };
+    let ma = mask(
+        atlas(1, vec![sphere]).render(&q, &pos),
+        atlas(1, vec![]).render(&q, &pos),
+    );
+    let me = mask(
+        exact(1, vec![sphere]).render(&q, &pos),
+        exact(1, vec![]).render(&q, &pos),
+    );
+    let agree = ma.iter().zip(&me).filter(|(x, y)| x == y).count();
+    let inside = me.iter().filter(|x| **x).count();
+    assert!(inside > 2000, "{inside} sphere pixels");
+    assert!(
+        agree as f64 > 0.995 * ma.len() as f64,
+        "{agree} of {}",
+        ma.len()
+    );
 }

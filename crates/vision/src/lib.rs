@@ -17,6 +17,7 @@
 
 pub mod estimators;
 pub mod recorded;
+pub mod target;
 
 pub use estimators::EstimatorKind;
 pub use ofio::GrayImage;

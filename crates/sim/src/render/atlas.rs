@@ -1,0 +1,422 @@
+//! The fast render path: a cache of ground tiles (a clipmap) sampled once per pixel and level.
+//!
+//! Level `k` of the atlas holds the ground (texture and pad) on the grid of spacing `2^k` m,
+//! each sample filtered over its spacing ([`Scene::ground`] at a footprint of `2^k`), in tiles
+//! of [`TILE`] x [`TILE`] samples (plus the next row and column, so that a bilinear fetch stays
+//! in one tile). A pixel whose footprint (the longer diagonal of the ground it covers, as in
+//! the exact path) is `2^lambda` m blends levels `floor(lambda)` and `floor(lambda) + 1`
+//! bilinearly: trilinear mip-mapping over the atlas. Tiles are rendered when first needed and
+//! kept; the ground moves little between frames, so a frame renders few (a descent renders a
+//! new level at each halving of the height).
+//!
+//! Against the exact path the frame is slightly softer (the ground is filtered at the sample
+//! spacing, then interpolated) and costs two bilinear fetches a pixel instead of six trilinear
+//! layer fetches and four corner rays. A tile is a pure function of its key, so the cache
+//! never changes a frame: the same pose renders the same frame whatever was rendered before.
+
+use super::noise::{gray_level, FastNoise};
+use super::scene::{Scene, SKY};
+use super::texture::{fast_log2, to_fixed, FRAC_BITS};
+use crate::vehicle::V3;
+use nalgebra::Matrix3;
+use ofio::{GrayImage, View};
+use std::collections::HashMap;
+
+/// Samples a tile side.
+const TILE_BITS: u32 = 6;
+const TILE: i64 = 1 << TILE_BITS;
+/// A tile's row stride: [`TILE`] plus the first sample of the next tile.
+const STRIDE: usize = TILE as usize + 1;
+/// The finest level: `2^-14` m = 61 um (the section at 5 cm covers 0.17 mm a pixel).
+const LEVEL_MIN: i32 = -14;
+/// The coarsest level: 256 m.
+const LEVEL_MAX: i32 = 8;
+/// Tiles kept at most (17 KB each): past it the cache is emptied before the next row.
+const MAX_TILES: usize = 2048;
+/// Ground farther than this from the camera is drawn as the texture's mean (haze), m.
+const MAX_RANGE_M: f64 = 20_000.0;
+
+/// The cache of ground tiles.
+#[derive(Debug, Clone, Default)]
+pub struct Atlas {
+    index: HashMap<(i32, i64, i64), usize>,
+    tiles: Vec<Box<[f32]>>,
+    /// Tiles rendered since the atlas was made (for benchmarks and tests).
+    pub tiles_rendered: u64,
+}
+
+impl Atlas {
+    /// The index of tile `(tx, ty)` of `level`, rendered if it is not cached.
+    fn tile(&mut self, scene: &Scene, level: i32, tx: i64, ty: i64) -> usize {
+        if let Some(&i) = self.index.get(&(level, tx, ty)) {
+            return i;
+        }
+        let s = pow2(level);
+        let data: Box<[f32]> = (0..STRIDE * STRIDE)
+            .map(|k| {
+                let (i, j) = ((k % STRIDE) as i64, (k / STRIDE) as i64);
+                let (x, y) = ((tx * TILE + i) as f64 * s, (ty * TILE + j) as f64 * s);
+                scene.ground(x, y, s)
+            })
+            .collect();
+        self.tiles.push(data);
+        self.tiles_rendered += 1;
+        let i = self.tiles.len() - 1;
+        self.index.insert((level, tx, ty), i);
+        i
+    }
+
+    /// Empty the cache if it is full (only between rows: a row's indices stay valid).
+    fn trim(&mut self) {
+        if self.tiles.len() > MAX_TILES {
+            self.tiles.clear();
+            self.index.clear();
+        }
+    }
+
+    /// Level `slot.level` bilinear at ground `(x, y)` m.
+    #[inline(always)]
+    fn bilinear(&mut self, scene: &Scene, slot: &mut Slot, x: f64, y: f64) -> f32 {
+        let (gx, gy) = (
+            to_fixed(x * slot.inv_spacing),
+            to_fixed(y * slot.inv_spacing),
+        );
+        self.bilinear_fixed(scene, slot, gx, gy)
+    }
+
+    /// Level `slot.level` bilinear at `(gx, gy)`, its sample coordinates in fixed point
+    /// ([`FRAC_BITS`] fractional bits), through `slot` (the tile it used last).
+    #[inline(always)]
+    fn bilinear_fixed(&mut self, scene: &Scene, slot: &mut Slot, gx: i64, gy: i64) -> f32 {
+        let (ix, iy) = (gx >> FRAC_BITS, gy >> FRAC_BITS);
+        // TILE is a power of two: the tile is a shift, the sample within it a mask (both
+        // floor for negative indices).
+        let (tx, ty) = (ix >> TILE_BITS, iy >> TILE_BITS);
+        if (tx, ty) != (slot.tx, slot.ty) || slot.idx == usize::MAX {
+            slot.idx = self.tile(scene, slot.level, tx, ty);
+            (slot.tx, slot.ty) = (tx, ty);
+        }
+        let (li, lj) = ((ix & (TILE - 1)) as usize, (iy & (TILE - 1)) as usize);
+        let q = lj * STRIDE + li;
+        let Some(t) = self
+            .tiles
+            .get(slot.idx)
+            .and_then(|t| t.get(q..q + STRIDE + 2))
+        else {
+            return scene.texture.mean;
+        };
+        let mask = (1i64 << FRAC_BITS) - 1;
+        let scale = 1.0 / (1i64 << FRAC_BITS) as f32;
+        let (fx, fy) = ((gx & mask) as f32 * scale, (gy & mask) as f32 * scale);
+        let top = t[0] + (t[1] - t[0]) * fx;
+        let bottom = t[STRIDE] + (t[STRIDE + 1] - t[STRIDE]) * fx;
+        top + (bottom - top) * fy
+    }
+}
+
+/// One atlas level as a chunk of pixels reads it: the level, and the tile it read last.
+struct Slot {
+    level: i32,
+    inv_spacing: f64,
+    tx: i64,
+    ty: i64,
+    idx: usize,
+}
+
+impl Slot {
+    fn new(level: i32) -> Self {
+        Self {
+            level,
+            inv_spacing: pow2(level.saturating_neg()),
+            tx: 0,
+            ty: 0,
+            idx: usize::MAX,
+        }
+    }
+}
+
+/// `2^k` exactly, for `|k| < 1000` (built from the exponent bits: no libm call).
+#[inline]
+fn pow2(k: i32) -> f64 {
+    f64::from_bits(((1023 + i64::from(k.clamp(-1000, 1000))) as u64) << 52)
+}
+
+/// The frame of `view` from the camera at `pos` with axes `r` (body to NED), through the atlas.
+pub(super) struct AtlasPath<'a> {
+    pub(super) scene: &'a Scene,
+    pub(super) f_px: f64,
+    pub(super) noise_sigma: f64,
+    pub(super) view: &'a View,
+}
+
+impl AtlasPath<'_> {
+    /// Render, the noise under `noise_key`.
+    pub(super) fn render(
+        &self,
+        atlas: &mut Atlas,
+        r: &Matrix3<f64>,
+        pos: &V3,
+        noise_key: u64,
+    ) -> GrayImage {
+        let w = self.view.width as usize;
+        let mut img = GrayImage::new(self.view.width, self.view.height);
+        for (row, out) in img.data.chunks_mut(w.max(1)).enumerate() {
+            atlas.trim();
+            let mut noise = FastNoise::new(noise_key, row as u64);
+            self.render_row(atlas, r, pos, row, out, &mut noise);
+        }
+        img
+    }
+
+    /// One row of the view into `out`, in chunks of at most [`CHUNK_CAMERA_PX`] camera pixels
+    /// that share a level of detail (the footprint at the chunk's middle pixel: within a chunk
+    /// it changes by a few per cent).
+    ///
+    /// Within a chunk on open ground the ground points of the pixel centres are interpolated
+    /// linearly between the exact points at its ends (in fixed point: an add a pixel), checked
+    /// at the chunk's middle against the exact point: a chunk whose perspective bends more than
+    /// [`MAX_BEND`] of a sample, or that may meet a sphere or the horizon, is traced pixel by
+    /// pixel.
+    fn render_row(
+        &self,
+        atlas: &mut Atlas,
+        r: &Matrix3<f64>,
+        pos: &V3,
+        row: usize,
+        out: &mut [u8],
+        noise: &mut FastNoise,
+    ) {
+        let (view, f) = (self.view, self.f_px);
+        let (r0, r1) = (r.column(0).into_owned(), r.column(1).into_owned());
+        let v = view.v0 + (row as f64 + 0.5) * view.step;
+        let ray = |col: f64| {
+            let u = view.u0 + (col + 0.5) * view.step;
+            r0 * (u / f) + r1 * (v / f) + r.column(2)
+        };
+        let chunk = ((CHUNK_CAMERA_PX / view.step) as usize).clamp(4, CHUNK_CAMERA_PX as usize);
+        let mut noise_buf = [0.0f32; CHUNK_CAMERA_PX as usize];
+        // The two levels a chunk reads, kept from chunk to chunk while the level holds (a
+        // slot remembers its tile).
+        let mut slots = (Slot::new(i32::MIN), Slot::new(i32::MIN));
+        for (k, out) in out.chunks_mut(chunk).enumerate() {
+            let (c0, m) = ((k * chunk) as f64, out.len());
+            let lambda = self
+                .lod(pos, &ray(c0 + (m / 2) as f64), &r0, &r1)
+                .unwrap_or(f64::from(LEVEL_MAX));
+            let lf = to_fixed(lambda.clamp(f64::from(LEVEL_MIN), f64::from(LEVEL_MAX - 1)));
+            let k0 = (lf >> FRAC_BITS) as i32;
+            let blend = (lf & ((1i64 << FRAC_BITS) - 1)) as f32 / (1i64 << FRAC_BITS) as f32;
+            if slots.0.level != k0 {
+                slots = (Slot::new(k0), Slot::new(k0 + 1));
+            }
+            let values = &mut noise_buf[..m];
+            let ends = (ray(c0), ray(c0 + (m / 2) as f64), ray(c0 + m as f64));
+            let quarter = ray(c0 + (m / 4) as f64);
+            let open = self.open_ground(pos, &ends, &quarter, m, &slots.0);
+            match open {
+                Some(mut q) => {
+                    for value in values.iter_mut() {
+                        let (gx, gy) = (to_fixed(q.x[0]), to_fixed(q.y[0]));
+                        let a0 = atlas.bilinear_fixed(self.scene, &mut slots.0, gx, gy);
+                        *value = if blend > 0.0 {
+                            let a1 =
+                                atlas.bilinear_fixed(self.scene, &mut slots.1, gx >> 1, gy >> 1);
+                            a0 + (a1 - a0) * blend
+                        } else {
+                            a0
+                        };
+                        q.advance();
+                    }
+                }
+                None => {
+                    let step = r0 * (view.step / f);
+                    let mut d = ends.0;
+                    for value in values.iter_mut() {
+                        *value = self.pixel(atlas, &mut slots, blend, pos, &d);
+                        d += step;
+                    }
+                }
+            }
+            self.to_gray(values, out, noise);
+        }
+    }
+
+    /// The chunk's values to gray levels with the sensor's noise.
+    #[inline]
+    fn to_gray(&self, values: &[f32], out: &mut [u8], noise: &mut FastNoise) {
+        for (px, value) in out.iter_mut().zip(values) {
+            let n = if self.noise_sigma > 0.0 {
+                self.noise_sigma * noise.next()
+            } else {
+                0.0
+            };
+            *px = gray_level(value.clamp(0.0, 1.0), n);
+        }
+    }
+
+    /// For a chunk of `m` pixels with the rays `(first, middle, one past the last)`: the sample
+    /// coordinates (in `slot`'s level) of its pixels as a quadratic through the exact points
+    /// at its ends and middle, when the chunk is open ground (no sphere near, the ground in
+    /// front) and the quadratic is within [`MAX_BEND`] of a sample of the exact point at its
+    /// first quarter; `None` otherwise.
+    fn open_ground(
+        &self,
+        pos: &V3,
+        (first, middle, end): &(V3, V3, V3),
+        quarter: &V3,
+        m: usize,
+        slot: &Slot,
+    ) -> Option<Quadratic> {
+        let h = -pos.z;
+        if !(first.z > 1e-9 && end.z > 1e-9 && h > 0.0) {
+            return None;
+        }
+        if self
+            .scene
+            .spheres
+            .iter()
+            .any(|s| near_sphere(pos, s, first, end))
+        {
+            return None;
+        }
+        let ground = |d: &V3| {
+            let t = h / d.z;
+            (t * (d.x.abs() + d.y.abs() + d.z) <= MAX_RANGE_M).then(|| {
+                [
+                    (pos.x + t * d.x) * slot.inv_spacing,
+                    (pos.y + t * d.y) * slot.inv_spacing,
+                ]
+            })
+        };
+        let (a, b, c, check) = (
+            ground(first)?,
+            ground(middle)?,
+            ground(end)?,
+            ground(quarter)?,
+        );
+        let half = (m / 2) as f64;
+        let q = Quadratic::through(a, b, c, half, m as f64);
+        let at = q.at((m / 4) as f64);
+        let bend = (at[0] - check[0]).abs() + (at[1] - check[1]).abs();
+        (bend <= MAX_BEND).then_some(q)
+    }
+
+    /// `log2` of the footprint (m) of the pixel whose centre's ray is `pos + t d`: the longer
+    /// diagonal of the ground under it, as the exact path measures it. `None` off the ground.
+    fn lod(&self, pos: &V3, d: &V3, r0: &V3, r1: &V3) -> Option<f64> {
+        let h = -pos.z;
+        if !(d.z > 1e-9 && h > 0.0) {
+            return None;
+        }
+        let t = h / d.z;
+        // The ground under one view pixel along u and v: (t step / f) (r_i - (r_i.z / d_z) d).
+        let a = t * self.view.step / self.f_px;
+        let (cu, cv) = (r0.z / d.z, r1.z / d.z);
+        let du = [a * (r0.x - cu * d.x), a * (r0.y - cu * d.y)];
+        let dv = [a * (r1.x - cv * d.x), a * (r1.y - cv * d.y)];
+        let diag1 = (du[0] + dv[0]).powi(2) + (du[1] + dv[1]).powi(2);
+        let diag2 = (du[0] - dv[0]).powi(2) + (du[1] - dv[1]).powi(2);
+        Some(0.5 * fast_log2(diag1.max(diag2).max(1e-30)))
+    }
+
+    /// The value of the pixel whose centre's ray is `pos + t d`, from the two levels of
+    /// `slots` blended by `blend`.
+    #[inline(always)]
+    fn pixel(
+        &self,
+        atlas: &mut Atlas,
+        slots: &mut (Slot, Slot),
+        blend: f32,
+        pos: &V3,
+        d: &V3,
+    ) -> f32 {
+        let scene = self.scene;
+        if !scene.spheres.is_empty() {
+            if let Some((_, shade)) = scene.sphere_hit(pos, d) {
+                return shade;
+            }
+        }
+        let h = -pos.z;
+        if !(d.z > 1e-9 && h > 0.0) {
+            return SKY;
+        }
+        let t = h / d.z;
+        if t * (d.x.abs() + d.y.abs() + d.z) > MAX_RANGE_M {
+            return scene.texture.mean;
+        }
+        let (x, y) = (pos.x + t * d.x, pos.y + t * d.y);
+        let a0 = atlas.bilinear(scene, &mut slots.0, x, y);
+        if blend <= 0.0 {
+            return a0;
+        }
+        let a1 = atlas.bilinear(scene, &mut slots.1, x, y);
+        a0 + (a1 - a0) * blend
+    }
+}
+
+/// A chunk's sample coordinates, pixel by pixel: a quadratic in the pixel index stepped by
+/// forward differences (`x[0]` the value, `x[1]` its first difference, `x[2]` its second).
+#[derive(Debug, Clone, Copy)]
+struct Quadratic {
+    x: [f64; 3],
+    y: [f64; 3],
+}
+
+impl Quadratic {
+    /// Through `a` at 0, `b` at `s_b` and `c` at `s_c`.
+    fn through(a: [f64; 2], b: [f64; 2], c: [f64; 2], s_b: f64, s_c: f64) -> Self {
+        let coeffs = |k: usize| {
+            // p(s) = a + B s + C s^2.
+            let (db, dc) = (b[k] - a[k], c[k] - a[k]);
+            let cc = (db / s_b - dc / s_c) / (s_b - s_c);
+            let bb = dc / s_c - cc * s_c;
+            [a[k], bb + cc, 2.0 * cc]
+        };
+        Self {
+            x: coeffs(0),
+            y: coeffs(1),
+        }
+    }
+
+    /// The value at pixel `s` (evaluated, not stepped).
+    fn at(&self, s: f64) -> [f64; 2] {
+        let eval = |p: &[f64; 3]| {
+            let cc = 0.5 * p[2];
+            p[0] + (p[1] - cc) * s + cc * s * s
+        };
+        [eval(&self.x), eval(&self.y)]
+    }
+
+    /// To the next pixel.
+    #[inline(always)]
+    fn advance(&mut self) {
+        self.x[0] += self.x[1];
+        self.x[1] += self.x[2];
+        self.y[0] += self.y[1];
+        self.y[1] += self.y[2];
+    }
+}
+
+/// Camera pixels a chunk of a row spans at most (32 view pixels at full resolution, fewer
+/// binned).
+const CHUNK_CAMERA_PX: f64 = 32.0;
+
+/// The most a chunk's perspective may bend away from the straight line between its ends, in
+/// samples of its level: beyond, it is traced pixel by pixel.
+const MAX_BEND: f64 = 1.0 / 32.0;
+
+/// True when the rays between `first` and `end` from `pos` may meet sphere `s` (or `pos` is
+/// inside it): the angle between the sphere's centre and the chunk's middle direction is
+/// within the sphere's angular radius plus half the chunk's span.
+fn near_sphere(pos: &V3, s: &super::scene::Sphere, first: &V3, end: &V3) -> bool {
+    let oc = s.center_ned_m - pos;
+    let dist = oc.norm();
+    if dist <= s.radius_m * 1.001 {
+        return true;
+    }
+    let (a, b) = (first.normalize(), end.normalize());
+    let mid = (a + b).normalize();
+    let half_span = 0.5 * a.dot(&b).clamp(-1.0, 1.0).acos();
+    let alpha = (s.radius_m / dist).asin();
+    mid.dot(&(oc / dist)).clamp(-1.0, 1.0).acos() <= alpha + half_span + 1e-3
+}

@@ -1,0 +1,399 @@
+//! The target from the frames: a landing pad of nested ArUco markers, found in a view of the
+//! image, its centre as a camera pixel with a confidence, and a tracker that says which view
+//! of the next frame to look in.
+//!
+//! ## The pad
+//!
+//! [`PadSpec`] lists the pad's markers (DICT_4X4_50 ids and sides). The default,
+//! [`PadSpec::nested_aruco`], is three markers centred on one another, each eight times smaller
+//! than the one around it (4 m, 0.5 m, 62.5 mm): the 4 m marker is read from the paper's start,
+//! 35 m from the pad, and the 62.5 mm one fills a third of the image at the 0.2 m skid height,
+//! where the whole image covers 0.6 m of ground. Every marker's centre is the pad's centre, so
+//! whichever markers are whole in the view give the target.
+//!
+//! ## A detection
+//!
+//! [`PadDetector::detect`] runs OpenCV's `aruco::detectMarkers` (corners refined to subpixel)
+//! on a view and keeps the markers of the pad. Each gives the pad's centre as the intersection
+//! of its diagonals (the image of a square's centre under perspective). A detection is refused
+//! ([`TargetMiss`]) when no pad marker is found, when one id is found twice, or when the markers
+//! found disagree on the centre by more than a tenth of the smallest one's side: the controller
+//! then gets no target measurement and holds (ofcore's documented hold and fallback). The
+//! centre is the side-weighted mean of the markers' centres.
+//!
+//! Confidence, 0 to 1: `min(1, (s - 12) / 28)` for the largest marker of side `s` view pixels
+//! (a marker is decoded from about 12 px; from 40 px its corners are good to a tenth of a
+//! pixel), plus 0.25 for each further marker that agrees, at most 1.
+//!
+//! ## Tracking
+//!
+//! [`PadTracker`] plans each frame's [`View`]: around the predicted centre, wide enough for the
+//! largest marker that fits in [`MAX_TRACKED_SIDE_PX`] with a margin for the motion between
+//! frames, binned so that the view is at most [`MAX_VIEW_PX`] across; after a miss it searches
+//! the whole image, coarse to fine (binned by 3, 2, then 1). A camera delivers the whole
+//! image; cropping and binning it to the plan costs nothing next to detecting on all of it.
+
+use crate::GrayImage;
+use ofio::View;
+use opencv::core::{self, Mat, Point2f, Vector};
+use opencv::prelude::*;
+use std::fmt;
+
+/// One marker of a pad.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PadMarker {
+    /// Its id in DICT_4X4_50.
+    pub id: i32,
+    /// Its side, the black border included, m.
+    pub side_m: f64,
+}
+
+/// The markers of a pad, all centred on the pad's centre, largest first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PadSpec {
+    /// The markers.
+    pub markers: Vec<PadMarker>,
+}
+
+impl PadSpec {
+    /// The nested pad: ids 16, 45 and 0 of DICT_4X4_50, 4 m, 0.5 m and 62.5 mm (ofsim's
+    /// `nested_aruco` pad draws it).
+    pub fn nested_aruco() -> Self {
+        Self {
+            markers: vec![
+                PadMarker {
+                    id: 16,
+                    side_m: 4.0,
+                },
+                PadMarker {
+                    id: 45,
+                    side_m: 0.5,
+                },
+                PadMarker {
+                    id: 0,
+                    side_m: 0.0625,
+                },
+            ],
+        }
+    }
+
+    fn side_of(&self, id: i32) -> Option<f64> {
+        self.markers.iter().find(|m| m.id == id).map(|m| m.side_m)
+    }
+}
+
+/// The pad found in a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TargetDetection {
+    /// The pad's centre, camera pixels from the principal point (image x, y).
+    pub pixel: (f64, f64),
+    /// Confidence, 0 to 1 (module doc).
+    pub confidence: f64,
+    /// Pad markers found (and agreeing).
+    pub markers: u32,
+    /// The side of the largest marker found, camera pixels.
+    pub largest_side_px: f64,
+    /// The pad's scale: camera pixels a metre of pad at the largest marker's distance.
+    pub px_per_m: f64,
+}
+
+/// Why a frame gave no target.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TargetMiss {
+    /// No marker of the pad in the view.
+    NotFound {
+        /// Markers of other ids found.
+        others: u32,
+    },
+    /// The markers found do not make one pad (an id twice, or centres apart).
+    Ambiguous(String),
+    /// The view cannot be searched (empty, or its buffer does not match its size).
+    BadView(String),
+    /// OpenCV failed.
+    OpenCv(String),
+}
+
+impl fmt::Display for TargetMiss {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::NotFound { others: 0 } => f.write_str("no pad marker in the view"),
+            Self::NotFound { others } => {
+                write!(
+                    f,
+                    "no pad marker in the view ({others} markers of other ids)"
+                )
+            }
+            Self::Ambiguous(s) => write!(f, "ambiguous pad: {s}"),
+            Self::BadView(s) => write!(f, "bad view: {s}"),
+            Self::OpenCv(s) => write!(f, "OpenCV: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for TargetMiss {}
+
+impl From<opencv::Error> for TargetMiss {
+    fn from(e: opencv::Error) -> Self {
+        Self::OpenCv(e.to_string())
+    }
+}
+
+/// A marker of the pad found in a view, in camera pixels.
+#[derive(Debug, Clone, Copy)]
+struct Found {
+    side_m: f64,
+    centre: (f64, f64),
+    side_px: f64,
+}
+
+/// Finds a pad in views.
+pub struct PadDetector {
+    spec: PadSpec,
+    dictionary: core::Ptr<opencv::aruco::Dictionary>,
+    params: core::Ptr<opencv::aruco::DetectorParameters>,
+}
+
+impl PadDetector {
+    /// A detector of `spec`'s markers.
+    pub fn new(spec: PadSpec) -> Result<Self, TargetMiss> {
+        let dictionary = opencv::aruco::get_predefined_dictionary(
+            opencv::aruco::PREDEFINED_DICTIONARY_NAME::DICT_4X4_50,
+        )?;
+        let mut params = opencv::aruco::DetectorParameters::create()?;
+        params.set_corner_refinement_method(opencv::aruco::CORNER_REFINE_SUBPIX);
+        Ok(Self {
+            spec,
+            dictionary,
+            params,
+        })
+    }
+
+    /// The pad.
+    pub fn spec(&self) -> &PadSpec {
+        &self.spec
+    }
+
+    /// The pad in `image`, which shows `view` of the camera's image.
+    pub fn detect(&self, image: &GrayImage, view: &View) -> Result<TargetDetection, TargetMiss> {
+        let n = image.width as usize * image.height as usize;
+        if n == 0 || image.data.len() != n {
+            return Err(TargetMiss::BadView(format!(
+                "{} x {} px with {} bytes",
+                image.width,
+                image.height,
+                image.data.len()
+            )));
+        }
+        let m = Mat::new_rows_cols_with_data(image.height as i32, image.width as i32, &image.data)?;
+        let (mut corners, mut ids) = (Vector::<Vector<Point2f>>::new(), Vector::<i32>::new());
+        opencv::aruco::detect_markers(
+            &m,
+            &self.dictionary,
+            &mut corners,
+            &mut ids,
+            &self.params,
+            &mut core::no_array(),
+        )?;
+        let mut found = Vec::new();
+        let mut others = 0;
+        for (id, c) in ids.iter().zip(corners.iter()) {
+            let Some(side_m) = self.spec.side_of(id) else {
+                others += 1;
+                continue;
+            };
+            if found.iter().any(|(i, _): &(i32, Found)| *i == id) {
+                return Err(TargetMiss::Ambiguous(format!("marker {id} found twice")));
+            }
+            if let Some(f) = marker(&c, view, side_m) {
+                found.push((id, f));
+            }
+        }
+        combine(&found.iter().map(|(_, f)| *f).collect::<Vec<_>>(), others)
+    }
+}
+
+/// A marker's centre (its diagonals' intersection) and side in camera pixels, from its four
+/// corners in view pixels; `None` for a degenerate quadrilateral.
+fn marker(c: &Vector<Point2f>, view: &View, side_m: f64) -> Option<Found> {
+    let p: Vec<(f64, f64)> = c
+        .iter()
+        .map(|q| view.to_camera(f64::from(q.x), f64::from(q.y)))
+        .collect();
+    let [a, b, cc, d] = <[(f64, f64); 4]>::try_from(p).ok()?;
+    // Diagonals a-cc and b-d: a + s (cc - a) = b + t (d - b).
+    let (r, q) = ((cc.0 - a.0, cc.1 - a.1), (d.0 - b.0, d.1 - b.1));
+    let den = r.0 * q.1 - r.1 * q.0;
+    if den.abs() < 1e-9 {
+        return None;
+    }
+    let s = ((b.0 - a.0) * q.1 - (b.1 - a.1) * q.0) / den;
+    let centre = (a.0 + s * r.0, a.1 + s * r.1);
+    let len = |u: (f64, f64), v: (f64, f64)| ((u.0 - v.0).powi(2) + (u.1 - v.1).powi(2)).sqrt();
+    let side_px = 0.25 * (len(a, b) + len(b, cc) + len(cc, d) + len(d, a));
+    (side_px.is_finite() && centre.0.is_finite() && centre.1.is_finite()).then_some(Found {
+        side_m,
+        centre,
+        side_px,
+    })
+}
+
+/// One pad from the markers found, or why not.
+fn combine(found: &[Found], others: u32) -> Result<TargetDetection, TargetMiss> {
+    let Some(largest) = found.iter().max_by(|a, b| a.side_px.total_cmp(&b.side_px)) else {
+        return Err(TargetMiss::NotFound { others });
+    };
+    let smallest = found
+        .iter()
+        .map(|f| f.side_px)
+        .fold(f64::INFINITY, f64::min);
+    let w: f64 = found.iter().map(|f| f.side_px).sum();
+    let centre = found.iter().fold((0.0, 0.0), |acc, f| {
+        (
+            acc.0 + f.centre.0 * f.side_px / w,
+            acc.1 + f.centre.1 * f.side_px / w,
+        )
+    });
+    for f in found {
+        let off = ((f.centre.0 - centre.0).powi(2) + (f.centre.1 - centre.1).powi(2)).sqrt();
+        if off > 0.1 * smallest {
+            return Err(TargetMiss::Ambiguous(format!(
+                "marker centres {off:.1} px apart (the smallest marker is {smallest:.1} px)"
+            )));
+        }
+    }
+    let base = ((largest.side_px - 12.0) / 28.0).clamp(0.0, 1.0);
+    let confidence = (base + 0.25 * (found.len() as f64 - 1.0)).min(1.0);
+    Ok(TargetDetection {
+        pixel: centre,
+        confidence,
+        markers: found.len() as u32,
+        largest_side_px: largest.side_px,
+        px_per_m: largest.side_px / largest.side_m,
+    })
+}
+
+/// The largest marker side the tracker frames, camera pixels: a third of our 900 px image, so
+/// that the marker stays whole while the vehicle turns.
+pub const MAX_TRACKED_SIDE_PX: f64 = 300.0;
+
+/// The largest view the tracker asks for, view pixels a side.
+pub const MAX_VIEW_PX: u32 = 128;
+
+/// The smallest marker side the tracker frames, camera pixels (smaller markers of the pad are
+/// not yet readable).
+const MIN_TRACKED_SIDE_PX: f64 = 24.0;
+
+/// The camera the tracker plans views of.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImageFrame {
+    /// Image width, px.
+    pub width_px: u32,
+    /// Image height, px.
+    pub height_px: u32,
+}
+
+/// What the tracker keeps between frames.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Track {
+    pixel: (f64, f64),
+    px_per_m: f64,
+}
+
+/// Plans each frame's view of the pad and keeps the track.
+pub struct PadTracker {
+    detector: PadDetector,
+    image: ImageFrame,
+    track: Option<Track>,
+    /// Searches since the track was lost (the search's binning cycles 3, 2, 1).
+    searches: u32,
+}
+
+impl PadTracker {
+    /// A tracker of `detector`'s pad in an image of `image`'s size.
+    pub fn new(detector: PadDetector, image: ImageFrame) -> Self {
+        Self {
+            detector,
+            image,
+            track: None,
+            searches: 0,
+        }
+    }
+
+    /// True while the pad is tracked (the next view is a window around it).
+    pub fn tracking(&self) -> bool {
+        self.track.is_some()
+    }
+
+    /// The view to capture next, the pad predicted to have moved by `shift_px` (camera pixels:
+    /// the image motion the rates predict over the frame interval) since the last detection.
+    pub fn plan(&self, shift_px: (f64, f64)) -> View {
+        let (w, h) = (
+            f64::from(self.image.width_px),
+            f64::from(self.image.height_px),
+        );
+        let Some(t) = self.track else {
+            let step = [3.0, 2.0, 1.0][(self.searches % 3) as usize];
+            return View {
+                u0: -w / 2.0,
+                v0: -h / 2.0,
+                step,
+                width: (w / step).floor().max(1.0) as u32,
+                height: (h / step).floor().max(1.0) as u32,
+            };
+        };
+        // The largest marker that fits; its extent with its white quiet zone (8/6 of its side),
+        // twice over for the motion between frames, and a fixed margin.
+        let sides = self
+            .detector
+            .spec
+            .markers
+            .iter()
+            .map(|m| m.side_m * t.px_per_m);
+        let side = sides
+            .clone()
+            .filter(|s| *s <= MAX_TRACKED_SIDE_PX)
+            .fold(f64::NAN, f64::max);
+        let side = if side.is_nan() {
+            sides.fold(f64::INFINITY, f64::min)
+        } else {
+            side.max(MIN_TRACKED_SIDE_PX)
+        };
+        let window = (2.0 * side * 8.0 / 6.0 + 32.0).min(w.max(h));
+        let step = (window / f64::from(MAX_VIEW_PX)).max(1.0);
+        let n = (window / step).ceil() as u32;
+        let (cu, cv) = (t.pixel.0 + shift_px.0, t.pixel.1 + shift_px.1);
+        let half = f64::from(n) * step / 2.0;
+        View {
+            u0: (cu - half).clamp(-w / 2.0, w / 2.0 - 2.0 * half),
+            v0: (cv - half).clamp(-h / 2.0, h / 2.0 - 2.0 * half),
+            step,
+            width: n,
+            height: n,
+        }
+    }
+
+    /// Detect the pad in `image` (the view [`PadTracker::plan`] gave) and update the track:
+    /// a detection starts or moves it, a miss drops it (the next view is a search).
+    pub fn update(
+        &mut self,
+        image: &GrayImage,
+        view: &View,
+    ) -> Result<TargetDetection, TargetMiss> {
+        let r = self.detector.detect(image, view);
+        match &r {
+            Ok(d) => {
+                self.track = Some(Track {
+                    pixel: d.pixel,
+                    px_per_m: d.px_per_m,
+                });
+                self.searches = 0;
+            }
+            Err(_) => {
+                if self.track.take().is_none() {
+                    self.searches += 1;
+                }
+            }
+        }
+        r
+    }
+}

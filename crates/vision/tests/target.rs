@@ -1,0 +1,144 @@
+//! The pad found in rendered frames: from the paper's 35 m start to the skids, its centre to a
+//! fraction of a pixel of the truth; a frame without it, or with two, gives no target.
+#![allow(clippy::unwrap_used, clippy::indexing_slicing)]
+
+use nalgebra::UnitQuaternion;
+use ofsim::camera::CameraParams;
+use ofsim::render::{LandingPad, PadKind, RenderMode, Renderer, Texture, View};
+use ofsim::vehicle::V3;
+use ofvision::target::{ImageFrame, PadDetector, PadSpec, PadTracker, TargetMiss};
+
+fn renderer(pads: &[V3], noise: f64) -> Renderer {
+    let cam = CameraParams::default();
+    let pad = pads
+        .first()
+        .and_then(|c| LandingPad::new(PadKind::NestedAruco, *c));
+    Renderer::new(cam, Texture::procedural(3), vec![], noise, 3)
+        .with_mode(RenderMode::Atlas)
+        .with_pad(pad)
+}
+
+/// The pad centre's camera pixel, seen from `pos` at attitude `q`.
+fn truth(q: &UnitQuaternion<f64>, pos: &V3) -> (f64, f64) {
+    let f = CameraParams::default().f_px;
+    let p = q.inverse_transform_vector(&(-pos));
+    (f * p.x / p.z, f * p.y / p.z)
+}
+
+fn full(step: f64) -> View {
+    View {
+        u0: -450.0,
+        v0: -450.0,
+        step,
+        width: (900.0 / step) as u32,
+        height: (900.0 / step) as u32,
+    }
+}
+
+#[test]
+fn the_pad_is_found_from_the_start_to_the_skids() {
+    let det = PadDetector::new(PadSpec::nested_aruco()).unwrap();
+    // (position, roll-pitch-yaw): the paper's start (35 m from the pad, 55 deg off the
+    // vertical), the vision scenario's start, and down to the skids.
+    for (pos, rpy) in [
+        (V3::new(20.0, 20.0, -20.0), (0.0, 0.0, 0.0)),
+        (V3::new(4.0, 4.0, -20.0), (0.05, -0.05, 0.3)),
+        (V3::new(1.0, -0.5, -5.0), (0.0, 0.1, 1.0)),
+        (V3::new(0.1, 0.2, -1.5), (0.05, 0.0, -0.5)),
+        (V3::new(0.01, -0.02, -0.25), (0.0, 0.02, 0.2)),
+    ] {
+        let q = UnitQuaternion::from_euler_angles(rpy.0, rpy.1, rpy.2);
+        let mut r = renderer(&[V3::zeros()], 2.0);
+        let view = full(1.0);
+        let img = r.render_view(&q, &pos, &view).unwrap();
+        let d = det
+            .detect(&img, &view)
+            .unwrap_or_else(|e| panic!("{pos:?}: {e}"));
+        let t = truth(&q, &pos);
+        let err = ((d.pixel.0 - t.0).powi(2) + (d.pixel.1 - t.1).powi(2)).sqrt();
+        assert!(
+            err < 0.5,
+            "{pos:?}: {:?} against {t:?}: {err:.2} px",
+            d.pixel
+        );
+        assert!(d.confidence > 0.2, "{pos:?}: {d:?}");
+    }
+}
+
+#[test]
+fn ground_without_a_pad_gives_no_target_and_two_pads_are_ambiguous() {
+    let det = PadDetector::new(PadSpec::nested_aruco()).unwrap();
+    let q = UnitQuaternion::identity();
+    let view = full(1.0);
+    let img = renderer(&[], 2.0)
+        .render_view(&q, &V3::new(0.0, 0.0, -10.0), &view)
+        .unwrap();
+    assert!(matches!(
+        det.detect(&img, &view),
+        Err(TargetMiss::NotFound { .. })
+    ));
+    // Two pads: one camera sees both outer markers (ids found twice).
+    let r0 = renderer(&[V3::new(-3.5, 0.0, 0.0)], 0.0);
+    let r1 = renderer(&[V3::new(3.5, 0.0, 0.0)], 0.0);
+    let pos = V3::new(0.0, 0.0, -12.0);
+    let (a, b) = (
+        r0.clone().render_view(&q, &pos, &view).unwrap(),
+        r1.clone().render_view(&q, &pos, &view).unwrap(),
+    );
+    // One frame with both pads: the image x of the north pad's half from the frame that has
+    // it, the south pad's half from the other (the pads are 3.5 m from the centre line).
+    let mut both = a.clone();
+    for (i, o) in both.data.iter_mut().enumerate() {
+        if i % 900 >= 450 {
+            *o = b.data[i];
+        }
+    }
+    let e = det.detect(&both, &view).unwrap_err();
+    assert!(matches!(e, TargetMiss::Ambiguous(_)), "{e}");
+    // A bad buffer is refused before OpenCV sees it.
+    let mut bad = a;
+    bad.data.pop();
+    assert!(matches!(
+        det.detect(&bad, &view),
+        Err(TargetMiss::BadView(_))
+    ));
+}
+
+/// The tracker's views: the whole image until it finds the pad, then a window of at most
+/// 128 px around it that keeps it through a descent.
+#[test]
+fn the_tracker_keeps_the_pad_in_small_views_down_to_the_skids() {
+    let det = PadDetector::new(PadSpec::nested_aruco()).unwrap();
+    let mut tr = PadTracker::new(
+        det,
+        ImageFrame {
+            width_px: 900,
+            height_px: 900,
+        },
+    );
+    let mut r = renderer(&[V3::zeros()], 2.0);
+    let q = UnitQuaternion::from_euler_angles(0.03, -0.04, 0.4);
+    let (mut found, mut worst) = (0, 0.0f64);
+    let n = 300;
+    for k in 0..n {
+        // From 20 m to 0.25 m down the straight line to the pad (the paper's flight: the line of
+        // sight is constant), swaying a little.
+        let s = f64::from(k) / f64::from(n - 1);
+        let h = 20.0 * (0.0125f64).powf(s);
+        let sway = 0.05 * h * (0.3 * f64::from(k)).sin();
+        let pos = V3::new(0.2 * h + sway, 0.15 * h - sway, -h);
+        let view = tr.plan((0.0, 0.0));
+        if tr.tracking() {
+            assert!(view.width <= 128 && view.height <= 128, "{view:?}");
+        }
+        let img = r.render_view(&q, &pos, &view).unwrap();
+        if let Ok(d) = tr.update(&img, &view) {
+            found += 1;
+            let t = truth(&q, &pos);
+            worst = worst.max(((d.pixel.0 - t.0).powi(2) + (d.pixel.1 - t.1).powi(2)).sqrt());
+        }
+    }
+    assert!(found >= n - 3, "found in {found} of {n} frames");
+    // Views binned up to about 3 x near the ground: a third of a view pixel is a camera pixel.
+    assert!(worst < 1.5, "worst error {worst:.2} px");
+}
