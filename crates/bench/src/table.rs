@@ -3,6 +3,7 @@
 
 use ofcore::affine_flow::{flow_from_affine, AffineDisplacement, AffineFlowParams};
 use ofcore::{Attitude, Mat2, Vec2, Vec3};
+use ofvision::prior::GyroPredictor;
 use ofvision::recorded::{RecordedError, RecordedErrorKind, Sequence};
 use ofvision::AffineEstimator;
 use serde::Serialize;
@@ -98,19 +99,35 @@ fn disp(a: [[f64; 2]; 2], b: [f64; 2]) -> AffineDisplacement {
 }
 
 impl Collect {
-    /// Run `est` over every consecutive pair of `seq`.
+    /// Run `est` over every consecutive pair of `seq`, with the gyro prior of each pair (the
+    /// mean of its two frames' rates and the last pair's translation,
+    /// [`ofvision::prior::GyroPredictor`]) when `gyro_prior`.
     pub fn run(
         &mut self,
         est: &mut dyn AffineEstimator,
         seq: &mut Sequence,
+        gyro_prior: bool,
     ) -> Result<(), RecordedError> {
         let mut prev = seq.section(0)?;
         let f_px = seq.camera.f_px as f32;
+        let mut predictor = GyroPredictor::default();
         for i in 1..seq.rows.len() {
             let curr = seq.section(i)?;
             let (r0, r1) = (seq.rows[i - 1], seq.rows[i]);
             let t0 = std::time::Instant::now();
-            let out = est.estimate(&prev, &curr);
+            let out = if gyro_prior {
+                let omega = [
+                    0.5 * (r0.p_rad_s + r1.p_rad_s),
+                    0.5 * (r0.q_rad_s + r1.q_rad_s),
+                    0.5 * (r0.r_rad_s + r1.r_rad_s),
+                ];
+                let prior = predictor.predict(omega, r1.t_s - r0.t_s, f64::from(f_px));
+                let out = est.estimate_with(&prev, &curr, Some(&prior));
+                predictor.observe(out.as_ref().ok());
+                out
+            } else {
+                est.estimate(&prev, &curr)
+            };
             self.ms.push(t0.elapsed().as_secs_f64() * 1e3);
             self.pairs += 1;
             let Ok(e) = out else {

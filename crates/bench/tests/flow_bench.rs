@@ -12,13 +12,20 @@ fn data() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/sequences")
 }
 
+/// Without a prior and with the gyro prior vision in the loop gives it.
 #[test]
 fn default_estimator_beats_table_i_on_the_sequences() {
+    for gyro_prior in [false, true] {
+        default_estimator_beats_table_i(gyro_prior);
+    }
+}
+
+fn default_estimator_beats_table_i(gyro_prior: bool) {
     let mut all = Collect::default();
     let mut est = EstimatorKind::default().build().unwrap();
     for s in ["descent", "translation", "rotation"] {
         let mut seq = Sequence::open(&data().join(s)).unwrap();
-        all.run(est.as_mut(), &mut seq).unwrap();
+        all.run(est.as_mut(), &mut seq, gyro_prior).unwrap();
     }
     let row = all.finish(est.name(), "all");
     assert_eq!(row.failures, 0);
@@ -60,7 +67,7 @@ fn every_estimator_runs_on_every_sequence() {
         let mut est = kind.build().unwrap();
         let mut c = Collect::default();
         let mut seq = Sequence::open(&data().join("translation")).unwrap();
-        c.run(est.as_mut(), &mut seq).unwrap();
+        c.run(est.as_mut(), &mut seq, false).unwrap();
         let row = c.finish(name, "translation");
         assert_eq!(row.failures, 0, "{name}");
         assert!(
@@ -193,7 +200,7 @@ fn a_folder_without_truth_has_no_errors_not_zero_errors() {
     let mut seq = Sequence::open(dir.path()).unwrap();
     let mut c = Collect::default();
     let mut est = EstimatorKind::Lk.build().unwrap();
-    c.run(est.as_mut(), &mut seq).unwrap();
+    c.run(est.as_mut(), &mut seq, false).unwrap();
     let row = c.finish("lk", "no truth");
     assert_eq!(row.pairs, 29);
     for s in row.table_i.iter().chain(row.w_error.iter()) {

@@ -15,12 +15,16 @@
 //! section of side `S` is centred at `((S-1)/2, (S-1)/2)`, so `u = x - (S-1)/2`. With
 //! `p' = A p + b` in OpenCV coordinates the centred displacement is `b_c = b + A c - c`.
 
+pub mod corrupt;
 pub mod estimators;
+pub mod photometric;
+pub mod prior;
 pub mod recorded;
 pub mod target;
 
 pub use estimators::EstimatorKind;
 pub use ofio::GrayImage;
+pub use prior::Prior;
 use std::fmt;
 
 /// The result of one estimate.
@@ -32,10 +36,19 @@ pub struct Estimate {
     pub b_px: [f64; 2],
     /// Quality 0 (useless) to 255 (PX4's convention).
     pub quality: u8,
-    /// Features (or pixels, for dense methods) that entered the fit.
+    /// Features the estimate started from: corners, the last pair's tracks (`klt`), or pixels
+    /// (`ecc`).
     pub features: u32,
-    /// Inliers of the robust fit.
+    /// Tracks that survived the forward-backward check (matches, for `harris-rigid`; the
+    /// check's tracks, for `ecc`).
+    pub tracked: u32,
+    /// Inliers of the robust fit (tracks that agree with the estimate, for `ecc`).
     pub inliers: u32,
+    /// Root mean square of the fit's residuals on its inliers, px.
+    pub residual_px: f64,
+    /// The standard error the fit predicts at the section's worst corner, px: its inliers'
+    /// residuals and how well they span the section.
+    pub corner_sigma_px: f64,
     /// The features were the last pair's inliers, tracked on (`klt`), not corners detected in
     /// `prev`. Always false for the other estimators.
     pub reused_tracks: bool,
@@ -56,7 +69,8 @@ impl Estimate {
     }
 }
 
-/// Why an estimate failed.
+/// Why an estimate failed: what failed, with its numbers (the failure detector of
+/// [`estimators`]).
 #[derive(Debug, Clone, PartialEq)]
 pub enum EstimateError {
     /// The two frames differ in size.
@@ -68,11 +82,41 @@ pub enum EstimateError {
     },
     /// A frame is smaller than 32 x 32 px or its buffer does not match its size.
     BadFrame(String),
-    /// Too few trackable features (textureless, black or saturated frame): quality 0.
+    /// Too few corners in `prev` (or in either frame, for `harris-rigid`).
     TooFewFeatures {
-        /// Features found.
+        /// Corners found.
         found: u32,
+        /// Corners needed.
+        needed: u32,
     },
+    /// A frame without texture (dense methods).
+    Textureless {
+        /// Its standard deviation, gray levels.
+        std_gray: f64,
+    },
+    /// Too few tracks survived the forward-backward check.
+    TracksLost {
+        /// Tracks that survived.
+        survived: u32,
+        /// Tracks started.
+        of: u32,
+    },
+    /// Too few descriptor matches (`harris-rigid`).
+    TooFewMatches {
+        /// Cross-checked matches.
+        matched: u32,
+        /// Corners in the frame with fewer.
+        of: u32,
+    },
+    /// Too few tracks fit one motion (too few inliers, or too small a share of the tracks).
+    TooFewInliers {
+        /// Inliers of the robust fit.
+        inliers: u32,
+        /// Tracks fitted.
+        of: u32,
+    },
+    /// The failure detector refused the estimate (what failed, with its numbers).
+    Rejected(String),
     /// The robust fit or the dense alignment did not converge.
     FitFailed(String),
     /// OpenCV reported an error.
@@ -86,10 +130,26 @@ impl fmt::Display for EstimateError {
                 write!(f, "frames differ in size: {prev:?} then {curr:?}")
             }
             Self::BadFrame(s) => write!(f, "bad frame: {s}"),
-            Self::TooFewFeatures { found } => write!(
+            Self::TooFewFeatures { found, needed } => write!(
                 f,
-                "too few features ({found}): textureless frame? quality 0"
+                "only {found} corners found ({needed} needed): textureless, dark or saturated frame?"
             ),
+            Self::Textureless { std_gray } => write!(
+                f,
+                "the frame has no texture (standard deviation {std_gray:.1} gray levels)"
+            ),
+            Self::TracksLost { survived, of } => write!(
+                f,
+                "{survived} of {of} tracks survived the forward-backward check"
+            ),
+            Self::TooFewMatches { matched, of } => {
+                write!(f, "{matched} of {of} corners matched both ways")
+            }
+            Self::TooFewInliers { inliers, of } => write!(
+                f,
+                "only {inliers} of {of} tracks fit one affine motion"
+            ),
+            Self::Rejected(s) => write!(f, "estimate refused: {s}"),
             Self::FitFailed(s) => write!(f, "fit failed: {s}"),
             Self::OpenCv(s) => write!(f, "OpenCV: {s}"),
         }
@@ -108,8 +168,18 @@ impl From<opencv::Error> for EstimateError {
 pub trait AffineEstimator: Send {
     /// Short name (`harris-rigid`, `lk`, `klt`, `ecc`, `lk-ecc`).
     fn name(&self) -> &'static str;
-    /// `A|b` from `prev` to `curr` (same size, at least 32 x 32 px).
-    fn estimate(&mut self, prev: &GrayImage, curr: &GrayImage) -> Result<Estimate, EstimateError>;
+    /// `A|b` from `prev` to `curr` (same size, at least 32 x 32 px), starting from `prior` (the
+    /// motion the gyros predict, [`prior`]) when given.
+    fn estimate_with(
+        &mut self,
+        prev: &GrayImage,
+        curr: &GrayImage,
+        prior: Option<&Prior>,
+    ) -> Result<Estimate, EstimateError>;
+    /// `A|b` from `prev` to `curr` without a prior.
+    fn estimate(&mut self, prev: &GrayImage, curr: &GrayImage) -> Result<Estimate, EstimateError> {
+        self.estimate_with(prev, curr, None)
+    }
 }
 
 /// The number of threads OpenCV's own parallel loops use (`0`: all cores, OpenCV's default).

@@ -36,6 +36,10 @@ struct Cli {
     /// Repeat each sequence this many times (steadier timings).
     #[arg(long, default_value_t = 1)]
     repeat: usize,
+    /// Start each pair from the gyro prior (the recording's rates and the last pair's
+    /// translation), as vision in the loop does; the default estimates each pair from nothing.
+    #[arg(long)]
+    gyro_prior: bool,
     /// Threads for OpenCV's parallel loops (0: all cores). The default measures one core.
     #[arg(long, default_value_t = 1)]
     threads: u32,
@@ -96,7 +100,7 @@ fn run() -> Result<usize, String> {
             let mut c = Collect::default();
             let benched = (0..cli.repeat).try_for_each(|_| {
                 let mut seq = Sequence::open(path)?;
-                c.run(est.as_mut(), &mut seq)
+                c.run(est.as_mut(), &mut seq, cli.gyro_prior)
             });
             if let Err(e) = benched {
                 eprintln!("flow-bench: {}: {e}", kind.name());

@@ -1,0 +1,33 @@
+//! The corruption suite on the procedural ground, each estimator, as markdown.
+//!
+//! `cargo run --release -p ofvision --example corruption [PAIRS_PER_LEVEL]`
+
+use ofsim::render::Texture;
+use ofvision::corrupt::{markdown, score, suite, summarise, Source};
+use ofvision::EstimatorKind;
+
+/// The procedural ground, 5 cm a pixel, around `(x0, y0)` m.
+struct Ground(Texture, f64, f64);
+
+impl Source for Ground {
+    fn at(&self, x: f64, y: f64) -> f64 {
+        let s = 0.05;
+        f64::from(self.0.sample(x * s + self.1, y * s + self.2, s)) * 255.0
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let per_level = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(8);
+    let source = Ground(Texture::procedural(5), 7.0, 3.0);
+    let other = Ground(Texture::procedural(6), 300.0, -200.0);
+    let cases = suite(&source, &other, 200, per_level, 1)?;
+    ofvision::set_opencv_threads(1)?;
+    for kind in EstimatorKind::ALL {
+        let outcomes = score(&cases, &mut || kind.build())?;
+        println!("{}", markdown(kind.name(), &summarise(&outcomes)));
+    }
+    Ok(())
+}

@@ -1,0 +1,232 @@
+//! The estimators. All work on two 8-bit sections of equal size, optionally from a [`Prior`]
+//! (the motion the gyros predict: [`crate::prior`]).
+//!
+//! | name | method | fit |
+//! |---|---|---|
+//! | `harris-rigid` | the paper's OpenCV chain: Harris corners in both frames, ORB descriptors at them, cross-checked Hamming matching | `estimateAffinePartial2D` (4 dof, the successor of `estimateRigidTransform`), RANSAC |
+//! | `lk` | gain and bias normalised frames ([`crate::photometric`]), Shi-Tomasi corners, pyramidal Lucas-Kanade forward and backward from the prior, forward-backward check | `estimateAffine2D` (6 dof), RANSAC, Levenberg-Marquardt refinement |
+//! | `ecc` | dense: `findTransformECC`, affine motion, from the prior or the identity | maximises the correlation over every pixel |
+//! | `klt` | `lk` on a stream: the last pair's inliers are tracked on, corners detected only when fewer than 40 remain | as `lk` |
+//! | `lk-ecc` | `lk`, then `ecc` started from it; ECC's result kept only if it passes the check, LK's otherwise | dense |
+//!
+//! ## The failure detector
+//!
+//! Every estimate passes the same tests before it is returned; the first that fails is the
+//! error, with its numbers:
+//!
+//! | test | error |
+//! |---|---|
+//! | at least `min_inliers` corners (8) | [`EstimateError::TooFewFeatures`]: "only 3 corners found (8 needed): textureless, dark or saturated frame?" |
+//! | at least 8 tracks survive the forward-backward check (`max_fb_error_px`, 0.3 px), or 8 matches (`harris-rigid`) | [`EstimateError::TracksLost`]: "12 of 60 tracks survived the forward-backward check" |
+//! | at least 8 inliers, and at least `min_inlier_ratio` (0.5) of the tracks | [`EstimateError::TooFewInliers`] |
+//! | the fit's rms residual on its inliers at most `max_residual_px` (0.5 px; 1 px for `harris-rigid`) | [`EstimateError::Rejected`] |
+//! | the standard error it predicts at the section's corners at most `max_corner_sigma_px` (1/3 px; 0.4 px for `harris-rigid`) | [`EstimateError::Rejected`] |
+//!
+//! `ecc` and `lk-ecc`'s refinement are judged on tracks of their own ([`verify`]): corners of
+//! `prev` tracked into `curr` from where the estimate puts them, forward and backward, and
+//! counted as inliers within the RANSAC threshold of that place. ECC's correlation is not a
+//! test: unrelated frames reach 0.5-0.8.
+//!
+//! The quality of an accepted estimate is `255 x inlier ratio x min(1, inliers / 50) x
+//! (1 - corner sigma / max_corner_sigma)`, at least 1: the share of the tracks that share the
+//! motion, their number, and the precision they predict where the estimate is least sure.
+
+mod ecc;
+mod fit;
+mod harris_rigid;
+mod pyr_lk;
+mod verify;
+
+pub use ecc::{Ecc, EccParams, LkEcc};
+pub use harris_rigid::HarrisRigid;
+pub use pyr_lk::{PyrLk, KLT_REDETECT_BELOW};
+
+use crate::{AffineEstimator, EstimateError, GrayImage};
+use fit::affine_from as affine_from_mat;
+use opencv::core::Mat;
+use serde::{Deserialize, Serialize};
+
+pub use crate::prior::Prior;
+
+fn mat(img: &GrayImage) -> Result<opencv::boxed_ref::BoxedRef<'_, Mat>, EstimateError> {
+    Ok(Mat::new_rows_cols_with_data(
+        img.height as i32,
+        img.width as i32,
+        &img.data,
+    )?)
+}
+
+/// Parameters of the feature-based estimators and of the failure detector, with documented
+/// defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeatureParams {
+    /// Most corners kept. Default 60 (flow-bench: more buys no accuracy on 200 x 200).
+    pub max_corners: i32,
+    /// Corner quality relative to the best one (OpenCV's `qualityLevel`). Default 0.01.
+    pub quality_level: f64,
+    /// Smallest distance between corners, px. Default 10.
+    pub min_distance_px: f64,
+    /// Fewest corners, tracks and inliers for a valid fit. Default 8.
+    pub min_inliers: u32,
+    /// Fewest inliers as a share of the tracks: below, the tracks do not share one motion
+    /// (unrelated frames, a large occlusion). Default 0.5.
+    pub min_inlier_ratio: f64,
+    /// Largest rms residual of the fit on its inliers, px: above, the fit is not the image's
+    /// motion. Default 0.5 (LK tracks are good to a tenth of a pixel).
+    pub max_residual_px: f64,
+    /// Largest standard error the fit may predict at the section's corners, px: above, the
+    /// inliers are too few, too loose or too bunched to place the whole section. Default 1/3
+    /// (an error of 1 px at a corner is then a 3 sigma event). The quality falls to 0 here.
+    pub max_corner_sigma_px: f64,
+    /// RANSAC reprojection threshold, px. Default 1.0.
+    pub ransac_threshold_px: f64,
+    /// Lucas-Kanade window side, px. Default 9 (flow-bench: 11 costs 10 % more time and buys
+    /// no accuracy on 200 x 200).
+    pub lk_window_px: i32,
+    /// Lucas-Kanade pyramid levels above the base. Default 4: with the 9 px window it tracks
+    /// 50 px of motion a frame without a prior (the corruption suite's shifts; 3 levels lose
+    /// some tracks from 40 px, 2 levels from 25 px).
+    pub lk_levels: i32,
+    /// The levels Lucas-Kanade searches when a [`Prior`] starts the tracks (the pyramid has
+    /// [`FeatureParams::lk_levels`]): the search covers only the prior's error. Default 2
+    /// (half the time of 4).
+    pub lk_levels_with_prior: i32,
+    /// Largest forward-backward error kept, px. Default 0.3.
+    pub max_fb_error_px: f32,
+    /// Lucas-Kanade iterations per level, at most. Default 10.
+    pub lk_max_iterations: i32,
+    /// Lucas-Kanade stops when its update is below this, px. Default 0.03 (flow-bench: 0.02
+    /// costs 6 % more time and changes no figure of Table I in its third digit; the robust fit
+    /// averages the tracks).
+    pub lk_epsilon_px: f64,
+}
+
+impl Default for FeatureParams {
+    fn default() -> Self {
+        Self {
+            max_corners: 60,
+            quality_level: 0.01,
+            min_distance_px: 10.0,
+            min_inliers: 8,
+            min_inlier_ratio: 0.5,
+            max_residual_px: 0.5,
+            max_corner_sigma_px: 1.0 / 3.0,
+            ransac_threshold_px: 1.0,
+            lk_window_px: 9,
+            lk_levels: 4,
+            lk_levels_with_prior: 2,
+            max_fb_error_px: 0.3,
+            lk_max_iterations: 10,
+            lk_epsilon_px: 0.03,
+        }
+    }
+}
+
+/// The estimators, by name. The default, [`EstimatorKind::Klt`], was chosen by `flow-bench` on
+/// `data/sequences` (all 87 pairs of the three sequences, three passes, one core;
+/// `cargo flow-bench -- --repeat 3 data/sequences/*`, and with `--gyro-prior` for the last
+/// column, the time with the prior vision in the loop gives it):
+///
+/// | estimator | std A_xx, A_yy | std b_x, b_y (px) | ms median / mean / p99 | ms median with the gyro prior |
+/// |---|---|---|---|---|
+/// | harris-rigid (the paper's) | 1.20e-3, 1.21e-3 | 0.101, 0.080 | 2.28 / 2.29 / 2.54 (3 refused) | 2.29 |
+/// | lk | 1.16e-3, 1.16e-3 | 0.055, 0.056 | 1.71 / 1.73 / 2.09 | 0.96 |
+/// | **klt** | 0.86e-3, 1.00e-3 | 0.042, 0.050 | 0.54 / 0.66 / 2.23 | 0.25 |
+/// | ecc | 0.62e-3, 0.49e-3 | 0.009, 0.011 | 10.2 / 18.4 / 105 (3 refused) | 7.0 |
+/// | lk-ecc | 0.71e-3, 0.64e-3 | 0.023, 0.028 | 9.4 / 12.7 / 42 | 7.2 |
+///
+/// All beat Table I's EVA row (0.0022-0.0038 on A, 2-3 px on b) on exact truth. `klt` is as
+/// accurate as `lk` and three to four times faster on a stream (it tracked the last pair's
+/// inliers on 240 of the 261 pairs); the p99 is a pair that detects. The four pyramid levels
+/// that give 50 px of motion cost about twice the time of two without a prior; with one, two
+/// levels search. The sequences' rotation brings perspective an affine fit to corners does not
+/// follow (their A and b errors are mostly that); `ecc`, dense, follows it and is five times
+/// more accurate on b, far slower, with a long tail: the choice for offline work. The failure
+/// detector refuses `ecc` where its tracks disagree with it (3 pairs) and `lk-ecc` then keeps
+/// LK's estimate. On the corruption suite (`crates/vision/tests/corruption.rs`, and
+/// `cargo run --release -p ofvision --example corruption` for the table) `lk` and `klt` track
+/// 50 px a frame with the std of b under 0.02 px to 45 px, `ecc` about 30 px, `harris-rigid`
+/// matches to 50 px at 0.1 px.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum EstimatorKind {
+    /// The paper's OpenCV chain.
+    HarrisRigid,
+    /// Pyramidal Lucas-Kanade on each pair.
+    Lk,
+    /// `lk` on a stream, reusing its tracks (the default).
+    #[default]
+    Klt,
+    /// Dense ECC from the identity.
+    Ecc,
+    /// `lk`, then ECC from it.
+    LkEcc,
+}
+
+impl EstimatorKind {
+    /// Every estimator.
+    pub const ALL: [Self; 5] = [
+        Self::HarrisRigid,
+        Self::Lk,
+        Self::Klt,
+        Self::Ecc,
+        Self::LkEcc,
+    ];
+
+    /// Its name (`harris-rigid`, `lk`, `klt`, `ecc`, `lk-ecc`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::HarrisRigid => "harris-rigid",
+            Self::Lk => "lk",
+            Self::Klt => "klt",
+            Self::Ecc => "ecc",
+            Self::LkEcc => "lk-ecc",
+        }
+    }
+
+    /// A new estimator of this kind with its default parameters.
+    pub fn build(&self) -> Result<Box<dyn AffineEstimator>, EstimateError> {
+        Ok(match self {
+            Self::HarrisRigid => Box::new(HarrisRigid::new()?),
+            Self::Lk => Box::new(PyrLk::default()),
+            Self::Klt => Box::new(PyrLk::klt(FeatureParams::default())),
+            Self::Ecc => Box::new(Ecc::default()),
+            Self::LkEcc => Box::new(LkEcc::default()),
+        })
+    }
+}
+
+impl std::fmt::Display for EstimatorKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is no estimator.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UnknownEstimator(pub String);
+
+impl std::fmt::Display for UnknownEstimator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let known: Vec<&str> = EstimatorKind::ALL.iter().map(EstimatorKind::name).collect();
+        write!(
+            f,
+            "unknown estimator `{}` (known: {})",
+            self.0,
+            known.join(", ")
+        )
+    }
+}
+
+impl std::error::Error for UnknownEstimator {}
+
+impl std::str::FromStr for EstimatorKind {
+    type Err = UnknownEstimator;
+    fn from_str(s: &str) -> Result<Self, UnknownEstimator> {
+        Self::ALL
+            .into_iter()
+            .find(|e| e.name() == s)
+            .ok_or_else(|| UnknownEstimator(s.to_owned()))
+    }
+}

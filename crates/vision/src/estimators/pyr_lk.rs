@@ -1,0 +1,309 @@
+//! `lk` and `klt`: pyramidal Lucas-Kanade with a forward-backward check and a 6-dof robust fit.
+
+use super::fit::{corners, fit, judge, FitStats};
+use super::{mat, FeatureParams};
+use crate::photometric::normalise;
+use crate::prior::Prior;
+use crate::{check_pair, AffineEstimator, Estimate, EstimateError, GrayImage};
+use opencv::core::{self, Mat, Point2f, Size, TermCriteria, Vector};
+use opencv::video;
+
+/// Pyramidal Lucas-Kanade with a forward-backward check and a 6-dof robust fit: `lk`, and,
+/// with track reuse, `klt`.
+///
+/// Each frame is normalised for gain and bias ([`crate::photometric`]) and its pyramid (with
+/// its gradients) built once: a stream of frames passes each frame first as `curr`, then as
+/// `prev`, and the pyramid of the last `curr` is kept for the next call when that call's `prev`
+/// is the same image (compared byte for byte) and the window and levels have not changed. This
+/// cache changes no estimate.
+///
+/// With a [`Prior`], each track starts where the prior moves it (and the backward track where
+/// the prior's inverse moves it back), so that the search covers only the prior's error.
+///
+/// Track reuse (`klt`, as KLT trackers do): with [`PyrLk::redetect_below`] above 0, the inliers
+/// of the last pair, where they landed in its `curr`, are this pair's features while at least
+/// that many remain, and corners are detected afresh only when fewer do. Corner detection is
+/// about four fifths of `lk`'s time on a 200 x 200 section. Estimates then depend on the frames
+/// before: only on a stream of consecutive frames are tracks reused (the cache's condition).
+#[derive(Debug, Default)]
+pub struct PyrLk {
+    /// Parameters.
+    pub params: FeatureParams,
+    /// Fewest kept tracks to reuse them instead of detecting corners; 0 detects on every pair.
+    /// Default 0 (`lk`); `klt` uses [`KLT_REDETECT_BELOW`].
+    pub redetect_below: u32,
+    last: Option<LastFrame>,
+}
+
+/// `klt`'s [`PyrLk::redetect_below`]: two thirds of the default 60 corners (flow-bench: the
+/// accuracy of `lk` on `data/sequences` at a sixth of its detections).
+pub const KLT_REDETECT_BELOW: u32 = 40;
+
+/// What [`PyrLk`] keeps of the last `curr` frame.
+#[derive(Debug)]
+struct LastFrame {
+    /// The frame as given (the cache's key).
+    image: GrayImage,
+    /// It, normalised, with its pyramid.
+    prepared: Prepared,
+    /// The (window, levels) the pyramid was built with.
+    built_with: (i32, i32),
+    /// The last pair's inliers, in this frame.
+    tracks: Vector<Point2f>,
+}
+
+impl Clone for PyrLk {
+    /// The parameters; the cache starts empty.
+    fn clone(&self) -> Self {
+        Self {
+            params: self.params,
+            redetect_below: self.redetect_below,
+            last: None,
+        }
+    }
+}
+
+/// One frame ready to track: normalised, with its pyramid.
+#[derive(Debug)]
+struct Prepared {
+    image: GrayImage,
+    pyramid: Vector<Mat>,
+}
+
+impl PyrLk {
+    /// `lk` with these parameters.
+    pub fn new(params: FeatureParams) -> Self {
+        Self {
+            params,
+            redetect_below: 0,
+            last: None,
+        }
+    }
+
+    /// `klt`: these parameters, reusing tracks while [`KLT_REDETECT_BELOW`] remain.
+    pub fn klt(params: FeatureParams) -> Self {
+        Self {
+            params,
+            redetect_below: KLT_REDETECT_BELOW,
+            last: None,
+        }
+    }
+
+    fn prepare(&self, img: &GrayImage) -> Result<Prepared, EstimateError> {
+        let p = &self.params;
+        let image = normalise(img);
+        let mut pyramid = Vector::<Mat>::new();
+        video::build_optical_flow_pyramid(
+            &mat(&image)?,
+            &mut pyramid,
+            Size::new(p.lk_window_px, p.lk_window_px),
+            p.lk_levels,
+            true,
+            core::BORDER_REFLECT_101,
+            core::BORDER_CONSTANT,
+            // Copy: the pyramid outlives the caller's frame.
+            false,
+        )?;
+        Ok(Prepared { image, pyramid })
+    }
+
+    /// The estimate, and the frame to keep for the next call.
+    fn estimate_keeping(
+        &self,
+        prev: &GrayImage,
+        curr: &GrayImage,
+        prior: Option<&Prior>,
+        last: Option<LastFrame>,
+    ) -> (Result<Estimate, EstimateError>, Option<LastFrame>) {
+        let built_with = (self.params.lk_window_px, self.params.lk_levels);
+        let (p0, tracks) = match last {
+            Some(l) if l.image == *prev && l.built_with == built_with => {
+                (Ok(l.prepared), Some(l.tracks))
+            }
+            _ => (self.prepare(prev), None),
+        };
+        let (p0, p1) = match (p0, self.prepare(curr)) {
+            (Ok(a), Ok(b)) => (a, b),
+            (Err(e), _) | (_, Err(e)) => return (Err(e), None),
+        };
+        let reuse = tracks.filter(|t| {
+            self.redetect_below > 0
+                && t.len() as u32 >= self.redetect_below.max(self.params.min_inliers)
+        });
+        let reused_tracks = reuse.is_some();
+        let size = (prev.width, prev.height);
+        let fitted = self
+            .features(&p0, reuse)
+            .and_then(|f| self.track(&p0.pyramid, &p1.pyramid, f, prior, size))
+            .and_then(|(src, dst, n)| self.fit_judged(&src, &dst, n, size));
+        let (result, tracks) = match fitted {
+            Ok((e, kept)) => (Ok(Estimate { reused_tracks, ..e }), kept),
+            Err(e) => (Err(e), Vector::new()),
+        };
+        let keep = LastFrame {
+            image: curr.clone(),
+            prepared: p1,
+            built_with,
+            tracks,
+        };
+        (result, Some(keep))
+    }
+
+    /// The features to track: the last pair's inliers if given, else corners of `prev`.
+    fn features(
+        &self,
+        prev: &Prepared,
+        reuse: Option<Vector<Point2f>>,
+    ) -> Result<Vector<Point2f>, EstimateError> {
+        match reuse {
+            Some(f) => Ok(f),
+            None => corners(&mat(&prev.image)?, &self.params, false),
+        }
+    }
+
+    /// The robust fit of the tracks, judged by the failure detector.
+    fn fit_judged(
+        &self,
+        src: &Vector<Point2f>,
+        dst: &Vector<Point2f>,
+        features: u32,
+        size: (u32, u32),
+    ) -> Result<(Estimate, Vector<Point2f>), EstimateError> {
+        let tracked = src.len() as u32;
+        let judged = |stats: &FitStats| judge(stats, &self.params);
+        if tracked < self.params.min_inliers {
+            judged(&FitStats {
+                features,
+                tracked,
+                inliers: 0,
+                residual_px: f64::INFINITY,
+                corner_sigma_px: f64::INFINITY,
+            })?;
+        }
+        let (e, stats, kept) = fit(src, dst, &self.params, false, size)?;
+        let stats = FitStats { features, ..stats };
+        let quality = judged(&stats)?;
+        Ok((
+            Estimate {
+                quality,
+                features,
+                tracked,
+                ..e
+            },
+            kept,
+        ))
+    }
+
+    /// Forward-backward checked tracks of `p0` from `prev` to `curr` (started where `prior`
+    /// puts them): `(src, dst, features)`.
+    fn track(
+        &self,
+        pyr0: &Vector<Mat>,
+        pyr1: &Vector<Mat>,
+        p0: Vector<Point2f>,
+        prior: Option<&Prior>,
+        (w, h): (u32, u32),
+    ) -> Result<(Vector<Point2f>, Vector<Point2f>, u32), EstimateError> {
+        let p = &self.params;
+        let n = p0.len() as u32;
+        if n < p.min_inliers {
+            return Err(EstimateError::TooFewFeatures {
+                found: n,
+                needed: p.min_inliers,
+            });
+        }
+        let c = ((f64::from(w) - 1.0) / 2.0, (f64::from(h) - 1.0) / 2.0);
+        let moved = |pts: &Vector<Point2f>, m: &Prior| -> Vector<Point2f> {
+            pts.iter()
+                .map(|q| {
+                    let (u, v) = m.apply(f64::from(q.x) - c.0, f64::from(q.y) - c.1);
+                    Point2f::new((u + c.0) as f32, (v + c.1) as f32)
+                })
+                .collect()
+        };
+        let prior = prior.copied().filter(Prior::is_finite);
+        let mut p1 = prior.map_or_else(Vector::new, |m| moved(&p0, &m));
+        let status = self.lk(pyr0, pyr1, &p0, &mut p1, prior.is_some())?;
+        let initial = prior.is_some();
+        let mut back = match prior.and_then(|m| m.inverse()) {
+            Some(inv) => moved(&p1, &inv),
+            None => Vector::new(),
+        };
+        let back_initial = initial && !back.is_empty();
+        let status_b = self.lk(pyr1, pyr0, &p1, &mut back, back_initial)?;
+        let (mut src, mut dst) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
+        for i in 0..p0.len() {
+            let (a, b, c) = (p0.get(i)?, p1.get(i)?, back.get(i)?);
+            let fb = ((a.x - c.x).powi(2) + (a.y - c.y).powi(2)).sqrt();
+            if status.get(i)? == 1 && status_b.get(i)? == 1 && fb <= p.max_fb_error_px {
+                src.push(a);
+                dst.push(b);
+            }
+        }
+        Ok((src, dst, n))
+    }
+
+    /// One Lucas-Kanade pass from `from` to `to` (`next` holds the starting points when
+    /// `initial`): the status of each point.
+    fn lk(
+        &self,
+        from: &Vector<Mat>,
+        to: &Vector<Mat>,
+        pts: &Vector<Point2f>,
+        next: &mut Vector<Point2f>,
+        initial: bool,
+    ) -> Result<Vector<u8>, EstimateError> {
+        let p = &self.params;
+        let crit = TermCriteria::new(
+            core::TermCriteria_COUNT + core::TermCriteria_EPS,
+            p.lk_max_iterations,
+            p.lk_epsilon_px,
+        )?;
+        let (mut st, mut err) = (Vector::<u8>::new(), Vector::<f32>::new());
+        let (flags, levels) = if initial {
+            (
+                video::OPTFLOW_USE_INITIAL_FLOW,
+                p.lk_levels_with_prior.clamp(0, p.lk_levels),
+            )
+        } else {
+            (0, p.lk_levels)
+        };
+        video::calc_optical_flow_pyr_lk(
+            from,
+            to,
+            pts,
+            next,
+            &mut st,
+            &mut err,
+            Size::new(p.lk_window_px, p.lk_window_px),
+            levels,
+            crit,
+            flags,
+            1e-4,
+        )?;
+        Ok(st)
+    }
+}
+
+impl AffineEstimator for PyrLk {
+    fn name(&self) -> &'static str {
+        if self.redetect_below > 0 {
+            "klt"
+        } else {
+            "lk"
+        }
+    }
+
+    fn estimate_with(
+        &mut self,
+        prev: &GrayImage,
+        curr: &GrayImage,
+        prior: Option<&Prior>,
+    ) -> Result<Estimate, EstimateError> {
+        check_pair(prev, curr)?;
+        let last = self.last.take();
+        let (result, keep) = self.estimate_keeping(prev, curr, prior, last);
+        self.last = keep;
+        result
+    }
+}

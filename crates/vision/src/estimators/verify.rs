@@ -1,0 +1,138 @@
+//! The failure detector for an estimate that is not a fit of tracks (ECC's dense alignment):
+//! corners of `prev` are tracked into `curr` from where the estimate puts them, forward and
+//! backward, and the tracks that survive are fitted as `lk` fits them: the estimate stands
+//! when that fit is judged good and agrees with the estimate where the tracks are, rms, to a
+//! quarter of a pixel or one and a half times the fit's own residual (not at the section's corners: the true motion is not affine, a rotation brings
+//! perspective, and an affine fit to corners and one to every pixel may differ by a pixel
+//! there). The quality falls with the disagreement, to 0 at the gap allowed.
+
+use super::fit::{corners, fit, FitStats};
+use super::{mat, FeatureParams};
+use crate::photometric::normalise;
+use crate::prior::Prior;
+use crate::{Estimate, EstimateError, GrayImage};
+use opencv::core::{self, Point2f, Size, TermCriteria, Vector};
+use opencv::video;
+
+/// Lucas-Kanade's window and levels for the check: from a right estimate the tracks move a
+/// fraction of a pixel; from a wrong one they wander or fail.
+const WINDOW_PX: i32 = 9;
+const LEVELS: i32 = 1;
+
+/// The evidence for `e` from `prev` to `curr` (same size): the fit of the checking tracks
+/// (to be judged) and the agreement, 1 (none) to 0 (the gap allowed), or the refusal when it
+/// disagrees with `e`.
+pub(super) fn verify(
+    prev: &GrayImage,
+    curr: &GrayImage,
+    e: &Estimate,
+    p: &FeatureParams,
+) -> Result<(FitStats, f64), EstimateError> {
+    let (n0, n1) = (normalise(prev), normalise(curr));
+    let (m0, m1) = (mat(&n0)?, mat(&n1)?);
+    let p0 = corners(&m0, p, false)?;
+    let model = Prior {
+        a: e.a,
+        b_px: e.b_px,
+    };
+    let c = (
+        (f64::from(prev.width) - 1.0) / 2.0,
+        (f64::from(prev.height) - 1.0) / 2.0,
+    );
+    let moved = |pts: &Vector<Point2f>, m: &Prior| -> Vector<Point2f> {
+        pts.iter()
+            .map(|q| {
+                let (u, v) = m.apply(f64::from(q.x) - c.0, f64::from(q.y) - c.1);
+                Point2f::new((u + c.0) as f32, (v + c.1) as f32)
+            })
+            .collect()
+    };
+    let predicted = moved(&p0, &model);
+    let mut p1 = predicted.clone();
+    let st = lk(&m0, &m1, &p0, &mut p1)?;
+    let mut back = model
+        .inverse()
+        .map_or_else(|| p0.clone(), |inv| moved(&p1, &inv));
+    let st_b = lk(&m1, &m0, &p1, &mut back)?;
+    let (mut src, mut dst) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
+    for i in 0..p0.len() {
+        let (a, b, bb) = (p0.get(i)?, p1.get(i)?, back.get(i)?);
+        let fb = ((a.x - bb.x).powi(2) + (a.y - bb.y).powi(2)).sqrt();
+        if st.get(i)? == 1 && st_b.get(i)? == 1 && fb <= p.max_fb_error_px {
+            src.push(a);
+            dst.push(b);
+        }
+    }
+    let features = p0.len() as u32;
+    let tracked = src.len() as u32;
+    let lost = FitStats {
+        features,
+        tracked,
+        inliers: 0,
+        residual_px: f64::INFINITY,
+        corner_sigma_px: f64::INFINITY,
+    };
+    if tracked < p.min_inliers {
+        return Ok((lost, 0.0));
+    }
+    let (tracks_fit, stats, _) = fit(&src, &dst, p, false, (prev.width, prev.height))?;
+    // Where the tracks are, the estimate and the tracks' own fit must agree.
+    let (ea, fa) = (
+        Prior {
+            a: e.a,
+            b_px: e.b_px,
+        },
+        Prior {
+            a: tracks_fit.a,
+            b_px: tracks_fit.b_px,
+        },
+    );
+    let sq: f64 = src
+        .iter()
+        .map(|q| {
+            let (u, v) = (f64::from(q.x) - c.0, f64::from(q.y) - c.1);
+            let (x, y) = (ea.apply(u, v), fa.apply(u, v));
+            (x.0 - y.0).powi(2) + (x.1 - y.1).powi(2)
+        })
+        .sum();
+    let gap = (sq / f64::from(tracked)).sqrt();
+    // The tracks' fit is itself only as affine as the motion: allow the estimate to differ
+    // from it by as much as it misses its own tracks.
+    let allowed = MIN_GAP_PX.max(GAP_PER_RESIDUAL * stats.residual_px);
+    if gap > allowed {
+        return Err(EstimateError::Rejected(format!(
+            "where its tracks are, the tracks' own fit is {gap:.2} px from it (rms; {allowed:.2} allowed)"
+        )));
+    }
+    Ok((FitStats { features, ..stats }, 1.0 - gap / allowed))
+}
+
+/// How far, rms over its tracks, the estimate may always be from the checking tracks' own fit,
+/// px.
+const MIN_GAP_PX: f64 = 0.25;
+/// How far beyond that, in units of the tracks' fit residual (the share of the motion that is
+/// not affine: a rotation's perspective).
+const GAP_PER_RESIDUAL: f64 = 1.5;
+
+fn lk(
+    from: &impl core::ToInputArray,
+    to: &impl core::ToInputArray,
+    pts: &Vector<Point2f>,
+    next: &mut Vector<Point2f>,
+) -> Result<Vector<u8>, EstimateError> {
+    let (mut st, mut err) = (Vector::<u8>::new(), Vector::<f32>::new());
+    video::calc_optical_flow_pyr_lk(
+        from,
+        to,
+        pts,
+        next,
+        &mut st,
+        &mut err,
+        Size::new(WINDOW_PX, WINDOW_PX),
+        LEVELS,
+        TermCriteria::new(core::TermCriteria_COUNT + core::TermCriteria_EPS, 10, 0.03)?,
+        video::OPTFLOW_USE_INITIAL_FLOW,
+        1e-4,
+    )?;
+    Ok(st)
+}

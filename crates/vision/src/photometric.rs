@@ -1,0 +1,92 @@
+//! Gain and bias compensation: each frame scaled to a common mean and contrast before it is
+//! tracked, so that an exposure step between two frames (a cloud, the auto-exposure) does not
+//! bias the Lucas-Kanade fit, which matches intensities.
+//!
+//! `I' = 128 + 48 (I - mean) / std`, clamped to 0-255: two frames of the same ground that differ
+//! by a gain and an offset map to the same frame (but for clipping and rounding). A frame whose
+//! standard deviation is under [`MIN_STD_GRAY`] has no texture to normalise and is left as it
+//! is (the estimators then find too few corners on it).
+
+use crate::GrayImage;
+
+/// The contrast of a frame with no texture, gray levels (its standard deviation).
+pub const MIN_STD_GRAY: f64 = 2.0;
+
+/// The mean and the standard deviation a normalised frame has, gray levels.
+const TARGET_MEAN: f64 = 128.0;
+const TARGET_STD: f64 = 48.0;
+
+/// The frame's mean and standard deviation, gray levels.
+pub fn mean_std(img: &GrayImage) -> (f64, f64) {
+    let n = img.data.len().max(1) as f64;
+    let (mut s, mut s2) = (0u64, 0u64);
+    for &v in &img.data {
+        s += u64::from(v);
+        s2 += u64::from(v) * u64::from(v);
+    }
+    let mean = s as f64 / n;
+    (mean, (s2 as f64 / n - mean * mean).max(0.0).sqrt())
+}
+
+/// `img` scaled to mean 128 and standard deviation 48 (module doc); a textureless frame as it
+/// is.
+pub fn normalise(img: &GrayImage) -> GrayImage {
+    let (mean, std) = mean_std(img);
+    if std < MIN_STD_GRAY {
+        return img.clone();
+    }
+    let gain = TARGET_STD / std;
+    let lut: Vec<u8> = (0..256)
+        .map(|v| {
+            (TARGET_MEAN + gain * (f64::from(v) - mean))
+                .round()
+                .clamp(0.0, 255.0) as u8
+        })
+        .collect();
+    GrayImage {
+        width: img.width,
+        height: img.height,
+        data: img
+            .data
+            .iter()
+            .map(|&v| lut.get(usize::from(v)).copied().unwrap_or(v))
+            .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_gain_and_an_offset_vanish() {
+        let base: Vec<u8> = (0..64 * 64).map(|k| (40 + (k * 37 % 120)) as u8).collect();
+        let img = GrayImage {
+            width: 64,
+            height: 64,
+            data: base.clone(),
+        };
+        let brighter = GrayImage {
+            data: base
+                .iter()
+                .map(|&v| (f64::from(v) * 1.2 + 5.0).round() as u8)
+                .collect(),
+            ..img.clone()
+        };
+        let (a, b) = (normalise(&img), normalise(&brighter));
+        let worst = a
+            .data
+            .iter()
+            .zip(&b.data)
+            .map(|(x, y)| x.abs_diff(*y))
+            .max();
+        assert!(worst <= Some(1), "{worst:?}");
+        let (m, s) = mean_std(&a);
+        assert!((m - 128.0).abs() < 1.0 && (s - 48.0).abs() < 1.0, "{m} {s}");
+        let flat = GrayImage {
+            data: vec![7; 64 * 64],
+            ..img
+        };
+        assert_eq!(normalise(&flat), flat);
+    }
+}

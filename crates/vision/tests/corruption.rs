@@ -1,0 +1,99 @@
+//! The corruption suite (`ofvision::corrupt`) on the procedural ground: what each estimator
+//! handles, and that its quality warns when it does not.
+//!
+//! * Every estimator: no estimate more than 1 px off (at a corner of the section) carries a
+//!   quality above 50; unrelated frames are never accepted with a quality above 50.
+//! * `lk` and `klt` (the default): motion up to 40 px a frame tracked with no pair refused and
+//!   the standard deviation of `b` at most 0.02 px; a 20 % brightness step biases `b` by at
+//!   most 0.05 px.
+//! * The refusals say what failed.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+
+use ofsim::render::Texture;
+use ofvision::corrupt::{score, suite, summarise, Case, Class, Outcome, Source};
+use ofvision::EstimatorKind;
+use std::sync::OnceLock;
+
+/// The procedural ground, 5 cm a pixel, around `(x0, y0)` m.
+struct Ground(Texture, f64, f64);
+
+impl Source for Ground {
+    fn at(&self, x: f64, y: f64) -> f64 {
+        let s = 0.05;
+        f64::from(self.0.sample(x * s + self.1, y * s + self.2, s)) * 255.0
+    }
+}
+
+fn cases() -> &'static [Case] {
+    static CASES: OnceLock<Vec<Case>> = OnceLock::new();
+    CASES.get_or_init(|| {
+        let source = Ground(Texture::procedural(5), 7.0, 3.0);
+        let other = Ground(Texture::procedural(6), 300.0, -200.0);
+        suite(&source, &other, 200, 10, 1).unwrap()
+    })
+}
+
+fn outcomes(kind: EstimatorKind) -> Vec<Outcome> {
+    score(cases(), &mut || kind.build()).unwrap()
+}
+
+#[test]
+fn no_estimate_more_than_a_pixel_off_carries_a_quality_above_50() {
+    for kind in EstimatorKind::ALL {
+        for o in outcomes(kind) {
+            if let (Ok(q), Some(err)) = (&o.verdict, o.error_px) {
+                assert!(
+                    err <= 1.0 || *q <= 50,
+                    "{kind}: {} {}: {err:.2} px off at quality {q}",
+                    o.class.name(),
+                    o.level
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn lk_and_klt_track_40_px_to_two_hundredths_and_ignore_an_exposure_step() {
+    for kind in [EstimatorKind::Lk, EstimatorKind::Klt] {
+        let rows = summarise(&outcomes(kind));
+        for r in &rows {
+            match r.class {
+                Class::Shift if r.level <= 40.0 => {
+                    assert_eq!(r.refused, 0, "{kind}: shift {} px: {r:?}", r.level);
+                    let std = r.b_std_px.unwrap();
+                    assert!(std <= 0.02, "{kind}: shift {} px: std b {std:.4}", r.level);
+                }
+                Class::Brightness => {
+                    assert_eq!(r.refused, 0, "{kind}: gain {}: {r:?}", r.level);
+                    let bias = r.b_bias_px.unwrap();
+                    assert!(
+                        bias.abs() <= 0.05,
+                        "{kind}: gain {}: bias {bias:.4}",
+                        r.level
+                    );
+                }
+                _ => {}
+            }
+        }
+    }
+}
+
+#[test]
+fn refusals_say_what_failed() {
+    let unrelated: Vec<Outcome> = outcomes(EstimatorKind::Lk)
+        .into_iter()
+        .filter(|o| o.class == Class::Unrelated)
+        .collect();
+    assert!(!unrelated.is_empty());
+    for o in unrelated {
+        let why = o.verdict.expect_err("unrelated frames accepted");
+        assert!(
+            why.contains("forward-backward")
+                || why.contains("fit one affine motion")
+                || why.contains("corners"),
+            "{why}"
+        );
+        assert!(!why.contains("textureless"), "{why}");
+    }
+}
