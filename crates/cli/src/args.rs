@@ -11,17 +11,55 @@ pub fn load(path: &Path, set: &[String]) -> Result<Scenario, crate::exit::CliErr
     Ok(Scenario::load(path, &parse_set_args(set)?)?)
 }
 
-/// Load a scenario for the simulator alone: one whose flow sensor is `vision` is refused (it
-/// needs an estimator: `ofvision` flies it).
+/// Load a scenario for the simulator alone: one that measures something from frames (its flow
+/// sensor, `sensing.target` or `sensing.obstacles` is `vision`) is refused (it needs a vision
+/// layer: `ofvision` flies it).
 pub fn load_for_sim(path: &Path, set: &[String]) -> Result<Scenario, crate::exit::CliError> {
     let sc = load(path, set)?;
-    if matches!(sc.flow, ofsim::sensors::FlowSensorMode::Vision { .. }) {
+    if sc.needs_vision() {
         return Err(crate::exit::CliError::refused(format!(
-            "{}: `flow.mode`: `vision` needs an image estimator: fly it with `ofvision`",
+            "{}: it measures something from frames (flow.mode, sensing.target or sensing.obstacles is `vision`): fly it with `ofvision`",
             path.display()
         )));
     }
     Ok(sc)
+}
+
+/// The overrides a `--sensing` spec stands for: `vision` (every input from the frames),
+/// `truth` (none: the ideal flow and the true geometry), or a comma-separated list of
+/// `flow=vision|truth`, `target=vision|truth`, `obstacles=vision|truth`.
+pub fn sensing_overrides(spec: &str) -> Result<Vec<String>, crate::exit::CliError> {
+    let all = |v: &str| {
+        vec![
+            format!("flow={v}"),
+            format!("target={v}"),
+            format!("obstacles={v}"),
+        ]
+    };
+    let items = match spec {
+        "vision" | "truth" => all(spec),
+        _ => spec.split(',').map(str::to_owned).collect(),
+    };
+    items
+        .iter()
+        .map(|item| {
+            let bad = || {
+                crate::exit::CliError::refused(format!(
+                    "--sensing {spec}: `{item}` is not INPUT=SOURCE (inputs flow, target, obstacles; sources vision, truth)"
+                ))
+            };
+            let (input, source) = item.split_once('=').ok_or_else(bad)?;
+            if !matches!(source, "vision" | "truth") {
+                return Err(bad());
+            }
+            Ok(match (input, source) {
+                ("flow", "vision") => "flow.mode=\"vision\"".to_owned(),
+                ("flow", _) => "flow.mode=\"ideal\"".to_owned(),
+                ("target" | "obstacles", s) => format!("sensing.{input}=\"{s}\""),
+                _ => return Err(bad()),
+            })
+        })
+        .collect()
 }
 
 /// A value of `--profiles`: a profile, or `all` of them.
@@ -97,6 +135,20 @@ pub struct CampaignArgs {
     /// `ofsim campaign-merge` (a cluster's job array: one shard a task).
     #[arg(long, default_value = "0/1")]
     pub shard: ofsim::sweep::Shard,
+    /// Override a scenario value for every run: KEY=VALUE, repeatable (in the replay commands
+    /// too).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
+}
+
+impl CampaignArgs {
+    /// The `--set` arguments as a command line suffix (for the replay commands).
+    pub fn set_suffix(&self) -> String {
+        self.overrides
+            .iter()
+            .map(|o| format!(" --set '{o}'"))
+            .collect()
+    }
 }
 
 impl CampaignArgs {

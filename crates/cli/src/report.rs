@@ -73,7 +73,7 @@ pub fn position_velocity_panels(rows: &[LogRow]) -> Vec<Panel> {
 pub fn fly_and_write(sc: &Scenario, dir: &Path) -> Result<(Summary, Vec<LogRow>), CliError> {
     let mut rows = Vec::new();
     let s = run(sc, Some(&mut rows));
-    run_folder::write_into(dir, &rows, &s, None)?;
+    run_folder::write_into(dir, &rows, &[], &s, None)?;
     Ok((s, rows))
 }
 
@@ -472,12 +472,13 @@ pub fn vision_figure(scenario: &str, estimator: &str, rows: &[LogRow]) -> run_fo
 /// A vision flight of the report: flown with its scenario's estimator, written into `dir`, and
 /// its line of the summary.
 fn vision_check(sc: &Scenario, dir: &Path) -> Result<Check, CliError> {
-    let mut rows = Vec::new();
+    let (mut rows, mut vision) = (Vec::new(), Vec::new());
     let t0 = std::time::Instant::now();
-    let (s, est) = ofloop::fly(sc, None, Some(&mut rows)).map_err(CliError::refused)?;
+    let (s, est) =
+        ofloop::fly(sc, None, Some(&mut rows), Some(&mut vision)).map_err(CliError::refused)?;
     let wall = t0.elapsed().as_secs_f64();
     let figure = vision_figure(&sc.name, est.estimator.name(), &rows);
-    run_folder::write_into(dir, &rows, &s, Some(&figure))?;
+    run_folder::write_into(dir, &rows, &vision, &s, Some(&figure))?;
     Ok(Check {
         what: format!("vision in the loop: {} ({})", sc.name, est.estimator.name()),
         paper: "(not flown in the paper's simulation)".into(),

@@ -4,7 +4,8 @@
 use crate::exit::CliError;
 use crate::plot::{self, Panel};
 use ofio::output::StagedDir;
-use ofsim::log::{write_run, LogRow};
+use ofsim::frames::VisionRow;
+use ofsim::log::{write_run, write_vision_log, LogRow};
 use ofsim::metrics::Summary;
 use std::path::Path;
 
@@ -22,10 +23,14 @@ pub struct Figure {
 pub fn write_into(
     dir: &Path,
     rows: &[LogRow],
+    vision: &[VisionRow],
     summary: &Summary,
     figure: Option<&Figure>,
 ) -> Result<(), CliError> {
     write_run(dir, rows, summary)?;
+    if !vision.is_empty() {
+        write_vision_log(dir, vision)?;
+    }
     if let Some(f) = figure {
         plot::panels(&dir.join(f.stem), &f.title, &f.panels).map_err(CliError::output)?;
     }
@@ -37,14 +42,15 @@ pub fn write_into(
 /// device) is refused before any work; moved into place when its files are written.
 pub fn fly_into<T>(
     out: &Path,
-    fly: impl FnOnce() -> Result<(Summary, Vec<LogRow>, T), CliError>,
+    fly: impl FnOnce() -> Result<(Summary, Vec<LogRow>, Vec<VisionRow>, T), CliError>,
     figure: impl FnOnce(&[LogRow], &T) -> Option<Figure>,
 ) -> Result<(Summary, T), CliError> {
     let stage = StagedDir::create(out)?;
-    let (summary, rows, extra) = fly()?;
+    let (summary, rows, vision, extra) = fly()?;
     write_into(
         stage.path(),
         &rows,
+        &vision,
         &summary,
         figure(&rows, &extra).as_ref(),
     )?;

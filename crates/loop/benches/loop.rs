@@ -15,14 +15,14 @@ fn in_loop(c: &mut Criterion) {
         Ok(sc) => sc,
         Err(e) => return eprintln!("{e}"),
     };
-    let Ok((s, _)) = ofloop::fly(&sc, None, None) else {
+    let Ok((s, _)) = ofloop::fly(&sc, None, None, None) else {
         return eprintln!("vision in the loop failed");
     };
     let mut g = c.benchmark_group("vision_in_the_loop");
     g.sample_size(10);
     g.bench_function(
         format!("tracking_landing_{:.1}_s_of_flight", s.flight_time_s),
-        |b| b.iter(|| black_box(ofloop::fly(&sc, None, None).is_ok())),
+        |b| b.iter(|| black_box(ofloop::fly(&sc, None, None, None).is_ok())),
     );
     g.finish();
 }

@@ -12,7 +12,7 @@ fn vision_in_the_loop_lands_at_the_target() {
     let p =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/vision_tracking.toml");
     let sc = Scenario::load(&p, &[]).unwrap();
-    let (s, est) = ofloop::fly(&sc, None, None).unwrap();
+    let (s, est) = ofloop::fly(&sc, None, None, None).unwrap();
     assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
     assert!(s.impact_speed_m_s.unwrap() < 0.5);
     assert!(s.landing_error_m.unwrap() < 0.5);
@@ -40,7 +40,7 @@ fn vision_in_the_loop_avoids_the_obstacle_and_lands() {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../data/scenarios/vision_avoidance.toml");
     let sc = Scenario::load(&p, &[]).unwrap();
-    let (s, est) = ofloop::fly(&sc, None, None).unwrap();
+    let (s, est) = ofloop::fly(&sc, None, None, None).unwrap();
     assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
     assert!(s.impact_speed_m_s.unwrap() < 0.5);
     assert!(s.landing_error_m.unwrap() < 0.5);
@@ -63,7 +63,7 @@ fn vision_in_the_loop_lands_through_lost_frames() {
     let p =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/vision_tracking.toml");
     let sc = Scenario::load(&p, &overrides(&[("faults.frame_drop_rate", "0.3")])).unwrap();
-    let (s, est) = ofloop::fly(&sc, None, None).unwrap();
+    let (s, est) = ofloop::fly(&sc, None, None, None).unwrap();
     assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
     assert!(s.impact_speed_m_s.unwrap() < 0.5);
     assert!(s.landing_error_m.unwrap() < 0.5);

@@ -38,6 +38,7 @@
 //! | [`target_tracking`] | the tracking force | (9) |
 //! | [`gain_design`] | `k_P`, `k_I'` from pole placement; `k_I = k_I' / <p, eta>` | (20)-(21) |
 //! | [`obstacle_avoidance`] | `gamma` integrators, the repulsion, the gain bound, Assumptions 2 and 4 | (10)-(19) |
+//! | [`obstacle_flow`] | an obstacle's `p_o` and `w_o` from the affine displacement of its image region (eq (28) in a camera turned to it; ours) | (10)-(12), (28) |
 //! | [`constant_flow`] | the constant-flow mode with its vertical hold | (29) |
 //! | [`flow_bias_observer`] | the flow bias across the line of sight, from the target bearing's kinematics (ours) | — |
 //! | [`command_mapping`] | force `u` to thrust and attitude setpoint, with limits | (22) |
@@ -87,6 +88,7 @@ pub mod flow_bias_observer;
 pub mod gain_design;
 pub mod low_pass;
 pub mod obstacle_avoidance;
+pub mod obstacle_flow;
 pub mod spherical_flow;
 pub mod target_tracking;
 

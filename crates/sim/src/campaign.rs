@@ -175,10 +175,15 @@ impl std::str::FromStr for Profile {
     }
 }
 
+/// How far a scenario with obstacles may have its start moved in a campaign, per axis, m.
+pub const OBSTACLE_START_JITTER_M: f64 = 0.3;
+
 /// Run `i`'s scenario: a random start inside the field-of-view domain (height 10-25 m, the
-/// target within 35 deg of the vertical; `late_obstacle` keeps the scenario's start), the
-/// profile's faults at `level`, the run's seed. A level the scenario's checks refuse (a rate of
-/// 1, a NaN) is that error.
+/// target within 35 deg of the vertical; a scenario with obstacles keeps its start, moved by up
+/// to [`OBSTACLE_START_JITTER_M`] on each axis, so that its obstacles stay where the flight
+/// meets them; `late_obstacle` keeps the scenario's start), the profile's faults at `level`,
+/// the run's seed (a new ground texture, new sensor noise). A level the scenario's checks
+/// refuse (a rate of 1, a NaN) is that error.
 pub fn run_scenario(
     base: &Scenario,
     p: Profile,
@@ -192,9 +197,16 @@ pub fn run_scenario(
     let ratio: f64 = r.random_range(0.0..0.7);
     let az: f64 = r.random_range(0.0..std::f64::consts::TAU);
     let t = base.target.position_ned_m;
-    if p != Profile::LateObstacle {
+    if p == Profile::LateObstacle {
+        // The scenario's start.
+    } else if base.obstacles.is_empty() {
         sc.initial.position_ned_m = [t[0] + h * ratio * az.cos(), t[1] + h * ratio * az.sin(), -h];
         sc.initial.velocity_ned_m_s = [0.0; 3];
+    } else {
+        let j = OBSTACLE_START_JITTER_M;
+        for x in &mut sc.initial.position_ned_m {
+            *x += r.random_range(-j..j);
+        }
     }
     sc.imu.attitude_noise_rad = sc.imu.attitude_noise_rad.max(0.002);
     sc.imu.gyro_noise_rad_s = sc.imu.gyro_noise_rad_s.max(0.005);

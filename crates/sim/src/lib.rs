@@ -14,12 +14,13 @@
 //!
 //! Layers (each module uses only those above it in this list): [`rng`], [`vehicle`],
 //! [`camera`], [`world`], [`sensors`], [`faults`], [`render`], [`scenario`], [`exits`],
-//! [`metrics`], [`timing`], [`log`], [`sim`], [`sweep`], [`campaign`].
+//! [`frames`], [`metrics`], [`timing`], [`log`], [`sim`], [`sweep`], [`campaign`].
 
 pub mod camera;
 pub mod campaign;
 pub mod exits;
 pub mod faults;
+pub mod frames;
 pub mod log;
 pub mod metrics;
 pub mod render;

@@ -1,6 +1,7 @@
 //! What a run writes: a CSV log (one row per logged step, columns named with frame and unit)
 //! and a JSON summary, each file atomically (ofio's `write_atomic`).
 
+use crate::frames::{VisionRow, VISION_COLUMNS};
 use crate::metrics::Summary;
 use crate::vehicle::V3;
 use ofio::output::{write_atomic, OutputError};
@@ -121,6 +122,23 @@ impl From<OutputError> for WriteError {
     fn from(e: OutputError) -> Self {
         Self::Output(e)
     }
+}
+
+/// The vision log (one row per camera frame, [`crate::frames::VISION_COLUMNS`]) as CSV text.
+pub fn vision_csv(rows: &[VisionRow]) -> Result<Vec<u8>, csv::Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(VISION_COLUMNS)?;
+    for (k, r) in rows.iter().enumerate() {
+        w.write_record(r.cells(k))?;
+    }
+    w.into_inner().map_err(|e| csv::Error::from(e.into_error()))
+}
+
+/// Write `vision.csv` of a run into `dir`.
+pub fn write_vision_log(dir: &Path, rows: &[VisionRow]) -> Result<(), WriteError> {
+    let csv = vision_csv(rows).map_err(|e| WriteError::Encode(e.to_string()))?;
+    write_atomic(&dir.join("vision.csv"), &csv)?;
+    Ok(())
 }
 
 /// Write `log.csv` and `summary.json` of a run into `dir`.

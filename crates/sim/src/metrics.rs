@@ -1,7 +1,9 @@
 //! What a run measures of itself: the [`Summary`] its JSON holds, accumulated step by step.
 
 use crate::exits::{Exit, ExitStatus};
+use crate::frames::VisionSummary;
 use crate::scenario::Scenario;
+use crate::sensors::{FlowSensorMode, Source};
 use crate::vehicle::{VehicleState, V3};
 use serde::{Deserialize, Serialize};
 
@@ -47,6 +49,39 @@ pub struct Summary {
     /// Controller steps whose command was not finite (the vehicle then flies none; a fault of
     /// the controller, never seen).
     pub non_finite_commands: u64,
+    /// What measured each input.
+    #[serde(default)]
+    pub sensing: SensingSummary,
+    /// Vision in the loop's counts (runs that measure something from frames).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vision: Option<VisionSummary>,
+}
+
+/// What measured each input of a run.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct SensingSummary {
+    /// The flow: `ideal`, `noisy` or `vision`.
+    pub flow: String,
+    /// The target: `truth` or `vision`.
+    pub target: Source,
+    /// The obstacles: `truth` or `vision`.
+    pub obstacles: Source,
+}
+
+impl SensingSummary {
+    /// A scenario's.
+    pub fn of(sc: &Scenario) -> Self {
+        Self {
+            flow: match sc.flow {
+                FlowSensorMode::Ideal => "ideal",
+                FlowSensorMode::Noisy { .. } => "noisy",
+                FlowSensorMode::Vision { .. } => "vision",
+            }
+            .into(),
+            target: sc.sensing.target,
+            obstacles: sc.sensing.obstacles,
+        }
+    }
 }
 
 impl Summary {
@@ -76,6 +111,8 @@ impl Summary {
             fallback_steps: 0,
             rejected_measurements: 0,
             non_finite_commands: 0,
+            sensing: SensingSummary::of(sc),
+            vision: None,
         }
         .finish(Exit::timeout(sc.sim.t_max_s))
     }

@@ -17,11 +17,13 @@
 
 use crate::exits::Exit;
 use crate::faults::FaultState;
+use crate::frames::{Frames, Truth, VisionRow};
 use crate::metrics::{Metrics, SAFE_IMPACT_M_S};
-use crate::render::{obstacle_spheres, GrayImage, Renderer, Texture};
+use crate::render::{obstacle_spheres, LandingPad, Renderer, Texture};
 use crate::scenario::{Scenario, CAPACITY};
 use crate::sensors::{
-    Detector, FlowOut, FlowSensor, FlowSensorMode, FrameEstimator, Imu, ImuSample, TargetSighting,
+    Detector, FlowOut, FlowSensor, FlowSensorMode, FrameVision, Imu, ImuSample, Source,
+    TargetSighting,
 };
 use crate::timing::{Delay, RateMean};
 use crate::vehicle::{ActuatorCommand, Vehicle, VehicleState, V3};
@@ -35,68 +37,77 @@ pub use crate::log::LogRow;
 pub use crate::metrics::Summary;
 
 /// Fly `scenario` once. `log`, when given, receives a row every `sim.log_every_s`. A scenario
-/// whose flow sensor is `vision` is refused here: use [`run_with_vision`].
+/// that measures something from rendered frames (`[flow] mode = "vision"`, `[sensing]` target or
+/// obstacles `vision`) is refused here: use [`run_with_vision`].
 pub fn run(scenario: &Scenario, log: Option<&mut Vec<LogRow>>) -> Summary {
-    if matches!(scenario.flow, FlowSensorMode::Vision { .. }) {
+    if scenario.needs_vision() {
         return Summary::refused(
             scenario,
-            "flow mode `vision` needs an image estimator: fly it with `ofvision fly`",
+            "vision sensing needs a vision layer: fly it with `ofvision fly`",
         );
     }
-    fly(scenario, log, None)
+    fly(scenario, log, None, None)
 }
 
-/// Fly `scenario` with vision in the loop: every camera frame's section is rendered and
-/// `estimator` measures `A|b` between consecutive frames.
+/// Fly `scenario` with vision in the loop: every camera frame is rendered as `vision` asks and
+/// measured by it ([`crate::sensors::vision`]). `log` receives a row every `sim.log_every_s`,
+/// `vision_log` one every frame.
 pub fn run_with_vision<'a>(
     scenario: &'a Scenario,
     log: Option<&mut Vec<LogRow>>,
-    estimator: &'a mut dyn FrameEstimator,
+    vision_log: Option<&mut Vec<VisionRow>>,
+    vision: &'a mut dyn FrameVision,
 ) -> Summary {
-    fly(scenario, log, Some(estimator))
+    fly(scenario, log, vision_log, Some(vision))
 }
 
 fn fly<'a>(
     sc: &'a Scenario,
-    mut log: Option<&mut Vec<LogRow>>,
-    estimator: Option<&'a mut dyn FrameEstimator>,
+    log: Option<&mut Vec<LogRow>>,
+    vision_log: Option<&mut Vec<VisionRow>>,
+    vision: Option<&'a mut dyn FrameVision>,
 ) -> Summary {
-    let mut flight = match Flight::new(sc, estimator) {
+    let mut flight = match Flight::new(sc, vision) {
         Ok(f) => f,
         Err(why) => return Summary::refused(sc, &why),
     };
-    let steps = (sc.sim.t_max_s / flight.dt).ceil() as u64;
-    for k in 0..steps {
-        let t = k as f64 * flight.dt;
-        let k = k as usize;
-        let ctrl_now = k.is_multiple_of(flight.ctrl_every);
-        // The IMU, before the camera: a frame taken this step carries this step's IMU.
-        let imu_now = if ctrl_now { flight.sense(t) } else { None };
-        if k.is_multiple_of(flight.cam_every) {
-            if let Some(exit) = flight.camera_frame(k, t) {
-                return flight.summary.finish(exit);
-            }
-        }
-        if ctrl_now {
-            flight.control(t, imu_now);
-        }
-        if let (Some(log), true) = (log.as_deref_mut(), k.is_multiple_of(flight.log_every)) {
-            flight.record(t, log);
-        }
-        if let Some(exit) = flight.step(t) {
-            return flight.summary.finish(exit);
+    let mut summary = flight.fly(log);
+    if let Some(frames) = flight.frames.as_mut() {
+        summary.vision = Some(frames.finish());
+        if let Some(v) = vision_log {
+            v.append(&mut frames.rows);
         }
     }
-    flight.summary
+    summary
 }
 
-/// Vision in the loop: the renderer, the estimator, and the last frame rendered with its step
-/// (after a lost frame the next pair spans two frame intervals, and eq (28) must be given that
-/// interval).
-struct Vision<'a> {
-    renderer: Renderer,
-    estimator: &'a mut dyn FrameEstimator,
-    prev_frame: Option<(GrayImage, usize)>,
+impl Flight<'_> {
+    /// The stages, step by step, to an exit or the time limit.
+    fn fly(&mut self, mut log: Option<&mut Vec<LogRow>>) -> Summary {
+        let steps = (self.sc.sim.t_max_s / self.dt).ceil() as u64;
+        for k in 0..steps {
+            let t = k as f64 * self.dt;
+            let k = k as usize;
+            let ctrl_now = k.is_multiple_of(self.ctrl_every);
+            // The IMU, before the camera: a frame taken this step carries this step's IMU.
+            let imu_now = if ctrl_now { self.sense(t) } else { None };
+            if k.is_multiple_of(self.cam_every) {
+                if let Some(exit) = self.camera_frame(k, t) {
+                    return self.summary.clone().finish(exit);
+                }
+            }
+            if ctrl_now {
+                self.control(t, imu_now);
+            }
+            if let (Some(log), true) = (log.as_deref_mut(), k.is_multiple_of(self.log_every)) {
+                self.record(t, log);
+            }
+            if let Some(exit) = self.step(t) {
+                return self.summary.clone().finish(exit);
+            }
+        }
+        self.summary.clone()
+    }
 }
 
 /// Everything a run holds.
@@ -112,7 +123,10 @@ struct Flight<'a> {
     mode: Mode,
     imu: Imu,
     flow: FlowSensor,
-    vision: Option<Vision<'a>>,
+    /// Vision in the loop (when something is measured from frames).
+    frames: Option<Frames<'a>>,
+    /// What the frames are judged against.
+    truth: Truth,
     faults: FaultState,
     detector: Detector,
     wind: Wind,
@@ -137,10 +151,7 @@ struct Flight<'a> {
 impl<'a> Flight<'a> {
     /// The run's state at `t = 0`; the error says why the scenario cannot fly (its checks
     /// passed, so this is a bug).
-    fn new(
-        sc: &'a Scenario,
-        estimator: Option<&'a mut dyn FrameEstimator>,
-    ) -> Result<Self, String> {
+    fn new(sc: &'a Scenario, vision: Option<&'a mut dyn FrameVision>) -> Result<Self, String> {
         let g = sc.sim.gravity_m_s2;
         let params = sc.controller_params().map_err(|e| e.to_string())?;
         let ctrl = Controller::<CAPACITY>::new(params).map_err(|e| e.to_string())?;
@@ -170,7 +181,16 @@ impl<'a> Flight<'a> {
             mode: sc.controller.mode,
             imu: Imu::new(sc.imu, sc.seed),
             flow: FlowSensor::new(sc.flow.clone(), sc.camera, sc.seed),
-            vision: vision(sc, estimator),
+            frames: frames(sc, vision),
+            truth: Truth {
+                target_ned_m: V3::from(sc.target.position_ned_m),
+                obstacles: sc
+                    .obstacles
+                    .iter()
+                    .map(|o| (o.center(), o.collision_radius_m))
+                    .collect(),
+                min_target_confidence: sc.sensing.min_target_confidence,
+            },
             faults: FaultState::new(sc.faults, sc.seed),
             detector: Detector::new(sc.detection, sc.camera, sc.seed),
             wind: Wind::new(sc.wind, sc.seed),
@@ -211,15 +231,18 @@ impl<'a> Flight<'a> {
     }
 
     /// A camera frame: the flow sample (rendered and estimated, or the noisy sensor's) and the
-    /// target detection. The exit when the target left the view and the scenario stops then.
+    /// target (found in the frame, or the true geometry's). The exit when the target left the
+    /// view and the scenario stops then.
     fn camera_frame(&mut self, k: usize, t: f64) -> Option<Exit> {
         let f_px = self.sc.camera.f_px;
         let frame_lost = self.faults.frame_lost();
-        if frame_lost {
+        let from_frames = if frame_lost {
             // A lost frame: nothing measured (vision keeps its previous frame).
-        } else if self.vision.is_some() {
-            self.vision_frame(k, t);
-        } else if self.flow.frame_based() {
+            None
+        } else {
+            self.vision_frame(k, t)
+        };
+        if !frame_lost && self.frames.is_none() && self.flow.frame_based() {
             // The noisy sensor forms its sample from this instant's rates: its IMU is this
             // instant's.
             let dt_frame = self.dt * self.cam_every as f64;
@@ -228,8 +251,17 @@ impl<'a> Flight<'a> {
             let sample = self.faults.flow(t, sample, f_px);
             self.flow_q.push(t, (sample, imu));
         }
-        let sighting = self.detector.target(&self.state, &self.target);
-        if sighting.is_none() && self.sc.sim.stop_when_target_leaves_view {
+        let (sighting, in_view) = if self.sc.sensing.target == Source::Vision {
+            let p = self
+                .state
+                .q_body_to_ned
+                .inverse_transform_vector(&(self.target - self.state.pos_ned_m));
+            (from_frames.flatten(), self.sc.camera.project(&p).is_some())
+        } else {
+            let s = self.detector.target(&self.state, &self.target);
+            (s, s.is_some())
+        };
+        if !in_view && self.sc.sim.stop_when_target_leaves_view {
             return Some(Exit::target_left_view(t));
         }
         if !frame_lost {
@@ -240,23 +272,19 @@ impl<'a> Flight<'a> {
         None
     }
 
-    /// Render this frame, estimate `A|b` from the last one, queue the sample.
-    fn vision_frame(&mut self, k: usize, t: f64) {
-        let Some(v) = self.vision.as_mut() else {
-            return;
-        };
-        let frame = v
-            .renderer
-            .render(&self.state.q_body_to_ned, &self.state.pos_ned_m);
-        let pair = v.prev_frame.as_ref().map(|(prev, k_prev)| {
-            let (d, quality) = v
-                .estimator
-                .estimate_frames(prev, &frame)
-                .unwrap_or((ofcore::affine_flow::AffineDisplacement::identity(), 0));
-            (d, quality, self.dt * (k - k_prev) as f64)
-        });
-        v.prev_frame = Some((frame, k));
-        if let Some((d, quality, interval_s)) = pair {
+    /// Vision in the loop's frame: render and measure, queue the flow sample; the target found
+    /// (when the target is sensed from the frames).
+    fn vision_frame(&mut self, k: usize, t: f64) -> Option<Option<TargetSighting>> {
+        let omega = self
+            .frame_rates
+            .mean()
+            .or(self.last_imu.map(|s| s.omega_body_rad_s))
+            .unwrap_or_else(V3::zeros);
+        let out = self
+            .frames
+            .as_mut()?
+            .frame(k, self.dt, &self.state, omega, &self.truth);
+        if let Some((d, quality, interval_s)) = out.flow {
             // The rates averaged over the pair's interval (the rotation between the two frames
             // is their integral).
             let imu = self.frame_imu(self.frame_rates.mean());
@@ -268,6 +296,7 @@ impl<'a> Flight<'a> {
             self.flow_q.push(t, (sample, imu));
         }
         self.frame_rates.restart();
+        out.target
     }
 
     /// The controller step: measurements in, the actuator command out.
@@ -347,8 +376,15 @@ impl<'a> Flight<'a> {
         }
     }
 
-    /// Each obstacle point's bearing and flow (beyond the detection range: none).
+    /// Each obstacle point's bearing and flow (beyond the detection range: none); from the
+    /// frames, the last frame's.
     fn measure_obstacles(&mut self) {
+        if self.sc.sensing.obstacles == Source::Vision {
+            if let Some(f) = &self.frames {
+                self.meas.obstacles = f.obstacles;
+            }
+            return;
+        }
         let range = self.sc.faults.obstacle_detection_range_m;
         for (slot, o) in self
             .meas
@@ -442,24 +478,26 @@ impl<'a> Flight<'a> {
     }
 }
 
-/// The renderer and estimator of a scenario flown with vision, if it is.
-fn vision<'a>(sc: &Scenario, estimator: Option<&'a mut dyn FrameEstimator>) -> Option<Vision<'a>> {
-    let (FlowSensorMode::Vision { pixel_noise, .. }, Some(estimator)) = (&sc.flow, estimator)
-    else {
-        return None;
+/// Vision in the loop for a scenario that measures something from frames, given a vision layer.
+fn frames<'a>(sc: &Scenario, vision: Option<&'a mut dyn FrameVision>) -> Option<Frames<'a>> {
+    let vision = vision.filter(|_| sc.needs_vision())?;
+    let pixel_noise = match &sc.flow {
+        FlowSensorMode::Vision { pixel_noise, .. } => *pixel_noise,
+        _ => crate::sensors::flow::DEFAULT_PIXEL_NOISE,
     };
     let renderer = Renderer::new(
         sc.camera,
         Texture::procedural(sc.seed),
         obstacle_spheres(&sc.obstacles),
-        *pixel_noise,
+        pixel_noise,
         sc.seed,
-    );
-    Some(Vision {
-        renderer,
-        estimator,
-        prev_frame: None,
-    })
+    )
+    .with_mode(sc.sensing.render)
+    .with_pad(LandingPad::new(
+        sc.pad(),
+        V3::from(sc.target.position_ned_m),
+    ));
+    Some(Frames::new(sc, renderer, vision))
 }
 
 fn f32v(v: &V3) -> ofcore::Vec3 {

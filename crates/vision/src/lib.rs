@@ -17,6 +17,7 @@
 
 pub mod corrupt;
 pub mod estimators;
+pub mod obstacles;
 pub mod photometric;
 pub mod prior;
 pub mod recorded;

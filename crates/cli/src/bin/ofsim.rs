@@ -187,7 +187,7 @@ fn fly(sc: &Scenario, out: Option<PathBuf>, figure: bool) -> Result<Outcome, Cli
     let fly = || {
         let mut rows = Vec::new();
         let s = ofsim::sim::run(sc, Some(&mut rows));
-        Ok((s, rows, ()))
+        Ok((s, rows, Vec::new(), ()))
     };
     let fig = |rows: &[_], _: &()| {
         figure.then(|| Figure {
@@ -285,7 +285,7 @@ fn write_report(scenarios: Option<PathBuf>, out: &Path, quiet: bool) -> Result<O
 }
 
 fn run_campaign(scenario: &Path, runs: u64, args: &CampaignArgs) -> Result<Outcome, CliError> {
-    let sc = load_for_sim(scenario, &[])?;
+    let sc = load_for_sim(scenario, &args.overrides)?;
     let profiles = profiles(&args.profiles);
     if let Some(i) = args.replay {
         let p = *profiles
@@ -304,7 +304,7 @@ fn run_campaign(scenario: &Path, runs: u64, args: &CampaignArgs) -> Result<Outco
     }
     let plan = Plan {
         base: &sc,
-        replay_prefix: format!("ofsim campaign {}", scenario.display()),
+        replay_prefix: format!("ofsim campaign {}{}", scenario.display(), args.set_suffix()),
         runs,
         shard: args.shard,
     };

@@ -50,6 +50,10 @@ enum Cmd {
         /// Override a scenario value: KEY=VALUE, repeatable.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
+        /// What measures each input: `vision`, `truth`, or a list like
+        /// `flow=vision,target=vision,obstacles=truth` (overrides the scenario's).
+        #[arg(long)]
+        sensing: Option<String>,
     },
     /// Fly a campaign with vision in the loop: `ofsim campaign`'s random starts inside the
     /// field-of-view domain and its fault profiles, every run's frames rendered and estimated.
@@ -62,6 +66,9 @@ enum Cmd {
         /// Estimator (default: the scenario's).
         #[arg(long)]
         estimator: Option<EstimatorKind>,
+        /// What measures each input (as `fly --sensing`).
+        #[arg(long)]
+        sensing: Option<String>,
         #[command(flatten)]
         campaign: CampaignArgs,
     },
@@ -91,14 +98,28 @@ fn main() -> ExitCode {
             scenario,
             out,
             estimator,
-            overrides,
-        } => fly(&vision_scenario(&scenario, &overrides)?, estimator, &out),
+            mut overrides,
+            sensing,
+        } => {
+            if let Some(spec) = &sensing {
+                overrides.extend(ofcli::args::sensing_overrides(spec)?);
+            }
+            fly(&vision_scenario(&scenario, &overrides)?, estimator, &out)
+        }
         Cmd::Campaign {
             scenario,
             runs,
             estimator,
-            campaign,
-        } => run_campaign(&scenario, runs, estimator, &campaign),
+            sensing,
+            mut campaign,
+        } => {
+            if let Some(spec) = &sensing {
+                campaign
+                    .overrides
+                    .extend(ofcli::args::sensing_overrides(spec)?);
+            }
+            run_campaign(&scenario, runs, estimator, &campaign)
+        }
         Cmd::Record {
             scenario,
             out,
@@ -116,18 +137,22 @@ fn main() -> ExitCode {
     })
 }
 
-/// A scenario whose flow sensor is `vision` with an estimator ofvision has.
+/// A scenario that measures something from frames, with an estimator ofvision has.
 fn vision_scenario(path: &Path, set: &[String]) -> Result<Scenario, CliError> {
     Ok(ofloop::load(path, &ofsim::scenario::parse_set_args(set)?)?)
 }
 
 /// Fly `sc` with vision into `out`; print its summary and the estimator's figures.
 fn fly(sc: &Scenario, estimator: Option<EstimatorKind>, out: &Path) -> Result<Outcome, CliError> {
+    // One OpenCV thread: a section of 200 x 200 px is too small to share (the thread pool's
+    // wake-ups cost more than they save).
+    ofvision::set_opencv_threads(1).map_err(CliError::refused)?;
     let t0 = std::time::Instant::now();
     let fly = || {
-        let mut rows = Vec::new();
-        let (s, est) = ofloop::fly(sc, estimator, Some(&mut rows)).map_err(CliError::refused)?;
-        Ok((s, rows, (est, t0.elapsed().as_secs_f64())))
+        let (mut rows, mut vision) = (Vec::new(), Vec::new());
+        let (s, est) = ofloop::fly(sc, estimator, Some(&mut rows), Some(&mut vision))
+            .map_err(CliError::refused)?;
+        Ok((s, rows, vision, (est, t0.elapsed().as_secs_f64())))
     };
     let figure = |rows: &[_], (est, _): &(ofloop::InLoop, f64)| {
         Some(vision_figure(&sc.name, est.estimator.name(), rows))
@@ -152,7 +177,7 @@ fn run_campaign(
     estimator: Option<EstimatorKind>,
     args: &CampaignArgs,
 ) -> Result<Outcome, CliError> {
-    let sc = vision_scenario(scenario, &[])?;
+    let sc = vision_scenario(scenario, &args.overrides)?;
     let profiles = profiles(&args.profiles);
     if let Some(i) = args.replay {
         let p = *profiles
@@ -174,14 +199,15 @@ fn run_campaign(
         shard: args.shard,
         base: &sc,
         replay_prefix: format!(
-            "ofvision campaign {}{}",
+            "ofvision campaign {}{}{}",
             scenario.display(),
-            estimator.map_or(String::new(), |e| format!(" --estimator {e}"))
+            estimator.map_or(String::new(), |e| format!(" --estimator {e}")),
+            args.set_suffix()
         ),
         runs,
     };
     let fly_run = |run_sc: &Scenario| {
-        ofloop::fly(run_sc, estimator, None)
+        ofloop::fly(run_sc, estimator, None, None)
             .map_or_else(|e| Summary::refused(run_sc, &e.to_string()), |(s, _)| s)
     };
     let result = ofcli::campaigns::campaigns(&plan, &profiles, args, "ofvision", &fly_run)?;

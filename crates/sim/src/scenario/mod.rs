@@ -8,15 +8,19 @@
 mod controller_spec;
 mod error;
 mod overrides;
+mod sensing;
 mod validate;
 
 pub use controller_spec::{AttitudeResponse, ControllerSpec, DERIVED};
 pub use error::{Origin, ScenarioError, ScenarioErrorKind};
 pub use overrides::{apply as set_override, overrides, parse_set_args, Override};
+pub use sensing::Sensing;
 pub use validate::{Invalid, MAX_LATENCY_S, MAX_STEPS, MAX_SWEEP_STARTS, MIN_DT_S};
 
 use crate::camera::CameraParams;
 use crate::faults::Faults;
+use crate::render::PadKind;
+use crate::sensors::vision::Source;
 use crate::sensors::{DetectionParams, FlowSensorMode, ImuParams};
 use crate::vehicle::{VehicleModel, VehicleParams, V3};
 use crate::world::{Obstacle, WindParams};
@@ -53,6 +57,10 @@ pub struct Initial {
 pub struct Target {
     /// NED, m; `z` must be 0.
     pub position_ned_m: [f64; 3],
+    /// The landing pad drawn there (`none`, `nested_aruco`). Default: `nested_aruco` when the
+    /// target is sensed from the frames, `none` otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pad: Option<PadKind>,
 }
 
 /// Sensor latencies, s (each a delay on that measurement), and how a late flow sample is
@@ -212,9 +220,12 @@ pub struct Scenario {
     /// Flow sensor.
     #[serde(default)]
     pub flow: FlowSensorMode,
-    /// Target and obstacle detection noise.
+    /// Target and obstacle detection noise (sensed from the true geometry).
     #[serde(default)]
     pub detection: DetectionParams,
+    /// What measures the target and the obstacles, and how frames are rendered.
+    #[serde(default)]
+    pub sensing: Sensing,
     /// Latencies.
     #[serde(default)]
     pub latency: Latency,
@@ -323,6 +334,22 @@ impl Scenario {
         (1.0 / (self.controller.rate_hz * self.sim.dt_s))
             .round()
             .max(1.0) as usize
+    }
+
+    /// The pad at the target ([`Target::pad`], resolved).
+    pub fn pad(&self) -> PadKind {
+        self.target.pad.unwrap_or(match self.sensing.target {
+            Source::Vision => PadKind::NestedAruco,
+            Source::Truth => PadKind::None,
+        })
+    }
+
+    /// True when some input is measured from rendered frames (the flow, the target or the
+    /// obstacles): the run needs a vision layer ([`crate::sim::run_with_vision`]).
+    pub fn needs_vision(&self) -> bool {
+        matches!(self.flow, FlowSensorMode::Vision { .. })
+            || self.sensing.target == Source::Vision
+            || self.sensing.obstacles == Source::Vision
     }
 
     /// Physics steps per camera frame.

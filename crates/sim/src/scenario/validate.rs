@@ -64,6 +64,7 @@ impl Scenario {
             .validate()
             .map_err(|e| at(&format!("camera.{}", e.key()), K::Camera(e)))?;
         self.validate_noise()?;
+        self.validate_sensing()?;
         self.validate_wind()?;
         self.validate_sweep()?;
         self.faults
@@ -114,6 +115,25 @@ impl Scenario {
             return Err(at(
                 "target.position_ned_m",
                 K::Invalid("the target sits on the ground: z must be 0"),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_sensing(&self) -> Result<(), Invalid> {
+        use crate::render::PadKind;
+        use crate::sensors::vision::Source;
+        let c = self.sensing.min_target_confidence;
+        if !(0.0..=1.0).contains(&c) {
+            return Err(at(
+                "sensing.min_target_confidence",
+                K::Invalid("a confidence is 0 to 1"),
+            ));
+        }
+        if self.sensing.target == Source::Vision && self.pad() == PadKind::None {
+            return Err(at(
+                "target.pad",
+                K::Invalid("a target sensed from the frames needs a pad to see (nested_aruco)"),
             ));
         }
         Ok(())
