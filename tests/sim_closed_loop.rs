@@ -86,6 +86,34 @@ fn avoidance_enters_once_leaves_never_collides_and_lands() {
     }
 }
 
+/// The collision scenarios: without the repulsion the tracking law flies into the obstacle; with
+/// it the vehicle lands, over several seeds (the start jittered as campaigns jitter it).
+#[test]
+fn the_repulsion_turns_a_collision_into_a_landing() {
+    for name in ["avoidance_collision", "avoidance_two_obstacles"] {
+        for seed in 1..=4u64 {
+            let mut sc = scenario(name, &[]);
+            sc.seed = seed;
+            let (s, _) = fly(&sc);
+            assert_landed(&s);
+            assert!(
+                s.min_obstacle_clearance_m.unwrap() > 0.5,
+                "{name} seed {seed}: clearance {:?}",
+                s.min_obstacle_clearance_m
+            );
+            let mut off = sc.clone();
+            off.controller.mode = Mode::Tracking;
+            let (w, _) = fly(&off);
+            assert_eq!(
+                w.exit,
+                ExitStatus::Collision,
+                "{name} seed {seed}: without the repulsion: {}",
+                w.exit_reason
+            );
+        }
+    }
+}
+
 #[test]
 fn noisy_flow_lands_over_several_seeds() {
     for seed in 1..=8 {

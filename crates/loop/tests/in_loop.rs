@@ -92,3 +92,54 @@ fn a_misspelt_estimator_is_refused_at_load() {
     let e = ofloop::load(&not_vision, &[]).unwrap_err();
     assert_eq!(e.key.as_deref(), Some("flow.mode"));
 }
+
+fn load(name: &str, pairs: &[(&str, &str)]) -> Scenario {
+    let p =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../data/scenarios/{name}.toml"));
+    Scenario::load(&p, &overrides(pairs)).unwrap()
+}
+
+/// Every input from the frames: the flow, and the target's bearing from the pad the renderer
+/// draws at the target (found from the 20 m start to the skids).
+#[test]
+fn with_the_target_from_the_frames_it_lands_on_the_pad() {
+    let sc = load("vision_all_tracking", &[]);
+    let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();
+    assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
+    assert!(s.impact_speed_m_s.unwrap() < 0.5);
+    assert!(s.landing_error_m.unwrap() < 0.5, "{:?}", s.landing_error_m);
+    let v = s.vision.unwrap();
+    assert!(
+        v.target_found * 100 >= v.target_frames * 95,
+        "target found in {} of {} frames",
+        v.target_found,
+        v.target_frames
+    );
+    // A pixel of the 640 px, 60 degree camera is 1.6e-3 rad.
+    let p99 = v.target_error_p99_rad.unwrap();
+    assert!(p99 < 3e-3, "bearing error p99 {p99} rad");
+}
+
+/// The obstacle from the frames: the sphere found as the region whose flow departs from the
+/// ground's, its bearing and flow through eq (28). With the repulsion the vehicle lands clear
+/// of it; without, on the same start, it flies into it.
+#[test]
+fn with_the_obstacle_from_the_frames_the_repulsion_prevents_the_collision() {
+    let sc = load("vision_avoidance_collision", &[]);
+    let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();
+    assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
+    assert!(s.impact_speed_m_s.unwrap() < 0.5);
+    let clearance = s.min_obstacle_clearance_m.unwrap();
+    assert!(clearance > 1.0, "clearance {clearance} m");
+    let v = s.vision.unwrap();
+    assert!(v.obstacle_detections > 0, "the obstacle was never seen");
+    // Seen before the vehicle is inside its sphere of influence (10 m).
+    let first = v.first_obstacle_detection_m.unwrap();
+    assert!(first > 10.0, "first seen at {first} m");
+    let off = load(
+        "vision_avoidance_collision",
+        &[("controller.mode", "tracking")],
+    );
+    let (w, _) = ofloop::fly(&off, None, None, None).unwrap();
+    assert_eq!(w.exit, ExitStatus::Collision, "{}", w.exit_reason);
+}

@@ -281,7 +281,7 @@ fn write_report(scenarios: Option<PathBuf>, out: &Path, quiet: bool) -> Result<O
         out.display(),
         t0.elapsed().as_secs_f64()
     );
-    Ok(Outcome::from_ok(checks.iter().all(|c| c.agrees)))
+    Ok(Outcome::from_ok(checks.iter().all(|c| c.passes())))
 }
 
 fn run_campaign(scenario: &Path, runs: u64, args: &CampaignArgs) -> Result<Outcome, CliError> {
