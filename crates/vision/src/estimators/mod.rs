@@ -22,7 +22,7 @@
 //! | the fit's rms residual on its inliers at most `max_residual_px` (0.5 px; 1 px for `harris-rigid`) | [`EstimateError::Rejected`] |
 //! | the standard error it predicts at the section's corners at most `max_corner_sigma_px` (1/3 px; 0.4 px for `harris-rigid`) | [`EstimateError::Rejected`] |
 //!
-//! `ecc` and `lk-ecc`'s refinement are judged on tracks of their own ([`verify`]): corners of
+//! `ecc` and `lk-ecc`'s refinement are judged on tracks of their own (the private module `verify`): corners of
 //! `prev` tracked into `curr` from where the estimate puts them, forward and backward, and
 //! counted as inliers within the RANSAC threshold of that place. ECC's correlation is not a
 //! test: unrelated frames reach 0.5-0.8.
