@@ -1,4 +1,7 @@
 //! Benches for ofuav. `flow-bench` runs estimators on recorded frames; [`table`] holds its
-//! statistics so that tests can check them.
+//! statistics, [`pairs`] each frame pair's result and [`consistency`] the estimators against
+//! each other on frames without truth, so that tests can check them.
 
+pub mod consistency;
+pub mod pairs;
 pub mod table;

@@ -1,11 +1,12 @@
 //! The statistics of flow-bench: the paper's Table I (mean and standard deviation of the error
 //! of each term of `A|b`), the error of `w*` from eq (28), and the time per frame.
 
+use crate::pairs::Pair;
 use ofcore::affine_flow::{flow_from_affine, AffineDisplacement, AffineFlowParams};
 use ofcore::{Attitude, Mat2, Vec2, Vec3};
 use ofvision::prior::GyroPredictor;
-use ofvision::recorded::{RecordedError, RecordedErrorKind, Sequence};
-use ofvision::AffineEstimator;
+use ofvision::recorded::{FrameRow, RecordedError, RecordedErrorKind, Sequence};
+use ofvision::{AffineEstimator, Estimate};
 use serde::Serialize;
 
 /// Mean and standard deviation of `n` samples; both absent (`null` in JSON, "n/a" in the
@@ -84,6 +85,16 @@ pub struct Collect {
     pairs: usize,
     failures: usize,
     reused_tracks: usize,
+    pair_log: Vec<Pair>,
+}
+
+/// A row's error in `frames.csv` (pair `i`'s later frame; the header is line 1).
+fn row_error(seq: &Sequence, i: usize, kind: RecordedErrorKind) -> RecordedError {
+    RecordedError {
+        path: seq.dir.join("frames.csv"),
+        row: Some(i + 2),
+        kind,
+    }
 }
 
 fn disp(a: [[f64; 2]; 2], b: [f64; 2]) -> AffineDisplacement {
@@ -101,85 +112,123 @@ fn disp(a: [[f64; 2]; 2], b: [f64; 2]) -> AffineDisplacement {
 impl Collect {
     /// Run `est` over every consecutive pair of `seq`, with the gyro prior of each pair (the
     /// mean of its two frames' rates and the last pair's translation,
-    /// [`ofvision::prior::GyroPredictor`]) when `gyro_prior`.
+    /// [`ofvision::prior::GyroPredictor`]) when `gyro_prior` and the recording has rates.
+    /// Every pair's result is kept ([`Collect::pairs`]); errors are collected where the
+    /// recording has truth, `w*` where it has rates and attitude.
     pub fn run(
         &mut self,
         est: &mut dyn AffineEstimator,
         seq: &mut Sequence,
         gyro_prior: bool,
     ) -> Result<(), RecordedError> {
+        let name = seq.dir.file_name().map_or_else(
+            || seq.dir.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
         let mut prev = seq.section(0)?;
-        let f_px = seq.camera.f_px as f32;
         let mut predictor = GyroPredictor::default();
         for i in 1..seq.rows.len() {
             let curr = seq.section(i)?;
-            let (r0, r1) = (seq.rows[i - 1], seq.rows[i]);
+            let (Some(&r0), Some(&r1)) = (seq.rows.get(i - 1), seq.rows.get(i)) else {
+                break;
+            };
+            let prior = match (gyro_prior, r0.rates(), r1.rates()) {
+                (true, Some(w0), Some(w1)) => {
+                    let omega = std::array::from_fn(|k| 0.5 * (w0[k] + w1[k]));
+                    Some(predictor.predict(omega, r1.t_s - r0.t_s, seq.camera.f_px))
+                }
+                _ => None,
+            };
             let t0 = std::time::Instant::now();
-            let out = if gyro_prior {
-                let omega = [
-                    0.5 * (r0.p_rad_s + r1.p_rad_s),
-                    0.5 * (r0.q_rad_s + r1.q_rad_s),
-                    0.5 * (r0.r_rad_s + r1.r_rad_s),
-                ];
-                let prior = predictor.predict(omega, r1.t_s - r0.t_s, f64::from(f_px));
-                let out = est.estimate_with(&prev, &curr, Some(&prior));
-                predictor.observe(out.as_ref().ok());
-                out
-            } else {
-                est.estimate(&prev, &curr)
-            };
-            self.ms.push(t0.elapsed().as_secs_f64() * 1e3);
+            let out = est.estimate_with(&prev, &curr, prior.as_ref());
+            let ms = t0.elapsed().as_secs_f64() * 1e3;
+            predictor.observe(out.as_ref().ok());
+            let mut pair = Pair::new(est.name(), &name, (r1.frame, r1.t_s, ms), &out);
+            self.ms.push(ms);
             self.pairs += 1;
-            let Ok(e) = out else {
-                self.failures += 1;
-                prev = curr;
-                continue;
-            };
-            self.reused_tracks += usize::from(e.reused_tracks);
-            if let Some((a, b)) = r1.truth() {
-                let est_terms = [
-                    e.a[0][0], e.a[0][1], e.a[1][0], e.a[1][1], e.b_px[0], e.b_px[1],
-                ];
-                let true_terms = [a[0][0], a[0][1], a[1][0], a[1][1], b[0], b[1]];
-                for k in 0..6 {
-                    self.terms[k].push(est_terms[k] - true_terms[k]);
+            match out {
+                Ok(e) => {
+                    self.reused_tracks += usize::from(e.reused_tracks);
+                    self.errors(&e, &r0, &r1, seq, &mut pair)
+                        .map_err(|k| row_error(seq, i, k))?;
                 }
-                let dt = (r1.t_s - r0.t_s) as f32;
-                let omega = Vec3::new(r1.p_rad_s as f32, r1.q_rad_s as f32, r1.r_rad_s as f32);
-                let att =
-                    Attitude::from_wxyz([r1.qw as f32, r1.qx as f32, r1.qy as f32, r1.qz as f32])
-                        .map_err(|_| RecordedError {
-                        path: seq.dir.join("frames.csv"),
-                        row: Some(i + 2),
-                        kind: RecordedErrorKind::Invalid("the quaternion is not a rotation in f32"),
-                    })?;
-                let params = AffineFlowParams {
-                    f_px,
-                    ..AffineFlowParams::default()
-                };
-                if let (Some(p0), Some(p1)) = (r0.position(), r1.position()) {
-                    let v = [
-                        (p1[0] - p0[0]) / f64::from(dt),
-                        (p1[1] - p0[1]) / f64::from(dt),
-                        (p1[2] - p0[2]) / f64::from(dt),
-                    ];
-                    let d = -(p0[2] + p1[2]) / 2.0;
-                    let w_true = [-v[0] / d, -v[1] / d, -v[2] / d];
-                    if let Ok(w) = flow_from_affine(&e.displacement(), dt, &omega, &att, &params) {
-                        for k in 0..3 {
-                            self.w[k].push(f64::from(w[k]) - w_true[k]);
-                        }
-                    }
-                    if let Ok(w) = flow_from_affine(&disp(a, b), dt, &omega, &att, &params) {
-                        for k in 0..3 {
-                            self.w_model[k].push(f64::from(w[k]) - w_true[k]);
-                        }
-                    }
-                }
+                Err(_) => self.failures += 1,
             }
+            self.pair_log.push(pair);
             prev = curr;
         }
         Ok(())
+    }
+
+    /// One estimate's `w*` (rates and attitude recorded) and errors (truth recorded).
+    fn errors(
+        &mut self,
+        e: &Estimate,
+        r0: &FrameRow,
+        r1: &FrameRow,
+        seq: &Sequence,
+        pair: &mut Pair,
+    ) -> Result<(), RecordedErrorKind> {
+        let truth = r1.truth();
+        if let Some((a, b)) = truth {
+            let est_terms = [
+                e.a[0][0], e.a[0][1], e.a[1][0], e.a[1][1], e.b_px[0], e.b_px[1],
+            ];
+            let true_terms = [a[0][0], a[0][1], a[1][0], a[1][1], b[0], b[1]];
+            for (k, v) in self.terms.iter_mut().enumerate() {
+                v.push(
+                    est_terms.get(k).copied().unwrap_or(f64::NAN)
+                        - true_terms.get(k).copied().unwrap_or(f64::NAN),
+                );
+            }
+            (pair.truth_bx_px, pair.truth_by_px) = (Some(b[0]), Some(b[1]));
+        }
+        let (Some(w), Some(q)) = (r1.rates(), r1.attitude_wxyz()) else {
+            return Ok(());
+        };
+        let dt = (r1.t_s - r0.t_s) as f32;
+        let omega = Vec3::new(w[0] as f32, w[1] as f32, w[2] as f32);
+        let att = Attitude::from_wxyz(q.map(|v| v as f32))
+            .map_err(|_| RecordedErrorKind::Invalid("the quaternion is not a rotation in f32"))?;
+        let params = AffineFlowParams {
+            f_px: seq.camera.f_px as f32,
+            ..AffineFlowParams::default()
+        };
+        let w_est = flow_from_affine(&e.displacement(), dt, &omega, &att, &params).ok();
+        if let Some(w) = w_est {
+            (pair.w_x_1_s, pair.w_y_1_s, pair.w_z_1_s) = (
+                Some(f64::from(w[0])),
+                Some(f64::from(w[1])),
+                Some(f64::from(w[2])),
+            );
+        }
+        let (Some(p0), Some(p1), Some((a, b))) = (r0.position(), r1.position(), truth) else {
+            return Ok(());
+        };
+        let dt64 = f64::from(dt);
+        let d = -(p0[2] + p1[2]) / 2.0;
+        let w_true: [f64; 3] = std::array::from_fn(|k| -(p1[k] - p0[k]) / dt64 / d);
+        if let Some(w) = w_est {
+            for (k, v) in self.w.iter_mut().enumerate() {
+                v.push(f64::from(w[k]) - w_true[k]);
+            }
+        }
+        if let Ok(w) = flow_from_affine(&disp(a, b), dt, &omega, &att, &params) {
+            for (k, v) in self.w_model.iter_mut().enumerate() {
+                v.push(f64::from(w[k]) - w_true[k]);
+            }
+        }
+        Ok(())
+    }
+
+    /// Every pair's result, in order.
+    pub fn pairs(&self) -> &[Pair] {
+        &self.pair_log
+    }
+
+    /// Whether any pair had recorded truth.
+    pub fn has_truth(&self) -> bool {
+        self.terms.iter().any(|t| !t.is_empty())
     }
 
     /// The statistics.
@@ -206,7 +255,8 @@ impl Collect {
         }
     }
 
-    /// Merge another collection (for the "all sequences" row).
+    /// Merge another collection's statistics (for the "all sequences" row; the pairs stay
+    /// with their sequence).
     pub fn extend(&mut self, o: &Collect) {
         for k in 0..6 {
             self.terms[k].extend(&o.terms[k]);

@@ -240,3 +240,118 @@ fn the_binary_prints_table_i() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent"));
 }
+
+/// Keep only the columns `keep` of a sequence's frames.csv.
+fn keep_columns(dir: &Path, keep: &[&str]) {
+    let text = std::fs::read_to_string(dir.join("frames.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let idx: Vec<usize> = keep
+        .iter()
+        .map(|k| header.iter().position(|h| h == k).unwrap())
+        .collect();
+    let mut out = vec![keep.join(",")];
+    for l in lines {
+        let cells: Vec<&str> = l.split(',').collect();
+        out.push(idx.iter().map(|&i| cells[i]).collect::<Vec<_>>().join(","));
+    }
+    std::fs::write(dir.join("frames.csv"), out.join("\n")).unwrap();
+}
+
+/// Frames alone (`frame, t_s`): every pair estimated and kept, no `w*`, no error; the
+/// consistency tables compare the estimators on the same pairs.
+#[test]
+fn frames_alone_are_benched_pair_by_pair_and_against_each_other() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_seq(dir.path());
+    keep_columns(dir.path(), &["frame", "t_s"]);
+    let mut pairs = Vec::new();
+    for kind in [EstimatorKind::Lk, EstimatorKind::Klt] {
+        let mut seq = Sequence::open(dir.path()).unwrap();
+        assert!(seq
+            .rows
+            .iter()
+            .all(|r| r.rates().is_none() && r.truth().is_none()));
+        let mut c = Collect::default();
+        let mut est = kind.build().unwrap();
+        c.run(est.as_mut(), &mut seq, true).unwrap();
+        assert!(!c.has_truth());
+        assert_eq!(c.pairs().len(), 29);
+        assert!(c
+            .pairs()
+            .iter()
+            .all(|p| p.w_x_1_s.is_none() && p.a_b().is_some()));
+        pairs.extend_from_slice(c.pairs());
+    }
+    let c = ofbench::consistency::consistency(&pairs);
+    assert_eq!(c.agreement.len(), 1);
+    let a = &c.agreement[0];
+    assert_eq!(a.b_difference_px.n, 29);
+    // Two good trackers on the descent agree to a few hundredths of a pixel.
+    assert!(a.b_difference_px.mean.unwrap() < 0.1, "{a:?}");
+    assert_eq!(c.own_tracks.len(), 2);
+    assert!(c
+        .own_tracks
+        .iter()
+        .all(|o| o.residual_px.mean.unwrap() < 0.5));
+}
+
+/// With the IMU but no truth, each pair carries `w*` of eq (28).
+#[test]
+fn pairs_carry_w_star_when_the_imu_is_recorded() {
+    let dir = tempfile::tempdir().unwrap();
+    copy_seq(dir.path());
+    keep_columns(
+        dir.path(),
+        &[
+            "frame", "t_s", "p_rad_s", "q_rad_s", "r_rad_s", "qw", "qx", "qy", "qz",
+        ],
+    );
+    let mut seq = Sequence::open(dir.path()).unwrap();
+    let mut c = Collect::default();
+    let mut est = EstimatorKind::Klt.build().unwrap();
+    c.run(est.as_mut(), &mut seq, false).unwrap();
+    let row = c.finish("klt", "imu only");
+    assert_eq!(row.w_error[2].n, 0);
+    // The descent sinks (v_z > 0, NED): w* = -v/d has w_z < 0 on every pair.
+    let wz: Vec<f64> = c.pairs().iter().filter_map(|p| p.w_z_1_s).collect();
+    assert_eq!(wz.len(), 29);
+    assert!(wz.iter().all(|w| w.is_finite() && *w < 0.0), "{wz:?}");
+}
+
+/// The binary: a bad folder is reported while the good one is benched, the exit is 2, the
+/// per-pair CSV has a row per estimator and pair, and a malformed cell names its column.
+#[test]
+fn the_binary_writes_pairs_and_goes_on_past_a_bad_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let (good, bad) = (dir.path().join("good"), dir.path().join("bad"));
+    copy_seq(&good);
+    copy_seq(&bad);
+    let text = std::fs::read_to_string(bad.join("frames.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    let mut cells: Vec<String> = lines[3].split(',').map(str::to_owned).collect();
+    cells[2] = "fast".into();
+    lines[3] = cells.join(",");
+    std::fs::write(bad.join("frames.csv"), lines.join("\n")).unwrap();
+    let csv_out = dir.path().join("pairs.csv");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_flow-bench"))
+        .args([&good, &bad])
+        .args(["--estimators", "lk,klt", "--pairs"])
+        .arg(&csv_out)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("frames.csv: row 4: column `p_rad_s`: not a number"),
+        "{err}"
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("| lk | good |"), "{text}");
+    let pairs = std::fs::read_to_string(&csv_out).unwrap();
+    assert_eq!(pairs.lines().count(), 1 + 2 * 29);
+    assert!(
+        pairs.starts_with("estimator,sequence,frame,t_s,ms,a11"),
+        "{pairs}"
+    );
+}

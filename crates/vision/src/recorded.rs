@@ -3,15 +3,16 @@
 //! * `camera.toml`: `f_px`, `width_px`, `height_px`, optional `cx_px`, `cy_px` (principal point,
 //!   default the image centre), `section_px` (default 200), `video` (a file OpenCV reads, instead
 //!   of `frames/`);
-//! * `frames.csv`: a row per frame: `frame, t_s, p_rad_s, q_rad_s, r_rad_s, qw, qx, qy, qz`
+//! * `frames.csv`: a row per frame: `frame, t_s`, then optional `p_rad_s, q_rad_s, r_rad_s`
 //!   (body rates averaged over the interval from the previous frame, as a gyro integrated between
-//!   frames gives; attitude body to NED at the frame),
-//!   then optional `height_m`, the ground-truth `a11, a12, a21, a22, bx_px, by_px` of the
+//!   frames gives), `qw, qx, qy, qz` (attitude body to NED at the frame), `height_m`, the ground-truth `a11, a12, a21, a22, bx_px, by_px` of the
 //!   displacement from the previous frame to this one (centred section coordinates), and the
-//!   pose `x_ned_m, y_ned_m, z_ned_m`; an optional value is an empty cell;
+//!   pose `x_ned_m, y_ned_m, z_ned_m`; an optional value is an empty cell or a column left out
+//!   (frames alone need only `frame, t_s`);
 //! * `frames/000000.png`, `frames/000001.png`, ...: 8-bit (or colour, converted) frames.
 //!
-//! Every error names the file, the row (the CSV's line) and the reason ([`RecordedError`]).
+//! Every error names the file, the row (the CSV's line), the column and the reason
+//! ([`RecordedError`]).
 //! Every file is read only if it is a regular file within its size limit.
 
 use crate::GrayImage;
@@ -169,43 +170,70 @@ pub struct FrameRow {
     pub frame: u32,
     /// Time, s, increasing.
     pub t_s: f64,
-    /// Body rate about x, rad/s.
-    pub p_rad_s: f64,
+    /// Body rate about x, rad/s (the three rates are given together or not at all).
+    #[serde(default)]
+    pub p_rad_s: Option<f64>,
     /// Body rate about y, rad/s.
-    pub q_rad_s: f64,
+    #[serde(default)]
+    pub q_rad_s: Option<f64>,
     /// Body rate about z, rad/s.
-    pub r_rad_s: f64,
-    /// Attitude quaternion w (body to NED).
-    pub qw: f64,
+    #[serde(default)]
+    pub r_rad_s: Option<f64>,
+    /// Attitude quaternion w (body to NED; the four given together or not at all).
+    #[serde(default)]
+    pub qw: Option<f64>,
     /// Attitude quaternion x.
-    pub qx: f64,
+    #[serde(default)]
+    pub qx: Option<f64>,
     /// Attitude quaternion y.
-    pub qy: f64,
+    #[serde(default)]
+    pub qy: Option<f64>,
     /// Attitude quaternion z.
-    pub qz: f64,
+    #[serde(default)]
+    pub qz: Option<f64>,
     /// Height above ground, m.
+    #[serde(default)]
     pub height_m: Option<f64>,
     /// Truth `A_xx` from the previous frame.
+    #[serde(default)]
     pub a11: Option<f64>,
     /// Truth `A_xy`.
+    #[serde(default)]
     pub a12: Option<f64>,
     /// Truth `A_yx`.
+    #[serde(default)]
     pub a21: Option<f64>,
     /// Truth `A_yy`.
+    #[serde(default)]
     pub a22: Option<f64>,
     /// Truth `b_x`, px.
+    #[serde(default)]
     pub bx_px: Option<f64>,
     /// Truth `b_y`, px.
+    #[serde(default)]
     pub by_px: Option<f64>,
     /// Position north, m.
+    #[serde(default)]
     pub x_ned_m: Option<f64>,
     /// Position east, m.
+    #[serde(default)]
     pub y_ned_m: Option<f64>,
     /// Position down, m.
+    #[serde(default)]
     pub z_ned_m: Option<f64>,
 }
 
 impl FrameRow {
+    /// The body rates `[p, q, r]`, rad/s, when recorded.
+    pub fn rates(&self) -> Option<[f64; 3]> {
+        Some([self.p_rad_s?, self.q_rad_s?, self.r_rad_s?])
+    }
+
+    /// The attitude quaternion `[w, x, y, z]` (body to NED), when recorded.
+    pub fn attitude_wxyz(&self) -> Option<[f64; 4]> {
+        Some([self.qw?, self.qx?, self.qy?, self.qz?])
+    }
+
     /// The ground-truth `A|b` from the previous frame, when recorded.
     pub fn truth(&self) -> Option<([[f64; 2]; 2], [f64; 2])> {
         Some((
@@ -260,19 +288,36 @@ fn read_camera(dir: &Path) -> Result<Camera, RecordedError> {
     Ok(camera)
 }
 
-/// One row's checks (`i` its index, `line` its line in the file).
+/// One row's checks (`i` its index): every value finite, the rates and the quaternion whole or
+/// absent, the quaternion of unit norm, frames consecutive, time increasing.
 fn check_row(r: &FrameRow, i: usize, prev: Option<&FrameRow>) -> Result<(), RecordedErrorKind> {
-    let finite = [
-        r.t_s, r.p_rad_s, r.q_rad_s, r.r_rad_s, r.qw, r.qx, r.qy, r.qz,
-    ]
-    .iter()
-    .all(|x| x.is_finite());
-    if !finite {
+    let optional = [
+        r.p_rad_s, r.q_rad_s, r.r_rad_s, r.qw, r.qx, r.qy, r.qz, r.height_m, r.a11, r.a12, r.a21,
+        r.a22, r.bx_px, r.by_px, r.x_ned_m, r.y_ned_m, r.z_ned_m,
+    ];
+    if !r.t_s.is_finite() || optional.iter().flatten().any(|x| !x.is_finite()) {
         return Err(RecordedErrorKind::Invalid("a value is not finite"));
     }
-    let qn = (r.qw * r.qw + r.qx * r.qx + r.qy * r.qy + r.qz * r.qz).sqrt();
-    if (qn - 1.0).abs() > 1e-3 {
-        return Err(RecordedErrorKind::QuaternionNorm(qn));
+    let rates = [r.p_rad_s, r.q_rad_s, r.r_rad_s];
+    if r.rates().is_none() && rates.iter().any(Option::is_some) {
+        return Err(RecordedErrorKind::Invalid(
+            "p_rad_s, q_rad_s and r_rad_s are given together or not at all",
+        ));
+    }
+    let quat = [r.qw, r.qx, r.qy, r.qz];
+    match r.attitude_wxyz() {
+        None if quat.iter().any(Option::is_some) => {
+            return Err(RecordedErrorKind::Invalid(
+                "qw, qx, qy and qz are given together or not at all",
+            ));
+        }
+        Some(q) => {
+            let qn = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if (qn - 1.0).abs() > 1e-3 {
+                return Err(RecordedErrorKind::QuaternionNorm(qn));
+            }
+        }
+        None => {}
     }
     if r.frame as usize != i {
         return Err(RecordedErrorKind::MissingFrame {
@@ -286,15 +331,65 @@ fn check_row(r: &FrameRow, i: usize, prev: Option<&FrameRow>) -> Result<(), Reco
     Ok(())
 }
 
+/// A CSV error as the column it is in and the reason, without the csv crate's own numbering
+/// (the caller names the file and the line).
+fn csv_reason(x: &csv::Error, headers: &csv::StringRecord) -> String {
+    match x.kind() {
+        csv::ErrorKind::Deserialize { err, .. } => {
+            let reason = match err.kind() {
+                csv::DeserializeErrorKind::Message(m) => m.clone(),
+                csv::DeserializeErrorKind::ParseFloat(e) => format!("not a number ({e})"),
+                csv::DeserializeErrorKind::ParseInt(e) => format!("not an integer ({e})"),
+                other => other.to_string(),
+            };
+            match err.field().and_then(|k| headers.get(k as usize)) {
+                Some(name) => format!("column `{name}`: {reason}"),
+                None => reason,
+            }
+        }
+        csv::ErrorKind::UnequalLengths {
+            expected_len, len, ..
+        } => format!("{len} fields where the header has {expected_len}"),
+        csv::ErrorKind::Utf8 { .. } => "not UTF-8 text".to_owned(),
+        _ => x.to_string(),
+    }
+}
+
 fn read_rows(dir: &Path) -> Result<Vec<FrameRow>, RecordedError> {
     let path = dir.join("frames.csv");
     let bytes = read_regular(&path, MAX_FRAMES_CSV_BYTES)
         .map_err(|x| e(&path, RecordedErrorKind::Read(x)))?;
     let mut reader = csv::Reader::from_reader(bytes.as_slice());
+    let headers = reader
+        .headers()
+        .map_err(|x| {
+            at_row(
+                &path,
+                1,
+                RecordedErrorKind::Csv(csv_reason(&x, &csv::StringRecord::new())),
+            )
+        })?
+        .clone();
+    for need in ["frame", "t_s"] {
+        if !headers.iter().any(|h| h == need) {
+            return Err(at_row(
+                &path,
+                1,
+                RecordedErrorKind::Csv(format!("no column `{need}`")),
+            ));
+        }
+    }
     let mut rows: Vec<FrameRow> = Vec::new();
     for (i, rec) in reader.deserialize::<FrameRow>().enumerate() {
         let line = i + 2;
-        let r = rec.map_err(|x| at_row(&path, line, RecordedErrorKind::Csv(x.to_string())))?;
+        let r = rec.map_err(|x| {
+            let line = x.position().map_or(line, |p| p.line() as usize);
+            at_row(
+                &path,
+                line,
+                RecordedErrorKind::Csv(csv_reason(&x, &headers)),
+            )
+        })?;
         check_row(&r, i, rows.last()).map_err(|k| at_row(&path, line, k))?;
         rows.push(r);
     }

@@ -3,14 +3,21 @@
 //! error of each term of `A|b`), the error of `w*` from eq (28) against the recorded poses, the
 //! time per frame (median, mean and 99th percentile, on one core unless `--threads` says
 //! otherwise), the failures and the pairs estimated on the last pair's tracks (`klt`), as
-//! markdown and JSON. Each sequence's frames are given in order, as a stream.
+//! markdown and JSON. Each sequence's frames are given in order, as a stream. Errors appear
+//! only where the recording has truth ("n/a" and `null` with `n = 0` otherwise); `w*` only
+//! where it has rates and attitude. `--pairs` and `--pairs-json` write every pair's result
+//! (A|b, quality, counts, residual, ms, failure reason, `w*`); `--consistency` (implied when a
+//! folder has no truth) prints the estimators against each other and each fit against its own
+//! tracks. A folder that cannot be read is reported and the others are benched; the exit
+//! status is then 2.
 //!
 //! ```text
 //! flow-bench data/sequences/descent data/sequences/translation data/sequences/rotation
-//! flow-bench --estimators lk,ecc --json bench.json my_flight/
+//! flow-bench --estimators lk,ecc --json bench.json --pairs pairs.csv my_flight/
 //! ```
 
 use clap::Parser;
+use ofbench::consistency::consistency;
 use ofbench::table::{markdown, Collect};
 use ofvision::recorded::Sequence;
 use ofvision::EstimatorKind;
@@ -33,6 +40,19 @@ struct Cli {
     /// Also write the rows as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Write every pair's result as CSV here.
+    #[arg(long)]
+    pairs: Option<PathBuf>,
+    /// Write every pair's result as JSON here.
+    #[arg(long)]
+    pairs_json: Option<PathBuf>,
+    /// Print the estimators against each other and each fit against its own tracks (implied
+    /// when a folder has no truth).
+    #[arg(long)]
+    consistency: bool,
+    /// Write the consistency tables as JSON here (implies `--consistency`).
+    #[arg(long)]
+    consistency_json: Option<PathBuf>,
     /// Repeat each sequence this many times (steadier timings).
     #[arg(long, default_value_t = 1)]
     repeat: usize,
@@ -69,11 +89,21 @@ fn run() -> Result<usize, String> {
     if !(1..=MAX_REPEAT).contains(&cli.repeat) {
         return Err(format!("--repeat must be 1 to {MAX_REPEAT}"));
     }
-    if let Some(p) = &cli.json {
-        ofio::output::check_file_target(p).map_err(|e| e.to_string())?;
+    for p in [
+        &cli.json,
+        &cli.pairs,
+        &cli.pairs_json,
+        &cli.consistency_json,
+    ]
+    .into_iter()
+    .flatten()
+    {
+        ofio::output::check_file_target(p).map_err(|e| format!("{}: {e}", p.display()))?;
     }
     ofvision::set_opencv_threads(cli.threads).map_err(|e| e.to_string())?;
     let mut rows = Vec::new();
+    let mut pairs = Vec::new();
+    let mut without_truth = false;
     let mut bad = std::collections::BTreeSet::new();
     let kinds = if cli.estimators.is_empty() {
         EstimatorKind::ALL.to_vec()
@@ -112,6 +142,8 @@ fn run() -> Result<usize, String> {
                 |n| n.to_string_lossy().into_owned(),
             );
             rows.push(c.finish(est.name(), &label));
+            without_truth |= !c.has_truth();
+            pairs.extend_from_slice(c.pairs());
             all.extend(&c);
         }
         if good.len() > 1 {
@@ -119,9 +151,28 @@ fn run() -> Result<usize, String> {
         }
     }
     println!("{}", markdown(&rows));
-    if let Some(p) = cli.json {
-        let json = serde_json::to_vec_pretty(&rows).map_err(|e| e.to_string())?;
-        ofio::output::write_atomic(&p, &json).map_err(|e| e.to_string())?;
+    write(cli.json.as_ref(), || {
+        serde_json::to_vec_pretty(&rows).map_err(|e| e.to_string())
+    })?;
+    write(cli.pairs.as_ref(), || ofbench::pairs::to_csv(&pairs))?;
+    write(cli.pairs_json.as_ref(), || {
+        serde_json::to_vec_pretty(&pairs).map_err(|e| e.to_string())
+    })?;
+    if cli.consistency || cli.consistency_json.is_some() || without_truth {
+        let c = consistency(&pairs);
+        println!("{}", ofbench::consistency::markdown(&c));
+        write(cli.consistency_json.as_ref(), || {
+            serde_json::to_vec_pretty(&c).map_err(|e| e.to_string())
+        })?;
     }
     Ok(bad.len())
+}
+
+/// Write what `bytes` makes to `path` (whole or not at all), when a path is given.
+fn write(
+    path: Option<&PathBuf>,
+    bytes: impl FnOnce() -> Result<Vec<u8>, String>,
+) -> Result<(), String> {
+    let Some(p) = path else { return Ok(()) };
+    ofio::output::write_atomic(p, &bytes()?).map_err(|e| format!("{}: {e}", p.display()))
 }
