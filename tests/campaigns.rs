@@ -146,6 +146,7 @@ fn shards_merge_to_the_unsharded_campaign() {
                     .iter()
                     .map(|(p, l)| (*p, *l, campaign_tally(&plan, *p, *l, &fly, &|| ()).unwrap()))
                     .collect(),
+                provenance: Some(ofsim::provenance::Provenance::of(&sc)),
             }
         })
         .collect();
@@ -159,6 +160,12 @@ fn shards_merge_to_the_unsharded_campaign() {
     assert!(merge_parts(&parts[..2]).is_err());
     let twice = vec![parts[0].clone(), parts[0].clone(), parts[1].clone()];
     assert!(merge_parts(&twice).is_err());
+    // A part made from another scenario (another --set) is of another campaign.
+    let mut other = parts.clone();
+    let mut changed = sc.clone();
+    changed.controller.params.k_p_m_s += 0.1;
+    other[0].provenance = Some(ofsim::provenance::Provenance::of(&changed));
+    assert!(merge_parts(&other).is_err());
 }
 
 #[test]

@@ -88,7 +88,8 @@ fn produce(dir: &Path) -> Result<(), String> {
     )
 }
 
-/// The files hashed: every `log.csv`, `summary.json` and `.csv` under a run folder, the
+/// The files hashed (JSON without the provenance's version line, `vision.csv` without its
+/// timing columns): every `log.csv`, `summary.json` and `.csv` under a run folder, the
 /// campaign JSON and flow-bench's JSON (not the report's own summary, which holds timings).
 fn hashed_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
     let mut out = Vec::new();
@@ -114,10 +115,43 @@ fn hashed_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
     Ok(out)
 }
 
-/// flow-bench's JSON without its timings.
+/// A JSON file without its provenance's version line (`"version": "0.1.0 (git a95c118)",`):
+/// the commit changes with every commit, the results must not. Every other byte is kept.
+fn without_version(bytes: Vec<u8>) -> Vec<u8> {
+    let Ok(text) = String::from_utf8(bytes.clone()) else {
+        return bytes;
+    };
+    let is_version = |l: &str| l.trim_start().starts_with("\"version\": \"") && l.contains("(git ");
+    let kept: Vec<&str> = text.split_inclusive('\n').filter(|l| !is_version(l)).collect();
+    kept.concat().into_bytes()
+}
+
+/// A CSV with the cells of its timing columns (`flow_ms`, `detect_ms`: wall-clock times, never
+/// the same twice) emptied; every other cell as written.
+fn without_timing_columns(bytes: &[u8]) -> Result<Vec<u8>, String> {
+    let mut r = csv::ReaderBuilder::new().has_headers(false).from_reader(bytes);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut timing: Vec<bool> = Vec::new();
+    for (i, rec) in r.records().enumerate() {
+        let rec = rec.map_err(|e| e.to_string())?;
+        if i == 0 {
+            timing = rec.iter().map(|h| h.ends_with("_ms")).collect();
+            w.write_record(&rec).map_err(|e| e.to_string())?;
+            continue;
+        }
+        let cells = rec
+            .iter()
+            .enumerate()
+            .map(|(k, c)| if timing.get(k) == Some(&true) { "" } else { c });
+        w.write_record(cells).map_err(|e| e.to_string())?;
+    }
+    w.into_inner().map_err(|e| e.to_string())
+}
+
+/// flow-bench's JSON without its timings (its rows under `rows`).
 fn without_timings(bytes: &[u8]) -> Result<Vec<u8>, String> {
     let mut v: serde_json::Value = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
-    if let Some(rows) = v.as_array_mut() {
+    if let Some(rows) = v.get_mut("rows").and_then(|r| r.as_array_mut()) {
         for row in rows {
             if let Some(o) = row.as_object_mut() {
                 o.retain(|k, _| !k.starts_with("ms_"));
@@ -136,6 +170,12 @@ fn hashes(dir: &Path) -> Result<BTreeMap<String, String>, String> {
             .to_string_lossy()
             .into_owned();
         let mut bytes = std::fs::read(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        if rel.ends_with(".json") {
+            bytes = without_version(bytes);
+        }
+        if rel.ends_with("vision.csv") {
+            bytes = without_timing_columns(&bytes)?;
+        }
         if rel == "flow_bench.json" {
             bytes = without_timings(&bytes)?;
         }

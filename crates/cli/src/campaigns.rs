@@ -5,6 +5,7 @@ use crate::args::CampaignArgs;
 use crate::exit::CliError;
 use ofsim::campaign::{campaign, campaign_tally, Plan, Profile, ProfileSummary, ShardPart};
 use ofsim::metrics::Summary;
+use ofsim::provenance::Provenance;
 use ofsim::scenario::Scenario;
 use ofsim::sweep::Shard;
 
@@ -13,7 +14,7 @@ pub enum Campaign {
     /// Every run flown.
     Whole(Vec<ProfileSummary>),
     /// One shard's runs, to merge with the others (`ofsim campaign-merge`).
-    Part(ShardPart),
+    Part(Box<ShardPart>),
 }
 
 /// Fly `plan` for every profile at its levels ([`CampaignArgs::levels_of`]) with `fly`; a line
@@ -63,30 +64,39 @@ pub fn campaigns(
     Ok(if shard == Shard::ALL {
         Campaign::Whole(rows)
     } else {
-        Campaign::Part(ShardPart {
+        Campaign::Part(Box::new(ShardPart {
             replay_prefix: plan.replay_prefix.clone(),
             seed: plan.base.seed,
             runs: plan.runs,
             shard: (shard.k, shard.n),
             tallies,
-        })
+            provenance: None,
+        }))
     })
 }
 
 /// Write a campaign's result: the summaries (printed as a table, and as JSON into `out` when
-/// given), or a shard's part into `out` (required).
-pub fn write(result: &Campaign, out: Option<&std::path::Path>) -> Result<(), CliError> {
+/// given), or a shard's part into `out` (required); both carry `provenance`.
+pub fn write(
+    result: &Campaign,
+    out: Option<&std::path::Path>,
+    provenance: &Provenance,
+) -> Result<(), CliError> {
     match result {
         Campaign::Whole(rows) => {
             print!("{}", ofsim::campaign::report(rows));
             if let Some(o) = out {
-                let json = ofsim::campaign::to_json(rows).map_err(CliError::output)?;
+                let json = ofsim::campaign::to_json(rows, provenance).map_err(CliError::output)?;
                 ofio::output::write_atomic(o, &json)?;
             }
         }
         Campaign::Part(part) => {
             let o = out.ok_or_else(|| CliError::refused("--shard needs --out for its part"))?;
-            let json = serde_json::to_vec_pretty(part).map_err(CliError::output)?;
+            let part = ShardPart {
+                provenance: Some(provenance.clone()),
+                ..(**part).clone()
+            };
+            let json = serde_json::to_vec_pretty(&part).map_err(CliError::output)?;
             ofio::output::write_atomic(o, &json)?;
             eprintln!("wrote the part {}", o.display());
         }
@@ -107,5 +117,11 @@ pub fn merge(parts: &[std::path::PathBuf], out: &std::path::Path) -> Result<(), 
         read.push(part);
     }
     let rows = ofsim::campaign::merge_parts(&read).map_err(CliError::refused)?;
-    write(&Campaign::Whole(rows), Some(out))
+    let provenance = read
+        .first()
+        .and_then(|p| p.provenance.clone())
+        .ok_or_else(|| {
+            CliError::refused("a part without provenance (written by an older ofsim)")
+        })?;
+    write(&Campaign::Whole(rows), Some(out), &provenance)
 }

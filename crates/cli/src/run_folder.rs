@@ -7,7 +7,20 @@ use ofio::output::StagedDir;
 use ofsim::frames::VisionRow;
 use ofsim::log::{write_run, write_vision_log, LogRow};
 use ofsim::metrics::Summary;
+use ofsim::provenance::Provenance;
 use std::path::Path;
+
+/// A flown run: what its folder holds.
+pub struct Flown {
+    /// The summary.
+    pub summary: Summary,
+    /// The log's rows.
+    pub rows: Vec<LogRow>,
+    /// One row per frame measured (empty without vision).
+    pub vision: Vec<VisionRow>,
+    /// What made it.
+    pub provenance: Provenance,
+}
 
 /// The figure of a run: its file stem in the folder, its title, its panels.
 pub struct Figure {
@@ -20,16 +33,10 @@ pub struct Figure {
 }
 
 /// Write a run's files into `dir` (a folder being built).
-pub fn write_into(
-    dir: &Path,
-    rows: &[LogRow],
-    vision: &[VisionRow],
-    summary: &Summary,
-    figure: Option<&Figure>,
-) -> Result<(), CliError> {
-    write_run(dir, rows, summary)?;
-    if !vision.is_empty() {
-        write_vision_log(dir, vision)?;
+pub fn write_into(dir: &Path, run: &Flown, figure: Option<&Figure>) -> Result<(), CliError> {
+    write_run(dir, &run.rows, &run.summary, &run.provenance)?;
+    if !run.vision.is_empty() {
+        write_vision_log(dir, &run.vision)?;
     }
     if let Some(f) = figure {
         plot::panels(&dir.join(f.stem), &f.title, &f.panels).map_err(CliError::output)?;
@@ -42,20 +49,14 @@ pub fn write_into(
 /// device) is refused before any work; moved into place when its files are written.
 pub fn fly_into<T>(
     out: &Path,
-    fly: impl FnOnce() -> Result<(Summary, Vec<LogRow>, Vec<VisionRow>, T), CliError>,
+    fly: impl FnOnce() -> Result<(Flown, T), CliError>,
     figure: impl FnOnce(&[LogRow], &T) -> Option<Figure>,
 ) -> Result<(Summary, T), CliError> {
     let stage = StagedDir::create(out)?;
-    let (summary, rows, vision, extra) = fly()?;
-    write_into(
-        stage.path(),
-        &rows,
-        &vision,
-        &summary,
-        figure(&rows, &extra).as_ref(),
-    )?;
+    let (run, extra) = fly()?;
+    write_into(stage.path(), &run, figure(&run.rows, &extra).as_ref())?;
     stage.commit()?;
-    Ok((summary, extra))
+    Ok((run.summary, extra))
 }
 
 /// The summary as pretty JSON on stdout.

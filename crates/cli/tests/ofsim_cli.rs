@@ -46,6 +46,16 @@ fn fly_writes_the_log_the_summary_and_a_figure() {
     }
     let header = std::fs::read_to_string(out.join("log.csv")).unwrap();
     assert!(header.starts_with("t_s,x_ned_m,y_ned_m,z_ned_m,vx_ned_m_s"));
+    // The file says what made it: the version, and the scenario as flown (the --set applied),
+    // complete enough to fly the same run again from the file alone.
+    let file: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let p = &file["provenance"];
+    assert!(p["version"].as_str().unwrap().contains("(git "), "{p}");
+    assert_eq!(p["scenario"]["sim"]["t_max_s"], 60.0);
+    let again: ofsim::scenario::Scenario = serde_json::from_value(p["scenario"].clone()).unwrap();
+    let s = ofsim::sim::run(&again, None);
+    assert_eq!(serde_json::to_value(&s).unwrap(), summary);
     std::fs::remove_dir_all(out).ok();
 }
 

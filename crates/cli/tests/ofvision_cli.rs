@@ -59,8 +59,14 @@ fn a_campaign_with_vision_lands_its_runs_and_replays_one() {
     ]);
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("| nominal |"), "{stdout}");
-    let rows: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    for row in rows.as_array().unwrap() {
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    // What made it: the version, the scenario as flown, the estimator and its parameters.
+    let p = &doc["provenance"];
+    assert!(p["version"].as_str().unwrap().contains("(git "), "{p}");
+    assert_eq!(p["scenario"]["name"], "vision_tracking");
+    assert_eq!(p["estimator"]["name"], "klt");
+    assert_eq!(p["estimator"]["features"]["max_corners"], 60);
+    for row in doc["profiles"].as_array().unwrap() {
         assert_eq!(row["runs"], 4);
         assert_eq!(
             row["succeeded"], 4,

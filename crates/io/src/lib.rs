@@ -11,12 +11,14 @@
 //!   its folder, synced and renamed into place ([`output::write_atomic`]); a folder is built
 //!   beside its target and moved into place whole ([`output::StagedDir`]), under a lock that
 //!   refuses a second writer; nothing that is not a regular file (or a folder, for a folder)
-//!   is ever replaced.
+//!   is ever replaced;
+//! * [`version`]: the version and commit every output is stamped with.
 
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 pub mod image;
 pub mod input;
 pub mod output;
+pub mod version;
 
 pub use image::{GrayImage, ImageError, View};

@@ -299,3 +299,14 @@ pub fn fly(
     let s = run_with_vision(sc, log, vision_log, &mut layer);
     Ok((s, layer))
 }
+
+/// The provenance of a flight whose frames `estimator` measured: the version, the scenario as
+/// flown, and the estimator with its parameters.
+pub fn provenance(sc: &Scenario, estimator: &dyn AffineEstimator) -> ofsim::provenance::Provenance {
+    let p = ofsim::provenance::Provenance::of(sc);
+    match serde_json::to_value(estimator.parameters()) {
+        Ok(v) => p.with_estimator(v),
+        // Parameters are plain numbers and names: this cannot fail; record the name alone.
+        Err(_) => p.with_estimator(serde_json::json!({ "name": estimator.name() })),
+    }
+}

@@ -11,4 +11,4 @@
 pub mod in_loop;
 pub mod record;
 
-pub use in_loop::{estimator_of, fly, load, InLoop, LoopError};
+pub use in_loop::{estimator_of, fly, load, provenance, InLoop, LoopError};

@@ -6,6 +6,7 @@
 //! draws come from that seed alone, so `--replay i` flies exactly that run again.
 
 use crate::metrics::Summary;
+use crate::provenance::Provenance;
 use crate::rng::{rng, Stream};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::sim::ExitStatus;
@@ -508,6 +509,9 @@ pub struct ShardPart {
     pub shard: (usize, usize),
     /// `(profile, level, tally)` in the campaign's order.
     pub tallies: Vec<(Profile, f64, Tally)>,
+    /// What made the part (set when it is written); parts of one campaign have the same.
+    #[serde(default)]
+    pub provenance: Option<Provenance>,
 }
 
 /// Join the parts of every shard of one campaign into its summaries: bit-identical to the
@@ -522,6 +526,7 @@ pub fn merge_parts(parts: &[ShardPart]) -> Result<Vec<ProfileSummary>, CampaignE
             && p.seed == first.seed
             && p.runs == first.runs
             && p.shard.1 == n
+            && p.provenance == first.provenance
             && p.tallies.len() == first.tallies.len()
             && p.tallies
                 .iter()
@@ -569,9 +574,22 @@ pub fn report(rows: &[ProfileSummary]) -> String {
     s
 }
 
-/// The summaries as JSON.
-pub fn to_json(rows: &[ProfileSummary]) -> Result<Vec<u8>, serde_json::Error> {
-    serde_json::to_vec_pretty(rows)
+/// A campaign's JSON: what made it, then its summaries.
+#[derive(Debug, Serialize)]
+struct CampaignJson<'a> {
+    provenance: &'a Provenance,
+    profiles: &'a [ProfileSummary],
+}
+
+/// The summaries as JSON: `{"provenance": ..., "profiles": [...]}`.
+pub fn to_json(
+    rows: &[ProfileSummary],
+    provenance: &Provenance,
+) -> Result<Vec<u8>, serde_json::Error> {
+    serde_json::to_vec_pretty(&CampaignJson {
+        provenance,
+        profiles: rows,
+    })
 }
 
 /// Markdown table of profile summaries.

@@ -23,6 +23,7 @@ pub mod faults;
 pub mod frames;
 pub mod log;
 pub mod metrics;
+pub mod provenance;
 pub mod render;
 pub mod rng;
 pub mod scenario;

@@ -3,6 +3,7 @@
 
 use crate::frames::{VisionRow, VISION_COLUMNS};
 use crate::metrics::Summary;
+use crate::provenance::{Provenance, Stamped};
 use crate::vehicle::V3;
 use ofio::output::{write_atomic, OutputError};
 use std::fmt;
@@ -141,11 +142,21 @@ pub fn write_vision_log(dir: &Path, rows: &[VisionRow]) -> Result<(), WriteError
     Ok(())
 }
 
-/// Write `log.csv` and `summary.json` of a run into `dir`.
-pub fn write_run(dir: &Path, rows: &[LogRow], summary: &Summary) -> Result<(), WriteError> {
+/// Write `log.csv` and `summary.json` (the summary, then its `provenance`) of a run into `dir`.
+pub fn write_run(
+    dir: &Path,
+    rows: &[LogRow],
+    summary: &Summary,
+    provenance: &Provenance,
+) -> Result<(), WriteError> {
     let csv = log_csv(rows).map_err(|e| WriteError::Encode(e.to_string()))?;
     write_atomic(&dir.join("log.csv"), &csv)?;
-    let json = serde_json::to_vec_pretty(summary).map_err(|e| WriteError::Encode(e.to_string()))?;
+    let stamped = Stamped {
+        value: summary,
+        provenance,
+    };
+    let json =
+        serde_json::to_vec_pretty(&stamped).map_err(|e| WriteError::Encode(e.to_string()))?;
     write_atomic(&dir.join("summary.json"), &json)?;
     Ok(())
 }

@@ -23,7 +23,7 @@ pub mod prior;
 pub mod recorded;
 pub mod target;
 
-pub use estimators::EstimatorKind;
+pub use estimators::{EstimatorKind, EstimatorParameters};
 pub use ofio::GrayImage;
 pub use prior::Prior;
 use std::fmt;
@@ -169,6 +169,8 @@ impl From<opencv::Error> for EstimateError {
 pub trait AffineEstimator: Send {
     /// Short name (`harris-rigid`, `lk`, `klt`, `ecc`, `lk-ecc`).
     fn name(&self) -> &'static str;
+    /// Its parameters (for the provenance of what it measured).
+    fn parameters(&self) -> estimators::EstimatorParameters;
     /// `A|b` from `prev` to `curr` (same size, at least 32 x 32 px), starting from `prior` (the
     /// motion the gyros predict, [`prior`]) when given.
     fn estimate_with(

@@ -20,7 +20,8 @@ use clap::Parser;
 use ofbench::consistency::consistency;
 use ofbench::table::{markdown, Collect};
 use ofvision::recorded::Sequence;
-use ofvision::EstimatorKind;
+use ofvision::{EstimatorKind, EstimatorParameters};
+use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -123,8 +124,10 @@ fn run() -> Result<usize, String> {
             }
         })
         .collect();
+    let mut estimators = Vec::new();
     for kind in &kinds {
         let mut est = kind.build().map_err(|e| e.to_string())?;
+        estimators.push(est.parameters());
         let mut all = Collect::default();
         for path in good.iter().copied() {
             let mut c = Collect::default();
@@ -151,21 +154,68 @@ fn run() -> Result<usize, String> {
         }
     }
     println!("{}", markdown(&rows));
-    write(cli.json.as_ref(), || {
-        serde_json::to_vec_pretty(&rows).map_err(|e| e.to_string())
-    })?;
+    let provenance = Provenance {
+        version: ofio::version::version(),
+        sequences: good.iter().map(|p| p.display().to_string()).collect(),
+        estimators,
+        gyro_prior: cli.gyro_prior,
+        repeat: cli.repeat,
+        threads: cli.threads,
+    };
+    write(cli.json.as_ref(), || doc(&provenance, "rows", &rows))?;
     write(cli.pairs.as_ref(), || ofbench::pairs::to_csv(&pairs))?;
     write(cli.pairs_json.as_ref(), || {
-        serde_json::to_vec_pretty(&pairs).map_err(|e| e.to_string())
+        doc(&provenance, "pairs", &pairs)
     })?;
     if cli.consistency || cli.consistency_json.is_some() || without_truth {
         let c = consistency(&pairs);
         println!("{}", ofbench::consistency::markdown(&c));
         write(cli.consistency_json.as_ref(), || {
-            serde_json::to_vec_pretty(&c).map_err(|e| e.to_string())
+            doc(&provenance, "consistency", &c)
         })?;
     }
     Ok(bad.len())
+}
+
+/// What made flow-bench's JSON.
+#[derive(Serialize)]
+struct Provenance {
+    /// `0.1.0 (git a95c118)`.
+    version: String,
+    /// The folders benched.
+    sequences: Vec<String>,
+    /// Each estimator and its parameters.
+    estimators: Vec<EstimatorParameters>,
+    /// `--gyro-prior`.
+    gyro_prior: bool,
+    /// `--repeat`.
+    repeat: usize,
+    /// `--threads`.
+    threads: u32,
+}
+
+/// `{"provenance": ..., key: body}` as pretty JSON, in that order.
+fn doc<T: Serialize>(provenance: &Provenance, key: &str, body: &T) -> Result<Vec<u8>, String> {
+    struct Doc<'a, T> {
+        provenance: &'a Provenance,
+        key: &'a str,
+        body: &'a T,
+    }
+    impl<T: Serialize> Serialize for Doc<'_, T> {
+        fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            use serde::ser::SerializeMap;
+            let mut m = s.serialize_map(Some(2))?;
+            m.serialize_entry("provenance", self.provenance)?;
+            m.serialize_entry(self.key, self.body)?;
+            m.end()
+        }
+    }
+    let d = Doc {
+        provenance,
+        key,
+        body,
+    };
+    serde_json::to_vec_pretty(&d).map_err(|e| e.to_string())
 }
 
 /// Write what `bytes` makes to `path` (whole or not at all), when a path is given.

@@ -186,8 +186,15 @@ fn fly(sc: &Scenario, out: Option<PathBuf>, figure: bool) -> Result<Outcome, Cli
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&sc.name));
     let fly = || {
         let mut rows = Vec::new();
-        let s = ofsim::sim::run(sc, Some(&mut rows));
-        Ok((s, rows, Vec::new(), ()))
+        let summary = ofsim::sim::run(sc, Some(&mut rows));
+        let provenance = ofsim::provenance::Provenance::of(sc);
+        let run = run_folder::Flown {
+            summary,
+            rows,
+            vision: Vec::new(),
+            provenance,
+        };
+        Ok((run, ()))
     };
     let fig = |rows: &[_], _: &()| {
         figure.then(|| Figure {
@@ -311,7 +318,8 @@ fn run_campaign(scenario: &Path, runs: u64, args: &CampaignArgs) -> Result<Outco
     let result = ofcli::campaigns::campaigns(&plan, &profiles, args, "ofsim", &|run_sc| {
         ofsim::sim::run(run_sc, None)
     })?;
-    ofcli::campaigns::write(&result, args.out.as_deref())?;
+    let provenance = ofsim::provenance::Provenance::of(&sc);
+    ofcli::campaigns::write(&result, args.out.as_deref(), &provenance)?;
     Ok(Outcome::Success)
 }
 

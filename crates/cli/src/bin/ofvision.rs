@@ -150,9 +150,16 @@ fn fly(sc: &Scenario, estimator: Option<EstimatorKind>, out: &Path) -> Result<Ou
     let t0 = std::time::Instant::now();
     let fly = || {
         let (mut rows, mut vision) = (Vec::new(), Vec::new());
-        let (s, est) = ofloop::fly(sc, estimator, Some(&mut rows), Some(&mut vision))
+        let (summary, est) = ofloop::fly(sc, estimator, Some(&mut rows), Some(&mut vision))
             .map_err(CliError::refused)?;
-        Ok((s, rows, vision, (est, t0.elapsed().as_secs_f64())))
+        let provenance = ofloop::provenance(sc, est.estimator.as_ref());
+        let run = run_folder::Flown {
+            summary,
+            rows,
+            vision,
+            provenance,
+        };
+        Ok((run, (est, t0.elapsed().as_secs_f64())))
     };
     let figure = |rows: &[_], (est, _): &(ofloop::InLoop, f64)| {
         Some(vision_figure(&sc.name, est.estimator.name(), rows))
@@ -211,7 +218,13 @@ fn run_campaign(
             .map_or_else(|e| Summary::refused(run_sc, &e.to_string()), |(s, _)| s)
     };
     let result = ofcli::campaigns::campaigns(&plan, &profiles, args, "ofvision", &fly_run)?;
-    ofcli::campaigns::write(&result, args.out.as_deref())?;
+    let kind = match estimator {
+        Some(k) => k,
+        None => ofloop::estimator_of(&sc).map_err(|e| CliError::refused(e.to_string()))?,
+    };
+    let built = kind.build().map_err(CliError::refused)?;
+    let provenance = ofloop::provenance(&sc, built.as_ref());
+    ofcli::campaigns::write(&result, args.out.as_deref(), &provenance)?;
     Ok(Outcome::Success)
 }
 

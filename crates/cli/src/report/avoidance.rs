@@ -6,32 +6,39 @@ use super::panels::{distance_panel, position_velocity_panels};
 use super::{fmt_opt, Check, Verdict};
 use crate::exit::CliError;
 use crate::plot::{self, Dash, Path3d, Scene3d, Sphere3d, GREY, XYZ};
-use crate::run_folder;
+use crate::run_folder::{self, Flown};
 use ofcore::controller::Mode;
 use ofsim::exits::ExitStatus;
-use ofsim::frames::VisionRow;
 use ofsim::log::LogRow;
 use ofsim::metrics::Summary;
+use ofsim::provenance::Provenance;
 use ofsim::scenario::Scenario;
 use ofsim::sim::run;
 use std::path::Path;
 
-/// One flight: its summary, its log and (flown with vision) its vision log.
-pub type Flight = (Summary, Vec<LogRow>, Vec<VisionRow>);
-
 /// Fly with the true geometry (the simulator alone).
-pub fn truth(sc: &Scenario) -> Result<Flight, CliError> {
+pub fn truth(sc: &Scenario) -> Result<Flown, CliError> {
     let mut rows = Vec::new();
-    let s = run(sc, Some(&mut rows));
-    Ok((s, rows, Vec::new()))
+    let summary = run(sc, Some(&mut rows));
+    Ok(Flown {
+        summary,
+        rows,
+        vision: Vec::new(),
+        provenance: Provenance::of(sc),
+    })
 }
 
 /// Fly with vision in the loop (the scenario's estimator and sensing).
-pub fn vision(sc: &Scenario) -> Result<Flight, CliError> {
+pub fn vision(sc: &Scenario) -> Result<Flown, CliError> {
     let (mut rows, mut frames) = (Vec::new(), Vec::new());
-    let (s, _) =
+    let (summary, layer) =
         ofloop::fly(sc, None, Some(&mut rows), Some(&mut frames)).map_err(CliError::refused)?;
-    Ok((s, rows, frames))
+    Ok(Flown {
+        summary,
+        rows,
+        vision: frames,
+        provenance: ofloop::provenance(sc, layer.estimator.as_ref()),
+    })
 }
 
 /// Fly `sc` with and without the repulsion through `fly`, write both runs (`stem` and
@@ -43,22 +50,17 @@ pub fn check(
     stem: &str,
     out: &Path,
     runs: &mut Vec<Summary>,
-    fly: &dyn Fn(&Scenario) -> Result<Flight, CliError>,
+    fly: &dyn Fn(&Scenario) -> Result<Flown, CliError>,
 ) -> Result<Check, CliError> {
-    let (s, rows, frames) = fly(sc)?;
-    run_folder::write_into(&out.join(stem), &rows, &frames, &s, None)?;
+    let with = fly(sc)?;
+    run_folder::write_into(&out.join(stem), &with, None)?;
     let mut off = sc.clone();
     off.controller.mode = Mode::Tracking;
     off.name = format!("{}_off", sc.name);
-    let (w, rows_off, frames_off) = fly(&off)?;
-    run_folder::write_into(
-        &out.join(format!("{stem}_off")),
-        &rows_off,
-        &frames_off,
-        &w,
-        None,
-    )?;
-    figures(sc, stem, out, &rows, &rows_off)?;
+    let without = fly(&off)?;
+    run_folder::write_into(&out.join(format!("{stem}_off")), &without, None)?;
+    figures(sc, stem, out, &with.rows, &without.rows)?;
+    let (s, w) = (with.summary, without.summary);
     let check = Check {
         what: format!("Fig. 5-6 {stem}"),
         paper: "obstacle avoided: leaves B_o, never returns, lands".into(),
@@ -192,7 +194,7 @@ mod tests {
         edit(&mut sc);
         let mut off = sc.clone();
         off.controller.mode = Mode::Tracking;
-        judge(&truth(&sc).unwrap().0, &truth(&off).unwrap().0)
+        judge(&truth(&sc).unwrap().summary, &truth(&off).unwrap().summary)
     }
 
     #[test]

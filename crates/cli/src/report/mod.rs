@@ -20,7 +20,6 @@ use ofio::output::write_atomic;
 use ofsim::log::LogRow;
 use ofsim::metrics::Summary;
 use ofsim::scenario::Scenario;
-use ofsim::sim::run;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -71,10 +70,9 @@ fn verdict(ok: bool) -> Verdict {
 /// Fly one scenario with a log; write its run's files into `dir` (inside the report being
 /// built).
 pub fn fly_and_write(sc: &Scenario, dir: &Path) -> Result<(Summary, Vec<LogRow>), CliError> {
-    let mut rows = Vec::new();
-    let s = run(sc, Some(&mut rows));
-    run_folder::write_into(dir, &rows, &[], &s, None)?;
-    Ok((s, rows))
+    let run = avoidance::truth(sc)?;
+    run_folder::write_into(dir, &run, None)?;
+    Ok((run.summary, run.rows))
 }
 
 fn fmt_opt(x: Option<f64>, unit: &str) -> String {
@@ -143,8 +141,10 @@ fn write_summary(out: &Path, checks: &[Check], runs: &[Summary]) -> Result<(), C
          (and, flown with vision, vision.csv) are in its folder."
     );
     write_atomic(&out.join("summary.md"), md.as_bytes())?;
-    let json = serde_json::to_vec_pretty(&serde_json::json!({ "checks": checks, "runs": runs }))
-        .map_err(CliError::output)?;
+    // Each run's own provenance (its scenario as flown) is in its folder's summary.json.
+    let provenance = serde_json::json!({ "version": ofio::version::version() });
+    let doc = serde_json::json!({ "provenance": provenance, "checks": checks, "runs": runs });
+    let json = serde_json::to_vec_pretty(&doc).map_err(CliError::output)?;
     write_atomic(&out.join("summary.json"), &json)?;
     Ok(())
 }

@@ -45,7 +45,14 @@ pub fn check(sc: &Scenario, dir: &Path, runs: &mut Vec<Summary>) -> Result<Check
         ofloop::fly(sc, None, Some(&mut rows), Some(&mut frames)).map_err(CliError::refused)?;
     let wall = t0.elapsed().as_secs_f64();
     let figure = vision_figure(&sc.name, layer.estimator.name(), &rows);
-    run_folder::write_into(dir, &rows, &frames, &s, Some(&figure))?;
+    let run = run_folder::Flown {
+        summary: s,
+        rows,
+        vision: frames,
+        provenance: ofloop::provenance(sc, layer.estimator.as_ref()),
+    };
+    run_folder::write_into(dir, &run, Some(&figure))?;
+    let s = run.summary;
     let target = s.vision.as_ref().map_or(String::new(), |v| {
         if v.target_frames == 0 {
             return String::new();

@@ -3,7 +3,7 @@
 
 use super::fit::judge;
 use super::verify::verify;
-use super::{affine_from_mat, mat, FeatureParams, PyrLk};
+use super::{affine_from_mat, mat, EstimatorParameters, FeatureParams, PyrLk};
 use crate::prior::Prior;
 use crate::{centre, check_pair, AffineEstimator, Estimate, EstimateError, GrayImage};
 use opencv::core::{self, Mat, TermCriteria};
@@ -11,7 +11,7 @@ use opencv::prelude::*;
 use opencv::video;
 
 /// Parameters of the dense ECC alignment.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct EccParams {
     /// Most iterations. Default 60 (from the identity), 20 (from LK).
     pub max_iterations: i32,
@@ -130,6 +130,15 @@ impl AffineEstimator for Ecc {
         "ecc"
     }
 
+    fn parameters(&self) -> EstimatorParameters {
+        EstimatorParameters {
+            name: self.name(),
+            features: self.check,
+            redetect_below: None,
+            ecc: Some(self.params),
+        }
+    }
+
     fn estimate_with(
         &mut self,
         prev: &GrayImage,
@@ -166,6 +175,14 @@ impl Default for LkEcc {
 impl AffineEstimator for LkEcc {
     fn name(&self) -> &'static str {
         "lk-ecc"
+    }
+
+    fn parameters(&self) -> EstimatorParameters {
+        EstimatorParameters {
+            ecc: Some(self.params),
+            name: self.name(),
+            ..self.lk.parameters()
+        }
     }
 
     fn estimate_with(

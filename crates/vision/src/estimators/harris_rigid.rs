@@ -1,7 +1,7 @@
 //! `harris-rigid`: the paper's OpenCV chain.
 
 use super::fit::{corners, fit, judge, FitStats};
-use super::{mat, FeatureParams};
+use super::{mat, EstimatorParameters, FeatureParams};
 use crate::prior::Prior;
 use crate::{check_pair, AffineEstimator, Estimate, EstimateError, GrayImage};
 use opencv::core::{self, Mat, Point2f, Vector};
@@ -47,6 +47,15 @@ impl HarrisRigid {
 impl AffineEstimator for HarrisRigid {
     fn name(&self) -> &'static str {
         "harris-rigid"
+    }
+
+    fn parameters(&self) -> EstimatorParameters {
+        EstimatorParameters {
+            name: self.name(),
+            features: self.params,
+            redetect_below: None,
+            ecc: None,
+        }
     }
 
     fn estimate_with(

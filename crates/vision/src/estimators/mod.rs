@@ -56,9 +56,22 @@ fn mat(img: &GrayImage) -> Result<opencv::boxed_ref::BoxedRef<'_, Mat>, Estimate
     )?)
 }
 
+/// An estimator's parameters, as the provenance of an output records them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EstimatorParameters {
+    /// The estimator's name.
+    pub name: &'static str,
+    /// Its corners, tracks and failure detector (ECC's check).
+    pub features: FeatureParams,
+    /// `klt`: fewest kept tracks to reuse them ([`pyr_lk::KLT_REDETECT_BELOW`]).
+    pub redetect_below: Option<u32>,
+    /// ECC's alignment (`ecc`, `lk-ecc`).
+    pub ecc: Option<ecc::EccParams>,
+}
+
 /// Parameters of the feature-based estimators and of the failure detector, with documented
 /// defaults.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FeatureParams {
     /// Most corners kept. Default 60 (flow-bench: more buys no accuracy on 200 x 200).
     pub max_corners: i32,

@@ -1,7 +1,7 @@
 //! `lk` and `klt`: pyramidal Lucas-Kanade with a forward-backward check and a 6-dof robust fit.
 
 use super::fit::{corners, fit, judge, FitStats};
-use super::{mat, FeatureParams};
+use super::{mat, EstimatorParameters, FeatureParams};
 use crate::photometric::normalise;
 use crate::prior::Prior;
 use crate::{check_pair, AffineEstimator, Estimate, EstimateError, GrayImage};
@@ -291,6 +291,15 @@ impl AffineEstimator for PyrLk {
             "klt"
         } else {
             "lk"
+        }
+    }
+
+    fn parameters(&self) -> EstimatorParameters {
+        EstimatorParameters {
+            name: self.name(),
+            features: self.params,
+            redetect_below: (self.redetect_below > 0).then_some(self.redetect_below),
+            ecc: None,
         }
     }
 
