@@ -122,14 +122,19 @@ fn without_version(bytes: Vec<u8>) -> Vec<u8> {
         return bytes;
     };
     let is_version = |l: &str| l.trim_start().starts_with("\"version\": \"") && l.contains("(git ");
-    let kept: Vec<&str> = text.split_inclusive('\n').filter(|l| !is_version(l)).collect();
+    let kept: Vec<&str> = text
+        .split_inclusive('\n')
+        .filter(|l| !is_version(l))
+        .collect();
     kept.concat().into_bytes()
 }
 
 /// A CSV with the cells of its timing columns (`flow_ms`, `detect_ms`: wall-clock times, never
 /// the same twice) emptied; every other cell as written.
 fn without_timing_columns(bytes: &[u8]) -> Result<Vec<u8>, String> {
-    let mut r = csv::ReaderBuilder::new().has_headers(false).from_reader(bytes);
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_reader(bytes);
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut timing: Vec<bool> = Vec::new();
     for (i, rec) in r.records().enumerate() {

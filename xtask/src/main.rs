@@ -11,6 +11,9 @@
 //!   replays the checked-in corpus and fuzzes 5 s each.
 //! * `guard [--bless]` — fly what users see (report, campaign, vision flights, flow-bench) and
 //!   compare its SHA-256 hashes with `xtask/guard.sha256` ([`guard`]).
+//! * `python` — the checks against independent Python readers (`test` runs them too): a venv
+//!   in `target/py` with pinned packages from PyPI, then `data/ulog`'s logs imported and
+//!   compared with pyulog's.
 
 mod guard;
 
@@ -35,6 +38,9 @@ const SYSTEM_DEPS: &[(&str, &[&str])] = &[
     ("pkg-config", &["pkg-config", "--version"]),
     ("libopencv-dev", &["pkg-config", "--exists", "opencv4"]),
     ("clang", &["clang", "--version"]),
+    // The checks against independent Python readers (pyulog), in a venv inside the clone.
+    ("python3", &["python3", "--version"]),
+    ("python3-venv", &["python3", "-c", "import ensurepip, venv"]),
     (
         "libclang-dev",
         &[
@@ -221,7 +227,76 @@ fn test() -> Result<(), String> {
         "cargo test --workspace",
         cargo().args(["test", "--workspace"]),
     )?;
+    python_checks()?;
     fuzz_smoke(5)
+}
+
+/// The Python packages of the checks, pinned (PyPI).
+const PYTHON_PACKAGES: &[&str] = &["pyulog==1.3.0", "numpy<3"];
+
+/// A venv in `target/py` with [`PYTHON_PACKAGES`] (made once; nothing outside the clone).
+fn python_env() -> Result<PathBuf, String> {
+    let venv = root().join("target/py");
+    let python = venv.join("bin/python");
+    if !python.exists() {
+        run(
+            "python3 -m venv target/py",
+            Command::new("python3").args(["-m", "venv"]).arg(&venv),
+        )?;
+    }
+    let stamp = venv.join("ofuav-packages");
+    let want = PYTHON_PACKAGES.join("\n");
+    if std::fs::read_to_string(&stamp).ok().as_deref() != Some(want.as_str()) {
+        run(
+            "pip install (target/py)",
+            Command::new(&python)
+                .args([
+                    "-m",
+                    "pip",
+                    "install",
+                    "--quiet",
+                    "--disable-pip-version-check",
+                ])
+                .args(PYTHON_PACKAGES),
+        )?;
+        std::fs::write(&stamp, want).map_err(|e| format!("{}: {e}", stamp.display()))?;
+    }
+    Ok(python)
+}
+
+/// Checks against independent Python implementations: the ULog import against pyulog on both
+/// of `data/ulog`'s real flight logs.
+fn python_checks() -> Result<(), String> {
+    let python = python_env()?;
+    run(
+        "cargo build -p ofcli --bin ofvision",
+        cargo().args(["build", "--quiet", "-p", "ofcli", "--bin", "ofvision"]),
+    )?;
+    let ofvision = root().join("target/debug/ofvision");
+    let scratch = root().join("target/python-checks");
+    for log in ["sample", "sample_log_small"] {
+        let ulg = root().join(format!("data/ulog/{log}.ulg"));
+        let frames = scratch.join(format!("{log}.csv"));
+        let samples = scratch.join(format!("{log}-samples"));
+        std::fs::create_dir_all(&scratch).map_err(|e| format!("{}: {e}", scratch.display()))?;
+        run(
+            &format!("ofvision import-ulog data/ulog/{log}.ulg"),
+            Command::new(&ofvision)
+                .arg("import-ulog")
+                .arg(&ulg)
+                .arg("--out")
+                .arg(&frames)
+                .arg("--samples")
+                .arg(&samples),
+        )?;
+        run(
+            &format!("the import of {log}.ulg against pyulog"),
+            Command::new(&python)
+                .arg(root().join("tests/python/ulog_vs_pyulog.py"))
+                .args([&ulg, &frames, &samples]),
+        )?;
+    }
+    Ok(())
 }
 
 /// The fuzz targets of `fuzz/`, with the longest input each is given (the C ABI's raw structs
@@ -326,9 +401,10 @@ fn main() -> ExitCode {
         "test" => test(),
         "demo" => demo(),
         "header" => header(),
+        "python" => setup().and_then(|()| python_checks()),
         "guard" => guard::guard(std::env::args().nth(2).as_deref() == Some("--bless")),
         _ => Err(
-            "usage: cargo xtask <setup | test | demo [DIR] | header | fuzz [SECONDS] | guard [--bless]>"
+            "usage: cargo xtask <setup | test | demo [DIR] | header | fuzz [SECONDS] | guard [--bless] | python>"
                 .into(),
         ),
     };

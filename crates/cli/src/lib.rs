@@ -16,3 +16,4 @@ pub mod plot;
 pub mod progress;
 pub mod report;
 pub mod run_folder;
+pub mod ulog;

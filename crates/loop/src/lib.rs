@@ -10,5 +10,6 @@
 
 pub mod in_loop;
 pub mod record;
+pub mod ulog;
 
 pub use in_loop::{estimator_of, fly, load, provenance, InLoop, LoopError};

@@ -5,6 +5,8 @@
 //! ofvision fly data/scenarios/vision_tracking.toml --out report/vision_tracking [--estimator lk]
 //! ofvision record data/scenarios/seq_descent.toml --out data/sequences/descent --start-s 2 --frames 30
 //! ofvision campaign data/scenarios/vision_tracking.toml --profiles nominal,frame_drop --runs 100
+//! ofvision import-ulog flight.ulg --out frames.csv --rate-hz 30
+//! ofvision replay-ulog data/scenarios/seq_descent.toml flight.ulg --out my_replay --start-s 20 --frames 250
 //! ```
 //!
 //! Exit codes: 0 success, 1 the run failed (no safe landing), 2 refused input, 3 an output that
@@ -17,6 +19,7 @@ use ofcli::report::vision_figure;
 use ofcli::run_folder;
 use ofio::output::StagedDir;
 use ofloop::record::{record, Recording};
+use ofloop::ulog::{FrameTimes, Replay};
 use ofsim::campaign::{run_scenario, Plan};
 use ofsim::metrics::Summary;
 use ofsim::scenario::Scenario;
@@ -90,6 +93,53 @@ enum Cmd {
         #[arg(long, default_value_t = 2.0)]
         pixel_noise: f64,
     },
+    /// A PX4 flight log (ULog) as the recorded-frame CSV: the gyro averaged over each frame
+    /// interval, the attitude and position at each frame, at a rate or at given frame times.
+    ImportUlog {
+        /// The log (`.ulg`).
+        log: PathBuf,
+        /// The CSV written (frames.csv of a recorded folder).
+        #[arg(long)]
+        out: PathBuf,
+        /// Frames per second (unless --frame-times).
+        #[arg(long, default_value_t = 25.0)]
+        rate_hz: f64,
+        /// The first frame, s after the log's IMU and attitude both begin.
+        #[arg(long, default_value_t = 0.0)]
+        start_s: f64,
+        /// Frames (default: to the log's end).
+        #[arg(long)]
+        frames: Option<usize>,
+        /// A file of frame timestamps, one per line, us in the log's clock (a video's).
+        #[arg(long, conflicts_with_all = ["rate_hz", "start_s", "frames"])]
+        frame_times: Option<PathBuf>,
+        /// Also write the samples used (gyro.csv, attitude.csv, position.csv) into this folder.
+        #[arg(long)]
+        samples: Option<PathBuf>,
+    },
+    /// Render a PX4 flight log's motion over the simulator's ground into a recorded-frame
+    /// folder: the log's own gyro and attitude, the true A|b of every pair.
+    ReplayUlog {
+        /// The scenario whose camera, ground texture and seed are used.
+        scenario: PathBuf,
+        /// The log (`.ulg`).
+        log: PathBuf,
+        /// Output folder (replaced whole).
+        #[arg(long)]
+        out: PathBuf,
+        /// The first frame, s after the log's IMU and attitude both begin.
+        #[arg(long, default_value_t = 0.0)]
+        start_s: f64,
+        /// Frames (default: to the log's end).
+        #[arg(long)]
+        frames: Option<usize>,
+        /// The window's lowest point is lifted to this height over the ground, m.
+        #[arg(long, default_value_t = 2.0)]
+        min_height_m: f64,
+        /// Sensor noise, gray levels.
+        #[arg(long, default_value_t = 2.0)]
+        pixel_noise: f64,
+    },
 }
 
 fn main() -> ExitCode {
@@ -133,6 +183,44 @@ fn main() -> ExitCode {
                 pixel_noise,
             };
             record_into(&load(&scenario, &[])?, &rec, &out)
+        }
+        Cmd::ImportUlog {
+            log,
+            out,
+            rate_hz,
+            start_s,
+            frames,
+            frame_times,
+            samples,
+        } => {
+            let times = match frame_times {
+                Some(p) => FrameTimes::Given(ofcli::ulog::read_frame_times(&p)?),
+                None => FrameTimes::Rate {
+                    rate_hz,
+                    start_s,
+                    frames,
+                },
+            };
+            ofcli::ulog::import(&log, &times, &out, samples.as_deref())?;
+            Ok(Outcome::Success)
+        }
+        Cmd::ReplayUlog {
+            scenario,
+            log,
+            out,
+            start_s,
+            frames,
+            min_height_m,
+            pixel_noise,
+        } => {
+            let rep = Replay {
+                start_s,
+                frames,
+                min_height_m,
+                pixel_noise,
+            };
+            ofcli::ulog::replay(&load(&scenario, &[])?, &log, &rep, &out)?;
+            Ok(Outcome::Success)
         }
     })
 }

@@ -1,0 +1,145 @@
+//! PX4 ULog import and replay on the real logs of `data/ulog` (the check against pyulog, an
+//! independent reader, is `cargo xtask python`, run by the test command).
+#![allow(clippy::unwrap_used, clippy::indexing_slicing)]
+
+use ofloop::ulog::{self, FrameTimes, Imported, Replay, UlogError};
+use ofsim::scenario::Scenario;
+use std::path::PathBuf;
+
+fn data(p: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data")
+        .join(p)
+}
+
+fn sample() -> Imported {
+    ulog::read(&data("ulog/sample.ulg")).unwrap()
+}
+
+#[test]
+fn the_sample_log_reads_every_sample_in_order() {
+    let log = sample();
+    // pyulog's counts for the same log (tests/python/ulog_vs_pyulog.py checks every value).
+    assert_eq!(
+        (log.gyro.len(), log.attitude.len(), log.position.len()),
+        (17070, 6461, 678)
+    );
+    assert_eq!(log.skipped, 0);
+    assert!(log.gyro.windows(2).all(|w| w[0].0 < w[1].0));
+    let small = ulog::read(&data("ulog/sample_log_small.ulg")).unwrap();
+    assert_eq!((small.gyro.len(), small.attitude.len()), (1298, 1298));
+}
+
+#[test]
+fn frames_average_the_gyro_over_their_interval_and_slerp_the_attitude() {
+    let log = sample();
+    let times = ulog::frame_times(
+        &log,
+        &FrameTimes::Rate {
+            rate_hz: 25.0,
+            start_s: 1.0,
+            frames: Some(50),
+        },
+    )
+    .unwrap();
+    assert_eq!(times.len(), 50);
+    assert!(times.windows(2).all(|w| w[1] - w[0] == 40_000));
+    let rows = ulog::frame_rows(&log, &times);
+    for (k, r) in rows.iter().enumerate().skip(1) {
+        let (t0, t1) = (times[k - 1], times[k]);
+        let inside: Vec<_> = log.gyro.iter().filter(|s| s.0 > t0 && s.0 <= t1).collect();
+        let mean = inside.iter().map(|s| f64::from(s.1[0])).sum::<f64>() / inside.len() as f64;
+        assert!((r.p_rad_s.unwrap() - mean).abs() < 1e-12, "frame {k}");
+        let q = r.attitude_wxyz().unwrap();
+        let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!((n - 1.0).abs() < 1e-12, "frame {k}: |q| = {n}");
+        assert_eq!(r.t_s, t1 as f64 * 1e-6);
+    }
+}
+
+#[test]
+fn a_dropout_gives_no_rates_and_no_attitude_across_it() {
+    let mut log = sample();
+    // Remove 1 s of gyro and attitude in the middle of the window.
+    let t_cut = log.attitude[3000].0;
+    log.gyro.retain(|s| s.0 < t_cut || s.0 > t_cut + 1_000_000);
+    log.attitude
+        .retain(|s| s.0 < t_cut || s.0 > t_cut + 1_000_000);
+    let times = vec![
+        t_cut - 40_000,
+        t_cut + 500_000,
+        t_cut + 540_000,
+        t_cut + 1_200_000,
+    ];
+    let rows = ulog::frame_rows(&log, &times);
+    assert!(rows[0].rates().is_some() && rows[0].attitude_wxyz().is_some());
+    assert!(rows[2].rates().is_none(), "no gyro sample in the interval");
+    assert!(rows[1].attitude_wxyz().is_none(), "a 1 s gap is a dropout");
+    assert!(rows[2].attitude_wxyz().is_none());
+    assert!(rows[3].attitude_wxyz().is_some() && rows[3].rates().is_some());
+}
+
+#[test]
+fn bad_logs_and_settings_are_refused_with_their_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let not_ulog = dir.path().join("x.ulg");
+    std::fs::write(&not_ulog, b"this is not a log at all").unwrap();
+    assert!(matches!(ulog::read(&not_ulog), Err(UlogError::Parse(_))));
+    assert!(matches!(ulog::read(dir.path()), Err(UlogError::Read(_))));
+    let log = sample();
+    for rate_hz in [0.0, f64::NAN, 1e9] {
+        let t = FrameTimes::Rate {
+            rate_hz,
+            start_s: 0.0,
+            frames: None,
+        };
+        assert!(matches!(
+            ulog::frame_times(&log, &t),
+            Err(UlogError::Invalid(_))
+        ));
+    }
+    let late = FrameTimes::Rate {
+        rate_hz: 25.0,
+        start_s: 1e6,
+        frames: None,
+    };
+    let e = ulog::frame_times(&log, &late).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("inside the log's IMU and attitude span"),
+        "{e}"
+    );
+    let back = FrameTimes::Given(vec![log.gyro[10].0, log.gyro[5].0]);
+    assert!(ulog::frame_times(&log, &back).is_err());
+}
+
+/// The replay renders a real flight's motion with its real gyro: flow-bench's estimators read
+/// it, and the default estimator's b is within a twentieth of a pixel of the truth.
+#[test]
+fn a_replay_is_a_recorded_folder_the_estimators_bench_on() {
+    let sc = Scenario::load(&data("scenarios/seq_descent.toml"), &[]).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let rep = Replay {
+        start_s: 20.0,
+        frames: Some(40),
+        min_height_m: 2.0,
+        pixel_noise: 2.0,
+    };
+    let n = ulog::replay(&sc, &sample(), &rep, dir.path()).unwrap();
+    assert_eq!(n, 40);
+    let mut seq = ofvision::recorded::Sequence::open(dir.path()).unwrap();
+    assert!(seq
+        .rows
+        .iter()
+        .all(|r| r.rates().is_some() && r.height_m.unwrap() >= 2.0));
+    let mut est = ofvision::EstimatorKind::default().build().unwrap();
+    let mut prev = seq.section(0).unwrap();
+    for i in 1..seq.rows.len() {
+        let curr = seq.section(i).unwrap();
+        let e = est.estimate(&prev, &curr).unwrap();
+        let (_, b) = seq.rows[i].truth().unwrap();
+        let err = (e.b_px[0] - b[0]).hypot(e.b_px[1] - b[1]);
+        assert!(err < 0.05, "pair {i}: b off by {err} px");
+        prev = curr;
+    }
+}
