@@ -13,7 +13,7 @@
 //!   compare its SHA-256 hashes with `xtask/guard.sha256` ([`guard`]).
 //! * `python` — the checks against independent Python readers (`test` runs them too): a venv
 //!   in `target/py` with pinned packages from PyPI, then `data/ulog`'s logs imported and
-//!   compared with pyulog's.
+//!   compared with pyulog's, and an all-vision landing's MCAP read by the mcap package.
 
 mod guard;
 
@@ -232,7 +232,7 @@ fn test() -> Result<(), String> {
 }
 
 /// The Python packages of the checks, pinned (PyPI).
-const PYTHON_PACKAGES: &[&str] = &["pyulog==1.3.0", "numpy<3"];
+const PYTHON_PACKAGES: &[&str] = &["pyulog==1.3.0", "mcap==1.6.0", "numpy<3"];
 
 /// A venv in `target/py` with [`PYTHON_PACKAGES`] (made once; nothing outside the clone).
 fn python_env() -> Result<PathBuf, String> {
@@ -265,7 +265,8 @@ fn python_env() -> Result<PathBuf, String> {
 }
 
 /// Checks against independent Python implementations: the ULog import against pyulog on both
-/// of `data/ulog`'s real flight logs.
+/// of `data/ulog`'s real flight logs; an all-vision landing's MCAP read back by the mcap
+/// package.
 fn python_checks() -> Result<(), String> {
     let python = python_env()?;
     run(
@@ -296,7 +297,25 @@ fn python_checks() -> Result<(), String> {
                 .args([&ulg, &frames, &samples]),
         )?;
     }
-    Ok(())
+    let flight = scratch.join("mcap-flight");
+    run(
+        "ofvision fly data/scenarios/vision_all_tracking.toml --mcap",
+        Command::new(&ofvision)
+            .current_dir(root())
+            .args([
+                "fly",
+                "data/scenarios/vision_all_tracking.toml",
+                "--mcap",
+                "--out",
+            ])
+            .arg(&flight),
+    )?;
+    run(
+        "its flight.mcap read back by the mcap package",
+        Command::new(&python)
+            .arg(root().join("tests/python/mcap_check.py"))
+            .arg(&flight),
+    )
 }
 
 /// The fuzz targets of `fuzz/`, with the longest input each is given (the C ABI's raw structs

@@ -128,6 +128,9 @@ pub struct CampaignArgs {
     /// JSON summary (or, with --replay, the run's folder).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// With --replay: also write the run as `flight.mcap` (Foxglove) into its folder.
+    #[arg(long, requires = "replay")]
+    pub mcap: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,

@@ -12,6 +12,7 @@
 pub mod args;
 pub mod campaigns;
 pub mod exit;
+pub mod mcap_out;
 pub mod plot;
 pub mod progress;
 pub mod report;

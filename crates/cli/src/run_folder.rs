@@ -20,6 +20,8 @@ pub struct Flown {
     pub vision: Vec<VisionRow>,
     /// What made it.
     pub provenance: Provenance,
+    /// The flight as MCAP ([`crate::mcap_out`]), written as `flight.mcap` when present.
+    pub mcap: Option<Vec<u8>>,
 }
 
 /// The figure of a run: its file stem in the folder, its title, its panels.
@@ -37,6 +39,9 @@ pub fn write_into(dir: &Path, run: &Flown, figure: Option<&Figure>) -> Result<()
     write_run(dir, &run.rows, &run.summary, &run.provenance)?;
     if !run.vision.is_empty() {
         write_vision_log(dir, &run.vision)?;
+    }
+    if let Some(bytes) = &run.mcap {
+        ofio::output::write_atomic(&dir.join("flight.mcap"), bytes)?;
     }
     if let Some(f) = figure {
         plot::panels(&dir.join(f.stem), &f.title, &f.panels).map_err(CliError::output)?;

@@ -53,6 +53,8 @@ pub struct InLoop {
     pub estimate_s: f64,
     /// Time spent finding the target and the obstacles, s.
     pub detect_s: f64,
+    /// The sections measured, with their times (s), when [`InLoop::keeping_frames`].
+    pub kept_frames: Option<Vec<(f64, GrayImage)>>,
 }
 
 impl InLoop {
@@ -69,6 +71,15 @@ impl InLoop {
             failures: 0,
             estimate_s: 0.0,
             detect_s: 0.0,
+            kept_frames: None,
+        }
+    }
+
+    /// The same layer keeping every section it measures (for an MCAP of the flight).
+    pub fn keeping_frames(self) -> Self {
+        Self {
+            kept_frames: Some(Vec::new()),
+            ..self
         }
     }
 
@@ -204,6 +215,9 @@ impl FrameVision for InLoop {
         let mut report = FrameReport::default();
         if req.flow {
             let section = source.section();
+            if let Some(kept) = &mut self.kept_frames {
+                kept.push((req.t_s, section.clone()));
+            }
             self.flow(req, section, &mut report);
         }
         let t0 = Instant::now();
@@ -295,7 +309,18 @@ pub fn fly(
 ) -> Result<(Summary, InLoop), LoopError> {
     let named = estimator_of(sc).map_err(LoopError::Scenario)?;
     let kind = estimator.unwrap_or(named);
-    let mut layer = InLoop::new(kind.build().map_err(LoopError::Estimator)?);
+    let layer = InLoop::new(kind.build().map_err(LoopError::Estimator)?);
+    fly_with(sc, layer, log, vision_log)
+}
+
+/// [`fly`] with a layer of the caller's ([`InLoop::keeping_frames`], for instance).
+pub fn fly_with(
+    sc: &Scenario,
+    mut layer: InLoop,
+    log: Option<&mut Vec<LogRow>>,
+    vision_log: Option<&mut Vec<VisionRow>>,
+) -> Result<(Summary, InLoop), LoopError> {
+    estimator_of(sc).map_err(LoopError::Scenario)?;
     let s = run_with_vision(sc, log, vision_log, &mut layer);
     Ok((s, layer))
 }

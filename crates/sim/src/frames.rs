@@ -210,6 +210,7 @@ impl<'a> Frames<'a> {
     ) -> FrameOut {
         let interval_s = self.last_k.map_or(0.0, |k0| dt_s * (k - k0) as f64);
         let request = FrameRequest {
+            t_s: dt_s * k as f64,
             flow: self.want.0,
             target: self.want.1,
             obstacles: self.want.2,

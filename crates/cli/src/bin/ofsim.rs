@@ -52,6 +52,9 @@ enum Cmd {
         /// Skip the figure.
         #[arg(long)]
         no_plots: bool,
+        /// Also write the flight as `flight.mcap` (Foxglove: pose, velocity, flow, setpoints).
+        #[arg(long)]
+        mcap: bool,
     },
     /// Fly the scenario's [sweep] grid of starts (or one shard of it) in parallel.
     Sweep {
@@ -137,7 +140,8 @@ fn main() -> ExitCode {
             out,
             overrides,
             no_plots,
-        } => fly(&load_for_sim(&scenario, &overrides)?, out, !no_plots),
+            mcap,
+        } => fly(&load_for_sim(&scenario, &overrides)?, out, !no_plots, mcap),
         Cmd::Sweep {
             scenario,
             out,
@@ -182,17 +186,29 @@ fn main() -> ExitCode {
 
 /// Fly `sc` into `out` (default runs/NAME) and print its summary. Constant flow has no
 /// touchdown: it succeeds when it flies to the time limit.
-fn fly(sc: &Scenario, out: Option<PathBuf>, figure: bool) -> Result<Outcome, CliError> {
+fn fly(sc: &Scenario, out: Option<PathBuf>, figure: bool, mcap: bool) -> Result<Outcome, CliError> {
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&sc.name));
     let fly = || {
         let mut rows = Vec::new();
         let summary = ofsim::sim::run(sc, Some(&mut rows));
         let provenance = ofsim::provenance::Provenance::of(sc);
+        let mcap = mcap
+            .then(|| {
+                ofcli::mcap_out::to_mcap(&ofcli::mcap_out::Flight {
+                    rows: &rows,
+                    vision: &[],
+                    frames: &[],
+                    camera: sc.camera,
+                })
+            })
+            .transpose()
+            .map_err(CliError::output)?;
         let run = run_folder::Flown {
             summary,
             rows,
             vision: Vec::new(),
             provenance,
+            mcap,
         };
         Ok((run, ()))
     };
@@ -304,7 +320,7 @@ fn run_campaign(scenario: &Path, runs: u64, args: &CampaignArgs) -> Result<Outco
             .out
             .clone()
             .unwrap_or_else(|| PathBuf::from(format!("runs/replay-{p}-{i}")));
-        return fly(&run_sc, Some(dir), true);
+        return fly(&run_sc, Some(dir), true, args.mcap);
     }
     if let Some(o) = &args.out {
         ofio::output::check_file_target(o)?;

@@ -57,6 +57,10 @@ enum Cmd {
         /// `flow=vision,target=vision,obstacles=truth` (overrides the scenario's).
         #[arg(long)]
         sensing: Option<String>,
+        /// Also write the flight as `flight.mcap` (Foxglove: pose, velocity, flow, setpoints,
+        /// the target's bearing, the estimator's figures and every camera frame).
+        #[arg(long)]
+        mcap: bool,
     },
     /// Fly a campaign with vision in the loop: `ofsim campaign`'s random starts inside the
     /// field-of-view domain and its fault profiles, every run's frames rendered and estimated.
@@ -150,11 +154,17 @@ fn main() -> ExitCode {
             estimator,
             mut overrides,
             sensing,
+            mcap,
         } => {
             if let Some(spec) = &sensing {
                 overrides.extend(ofcli::args::sensing_overrides(spec)?);
             }
-            fly(&vision_scenario(&scenario, &overrides)?, estimator, &out)
+            fly(
+                &vision_scenario(&scenario, &overrides)?,
+                estimator,
+                &out,
+                mcap,
+            )
         }
         Cmd::Campaign {
             scenario,
@@ -231,21 +241,47 @@ fn vision_scenario(path: &Path, set: &[String]) -> Result<Scenario, CliError> {
 }
 
 /// Fly `sc` with vision into `out`; print its summary and the estimator's figures.
-fn fly(sc: &Scenario, estimator: Option<EstimatorKind>, out: &Path) -> Result<Outcome, CliError> {
+fn fly(
+    sc: &Scenario,
+    estimator: Option<EstimatorKind>,
+    out: &Path,
+    mcap: bool,
+) -> Result<Outcome, CliError> {
     // One OpenCV thread: a section of 200 x 200 px is too small to share (the thread pool's
     // wake-ups cost more than they save).
     ofvision::set_opencv_threads(1).map_err(CliError::refused)?;
     let t0 = std::time::Instant::now();
     let fly = || {
         let (mut rows, mut vision) = (Vec::new(), Vec::new());
-        let (summary, est) = ofloop::fly(sc, estimator, Some(&mut rows), Some(&mut vision))
+        let kind = match estimator {
+            Some(k) => k,
+            None => ofloop::estimator_of(sc).map_err(|e| CliError::refused(e.to_string()))?,
+        };
+        let mut layer = ofloop::InLoop::new(kind.build().map_err(CliError::refused)?);
+        if mcap {
+            layer = layer.keeping_frames();
+        }
+        let (summary, mut est) = ofloop::fly_with(sc, layer, Some(&mut rows), Some(&mut vision))
             .map_err(CliError::refused)?;
         let provenance = ofloop::provenance(sc, est.estimator.as_ref());
+        let frames = est.kept_frames.take().unwrap_or_default();
+        let mcap = mcap
+            .then(|| {
+                ofcli::mcap_out::to_mcap(&ofcli::mcap_out::Flight {
+                    rows: &rows,
+                    vision: &vision,
+                    frames: &frames,
+                    camera: sc.camera,
+                })
+            })
+            .transpose()
+            .map_err(CliError::output)?;
         let run = run_folder::Flown {
             summary,
             rows,
             vision,
             provenance,
+            mcap,
         };
         Ok((run, (est, t0.elapsed().as_secs_f64())))
     };
@@ -283,7 +319,7 @@ fn run_campaign(
             .out
             .clone()
             .unwrap_or_else(|| PathBuf::from(format!("runs/replay-{p}-{i}")));
-        return fly(&run_sc, estimator, &dir);
+        return fly(&run_sc, estimator, &dir, args.mcap);
     }
     if let Some(o) = &args.out {
         ofio::output::check_file_target(o)?;

@@ -25,6 +25,7 @@ pub fn truth(sc: &Scenario) -> Result<Flown, CliError> {
         rows,
         vision: Vec::new(),
         provenance: Provenance::of(sc),
+        mcap: None,
     })
 }
 
@@ -38,6 +39,7 @@ pub fn vision(sc: &Scenario) -> Result<Flown, CliError> {
         rows,
         vision: frames,
         provenance: ofloop::provenance(sc, layer.estimator.as_ref()),
+        mcap: None,
     })
 }
 

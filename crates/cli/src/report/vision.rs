@@ -50,6 +50,7 @@ pub fn check(sc: &Scenario, dir: &Path, runs: &mut Vec<Summary>) -> Result<Check
         rows,
         vision: frames,
         provenance: ofloop::provenance(sc, layer.estimator.as_ref()),
+        mcap: None,
     };
     run_folder::write_into(dir, &run, Some(&figure))?;
     let s = run.summary;

@@ -38,6 +38,8 @@ impl Source {
 /// What the simulator asks of a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrameRequest {
+    /// The frame's time (its exposure), s.
+    pub t_s: f64,
     /// Estimate the ground's affine displacement from the last frame measured.
     pub flow: bool,
     /// Find the target.
