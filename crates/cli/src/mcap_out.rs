@@ -185,6 +185,13 @@ fn vision_message(v: &VisionRow) -> Value {
     })
 }
 
+/// A camera frame as `foxglove.CompressedImage` (PNG, base64 in JSON).
+fn image_message(t_s: f64, img: &GrayImage) -> Result<Value, String> {
+    let png = img.to_png().map_err(|e| e.to_string())?;
+    let data = base64::engine::general_purpose::STANDARD.encode(png);
+    Ok(json!({ "timestamp": stamp(t_s), "frame_id": "camera", "data": data, "format": "png" }))
+}
+
 /// Every message of the flight, in time order: (time s, topic, JSON).
 fn messages(f: &Flight<'_>) -> Result<Vec<(f64, &'static str, Value)>, String> {
     let mut all: Vec<(f64, &'static str, Value)> = Vec::new();
@@ -201,11 +208,7 @@ fn messages(f: &Flight<'_>) -> Result<Vec<(f64, &'static str, Value)>, String> {
             .map(|v| (v.t_s, "/vision", vision_message(v))),
     );
     for (t, img) in f.frames {
-        let png = img.to_png().map_err(|e| e.to_string())?;
-        let data = base64::engine::general_purpose::STANDARD.encode(png);
-        let m =
-            json!({ "timestamp": stamp(*t), "frame_id": "camera", "data": data, "format": "png" });
-        all.push((*t, "/camera/image", m));
+        all.push((*t, "/camera/image", image_message(*t, img)?));
     }
     all.sort_by(|a, b| a.0.total_cmp(&b.0));
     Ok(all)
@@ -213,14 +216,27 @@ fn messages(f: &Flight<'_>) -> Result<Vec<(f64, &'static str, Value)>, String> {
 
 /// The flight as an MCAP file's bytes (zstd chunks, with the summary section's index).
 pub fn to_mcap(f: &Flight<'_>) -> Result<Vec<u8>, String> {
+    write_messages(&messages(f)?, &[])
+}
+
+/// `messages` (time-ordered) on [`TOPICS`] and `extra` topics as an MCAP file's bytes.
+fn write_messages(
+    messages: &[(f64, &'static str, Value)],
+    extra: &[(&'static str, &'static str)],
+) -> Result<Vec<u8>, String> {
     let err = |e: mcap::McapError| e.to_string();
     let mut w = Writer::new(Cursor::new(Vec::new())).map_err(err)?;
     let mut schema_ids = BTreeMap::new();
     for (name, data) in schemas() {
         schema_ids.insert(name, w.add_schema(name, "jsonschema", &data).map_err(err)?);
     }
+    let used: std::collections::BTreeSet<&str> = messages.iter().map(|m| m.1).collect();
     let mut channels = BTreeMap::new();
-    for (topic, schema) in TOPICS {
+    for (topic, schema) in TOPICS.iter().chain(extra) {
+        // A flight's file has every channel of the table; a recording's only those it fills.
+        if !extra.is_empty() && !used.contains(topic) {
+            continue;
+        }
         let id = schema_ids.get(schema).copied().unwrap_or(0);
         let c = w
             .add_channel(id, topic, "json", &BTreeMap::new())
@@ -228,20 +244,64 @@ pub fn to_mcap(f: &Flight<'_>) -> Result<Vec<u8>, String> {
         channels.insert(*topic, c);
     }
     let mut sequence = BTreeMap::<&str, u32>::new();
-    for (t, topic, m) in messages(f)? {
+    for (t, topic, m) in messages {
         let seq = sequence.entry(topic).or_default();
         *seq += 1;
         let header = MessageHeader {
             channel_id: channels.get(topic).copied().unwrap_or(0),
             sequence: *seq,
-            log_time: ns(t),
-            publish_time: ns(t),
+            log_time: ns(*t),
+            publish_time: ns(*t),
         };
         w.write_to_known_channel(&header, m.to_string().as_bytes())
             .map_err(err)?;
     }
     w.finish().map_err(err)?;
     Ok(w.into_inner().into_inner())
+}
+
+/// A recorded-frame folder as MCAP: `/tf` and `/pose` from each row's pose and attitude (when
+/// recorded), `/camera/image` every frame, `/rates_body` (`foxglove.Vector3`, rad/s) the gyro.
+pub fn recording_to_mcap(seq: &mut ofvision::recorded::Sequence) -> Result<Vec<u8>, String> {
+    let mut all: Vec<(f64, &'static str, Value)> = Vec::new();
+    let rows = seq.rows.clone();
+    for (i, r) in rows.iter().enumerate() {
+        if let (Some(p), Some(q)) = (r.position(), r.attitude_wxyz()) {
+            let pos = json!({ "x": p[0], "y": p[1], "z": p[2] });
+            let rot = json!({ "x": q[1], "y": q[2], "z": q[3], "w": q[0] });
+            all.push((
+                r.t_s,
+                "/tf",
+                json!({ "timestamp": stamp(r.t_s), "parent_frame_id": "ned", "child_frame_id": "body",
+                        "translation": pos, "rotation": rot }),
+            ));
+            all.push((
+                r.t_s,
+                "/pose",
+                json!({ "timestamp": stamp(r.t_s), "frame_id": "ned",
+                        "pose": { "position": pos, "orientation": rot } }),
+            ));
+        }
+        if let Some(w) = r.rates() {
+            all.push((
+                r.t_s,
+                "/rates_body",
+                json!({ "x": w[0], "y": w[1], "z": w[2] }),
+            ));
+        }
+        let img = seq.section(i).map_err(|e| e.to_string())?;
+        all.push((r.t_s, "/camera/image", image_message(r.t_s, &img)?));
+    }
+    write_messages(&all, &[("/rates_body", "foxglove.Vector3")])
+}
+
+/// `recording.mcap` of the recorded folder `dir` (being built), written into it.
+pub fn write_recording_mcap(dir: &std::path::Path) -> Result<(), crate::exit::CliError> {
+    use crate::exit::CliError;
+    let mut seq = ofvision::recorded::Sequence::open(dir).map_err(CliError::refused)?;
+    let bytes = recording_to_mcap(&mut seq).map_err(CliError::output)?;
+    ofio::output::write_atomic(&dir.join("recording.mcap"), &bytes)?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -273,14 +333,47 @@ mod tests {
             last = m.log_time;
             let v: Value = serde_json::from_slice(&m.data).unwrap();
             if m.channel.topic == "/tf" {
-                assert_eq!(m.channel.schema.as_ref().unwrap().name, "foxglove.FrameTransform");
+                assert_eq!(
+                    m.channel.schema.as_ref().unwrap().name,
+                    "foxglove.FrameTransform"
+                );
                 assert!(v["translation"]["z"].as_f64().unwrap() <= 0.0);
             }
             *counts.entry(m.channel.topic.clone()).or_default() += 1;
         }
-        for t in ["/tf", "/pose", "/velocity_ned", "/setpoint", "/flow/used_ned"] {
+        for t in [
+            "/tf",
+            "/pose",
+            "/velocity_ned",
+            "/setpoint",
+            "/flow/used_ned",
+        ] {
             assert_eq!(counts.get(t), Some(&rows.len()), "{t}");
         }
         assert_eq!(counts.get("/camera/image"), None);
+    }
+
+    /// A recording's file: a pose and a PNG frame per row.
+    #[test]
+    fn a_recording_has_a_pose_and_a_frame_per_row() {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../data/scenarios/seq_descent.toml");
+        let sc = ofsim::scenario::Scenario::load(&p, &[]).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let rec = ofloop::record::Recording {
+            start_s: 0.0,
+            frames: 5,
+            pixel_noise: 2.0,
+        };
+        ofloop::record::record(&sc, &rec, dir.path()).unwrap();
+        write_recording_mcap(dir.path()).unwrap();
+        let bytes = std::fs::read(dir.path().join("recording.mcap")).unwrap();
+        let mut counts = BTreeMap::<String, usize>::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            *counts.entry(m.unwrap().channel.topic.clone()).or_default() += 1;
+        }
+        for t in ["/tf", "/pose", "/rates_body", "/camera/image"] {
+            assert_eq!(counts.get(t), Some(&5), "{t}");
+        }
     }
 }

@@ -81,8 +81,14 @@ pub fn import(
 }
 
 /// Render `rep` of the log `log` with `sc`'s camera and ground into the folder `out`, replaced
-/// whole.
-pub fn replay(sc: &Scenario, log: &Path, rep: &Replay, out: &Path) -> Result<usize, CliError> {
+/// whole (with `recording.mcap` when `mcap`).
+pub fn replay(
+    sc: &Scenario,
+    log: &Path,
+    rep: &Replay,
+    out: &Path,
+    mcap: bool,
+) -> Result<usize, CliError> {
     let stage = StagedDir::create(out)?;
     let imported = read_log(log)?;
     note_skipped(&imported);
@@ -90,6 +96,9 @@ pub fn replay(sc: &Scenario, log: &Path, rep: &Replay, out: &Path) -> Result<usi
         ulog::UlogError::Write(w) => CliError::output(w),
         other => CliError::refused(other),
     })?;
+    if mcap {
+        crate::mcap_out::write_recording_mcap(stage.path())?;
+    }
     stage.commit()?;
     eprintln!(
         "ofvision: rendered {n} frames of {} into {}",

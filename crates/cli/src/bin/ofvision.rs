@@ -96,6 +96,9 @@ enum Cmd {
         /// Sensor noise, gray levels.
         #[arg(long, default_value_t = 2.0)]
         pixel_noise: f64,
+        /// Also write the recording as `recording.mcap` (Foxglove) into the folder.
+        #[arg(long)]
+        mcap: bool,
     },
     /// A PX4 flight log (ULog) as the recorded-frame CSV: the gyro averaged over each frame
     /// interval, the attitude and position at each frame, at a rate or at given frame times.
@@ -143,6 +146,9 @@ enum Cmd {
         /// Sensor noise, gray levels.
         #[arg(long, default_value_t = 2.0)]
         pixel_noise: f64,
+        /// Also write the replay as `recording.mcap` (Foxglove) into the folder.
+        #[arg(long)]
+        mcap: bool,
     },
 }
 
@@ -186,13 +192,14 @@ fn main() -> ExitCode {
             start_s,
             frames,
             pixel_noise,
+            mcap,
         } => {
             let rec = Recording {
                 start_s,
                 frames,
                 pixel_noise,
             };
-            record_into(&load(&scenario, &[])?, &rec, &out)
+            record_into(&load(&scenario, &[])?, &rec, &out, mcap)
         }
         Cmd::ImportUlog {
             log,
@@ -222,6 +229,7 @@ fn main() -> ExitCode {
             frames,
             min_height_m,
             pixel_noise,
+            mcap,
         } => {
             let rep = Replay {
                 start_s,
@@ -229,7 +237,7 @@ fn main() -> ExitCode {
                 min_height_m,
                 pixel_noise,
             };
-            ofcli::ulog::replay(&load(&scenario, &[])?, &log, &rep, &out)?;
+            ofcli::ulog::replay(&load(&scenario, &[])?, &log, &rep, &out, mcap)?;
             Ok(Outcome::Success)
         }
     })
@@ -353,12 +361,20 @@ fn run_campaign(
 }
 
 /// Record into `out`, replaced whole (an old recording never survives beside a new one).
-fn record_into(sc: &Scenario, rec: &Recording, out: &Path) -> Result<Outcome, CliError> {
+fn record_into(
+    sc: &Scenario,
+    rec: &Recording,
+    out: &Path,
+    mcap: bool,
+) -> Result<Outcome, CliError> {
     let stage = StagedDir::create(out)?;
     record(sc, rec, stage.path()).map_err(|e| match e {
         ofloop::record::RecordError::Write(w) => CliError::output(w),
         other => CliError::refused(other),
     })?;
+    if mcap {
+        ofcli::mcap_out::write_recording_mcap(stage.path())?;
+    }
     stage.commit()?;
     eprintln!("ofvision: wrote {} frames to {}", rec.frames, out.display());
     Ok(Outcome::Success)
