@@ -216,6 +216,12 @@ pub fn frame_times(log: &Imported, times: &FrameTimes) -> Result<Vec<u64>, UlogE
                 .map(|t| t.round() as u64)
                 .collect()
         }
+        FrameTimes::Given(t) if t.len() > MAX_FRAMES => {
+            return Err(UlogError::Invalid(format!(
+                "{} frame times: at most {MAX_FRAMES}",
+                t.len()
+            )));
+        }
         FrameTimes::Given(t) => t.clone(),
     };
     if out.windows(2).any(|w| w[0] >= w[1]) {
@@ -264,7 +270,12 @@ pub fn attitude_at(att: &[Sample<4>], t: u64) -> Option<UnitQuaternion<f64>> {
         let v = s.1.map(f64::from);
         UnitQuaternion::from_quaternion(Quaternion::new(v[0], v[1], v[2], v[3]))
     };
-    let (qa, qb) = (q(a), q(b));
+    let (qa, mut qb) = (q(a), q(b));
+    // q and -q are one rotation: interpolate the short way (and never between q and -q, whose
+    // normalised lerp passes through zero).
+    if qa.coords.dot(&qb.coords) < 0.0 {
+        qb = UnitQuaternion::new_unchecked(-qb.into_inner());
+    }
     // Slerp refuses two rotations too close to divide by the sine of their half angle: there
     // the normalised lerp is the same to rounding. nalgebra's slerp leaves the norm 1e-10 off
     // between nearly equal rotations: renormalise.

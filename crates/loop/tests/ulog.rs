@@ -57,6 +57,24 @@ fn frames_average_the_gyro_over_their_interval_and_slerp_the_attitude() {
     }
 }
 
+/// A log whose quaternion flips sign between two samples (q and -q: the same rotation) is
+/// interpolated the short way, never through a zero quaternion.
+#[test]
+fn a_sign_flip_of_the_quaternion_is_the_same_rotation() {
+    let mut log = sample();
+    let (t0, q0) = log.attitude[100];
+    let t1 = log.attitude[101].0;
+    log.attitude[101].1 = q0.map(|v| -v);
+    let q = ulog::attitude_at(&log.attitude, (t0 + t1) / 2).unwrap();
+    let q0 = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        f64::from(q0[0]),
+        f64::from(q0[1]),
+        f64::from(q0[2]),
+        f64::from(q0[3]),
+    ));
+    assert!(q.angle_to(&q0) < 1e-9, "{q:?}");
+}
+
 #[test]
 fn a_dropout_gives_no_rates_and_no_attitude_across_it() {
     let mut log = sample();
