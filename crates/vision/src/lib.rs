@@ -17,6 +17,7 @@
 
 pub mod corrupt;
 pub mod estimators;
+mod lk;
 pub mod obstacles;
 pub mod photometric;
 pub mod prior;

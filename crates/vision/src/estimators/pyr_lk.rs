@@ -5,8 +5,7 @@ use super::{mat, EstimatorParameters, FeatureParams};
 use crate::photometric::normalise;
 use crate::prior::Prior;
 use crate::{check_pair, AffineEstimator, Estimate, EstimateError, GrayImage};
-use opencv::core::{self, Mat, Point2f, Size, TermCriteria, Vector};
-use opencv::video;
+use opencv::core::{Mat, Point2f, Vector};
 
 /// Pyramidal Lucas-Kanade with a forward-backward check and a 6-dof robust fit: `lk`, and,
 /// with track reuse, `klt`.
@@ -92,18 +91,8 @@ impl PyrLk {
     fn prepare(&self, img: &GrayImage) -> Result<Prepared, EstimateError> {
         let p = &self.params;
         let image = normalise(img);
-        let mut pyramid = Vector::<Mat>::new();
-        video::build_optical_flow_pyramid(
-            &mat(&image)?,
-            &mut pyramid,
-            Size::new(p.lk_window_px, p.lk_window_px),
-            p.lk_levels,
-            true,
-            core::BORDER_REFLECT_101,
-            core::BORDER_CONSTANT,
-            // Copy: the pyramid outlives the caller's frame.
-            false,
-        )?;
+        // Its own copy: the pyramid outlives the caller's frame.
+        let pyramid = crate::lk::pyramid(&mat(&image)?, p.lk_window_px, p.lk_levels)?;
         Ok(Prepared { image, pyramid })
     }
 
@@ -213,14 +202,7 @@ impl PyrLk {
             });
         }
         let c = ((f64::from(w) - 1.0) / 2.0, (f64::from(h) - 1.0) / 2.0);
-        let moved = |pts: &Vector<Point2f>, m: &Prior| -> Vector<Point2f> {
-            pts.iter()
-                .map(|q| {
-                    let (u, v) = m.apply(f64::from(q.x) - c.0, f64::from(q.y) - c.1);
-                    Point2f::new((u + c.0) as f32, (v + c.1) as f32)
-                })
-                .collect()
-        };
+        let moved = |pts: &Vector<Point2f>, m: &Prior| crate::lk::moved_about(pts, m, c);
         let prior = prior.copied().filter(Prior::is_finite);
         let mut p1 = prior.map_or_else(Vector::new, |m| moved(&p0, &m));
         let status = self.lk(pyr0, pyr1, &p0, &mut p1, prior.is_some())?;
@@ -244,7 +226,7 @@ impl PyrLk {
     }
 
     /// One Lucas-Kanade pass from `from` to `to` (`next` holds the starting points when
-    /// `initial`): the status of each point.
+    /// `initial`, and fewer levels are searched): the status of each point.
     fn lk(
         &self,
         from: &Vector<Mat>,
@@ -254,34 +236,19 @@ impl PyrLk {
         initial: bool,
     ) -> Result<Vector<u8>, EstimateError> {
         let p = &self.params;
-        let crit = TermCriteria::new(
-            core::TermCriteria_COUNT + core::TermCriteria_EPS,
-            p.lk_max_iterations,
-            p.lk_epsilon_px,
-        )?;
-        let (mut st, mut err) = (Vector::<u8>::new(), Vector::<f32>::new());
-        let (flags, levels) = if initial {
-            (
-                video::OPTFLOW_USE_INITIAL_FLOW,
-                p.lk_levels_with_prior.clamp(0, p.lk_levels),
-            )
+        let levels = if initial {
+            p.lk_levels_with_prior.clamp(0, p.lk_levels)
         } else {
-            (0, p.lk_levels)
+            p.lk_levels
         };
-        video::calc_optical_flow_pyr_lk(
-            from,
-            to,
-            pts,
-            next,
-            &mut st,
-            &mut err,
-            Size::new(p.lk_window_px, p.lk_window_px),
+        let pass = crate::lk::Pass {
+            window_px: p.lk_window_px,
             levels,
-            crit,
-            flags,
-            1e-4,
-        )?;
-        Ok(st)
+            max_iterations: p.lk_max_iterations,
+            epsilon_px: p.lk_epsilon_px,
+            initial_flow: initial,
+        };
+        Ok(crate::lk::track(from, to, pts, next, &pass)?)
     }
 }
 

@@ -1,0 +1,88 @@
+//! The pyramidal Lucas-Kanade calls the estimators, their check and the obstacle detector
+//! share: one pass with its settings, the image
+//! pyramid, and points moved by a prior about a centre.
+
+use crate::prior::Prior;
+use opencv::core::{self, Mat, Point2f, Size, TermCriteria, Vector};
+use opencv::video;
+
+/// One Lucas-Kanade pass's settings.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Pass {
+    /// Window side, px.
+    pub window_px: i32,
+    /// Pyramid levels searched above the base.
+    pub levels: i32,
+    /// Iterations per level, at most.
+    pub max_iterations: i32,
+    /// Stop when the update is below this, px.
+    pub epsilon_px: f64,
+    /// Start from the points already in `next` (OpenCV's `OPTFLOW_USE_INITIAL_FLOW`).
+    pub initial_flow: bool,
+}
+
+/// Track `pts` from `from` to `to` into `next`: the status of each point.
+pub(crate) fn track(
+    from: &impl core::ToInputArray,
+    to: &impl core::ToInputArray,
+    pts: &Vector<Point2f>,
+    next: &mut Vector<Point2f>,
+    pass: &Pass,
+) -> opencv::Result<Vector<u8>> {
+    let crit = TermCriteria::new(
+        core::TermCriteria_COUNT + core::TermCriteria_EPS,
+        pass.max_iterations,
+        pass.epsilon_px,
+    )?;
+    let flags = if pass.initial_flow {
+        video::OPTFLOW_USE_INITIAL_FLOW
+    } else {
+        0
+    };
+    let (mut st, mut err) = (Vector::<u8>::new(), Vector::<f32>::new());
+    video::calc_optical_flow_pyr_lk(
+        from,
+        to,
+        pts,
+        next,
+        &mut st,
+        &mut err,
+        Size::new(pass.window_px, pass.window_px),
+        pass.levels,
+        crit,
+        flags,
+        1e-4,
+    )?;
+    Ok(st)
+}
+
+/// The pyramid of `m` for windows of `window_px` and `levels` levels (with derivatives, its
+/// own copy: it outlives the caller's frame).
+pub(crate) fn pyramid(
+    m: &impl core::ToInputArray,
+    window_px: i32,
+    levels: i32,
+) -> opencv::Result<Vector<Mat>> {
+    let mut pyr = Vector::<Mat>::new();
+    video::build_optical_flow_pyramid(
+        m,
+        &mut pyr,
+        Size::new(window_px, window_px),
+        levels,
+        true,
+        core::BORDER_REFLECT_101,
+        core::BORDER_CONSTANT,
+        false,
+    )?;
+    Ok(pyr)
+}
+
+/// `pts` (image coordinates) moved by `m`, which acts on coordinates centred on `centre`.
+pub(crate) fn moved_about(pts: &Vector<Point2f>, m: &Prior, centre: (f64, f64)) -> Vector<Point2f> {
+    pts.iter()
+        .map(|q| {
+            let (u, v) = m.apply(f64::from(q.x) - centre.0, f64::from(q.y) - centre.1);
+            Point2f::new((u + centre.0) as f32, (v + centre.1) as f32)
+        })
+        .collect()
+}
