@@ -92,12 +92,37 @@ pub fn record(sc: &Scenario, rec: &Recording, dir: &Path) -> Result<(), RecordEr
             available: picked.len(),
         });
     }
+    let mut frames = Vec::with_capacity(picked.len());
+    let mut prev: Option<UnitQuaternion<f64>> = None;
+    for r in picked {
+        let q = UnitQuaternion::from_euler_angles(r.rpy_rad.x, r.rpy_rad.y, r.rpy_rad.z);
+        // The body rate over the interval from the previous frame (what a gyro integrated
+        // between frames gives, and what eq (28) derotates with); the first frame has none.
+        let omega = match prev {
+            Some(q0) => (q0.inverse() * q).scaled_axis() / frame_dt,
+            None => r.omega_body_rad_s,
+        };
+        frames.push((frame_row(r.t_s, &omega, &q, &r.pos_ned_m), q, r.pos_ned_m));
+        prev = Some(q);
+    }
+    write_sequence(&sc, rec.pixel_noise, frames, dir).map_err(RecordError::Write)
+}
+
+/// Render each `(row, attitude, position)` of `frames` with `sc`'s camera, ground texture and
+/// seed into the recorded-frame folder `dir` (which the caller stages), each row given the true
+/// `A|b` from the previous frame (the writer [`record`] and the ULog replay share).
+pub fn write_sequence(
+    sc: &Scenario,
+    pixel_noise: f64,
+    frames: impl IntoIterator<Item = (FrameRow, UnitQuaternion<f64>, nalgebra::Vector3<f64>)>,
+    dir: &Path,
+) -> Result<(), RecordedError> {
     let cam = sc.camera;
     let mut renderer = Renderer::new(
         cam,
         Texture::procedural(sc.seed),
         obstacle_spheres(&sc.obstacles),
-        rec.pixel_noise,
+        pixel_noise,
         sc.seed,
     );
     let camera = Camera {
@@ -109,33 +134,26 @@ pub fn record(sc: &Scenario, rec: &Recording, dir: &Path) -> Result<(), RecordEr
         section_px: cam.section_px,
         video: None,
     };
-    let mut w = SequenceWriter::create(dir, &camera).map_err(RecordError::Write)?;
+    let mut w = SequenceWriter::create(dir, &camera)?;
     let mut prev: Option<(UnitQuaternion<f64>, nalgebra::Vector3<f64>)> = None;
-    for r in picked {
-        let q = UnitQuaternion::from_euler_angles(r.rpy_rad.x, r.rpy_rad.y, r.rpy_rad.z);
-        let img = renderer.render(&q, &r.pos_ned_m);
-        let truth = prev.map(|(q0, p0)| true_affine(&cam, &q0, &p0, &q, &r.pos_ned_m));
-        // The body rate over the interval from the previous frame (what a gyro integrated
-        // between frames gives, and what eq (28) derotates with); the first frame has none.
-        let omega = match prev {
-            Some((q0, _)) => (q0.inverse() * q).scaled_axis() / frame_dt,
-            None => r.omega_body_rad_s,
-        };
-        w.push(&img, frame_row(r.t_s, &omega, &q, &r.pos_ned_m, truth))
-            .map_err(RecordError::Write)?;
-        prev = Some((q, r.pos_ned_m));
+    for (mut row, q, pos) in frames {
+        let img = renderer.render(&q, &pos);
+        if let Some((a, b)) = prev.map(|(q0, p0)| true_affine(&cam, &q0, &p0, &q, &pos)) {
+            (row.a11, row.a12, row.a21, row.a22) =
+                (Some(a[0][0]), Some(a[0][1]), Some(a[1][0]), Some(a[1][1]));
+            (row.bx_px, row.by_px) = (Some(b[0]), Some(b[1]));
+        }
+        w.push(&img, row)?;
+        prev = Some((q, pos));
     }
-    w.finish().map_err(RecordError::Write)
+    w.finish()
 }
-
-type Truth = ([[f64; 2]; 2], [f64; 2]);
 
 fn frame_row(
     t_s: f64,
     omega: &nalgebra::Vector3<f64>,
     q: &UnitQuaternion<f64>,
     pos: &nalgebra::Vector3<f64>,
-    truth: Option<Truth>,
 ) -> FrameRow {
     let qq = q.quaternion();
     FrameRow {
@@ -149,12 +167,12 @@ fn frame_row(
         qy: Some(qq.j),
         qz: Some(qq.k),
         height_m: Some(-pos.z),
-        a11: truth.map(|t| t.0[0][0]),
-        a12: truth.map(|t| t.0[0][1]),
-        a21: truth.map(|t| t.0[1][0]),
-        a22: truth.map(|t| t.0[1][1]),
-        bx_px: truth.map(|t| t.1[0]),
-        by_px: truth.map(|t| t.1[1]),
+        a11: None,
+        a12: None,
+        a21: None,
+        a22: None,
+        bx_px: None,
+        by_px: None,
         x_ned_m: Some(pos.x),
         y_ned_m: Some(pos.y),
         z_ned_m: Some(pos.z),

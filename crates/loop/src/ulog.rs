@@ -421,38 +421,13 @@ fn write_replay(
     poses: &[Pose],
     dir: &Path,
 ) -> Result<(), UlogError> {
-    use ofsim::render::{obstacle_spheres, true_affine, Renderer, Texture};
-    let cam = sc.camera;
-    let tex = Texture::procedural(sc.seed);
-    let spheres = obstacle_spheres(&sc.obstacles);
-    let mut renderer = Renderer::new(cam, tex, spheres, rep.pixel_noise, sc.seed);
-    let camera = ofvision::recorded::Camera {
-        f_px: cam.f_px,
-        width_px: cam.section_px,
-        height_px: cam.section_px,
-        cx_px: None,
-        cy_px: None,
-        section_px: cam.section_px,
-        video: None,
-    };
-    let err = UlogError::Write;
-    let mut w = ofvision::recorded::SequenceWriter::create(dir, &camera).map_err(err)?;
-    let mut prev: Option<&Pose> = None;
-    for (row, pose) in rows.iter().zip(poses) {
-        let img = renderer.render(&pose.0, &pose.1);
-        let truth = prev.map(|(q0, p0)| true_affine(&cam, q0, p0, &pose.0, &pose.1));
+    let frames = rows.iter().zip(poses).map(|(row, (q, pos))| {
         let mut row = *row;
-        (row.x_ned_m, row.y_ned_m, row.z_ned_m) = (Some(pose.1.x), Some(pose.1.y), Some(pose.1.z));
-        row.height_m = Some(-pose.1.z);
-        if let Some((a, b)) = truth {
-            (row.a11, row.a12, row.a21, row.a22) =
-                (Some(a[0][0]), Some(a[0][1]), Some(a[1][0]), Some(a[1][1]));
-            (row.bx_px, row.by_px) = (Some(b[0]), Some(b[1]));
-        }
-        w.push(&img, row).map_err(err)?;
-        prev = Some(pose);
-    }
-    w.finish().map_err(err)
+        (row.x_ned_m, row.y_ned_m, row.z_ned_m) = (Some(pos.x), Some(pos.y), Some(pos.z));
+        row.height_m = Some(-pos.z);
+        (row, *q, *pos)
+    });
+    crate::record::write_sequence(sc, rep.pixel_noise, frames, dir).map_err(UlogError::Write)
 }
 
 /// The samples read, as three CSVs (`gyro.csv`: `timestamp_us, x, y, z` rad/s;
