@@ -32,9 +32,9 @@ use crate::GrayImage;
 use ofcore::affine_flow::AffineDisplacement;
 use ofcore::obstacle_flow::ObstacleRegion;
 use ofio::View;
-use opencv::core::{self, Mat, Point2f, Scalar, Size, TermCriteria, Vector};
+use opencv::core::{self, Mat, Point2f, Scalar, Vector};
 use opencv::prelude::*;
-use opencv::{calib3d, imgproc, video};
+use opencv::{calib3d, imgproc};
 use std::collections::VecDeque;
 use std::fmt;
 
@@ -221,18 +221,7 @@ impl ObstacleDetector {
 
     fn pyramid(&self, m: &impl core::ToInputArray) -> Result<Vector<Mat>, ObstacleError> {
         let p = &self.params;
-        let mut pyr = Vector::<Mat>::new();
-        video::build_optical_flow_pyramid(
-            m,
-            &mut pyr,
-            Size::new(p.lk_window_px, p.lk_window_px),
-            p.lk_levels,
-            true,
-            core::BORDER_REFLECT_101,
-            core::BORDER_CONSTANT,
-            false,
-        )?;
-        Ok(pyr)
+        Ok(crate::lk::pyramid(m, p.lk_window_px, p.lk_levels)?)
     }
 
     /// Move every track to this frame (dropping the lost ones).
@@ -302,22 +291,14 @@ impl ObstacleDetector {
         pts: &Vector<Point2f>,
         next: &mut Vector<Point2f>,
     ) -> Result<Vector<u8>, ObstacleError> {
-        let p = &self.params;
-        let (mut st, mut err) = (Vector::<u8>::new(), Vector::<f32>::new());
-        video::calc_optical_flow_pyr_lk(
-            from,
-            to,
-            pts,
-            next,
-            &mut st,
-            &mut err,
-            Size::new(p.lk_window_px, p.lk_window_px),
-            p.lk_levels,
-            TermCriteria::new(core::TermCriteria_COUNT + core::TermCriteria_EPS, 10, 0.03)?,
-            video::OPTFLOW_USE_INITIAL_FLOW,
-            1e-4,
-        )?;
-        Ok(st)
+        let pass = crate::lk::Pass {
+            window_px: self.params.lk_window_px,
+            levels: self.params.lk_levels,
+            max_iterations: 10,
+            epsilon_px: 0.03,
+            initial_flow: true,
+        };
+        Ok(crate::lk::track(from, to, pts, next, &pass)?)
     }
 
     /// New corners away from the live tracks, up to the most tracks.
@@ -380,33 +361,13 @@ impl ObstacleDetector {
             self.regions.clear();
             return Ok(Vec::new());
         }
-        let pt = |q: (f64, f64)| Point2f::new(q.0 as f32, q.1 as f32);
-        let src: Vector<Point2f> = long
-            .iter()
-            .filter_map(|t| t.at.front().map(|q| pt(cam(q))))
-            .collect();
-        let dst: Vector<Point2f> = long
-            .iter()
-            .filter_map(|t| t.at.back().map(|q| pt(cam(q))))
-            .collect();
-        let h = calib3d::find_homography(&src, &dst, &mut core::no_array(), calib3d::RANSAC, 1.0)?;
-        if h.rows() != 3 || h.cols() != 3 {
+        let pt = |q: Option<&Point2f>| q.map(&cam).map(|q| Point2f::new(q.0 as f32, q.1 as f32));
+        let src: Vector<Point2f> = long.iter().filter_map(|t| pt(t.at.front())).collect();
+        let dst: Vector<Point2f> = long.iter().filter_map(|t| pt(t.at.back())).collect();
+        let Some(residuals) = ground_departures(&src, &dst)? else {
             self.regions.clear();
             return Ok(Vec::new());
-        }
-        let hm = |r: i32, c: i32| h.at_2d::<f64>(r, c).copied().unwrap_or(0.0);
-        let residuals: Vec<f64> = (0..long.len())
-            .filter_map(|i| {
-                let (s, d) = (src.get(i).ok()?, dst.get(i).ok()?);
-                let (x, y) = (f64::from(s.x), f64::from(s.y));
-                let w = hm(2, 0) * x + hm(2, 1) * y + hm(2, 2);
-                let (u, v) = (
-                    (hm(0, 0) * x + hm(0, 1) * y + hm(0, 2)) / w,
-                    (hm(1, 0) * x + hm(1, 1) * y + hm(1, 2)) / w,
-                );
-                Some(((u - f64::from(d.x)).powi(2) + (v - f64::from(d.y)).powi(2)).sqrt())
-            })
-            .collect();
+        };
         let mut sorted = residuals.clone();
         sorted.sort_by(f64::total_cmp);
         let ground = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
@@ -463,6 +424,33 @@ impl ObstacleDetector {
         self.regions = regions;
         Ok(out)
     }
+}
+
+/// Each track's departure (px) from the ground plane's homography fitted (RANSAC) to all of
+/// them from `src` to `dst`; none when no homography fits.
+fn ground_departures(
+    src: &Vector<Point2f>,
+    dst: &Vector<Point2f>,
+) -> Result<Option<Vec<f64>>, ObstacleError> {
+    let h = calib3d::find_homography(src, dst, &mut core::no_array(), calib3d::RANSAC, 1.0)?;
+    if h.rows() != 3 || h.cols() != 3 {
+        return Ok(None);
+    }
+    let hm = |r: i32, c: i32| h.at_2d::<f64>(r, c).copied().unwrap_or(0.0);
+    Ok(Some(
+        (0..src.len())
+            .filter_map(|i| {
+                let (s, d) = (src.get(i).ok()?, dst.get(i).ok()?);
+                let (x, y) = (f64::from(s.x), f64::from(s.y));
+                let w = hm(2, 0) * x + hm(2, 1) * y + hm(2, 2);
+                let (u, v) = (
+                    (hm(0, 0) * x + hm(0, 1) * y + hm(0, 2)) / w,
+                    (hm(1, 0) * x + hm(1, 1) * y + hm(1, 2)) / w,
+                );
+                Some(((u - f64::from(d.x)).powi(2) + (v - f64::from(d.y)).powi(2)).sqrt())
+            })
+            .collect(),
+    ))
 }
 
 /// A track off the ground departs from the homography by more than this many times the

@@ -345,7 +345,7 @@ impl Scenario {
     }
 
     /// True when some input is measured from rendered frames (the flow, the target or the
-    /// obstacles): the run needs a vision layer ([`crate::sim::run_with_vision`]).
+    /// obstacles): the run needs a vision layer (`sim::run_with_vision`).
     pub fn needs_vision(&self) -> bool {
         matches!(self.flow, FlowSensorMode::Vision { .. })
             || self.sensing.target == Source::Vision

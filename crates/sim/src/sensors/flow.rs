@@ -82,7 +82,7 @@ pub enum FlowSensorMode {
     },
     /// Vision in the loop: each camera frame's section is rendered ([`crate::render`]), an
     /// image estimator measures `A|b` between consecutive frames, and ofcore's eq (28) and filter
-    /// turn it into `w*`. Needs a vision layer handed to [`crate::sim::run_with_vision`] (the
+    /// turn it into `w*`. Needs a vision layer handed to `sim::run_with_vision` (the
     /// `ofvision` crate provides them; `ofsim` alone refuses this mode).
     Vision {
         /// The estimator, by the name `ofvision` gives it (`klt`, `lk`, ...); absent: ofvision's

@@ -11,8 +11,7 @@ use super::{mat, FeatureParams};
 use crate::photometric::normalise;
 use crate::prior::Prior;
 use crate::{Estimate, EstimateError, GrayImage};
-use opencv::core::{self, Point2f, Size, TermCriteria, Vector};
-use opencv::video;
+use opencv::core::{self, Point2f, Vector};
 
 /// Lucas-Kanade's window and levels for the check: from a right estimate the tracks move a
 /// fraction of a pixel; from a wrong one they wander or fail.
@@ -39,30 +38,7 @@ pub(super) fn verify(
         (f64::from(prev.width) - 1.0) / 2.0,
         (f64::from(prev.height) - 1.0) / 2.0,
     );
-    let moved = |pts: &Vector<Point2f>, m: &Prior| -> Vector<Point2f> {
-        pts.iter()
-            .map(|q| {
-                let (u, v) = m.apply(f64::from(q.x) - c.0, f64::from(q.y) - c.1);
-                Point2f::new((u + c.0) as f32, (v + c.1) as f32)
-            })
-            .collect()
-    };
-    let predicted = moved(&p0, &model);
-    let mut p1 = predicted.clone();
-    let st = lk(&m0, &m1, &p0, &mut p1)?;
-    let mut back = model
-        .inverse()
-        .map_or_else(|| p0.clone(), |inv| moved(&p1, &inv));
-    let st_b = lk(&m1, &m0, &p1, &mut back)?;
-    let (mut src, mut dst) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
-    for i in 0..p0.len() {
-        let (a, b, bb) = (p0.get(i)?, p1.get(i)?, back.get(i)?);
-        let fb = ((a.x - bb.x).powi(2) + (a.y - bb.y).powi(2)).sqrt();
-        if st.get(i)? == 1 && st_b.get(i)? == 1 && fb <= p.max_fb_error_px {
-            src.push(a);
-            dst.push(b);
-        }
-    }
+    let (src, dst) = checking_tracks((&m0, &m1), &p0, &model, c, p)?;
     let features = p0.len() as u32;
     let tracked = src.len() as u32;
     let lost = FitStats {
@@ -77,21 +53,15 @@ pub(super) fn verify(
     }
     let (tracks_fit, stats, _) = fit(&src, &dst, p, false, (prev.width, prev.height))?;
     // Where the tracks are, the estimate and the tracks' own fit must agree.
-    let (ea, fa) = (
-        Prior {
-            a: e.a,
-            b_px: e.b_px,
-        },
-        Prior {
-            a: tracks_fit.a,
-            b_px: tracks_fit.b_px,
-        },
-    );
+    let fa = Prior {
+        a: tracks_fit.a,
+        b_px: tracks_fit.b_px,
+    };
     let sq: f64 = src
         .iter()
         .map(|q| {
             let (u, v) = (f64::from(q.x) - c.0, f64::from(q.y) - c.1);
-            let (x, y) = (ea.apply(u, v), fa.apply(u, v));
+            let (x, y) = (model.apply(u, v), fa.apply(u, v));
             (x.0 - y.0).powi(2) + (x.1 - y.1).powi(2)
         })
         .sum();
@@ -107,6 +77,34 @@ pub(super) fn verify(
     Ok((FitStats { features, ..stats }, 1.0 - gap / allowed))
 }
 
+/// The corners `p0` of the first frame tracked into the second from where `model` (acting on
+/// coordinates centred on `c`) puts them, and back: the pairs that survive the
+/// forward-backward check.
+fn checking_tracks(
+    (m0, m1): (&impl core::ToInputArray, &impl core::ToInputArray),
+    p0: &Vector<Point2f>,
+    model: &Prior,
+    c: (f64, f64),
+    p: &FeatureParams,
+) -> Result<(Vector<Point2f>, Vector<Point2f>), EstimateError> {
+    let mut p1 = crate::lk::moved_about(p0, model, c);
+    let st = lk(m0, m1, p0, &mut p1)?;
+    let mut back = model
+        .inverse()
+        .map_or_else(|| p0.clone(), |inv| crate::lk::moved_about(&p1, &inv, c));
+    let st_b = lk(m1, m0, &p1, &mut back)?;
+    let (mut src, mut dst) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
+    for i in 0..p0.len() {
+        let (a, b, bb) = (p0.get(i)?, p1.get(i)?, back.get(i)?);
+        let fb = ((a.x - bb.x).powi(2) + (a.y - bb.y).powi(2)).sqrt();
+        if st.get(i)? == 1 && st_b.get(i)? == 1 && fb <= p.max_fb_error_px {
+            src.push(a);
+            dst.push(b);
+        }
+    }
+    Ok((src, dst))
+}
+
 /// How far, rms over its tracks, the estimate may always be from the checking tracks' own fit,
 /// px.
 const MIN_GAP_PX: f64 = 0.25;
@@ -120,19 +118,12 @@ fn lk(
     pts: &Vector<Point2f>,
     next: &mut Vector<Point2f>,
 ) -> Result<Vector<u8>, EstimateError> {
-    let (mut st, mut err) = (Vector::<u8>::new(), Vector::<f32>::new());
-    video::calc_optical_flow_pyr_lk(
-        from,
-        to,
-        pts,
-        next,
-        &mut st,
-        &mut err,
-        Size::new(WINDOW_PX, WINDOW_PX),
-        LEVELS,
-        TermCriteria::new(core::TermCriteria_COUNT + core::TermCriteria_EPS, 10, 0.03)?,
-        video::OPTFLOW_USE_INITIAL_FLOW,
-        1e-4,
-    )?;
-    Ok(st)
+    let pass = crate::lk::Pass {
+        window_px: WINDOW_PX,
+        levels: LEVELS,
+        max_iterations: 10,
+        epsilon_px: 0.03,
+        initial_flow: true,
+    };
+    Ok(crate::lk::track(from, to, pts, next, &pass)?)
 }
