@@ -10,6 +10,7 @@
 //! flag, a scenario, a file); 3 an output could not be written.
 
 pub mod args;
+pub mod calibration;
 pub mod campaigns;
 pub mod exit;
 pub mod mcap_out;
@@ -18,3 +19,4 @@ pub mod progress;
 pub mod report;
 pub mod run_folder;
 pub mod ulog;
+pub use calibration::calibration_toml;

@@ -123,3 +123,33 @@ fn bad_input_is_a_clear_error() {
     assert_eq!(code, 2);
     assert!(stderr.contains("KEY=VALUE"), "{stderr}");
 }
+
+/// `calibration` prints an OpenCV calibration file (as `cv::FileStorage` writes it) as a
+/// scenario's camera; a file that is no calibration is refused with its name and exit 2.
+#[test]
+fn calibration_prints_a_calibration_file_as_scenario_toml() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("cam.yaml");
+    std::fs::write(
+        &p,
+        "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n   \
+         rows: 3\n   cols: 3\n   dt: d\n   data: [ 520., 0., 320., 0., 521., 240., 0., 0., 1. ]\n\
+         distortion_coefficients: !!opencv-matrix\n   rows: 5\n   cols: 1\n   dt: d\n   \
+         data: [ -0.28, 0.074, 0.001, -0.0002, 0. ]\n",
+    )
+    .unwrap();
+    let (code, stdout, stderr) = ofvision(&["calibration", p.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let doc: toml::Table = toml::from_str(&stdout).unwrap();
+    let lens = &doc["camera"]["lens"];
+    assert_eq!(lens["fy_px"].as_float(), Some(521.0));
+    assert_eq!(lens["distortion"]["model"].as_str(), Some("radtan"));
+    assert_eq!(lens["distortion"]["k1"].as_float(), Some(-0.28));
+    std::fs::write(&p, "image_width: 640\n").unwrap();
+    let (code, _, stderr) = ofvision(&["calibration", p.to_str().unwrap()]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("cam.yaml") && stderr.contains("image_height"),
+        "{stderr}"
+    );
+}

@@ -12,13 +12,17 @@
 //!   beside its target and moved into place whole ([`output::StagedDir`]), under a lock that
 //!   refuses a second writer; nothing that is not a regular file (or a folder, for a folder)
 //!   is ever replaced;
+//! * [`lens`]: a real camera's intrinsics and distortion (OpenCV's radial-tangential and
+//!   fisheye models), shared by the renderer, the estimators and recorded frames;
 //! * [`version`]: the version and commit every output is stamped with.
 
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 pub mod image;
 pub mod input;
+pub mod lens;
 pub mod output;
 pub mod version;
 
 pub use image::{GrayImage, ImageError, View};
+pub use lens::{Distortion, Lens, LensError};

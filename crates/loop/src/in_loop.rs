@@ -16,6 +16,7 @@
 //! it. The renderer draws only them, which is what keeps the simulation fast.
 
 use ofio::{GrayImage, View};
+use ofsim::camera::CameraParams;
 use ofsim::frames::VisionRow;
 use ofsim::metrics::Summary;
 use ofsim::scenario::{Origin, Override, Scenario, ScenarioError, ScenarioErrorKind};
@@ -25,6 +26,7 @@ use ofsim::sensors::vision::{
 };
 use ofsim::sensors::FlowSensorMode;
 use ofsim::sim::{run_with_vision, LogRow};
+use ofvision::lens::{ImageLens, SectionLens};
 use ofvision::obstacles::{ObstacleDetector, ObstacleParams};
 use ofvision::prior::{GyroPredictor, Prior};
 use ofvision::target::{ImageFrame, PadDetector, PadSpec, PadTracker};
@@ -135,7 +137,9 @@ impl InLoop {
         report: &mut FrameReport,
     ) {
         if self.tracker.is_none() {
+            let lens = image_lens(req);
             self.tracker = PadDetector::new(PadSpec::nested_aruco()).ok().map(|d| {
+                let d = d.with_lens(lens);
                 let (width_px, height_px) = req.image_px;
                 PadTracker::new(
                     d,
@@ -193,9 +197,10 @@ impl InLoop {
         let Some(image) = source.view(&view) else {
             return;
         };
-        let det = self
-            .obstacles
-            .get_or_insert_with(|| ObstacleDetector::new(ObstacleParams::default()));
+        let lens = image_lens(req);
+        let det = self.obstacles.get_or_insert_with(|| {
+            ObstacleDetector::new(ObstacleParams::default()).with_lens(lens)
+        });
         let rot = Prior::rotation(req.omega_body_rad_s, req.interval_s, req.f_px);
         if let Ok(found) = det.update(&image, &view, Some(&rot)) {
             report.obstacles = found
@@ -321,8 +326,35 @@ pub fn fly_with(
     vision_log: Option<&mut Vec<VisionRow>>,
 ) -> Result<(Summary, InLoop), LoopError> {
     estimator_of(sc).map_err(LoopError::Scenario)?;
+    layer.estimator.set_lens(section_lens(&sc.camera));
     let s = run_with_vision(sc, log, vision_log, &mut layer);
     Ok((s, layer))
+}
+
+/// The lens a frame's views are seen through, for the detectors.
+fn image_lens(req: &FrameRequest) -> Option<ImageLens> {
+    req.lens.map(|lens| ImageLens {
+        lens,
+        image_px: req.image_px,
+        f_ideal_px: req.f_px,
+    })
+}
+
+/// The lens the estimators measure the section of `camera` through ([`ofvision::lens`]): its
+/// central section, the ideal pinhole of `f_px`; none for a pinhole camera.
+pub fn section_lens(camera: &CameraParams) -> Option<SectionLens> {
+    let lens = camera.lens.filter(|_| camera.distorts())?;
+    let (w, h, s) = (
+        f64::from(camera.width_px),
+        f64::from(camera.height_px),
+        f64::from(camera.section_px),
+    );
+    Some(SectionLens {
+        lens,
+        origin_px: ((w - s) / 2.0, (h - s) / 2.0),
+        section_px: (camera.section_px, camera.section_px),
+        f_ideal_px: camera.f_px,
+    })
 }
 
 /// The provenance of a flight whose frames `estimator` measured: the version, the scenario as

@@ -133,6 +133,16 @@ pub fn write_sequence(
         cy_px: None,
         section_px: cam.section_px,
         video: None,
+        // The frames are the section: the lens's principal point moves with its origin.
+        lens: cam.lens.filter(|_| cam.distorts()).map(|l| {
+            let origin = |side: u32| f64::from(side - cam.section_px) / 2.0;
+            ofio::Lens {
+                cx_px: l.cx_px - origin(cam.width_px),
+                cy_px: l.cy_px - origin(cam.height_px),
+                ..l
+            }
+        }),
+        calibration: None,
     };
     let mut w = SequenceWriter::create(dir, &camera)?;
     let mut prev: Option<(UnitQuaternion<f64>, nalgebra::Vector3<f64>)> = None;

@@ -1,7 +1,16 @@
 //! The camera: a pinhole at the centre of mass on the body axes, looking along `+z_b`; image x
 //! along body x, image y along body y (ofcore's convention).
+//!
+//! With a `lens` ([`ofio::Lens`]: `fx, fy, cx, cy` and OpenCV's distortion), the frames are
+//! what that real camera delivers: the renderer draws through it, the true-geometry target
+//! sensor projects through it, and the estimators undistort their tracks into the ideal pinhole
+//! of focal length `f_px` that the controller and the ground truth use. Sensor coordinates
+//! (what a [`ofio::View`] and a detection's pixel are in) are then px from the image centre,
+//! `u = x - (width - 1) / 2` for OpenCV's pixel `x`; without a lens the image centre is the
+//! principal point, as before.
 
 use crate::vehicle::V3;
+use ofio::{Lens, LensError};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -30,6 +39,12 @@ pub struct CameraParams {
     pub section_px: u32,
     /// Frame rate, Hz. Ours: 25 (the paper does not give it).
     pub rate_hz: f64,
+    /// A real lens the frames are seen through (none: the pinhole of `f_px`). Its `fx_px`,
+    /// `fy_px`, `cx_px`, `cy_px` in OpenCV's convention, its distortion OpenCV's
+    /// radial-tangential or fisheye model; from a calibration (`ofvision calibration` prints
+    /// one as TOML).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lens: Option<Lens>,
 }
 
 impl Default for CameraParams {
@@ -40,12 +55,13 @@ impl Default for CameraParams {
             height_px: 900,
             section_px: 200,
             rate_hz: 25.0,
+            lens: None,
         }
     }
 }
 
 /// What is wrong with a camera.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CameraError {
     /// `f_px` is not a positive finite number.
     FocalLength,
@@ -55,6 +71,8 @@ pub enum CameraError {
     SectionSize,
     /// `rate_hz` is not a positive finite number.
     Rate,
+    /// The lens is impossible or cannot be inverted over the image.
+    Lens(LensError),
 }
 
 impl CameraError {
@@ -65,6 +83,7 @@ impl CameraError {
             Self::ImageSize => "width_px",
             Self::SectionSize => "section_px",
             Self::Rate => "rate_hz",
+            Self::Lens(_) => "lens",
         }
     }
 }
@@ -79,6 +98,7 @@ impl fmt::Display for CameraError {
                 "section_px must be 1 to {MAX_SECTION_PX} px and fit in the image"
             ),
             Self::Rate => f.write_str("rate_hz must be a positive finite number"),
+            Self::Lens(e) => e.fmt(f),
         }
     }
 }
@@ -94,18 +114,63 @@ impl CameraParams {
         )
     }
 
-    /// The pixel (from the principal point) of a body-frame direction, if it is in the image.
+    /// The image centre in OpenCV's pixel coordinates, px.
+    fn centre_px(&self) -> (f64, f64) {
+        (
+            (f64::from(self.width_px) - 1.0) / 2.0,
+            (f64::from(self.height_px) - 1.0) / 2.0,
+        )
+    }
+
+    /// The sensor pixel (from the image centre; through the lens when there is one) of a
+    /// body-frame direction, if it is in the image.
     pub fn project(&self, p_body: &V3) -> Option<(f64, f64)> {
         if p_body.z.is_nan() || p_body.z <= 1e-9 {
             return None;
         }
-        let (u, v) = (
-            self.f_px * p_body.x / p_body.z,
-            self.f_px * p_body.y / p_body.z,
-        );
+        let (u, v) = match &self.lens {
+            None => (
+                self.f_px * p_body.x / p_body.z,
+                self.f_px * p_body.y / p_body.z,
+            ),
+            Some(l) => {
+                let (px, py) = l.pixel(p_body.x / p_body.z, p_body.y / p_body.z);
+                let c = self.centre_px();
+                (px - c.0, py - c.1)
+            }
+        };
         let inside =
             u.abs() <= 0.5 * f64::from(self.width_px) && v.abs() <= 0.5 * f64::from(self.height_px);
         inside.then_some((u, v))
+    }
+
+    /// The ideal pinhole's pixel (focal `f_px`, from the optical axis) of the sensor pixel
+    /// `(u, v)` (from the image centre): itself without a lens; undistorted through it, where
+    /// it is invertible, with one.
+    pub fn ideal_px(&self, u: f64, v: f64) -> Option<(f64, f64)> {
+        let Some(l) = &self.lens else {
+            return Some((u, v));
+        };
+        l.ideal_from_centred((u, v), (self.width_px, self.height_px), self.f_px)
+    }
+
+    /// The body-frame unit direction seen at sensor pixel `(u, v)` (from the image centre).
+    pub fn bearing_of(&self, u: f64, v: f64) -> Option<V3> {
+        let (x, y) = self.ideal_px(u, v)?;
+        Some(V3::new(x, y, self.f_px).normalize())
+    }
+
+    /// Whether frames are seen through a lens other than the ideal pinhole.
+    pub fn distorts(&self) -> bool {
+        self.lens.is_some_and(|l| {
+            let c = self.centre_px();
+            let pinhole = Lens::pinhole(self.f_px, self.width_px, self.height_px);
+            !(l.distortion.is_none()
+                && l.fx_px == pinhole.fx_px
+                && l.fy_px == pinhole.fy_px
+                && l.cx_px == c.0
+                && l.cy_px == c.1)
+        })
     }
 
     /// Check the parameters.
@@ -125,6 +190,10 @@ impl CameraParams {
         }
         if !pos(self.rate_hz) {
             return Err(CameraError::Rate);
+        }
+        if let Some(l) = &self.lens {
+            l.validate(self.width_px, self.height_px)
+                .map_err(CameraError::Lens)?;
         }
         Ok(())
     }

@@ -218,6 +218,7 @@ impl<'a> Frames<'a> {
             omega_body_rad_s: [omega.x, omega.y, omega.z],
             f_px: self.camera.f_px,
             image_px: (self.camera.width_px, self.camera.height_px),
+            lens: self.camera.lens.filter(|_| self.camera.distorts()),
         };
         let mut source = At {
             renderer: &mut self.renderer,
@@ -284,6 +285,7 @@ impl<'a> Frames<'a> {
         row.target_miss.clone_from(&report.target_miss);
         let t = report.target?;
         row.target_confidence = Some(t.confidence);
+        // The ideal pinhole's pixel (the vision layer undistorts through a lens).
         let f = self.camera.f_px;
         let bearing = V3::new(t.pixel.0, t.pixel.1, f).normalize();
         let p = state

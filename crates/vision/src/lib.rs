@@ -7,6 +7,8 @@
 //! * [`AffineEstimator`]: two grayscale sections in, `A|b` (centred coordinates, image x along
 //!   body x, image y along body y) with a quality 0-255 and the counts behind it out, or a
 //!   clear [`EstimateError`]; implementations in [`estimators`] (OpenCV 4.6);
+//! * [`lens`]: estimates in a real camera (distortion undistorted at the tracks), and
+//!   [`calibration`]: OpenCV's and ROS's calibration files;
 //! * [`recorded`]: the recorded-frame format (`data/README.md`), reader and writer.
 //!
 //! It knows no simulator: vision in the simulator's loop is the `ofloop` crate's.
@@ -15,8 +17,10 @@
 //! section of side `S` is centred at `((S-1)/2, (S-1)/2)`, so `u = x - (S-1)/2`. With
 //! `p' = A p + b` in OpenCV coordinates the centred displacement is `b_c = b + A c - c`.
 
+pub mod calibration;
 pub mod corrupt;
 pub mod estimators;
+pub mod lens;
 mod lk;
 pub mod obstacles;
 pub mod photometric;
@@ -180,6 +184,10 @@ pub trait AffineEstimator: Send {
         curr: &GrayImage,
         prior: Option<&Prior>,
     ) -> Result<Estimate, EstimateError>;
+    /// Measure in a real camera: the sections are `lens`'s, and the estimates its ideal
+    /// pinhole's ([`lens`]); `None` (the default) takes the sections as a pinhole's, centred on
+    /// the optical axis.
+    fn set_lens(&mut self, lens: Option<lens::SectionLens>);
     /// `A|b` from `prev` to `curr` without a prior.
     fn estimate(&mut self, prev: &GrayImage, curr: &GrayImage) -> Result<Estimate, EstimateError> {
         self.estimate_with(prev, curr, None)

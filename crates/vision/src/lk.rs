@@ -2,6 +2,7 @@
 //! share: one pass with its settings, the image
 //! pyramid, and points moved by a prior about a centre.
 
+use crate::lens::SectionLens;
 use crate::prior::Prior;
 use opencv::core::{self, Mat, Point2f, Size, TermCriteria, Vector};
 use opencv::video;
@@ -77,12 +78,24 @@ pub(crate) fn pyramid(
     Ok(pyr)
 }
 
-/// `pts` (image coordinates) moved by `m`, which acts on coordinates centred on `centre`.
-pub(crate) fn moved_about(pts: &Vector<Point2f>, m: &Prior, centre: (f64, f64)) -> Vector<Point2f> {
+/// `pts` (image coordinates) moved by `m`, which acts on coordinates centred on `centre`: of
+/// the ideal section of `lens` when given (a point the lens cannot undistort stays).
+pub(crate) fn moved_about(
+    pts: &Vector<Point2f>,
+    m: &Prior,
+    centre: (f64, f64),
+    lens: Option<&SectionLens>,
+) -> Vector<Point2f> {
     pts.iter()
         .map(|q| {
-            let (u, v) = m.apply(f64::from(q.x) - centre.0, f64::from(q.y) - centre.1);
-            Point2f::new((u + centre.0) as f32, (v + centre.1) as f32)
+            let (x, y) = (f64::from(q.x), f64::from(q.y));
+            let Some((x, y)) = lens.map_or(Some((x, y)), |l| l.to_ideal(x, y)) else {
+                return q;
+            };
+            let (u, v) = m.apply(x - centre.0, y - centre.1);
+            let (x, y) = (u + centre.0, v + centre.1);
+            let (x, y) = lens.map_or((x, y), |l| l.from_ideal(x, y));
+            Point2f::new(x as f32, y as f32)
         })
         .collect()
 }

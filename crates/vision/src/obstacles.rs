@@ -17,6 +17,11 @@
 //! while it keeps most of its tracks. The region's displacement over the last frame interval is
 //! the affine fit of its tracks about their centroid.
 //!
+//! Through a real lens ([`ObstacleDetector::with_lens`]) the tracks stay in the image as it is
+//! and every position is undistorted into the ideal pinhole before it is fitted: the ground's
+//! homography holds only there, and the regions come out in the ideal pinhole's pixels, as
+//! eq (10)-(12) want them.
+//!
 //! ## What it sees and what it does not
 //!
 //! Parallax needs motion across the line of sight, or a difference of looming: an obstacle
@@ -26,6 +31,7 @@
 //! of the view, or too small to hold [`ObstacleParams::min_features`] corners, is not seen: it
 //! is absent, as in the paper's assumptions.
 
+use crate::lens::ImageLens;
 use crate::photometric::normalise;
 use crate::prior::Prior;
 use crate::GrayImage;
@@ -158,6 +164,7 @@ pub struct ObstacleDetector {
     tracks: Vec<Track>,
     regions: Vec<Region>,
     next_id: u64,
+    lens: Option<ImageLens>,
 }
 
 impl ObstacleDetector {
@@ -169,6 +176,22 @@ impl ObstacleDetector {
             tracks: Vec::new(),
             regions: Vec::new(),
             next_id: 0,
+            lens: None,
+        }
+    }
+
+    /// The same detector for views of a real camera's image: tracks undistorted through
+    /// `lens` before they are fitted, regions in its ideal pinhole's pixels (none: a pinhole).
+    pub fn with_lens(self, lens: Option<ImageLens>) -> Self {
+        Self { lens, ..self }
+    }
+
+    /// The camera position (the ideal pinhole's, through the lens) of view pixel `q`.
+    fn camera_px(&self, view: &View, q: &Point2f) -> Option<(f64, f64)> {
+        let (u, v) = view.to_camera(f64::from(q.x), f64::from(q.y));
+        match &self.lens {
+            None => Some((u, v)),
+            Some(l) => l.ideal(u, v),
         }
     }
 
@@ -249,8 +272,11 @@ impl ObstacleDetector {
         let moved = |pts: &Vector<Point2f>, m: &Prior| -> Vector<Point2f> {
             pts.iter()
                 .map(|q| {
-                    let (u, v) = view.to_camera(f64::from(q.x), f64::from(q.y));
-                    to_view(m.apply(u, v))
+                    let Some((u, v)) = self.camera_px(view, &q) else {
+                        return q;
+                    };
+                    let (x, y) = m.apply(u, v);
+                    to_view(self.lens.map_or((x, y), |l| l.sensor(x, y)))
                 })
                 .collect()
         };
@@ -351,19 +377,26 @@ impl ObstacleDetector {
     /// The off-ground regions of the tracks that span the baseline.
     fn regions(&mut self, view: &View) -> Result<Vec<ObstacleDetection>, ObstacleError> {
         let p = self.params;
-        let cam = |q: &Point2f| view.to_camera(f64::from(q.x), f64::from(q.y));
-        let long: Vec<&Track> = self
+        let pt = |q: Option<&Point2f>| {
+            self.camera_px(view, q?)
+                .map(|q| Point2f::new(q.0 as f32, q.1 as f32))
+        };
+        let (mut long, mut src, mut dst) = (Vec::new(), Vector::new(), Vector::new());
+        for t in self
             .tracks
             .iter()
             .filter(|t| t.at.len() > p.baseline_frames)
-            .collect();
+        {
+            if let (Some(a), Some(b)) = (pt(t.at.front()), pt(t.at.back())) {
+                long.push(t);
+                src.push(a);
+                dst.push(b);
+            }
+        }
         if long.len() < 12 {
             self.regions.clear();
             return Ok(Vec::new());
         }
-        let pt = |q: Option<&Point2f>| q.map(&cam).map(|q| Point2f::new(q.0 as f32, q.1 as f32));
-        let src: Vector<Point2f> = long.iter().filter_map(|t| pt(t.at.front())).collect();
-        let dst: Vector<Point2f> = long.iter().filter_map(|t| pt(t.at.back())).collect();
         let Some(residuals) = ground_departures(&src, &dst)? else {
             self.regions.clear();
             return Ok(Vec::new());
@@ -406,7 +439,8 @@ impl ObstacleDetector {
                 .filter_map(|(i, _)| long.get(*i).copied())
                 .collect();
             let shown = frames >= p.min_frames;
-            if let Some(region) = displacement(&tracks, view)?.filter(|_| shown) {
+            let cam = |q: &Point2f| self.camera_px(view, q);
+            if let Some(region) = displacement(&tracks, cam)?.filter(|_| shown) {
                 out.push(ObstacleDetection {
                     id,
                     region,
@@ -567,14 +601,16 @@ fn merged(
 }
 
 /// The affine displacement of `tracks` over their last step, about their centroid in the
-/// previous frame (camera pixels), or `None` when they do not fit one.
-fn displacement(tracks: &[&Track], view: &View) -> Result<Option<ObstacleRegion>, ObstacleError> {
-    let cam = |q: &Point2f| view.to_camera(f64::from(q.x), f64::from(q.y));
+/// previous frame (camera pixels, `cam` of the view's), or `None` when they do not fit one.
+fn displacement(
+    tracks: &[&Track],
+    cam: impl Fn(&Point2f) -> Option<(f64, f64)>,
+) -> Result<Option<ObstacleRegion>, ObstacleError> {
     let pairs: Vec<((f64, f64), (f64, f64))> = tracks
         .iter()
         .filter_map(|t| {
             let n = t.at.len();
-            Some((cam(t.at.get(n.checked_sub(2)?)?), cam(t.at.get(n - 1)?)))
+            Some((cam(t.at.get(n.checked_sub(2)?)?)?, cam(t.at.get(n - 1)?)?))
         })
         .collect();
     let n = pairs.len() as f64;

@@ -64,6 +64,10 @@ pub enum RecordedErrorKind {
     Image(ofio::ImageError),
     /// A file could not be written.
     Output(OutputError),
+    /// The calibration file `camera.toml` names cannot be used.
+    Calibration(crate::calibration::CalibrationError),
+    /// The lens is impossible or cannot be inverted over the frame.
+    Lens(ofio::LensError),
 }
 
 /// An error in a recorded folder: the file, the row (line of `frames.csv`, from 1) when there
@@ -97,6 +101,8 @@ impl fmt::Display for RecordedErrorKind {
             ),
             Self::Image(e) => e.fmt(f),
             Self::Output(e) => e.fmt(f),
+            Self::Calibration(e) => e.fmt(f),
+            Self::Lens(e) => write!(f, "[lens]: {e}"),
         }
     }
 }
@@ -157,6 +163,14 @@ pub struct Camera {
     /// A video file (relative to the folder) in place of `frames/`.
     #[serde(default)]
     pub video: Option<String>,
+    /// The real lens the frames were taken through (`fx_px, fy_px, cx_px, cy_px` and the
+    /// distortion, as a scenario's `[camera.lens]`); `f_px` is then the ideal pinhole the
+    /// estimates are in, and `cx_px`, `cy_px` above are not given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lens: Option<ofio::Lens>,
+    /// An OpenCV or ROS calibration YAML (relative to the folder) giving the lens instead.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<String>,
 }
 
 fn default_section() -> u32 {
@@ -257,6 +271,8 @@ pub struct Sequence {
     pub camera: Camera,
     /// The rows, validated.
     pub rows: Vec<FrameRow>,
+    /// The lens, from `[lens]` or the calibration file (none: a pinhole).
+    pub lens: Option<ofio::Lens>,
     video: Option<opencv::videoio::VideoCapture>,
 }
 
@@ -276,6 +292,39 @@ fn check_camera(c: &Camera) -> Result<(), &'static str> {
         return Err("cx_px and cy_px must be finite and inside the frame");
     }
     Ok(())
+}
+
+/// The lens of `camera.toml`: its `[lens]`, or its calibration file, checked over the frame.
+fn read_lens(dir: &Path, camera: &Camera) -> Result<Option<ofio::Lens>, RecordedError> {
+    let path = dir.join("camera.toml");
+    let invalid = |r| e(&path, RecordedErrorKind::Invalid(r));
+    if (camera.lens.is_some() || camera.calibration.is_some())
+        && (camera.cx_px.is_some() || camera.cy_px.is_some())
+    {
+        return Err(invalid(
+            "cx_px and cy_px are the lens's when a lens or a calibration is given",
+        ));
+    }
+    let lens = match (&camera.lens, &camera.calibration) {
+        (Some(_), Some(_)) => return Err(invalid("give a [lens] or a calibration, not both")),
+        (Some(l), None) => Some(*l),
+        (None, Some(file)) => {
+            let c = crate::calibration::read_calibration(&dir.join(file))
+                .map_err(|x| e(&path, RecordedErrorKind::Calibration(x)))?;
+            if (c.width_px, c.height_px) != (camera.width_px, camera.height_px) {
+                return Err(invalid(
+                    "the calibration's image size is not camera.toml's width_px x height_px",
+                ));
+            }
+            Some(c.lens)
+        }
+        (None, None) => None,
+    };
+    if let Some(l) = &lens {
+        l.validate(camera.width_px, camera.height_px)
+            .map_err(|x| e(&path, RecordedErrorKind::Lens(x)))?;
+    }
+    Ok(lens)
 }
 
 fn read_camera(dir: &Path) -> Result<Camera, RecordedError> {
@@ -420,6 +469,7 @@ impl Sequence {
     /// Open and validate a sequence folder.
     pub fn open(dir: &Path) -> Result<Self, RecordedError> {
         let camera = read_camera(dir)?;
+        let lens = read_lens(dir, &camera)?;
         let rows = read_rows(dir)?;
         let video = camera
             .video
@@ -430,7 +480,38 @@ impl Sequence {
             dir: dir.to_owned(),
             camera,
             rows,
+            lens,
             video,
+        })
+    }
+
+    /// The image pixel of the section's top-left pixel: the `section_px` square around the
+    /// principal point, rounded to whole pixels.
+    pub fn section_origin(&self) -> (f64, f64) {
+        let c = &self.camera;
+        let s = f64::from(c.section_px);
+        let (cx, cy) = match &self.lens {
+            Some(l) => (l.cx_px, l.cy_px),
+            None => (
+                c.cx_px.unwrap_or((f64::from(c.width_px) - 1.0) / 2.0),
+                c.cy_px.unwrap_or((f64::from(c.height_px) - 1.0) / 2.0),
+            ),
+        };
+        (
+            (cx - (s - 1.0) / 2.0).round(),
+            (cy - (s - 1.0) / 2.0).round(),
+        )
+    }
+
+    /// The lens the estimators measure this sequence's sections through (none: a pinhole;
+    /// [`crate::AffineEstimator::set_lens`]).
+    pub fn section_lens(&self) -> Option<crate::lens::SectionLens> {
+        let s = self.camera.section_px;
+        self.lens.map(|lens| crate::lens::SectionLens {
+            lens,
+            origin_px: self.section_origin(),
+            section_px: (s, s),
+            f_ideal_px: self.camera.f_px,
         })
     }
 
@@ -480,10 +561,7 @@ impl Sequence {
             ));
         }
         let s = c.section_px;
-        let cx = c.cx_px.unwrap_or((f64::from(c.width_px) - 1.0) / 2.0);
-        let cy = c.cy_px.unwrap_or((f64::from(c.height_px) - 1.0) / 2.0);
-        let x0 = (cx - (f64::from(s) - 1.0) / 2.0).round();
-        let y0 = (cy - (f64::from(s) - 1.0) / 2.0).round();
+        let (x0, y0) = self.section_origin();
         if x0 < 0.0
             || y0 < 0.0
             || x0 + f64::from(s) > f64::from(full.width)

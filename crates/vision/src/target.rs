@@ -33,6 +33,7 @@
 //! the whole image, coarse to fine (binned by 3, 2, then 1). A camera delivers the whole
 //! image; cropping and binning it to the plan costs nothing next to detecting on all of it.
 
+use crate::lens::ImageLens;
 use crate::GrayImage;
 use ofio::View;
 use opencv::core::{self, Mat, Point2f, Vector};
@@ -85,8 +86,12 @@ impl PadSpec {
 /// The pad found in a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TargetDetection {
-    /// The pad's centre, camera pixels from the principal point (image x, y).
+    /// The pad's centre, camera pixels from the principal point (image x, y); through a lens
+    /// ([`PadDetector::with_lens`]), the ideal pinhole's.
     pub pixel: (f64, f64),
+    /// The pad's centre in the view's own coordinates (sensor pixels from the image centre;
+    /// `pixel` without a lens): where the tracker frames its next view.
+    pub sensor_px: (f64, f64),
     /// Confidence, 0 to 1 (module doc).
     pub confidence: f64,
     /// Pad markers found (and agreeing).
@@ -151,6 +156,7 @@ pub struct PadDetector {
     spec: PadSpec,
     dictionary: core::Ptr<opencv::aruco::Dictionary>,
     params: core::Ptr<opencv::aruco::DetectorParameters>,
+    lens: Option<ImageLens>,
 }
 
 impl PadDetector {
@@ -165,7 +171,17 @@ impl PadDetector {
             spec,
             dictionary,
             params,
+            lens: None,
         })
+    }
+
+    /// The same detector for views of a real camera's image: each view is resampled into the
+    /// ideal pinhole ([`ImageLens::rectified`]) and the markers found there, so that their
+    /// edges are straight and their diagonals meet at their centres (found in the distorted
+    /// view, two corners of a 116 px marker 350 px off the axis of a k1 = -0.1 lens came out
+    /// 1.7 view px off, the centre 5 px); the pixel is the ideal pinhole's (none: a pinhole).
+    pub fn with_lens(self, lens: Option<ImageLens>) -> Self {
+        Self { lens, ..self }
     }
 
     /// The pad.
@@ -184,6 +200,21 @@ impl PadDetector {
                 image.data.len()
             )));
         }
+        let Some(lens) = self.lens else {
+            return self.detect_in(image, view);
+        };
+        let (image, ideal) = lens
+            .rectified(image, view)
+            .ok_or_else(|| TargetMiss::BadView(format!("{view:?} cannot be undistorted")))?;
+        let d = self.detect_in(&image, &ideal)?;
+        Ok(TargetDetection {
+            sensor_px: lens.sensor(d.pixel.0, d.pixel.1),
+            ..d
+        })
+    }
+
+    /// The pad in the pinhole `image` of `view`.
+    fn detect_in(&self, image: &GrayImage, view: &View) -> Result<TargetDetection, TargetMiss> {
         let m = Mat::new_rows_cols_with_data(image.height as i32, image.width as i32, &image.data)?;
         let (mut corners, mut ids) = (Vector::<Vector<Point2f>>::new(), Vector::<i32>::new());
         opencv::aruco::detect_markers(
@@ -265,6 +296,7 @@ fn combine(found: &[Found], others: u32) -> Result<TargetDetection, TargetMiss> 
     let confidence = (base + 0.25 * (found.len() as f64 - 1.0)).min(1.0);
     Ok(TargetDetection {
         pixel: centre,
+        sensor_px: centre,
         confidence,
         markers: found.len() as u32,
         largest_side_px: largest.side_px,
@@ -383,7 +415,7 @@ impl PadTracker {
         match &r {
             Ok(d) => {
                 self.track = Some(Track {
-                    pixel: d.pixel,
+                    pixel: d.sensor_px,
                     px_per_m: d.px_per_m,
                 });
                 self.searches = 0;

@@ -133,6 +133,7 @@ fn run() -> Result<usize, String> {
             let mut c = Collect::default();
             let benched = (0..cli.repeat).try_for_each(|_| {
                 let mut seq = Sequence::open(path)?;
+                est.set_lens(seq.section_lens());
                 c.run(est.as_mut(), &mut seq, cli.gyro_prior)
             });
             if let Err(e) = benched {

@@ -150,6 +150,12 @@ enum Cmd {
         #[arg(long)]
         mcap: bool,
     },
+    /// Read an OpenCV or ROS calibration YAML and print its camera as the TOML of a
+    /// scenario's `[camera]` (with `[camera.lens]`) or a recording's `camera.toml` `[lens]`.
+    Calibration {
+        /// The calibration file.
+        file: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
@@ -238,6 +244,14 @@ fn main() -> ExitCode {
                 pixel_noise,
             };
             ofcli::ulog::replay(&load(&scenario, &[])?, &log, &rep, &out, mcap)?;
+            Ok(Outcome::Success)
+        }
+        Cmd::Calibration { file } => {
+            let c = ofvision::calibration::read_calibration(&file).map_err(CliError::refused)?;
+            print!(
+                "{}",
+                ofcli::calibration_toml(&c).map_err(CliError::refused)?
+            );
             Ok(Outcome::Success)
         }
     })

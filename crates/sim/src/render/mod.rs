@@ -25,12 +25,16 @@
 //! one generator per row under that key, so a frame is the same whatever the number of
 //! threads.
 //!
+//! Through a real lens ([`crate::camera::CameraParams::lens`]) a view is the pinhole view
+//! that covers it, resampled through the lens, the noise added after (module `lens`).
+//!
 //! Ground truth for a frame pair is [`true_affine`]: the plane-induced homography between the two
 //! poses, fitted by least squares with an affine map over the section's pixel grid (GUIDE
 //! section 3).
 
 mod atlas;
 mod exact;
+mod lens;
 mod noise;
 pub mod pad;
 mod scene;
@@ -52,6 +56,10 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use scene::Scene;
 use serde::{Deserialize, Serialize};
+
+/// Views whose maps through the lens are kept (the section, the obstacles' whole image, the
+/// target's window, and one more).
+const LENS_MAPS: usize = 4;
 
 /// How frames are rendered.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -93,6 +101,9 @@ pub struct Renderer {
     /// The other views' frame keys.
     view_rng: ChaCha8Rng,
     atlas: Atlas,
+    /// The last views' maps through the lens ([`lens`]), when the camera has one, the most
+    /// recent last.
+    lens_maps: Vec<lens::LensMap>,
 }
 
 impl Renderer {
@@ -121,6 +132,7 @@ impl Renderer {
             rng: r,
             view_rng,
             atlas: Atlas::default(),
+            lens_maps: Vec::new(),
         }
     }
 
@@ -171,12 +183,43 @@ impl Renderer {
     }
 
     fn draw(&mut self, q: &UnitQuaternion<f64>, pos: &V3, view: &View, key: [u8; 32]) -> GrayImage {
+        if !self.camera.distorts() {
+            return self.draw_pinhole(q, pos, view, key, self.noise_sigma);
+        }
+        let map = match self.lens_maps.iter().position(|m| m.is_for(view)) {
+            Some(i) => Some(self.lens_maps.remove(i)),
+            None => lens::LensMap::new(&self.camera, view),
+        };
+        let Some(map) = map else {
+            // No pixel of the view can be undistorted: nothing is seen.
+            return GrayImage::new(view.width, view.height);
+        };
+        let pinhole = self.draw_pinhole(q, pos, &map.pinhole, key, 0.0);
+        let mut k = [0u8; 8];
+        k.copy_from_slice(&key[8..16]);
+        let img = map.sample(&pinhole, self.noise_sigma, u64::from_le_bytes(k));
+        if self.lens_maps.len() >= LENS_MAPS {
+            self.lens_maps.remove(0);
+        }
+        self.lens_maps.push(map);
+        img
+    }
+
+    /// `view` through the ideal pinhole, with `noise_sigma` gray levels of noise.
+    fn draw_pinhole(
+        &mut self,
+        q: &UnitQuaternion<f64>,
+        pos: &V3,
+        view: &View,
+        key: [u8; 32],
+        noise_sigma: f64,
+    ) -> GrayImage {
         let r = q.to_rotation_matrix().into_inner();
         match self.mode {
             RenderMode::Exact => exact::ExactPath {
                 scene: &self.scene,
                 f_px: self.camera.f_px,
-                noise_sigma: self.noise_sigma,
+                noise_sigma,
                 view,
             }
             .render(&r, pos, key),
@@ -186,7 +229,7 @@ impl Renderer {
                 atlas::AtlasPath {
                     scene: &self.scene,
                     f_px: self.camera.f_px,
-                    noise_sigma: self.noise_sigma,
+                    noise_sigma,
                     view,
                 }
                 .render(&mut self.atlas, &r, pos, u64::from_le_bytes(k))

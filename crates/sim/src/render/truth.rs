@@ -5,7 +5,9 @@ use crate::vehicle::V3;
 use nalgebra::{Matrix3, UnitQuaternion};
 
 /// The true affine displacement `A|b` (centred section coordinates) between two poses over flat
-/// ground: the plane-induced homography fitted by least squares over the section's pixels.
+/// ground: the plane-induced homography fitted by least squares over the section's pixels. With
+/// a lens, in the ideal pinhole (focal `f_px`, about the optical axis) the estimators undistort
+/// into, over the points the section's pixels undistort to.
 pub fn true_affine(
     camera: &CameraParams,
     q1: &UnitQuaternion<f64>,
@@ -24,6 +26,9 @@ pub fn true_affine(
     for row in 0..s {
         for col in 0..s {
             let (u, v) = (col as f64 + 0.5 - half, row as f64 + 0.5 - half);
+            let Some((u, v)) = camera.ideal_px(u, v) else {
+                continue;
+            };
             let d = q1 * V3::new(u / f, v / f, 1.0);
             if d.z <= 1e-9 {
                 continue;

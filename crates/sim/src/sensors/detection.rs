@@ -58,7 +58,7 @@ impl Detector {
             v += self.params.target_noise_px * gauss(&mut self.target_rng);
         }
         Some(TargetSighting {
-            bearing_body: V3::new(u, v, self.camera.f_px).normalize(),
+            bearing_body: self.camera.bearing_of(u, v)?,
             pixel: (u, v),
         })
     }

@@ -50,10 +50,15 @@ pub struct FrameRequest {
     pub interval_s: f64,
     /// The body rates averaged over that interval (the gyros'), rad/s.
     pub omega_body_rad_s: [f64; 3],
-    /// The camera's focal length, px.
+    /// The camera's focal length, px (the ideal pinhole's, with a lens).
     pub f_px: f64,
     /// The image's size, px.
     pub image_px: (u32, u32),
+    /// The real lens the frames are seen through, if not the pinhole of `f_px`. Views
+    /// ([`FrameSource::view`]) are then in sensor pixels from the image centre, and the
+    /// report's displacement, regions and target pixel in the ideal pinhole's pixels (the
+    /// vision layer undistorts).
+    pub lens: Option<ofio::Lens>,
 }
 
 /// Renders the current frame's views.
@@ -91,7 +96,7 @@ pub struct FlowStats {
 /// The target found in a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TargetReport {
-    /// Its pixel, camera pixels from the principal point.
+    /// Its pixel, camera pixels from the principal point (the ideal pinhole's, with a lens).
     pub pixel: (f64, f64),
     /// Confidence, 0 to 1.
     pub confidence: f64,
@@ -102,7 +107,8 @@ pub struct TargetReport {
 pub struct ObstacleReport {
     /// The vision layer's id of it (the same while it tracks it).
     pub id: u64,
-    /// Its region and the region's displacement from the last frame, camera pixels.
+    /// Its region and the region's displacement from the last frame, camera pixels (the ideal
+    /// pinhole's, with a lens).
     pub region: ObstacleRegion,
     /// Tracks in the region.
     pub features: u32,

@@ -4,6 +4,7 @@
 use super::fit::judge;
 use super::verify::verify;
 use super::{affine_from_mat, mat, EstimatorParameters, FeatureParams, PyrLk};
+use crate::lens::SectionLens;
 use crate::prior::Prior;
 use crate::{centre, check_pair, AffineEstimator, Estimate, EstimateError, GrayImage};
 use opencv::core::{self, Mat, TermCriteria};
@@ -34,14 +35,55 @@ impl Default for EccParams {
     }
 }
 
-/// ECC from `init` (or the identity): the estimate, not yet verified.
+/// ECC from `init` (or the identity): the estimate, not yet verified. With a `lens`, the
+/// sections are undistorted into its ideal section first, where `init` and the estimate are.
 fn ecc(
     prev: &GrayImage,
     curr: &GrayImage,
     p: &EccParams,
     init: Option<&Prior>,
+    lens: Option<&SectionLens>,
 ) -> Result<Estimate, EstimateError> {
     check_pair(prev, curr)?;
+    match lens {
+        Some(l) => ecc_pinhole(&undistorted(prev, l)?, &undistorted(curr, l)?, p, init),
+        None => ecc_pinhole(prev, curr, p, init),
+    }
+}
+
+/// `img` (a section of `lens`) undistorted into the ideal section (bilinear).
+fn undistorted(img: &GrayImage, lens: &SectionLens) -> Result<GrayImage, EstimateError> {
+    let l = SectionLens {
+        section_px: (img.width, img.height),
+        ..*lens
+    };
+    let (mx, my) = l.ideal_maps();
+    let (w, h) = (img.width as i32, img.height as i32);
+    let mx = Mat::new_rows_cols_with_data(h, w, &mx)?;
+    let my = Mat::new_rows_cols_with_data(h, w, &my)?;
+    let mut out = Mat::default();
+    opencv::imgproc::remap(
+        &mat(img)?,
+        &mut out,
+        &mx,
+        &my,
+        opencv::imgproc::INTER_LINEAR,
+        core::BORDER_REFLECT_101,
+        core::Scalar::all(0.0),
+    )?;
+    Ok(
+        GrayImage::from_raw(img.width, img.height, out.data_bytes()?.to_vec())
+            .map_err(|e| EstimateError::BadFrame(e.to_string()))?,
+    )
+}
+
+/// ECC from `init` (or the identity) on two pinhole sections.
+fn ecc_pinhole(
+    prev: &GrayImage,
+    curr: &GrayImage,
+    p: &EccParams,
+    init: Option<&Prior>,
+) -> Result<Estimate, EstimateError> {
     let (m0, m1) = (mat(prev)?, mat(curr)?);
     for m in [&m0, &m1] {
         let (mut mean, mut std) = (Mat::default(), Mat::default());
@@ -101,8 +143,9 @@ fn verified(
     curr: &GrayImage,
     e: Estimate,
     check: &FeatureParams,
+    lens: Option<&SectionLens>,
 ) -> Result<Estimate, EstimateError> {
-    let (stats, agreement) = verify(prev, curr, &e, check)?;
+    let (stats, agreement) = verify(prev, curr, &e, check, lens)?;
     let quality = (f64::from(judge(&stats, check)?) * agreement)
         .round()
         .max(1.0) as u8;
@@ -123,6 +166,8 @@ pub struct Ecc {
     pub params: EccParams,
     /// The check's parameters (corners, tracks, thresholds).
     pub check: FeatureParams,
+    /// The camera's lens ([`AffineEstimator::set_lens`]).
+    pub lens: Option<SectionLens>,
 }
 
 impl AffineEstimator for Ecc {
@@ -136,7 +181,12 @@ impl AffineEstimator for Ecc {
             features: self.check,
             redetect_below: None,
             ecc: Some(self.params),
+            lens: self.lens,
         }
+    }
+
+    fn set_lens(&mut self, lens: Option<SectionLens>) {
+        self.lens = lens;
     }
 
     fn estimate_with(
@@ -145,8 +195,8 @@ impl AffineEstimator for Ecc {
         curr: &GrayImage,
         prior: Option<&Prior>,
     ) -> Result<Estimate, EstimateError> {
-        let e = ecc(prev, curr, &self.params, prior)?;
-        verified(prev, curr, e, &self.check)
+        let e = ecc(prev, curr, &self.params, prior, self.lens.as_ref())?;
+        verified(prev, curr, e, &self.check, self.lens.as_ref())
     }
 }
 
@@ -185,6 +235,10 @@ impl AffineEstimator for LkEcc {
         }
     }
 
+    fn set_lens(&mut self, lens: Option<SectionLens>) {
+        self.lk.set_lens(lens);
+    }
+
     fn estimate_with(
         &mut self,
         prev: &GrayImage,
@@ -198,9 +252,10 @@ impl AffineEstimator for LkEcc {
         };
         // ECC may wander off a good start (large shifts, partial occlusion): its result must
         // pass the tracks' check.
-        let refined = ecc(prev, curr, &self.params, Some(&from))
+        let lens = self.lk.lens;
+        let refined = ecc(prev, curr, &self.params, Some(&from), lens.as_ref())
             .ok()
-            .and_then(|e| verified(prev, curr, e, &self.lk.params).ok());
+            .and_then(|e| verified(prev, curr, e, &self.lk.params, lens.as_ref()).ok());
         Ok(match refined {
             Some(e) => Estimate {
                 features: first.features,

@@ -2,6 +2,7 @@
 //! detector that every estimate passes (module [`super`]'s table of checks).
 
 use super::FeatureParams;
+use crate::lens::SectionLens;
 use crate::{centre, Estimate, EstimateError};
 use opencv::calib3d;
 use opencv::core::{self, Mat, Point2f, Vector};
@@ -155,12 +156,54 @@ fn quality(s: &FitStats, p: &FeatureParams) -> u8 {
     (255.0 * ratio * count * precise).round().clamp(1.0, 255.0) as u8
 }
 
+/// The tracks `src -> dst` in the ideal section of `lens` (both ends undistorted; a pair with
+/// an end outside the invertible region dropped), with the original `dst` of each pair kept.
+fn undistorted(
+    src: &Vector<Point2f>,
+    dst: &Vector<Point2f>,
+    lens: &SectionLens,
+) -> (Vector<Point2f>, Vector<Point2f>, Vector<Point2f>) {
+    let ideal = |q: Point2f| {
+        lens.to_ideal(f64::from(q.x), f64::from(q.y))
+            .map(|(x, y)| Point2f::new(x as f32, y as f32))
+    };
+    let (mut s, mut d, mut original) = (Vector::new(), Vector::new(), Vector::new());
+    for (a, b) in src.iter().zip(dst.iter()) {
+        if let (Some(ia), Some(ib)) = (ideal(a), ideal(b)) {
+            s.push(ia);
+            d.push(ib);
+            original.push(b);
+        }
+    }
+    (s, d, original)
+}
+
 /// The robust affine fit (`partial`: 4 dof) of `src -> dst` (OpenCV coordinates of a `w x h`
-/// section): the estimate (its counts and quality still to be judged), its stats, and the
-/// inliers' `dst` points.
+/// section; with a `lens`, fitted between the undistorted tracks, [`crate::lens`]): the
+/// estimate (its counts and quality still to be judged), its stats, and the inliers' `dst`
+/// points (as given).
 pub(super) fn fit(
     src: &Vector<Point2f>,
     dst: &Vector<Point2f>,
+    p: &FeatureParams,
+    partial: bool,
+    size: (u32, u32),
+    lens: Option<&SectionLens>,
+) -> Result<(Estimate, FitStats, Vector<Point2f>), EstimateError> {
+    match lens {
+        None => fit_tracks(src, dst, dst, p, partial, size),
+        Some(l) => {
+            let (s, d, original) = undistorted(src, dst, l);
+            fit_tracks(&s, &d, &original, p, partial, size)
+        }
+    }
+}
+
+/// [`fit`] of tracks in the coordinates to fit; `keep` holds what to return of each inlier.
+fn fit_tracks(
+    src: &Vector<Point2f>,
+    dst: &Vector<Point2f>,
+    keep: &Vector<Point2f>,
     p: &FeatureParams,
     partial: bool,
     (w, h): (u32, u32),
@@ -187,13 +230,13 @@ pub(super) fn fit(
     let mut kept = Vector::<Point2f>::new();
     let mut at = Vec::new();
     let mut sq = 0.0;
-    for (i, (s, d)) in src.iter().zip(dst.iter()).enumerate() {
+    for (i, ((s, d), k)) in src.iter().zip(dst.iter()).zip(keep.iter()).enumerate() {
         if inliers.at::<u8>(i as i32).is_ok_and(|v| *v != 0) {
             let (x, y) = (f64::from(s.x), f64::from(s.y));
             let ex = a[0][0] * x + a[0][1] * y + b[0] - f64::from(d.x);
             let ey = a[1][0] * x + a[1][1] * y + b[1] - f64::from(d.y);
             sq += ex * ex + ey * ey;
-            kept.push(d);
+            kept.push(k);
             at.push((x, y));
         }
     }

@@ -2,6 +2,7 @@
 
 use super::fit::{corners, fit, judge, FitStats};
 use super::{mat, EstimatorParameters, FeatureParams};
+use crate::lens::SectionLens;
 use crate::prior::Prior;
 use crate::{check_pair, AffineEstimator, Estimate, EstimateError, GrayImage};
 use opencv::core::{self, Mat, Point2f, Vector};
@@ -15,6 +16,7 @@ pub struct HarrisRigid {
     pub params: FeatureParams,
     orb: core::Ptr<features2d::ORB>,
     matcher: features2d::BFMatcher,
+    lens: Option<SectionLens>,
 }
 
 impl HarrisRigid {
@@ -40,6 +42,7 @@ impl HarrisRigid {
                 20,
             )?,
             matcher: features2d::BFMatcher::new(core::NORM_HAMMING, true)?,
+            lens: None,
         })
     }
 }
@@ -55,7 +58,12 @@ impl AffineEstimator for HarrisRigid {
             features: self.params,
             redetect_below: None,
             ecc: None,
+            lens: self.lens,
         }
+    }
+
+    fn set_lens(&mut self, lens: Option<SectionLens>) {
+        self.lens = lens;
     }
 
     fn estimate_with(
@@ -99,7 +107,14 @@ impl AffineEstimator for HarrisRigid {
                 of: found,
             });
         }
-        let (e, stats, _) = fit(&src, &dst, &self.params, true, (prev.width, prev.height))?;
+        let (e, stats, _) = fit(
+            &src,
+            &dst,
+            &self.params,
+            true,
+            (prev.width, prev.height),
+            self.lens.as_ref(),
+        )?;
         let stats = FitStats {
             features: found,
             ..stats

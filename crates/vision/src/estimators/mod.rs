@@ -41,6 +41,7 @@ pub use ecc::{Ecc, EccParams, LkEcc};
 pub use harris_rigid::HarrisRigid;
 pub use pyr_lk::{PyrLk, KLT_REDETECT_BELOW};
 
+use crate::lens::SectionLens;
 use crate::{AffineEstimator, EstimateError, GrayImage};
 use fit::affine_from as affine_from_mat;
 use opencv::core::Mat;
@@ -67,6 +68,9 @@ pub struct EstimatorParameters {
     pub redetect_below: Option<u32>,
     /// ECC's alignment (`ecc`, `lk-ecc`).
     pub ecc: Option<ecc::EccParams>,
+    /// The camera's lens, when the estimates are in its ideal pinhole ([`crate::lens`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lens: Option<SectionLens>,
 }
 
 /// Parameters of the feature-based estimators and of the failure detector, with documented

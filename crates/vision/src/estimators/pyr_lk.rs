@@ -2,6 +2,7 @@
 
 use super::fit::{corners, fit, judge, FitStats};
 use super::{mat, EstimatorParameters, FeatureParams};
+use crate::lens::SectionLens;
 use crate::photometric::normalise;
 use crate::prior::Prior;
 use crate::{check_pair, AffineEstimator, Estimate, EstimateError, GrayImage};
@@ -31,6 +32,8 @@ pub struct PyrLk {
     /// Fewest kept tracks to reuse them instead of detecting corners; 0 detects on every pair.
     /// Default 0 (`lk`); `klt` uses [`KLT_REDETECT_BELOW`].
     pub redetect_below: u32,
+    /// The camera's lens ([`AffineEstimator::set_lens`]).
+    pub lens: Option<SectionLens>,
     last: Option<LastFrame>,
 }
 
@@ -57,6 +60,7 @@ impl Clone for PyrLk {
         Self {
             params: self.params,
             redetect_below: self.redetect_below,
+            lens: self.lens,
             last: None,
         }
     }
@@ -75,6 +79,7 @@ impl PyrLk {
         Self {
             params,
             redetect_below: 0,
+            lens: None,
             last: None,
         }
     }
@@ -84,6 +89,7 @@ impl PyrLk {
         Self {
             params,
             redetect_below: KLT_REDETECT_BELOW,
+            lens: None,
             last: None,
         }
     }
@@ -169,7 +175,7 @@ impl PyrLk {
                 corner_sigma_px: f64::INFINITY,
             })?;
         }
-        let (e, stats, kept) = fit(src, dst, &self.params, false, size)?;
+        let (e, stats, kept) = fit(src, dst, &self.params, false, size, self.lens.as_ref())?;
         let stats = FitStats { features, ..stats };
         let quality = judged(&stats)?;
         Ok((
@@ -202,7 +208,9 @@ impl PyrLk {
             });
         }
         let c = ((f64::from(w) - 1.0) / 2.0, (f64::from(h) - 1.0) / 2.0);
-        let moved = |pts: &Vector<Point2f>, m: &Prior| crate::lk::moved_about(pts, m, c);
+        let moved = |pts: &Vector<Point2f>, m: &Prior| {
+            crate::lk::moved_about(pts, m, c, self.lens.as_ref())
+        };
         let prior = prior.copied().filter(Prior::is_finite);
         let mut p1 = prior.map_or_else(Vector::new, |m| moved(&p0, &m));
         let status = self.lk(pyr0, pyr1, &p0, &mut p1, prior.is_some())?;
@@ -267,7 +275,12 @@ impl AffineEstimator for PyrLk {
             features: self.params,
             redetect_below: (self.redetect_below > 0).then_some(self.redetect_below),
             ecc: None,
+            lens: self.lens,
         }
+    }
+
+    fn set_lens(&mut self, lens: Option<SectionLens>) {
+        self.lens = lens;
     }
 
     fn estimate_with(

@@ -8,6 +8,7 @@
 
 use super::fit::{corners, fit, FitStats};
 use super::{mat, FeatureParams};
+use crate::lens::SectionLens;
 use crate::photometric::normalise;
 use crate::prior::Prior;
 use crate::{Estimate, EstimateError, GrayImage};
@@ -20,12 +21,14 @@ const LEVELS: i32 = 1;
 
 /// The evidence for `e` from `prev` to `curr` (same size): the fit of the checking tracks
 /// (to be judged) and the agreement, 1 (none) to 0 (the gap allowed), or the refusal when it
-/// disagrees with `e`.
+/// disagrees with `e`. With a `lens`, `e` is in its ideal section, and so are the tracks'
+/// fit and the gap.
 pub(super) fn verify(
     prev: &GrayImage,
     curr: &GrayImage,
     e: &Estimate,
     p: &FeatureParams,
+    lens: Option<&SectionLens>,
 ) -> Result<(FitStats, f64), EstimateError> {
     let (n0, n1) = (normalise(prev), normalise(curr));
     let (m0, m1) = (mat(&n0)?, mat(&n1)?);
@@ -38,7 +41,7 @@ pub(super) fn verify(
         (f64::from(prev.width) - 1.0) / 2.0,
         (f64::from(prev.height) - 1.0) / 2.0,
     );
-    let (src, dst) = checking_tracks((&m0, &m1), &p0, &model, c, p)?;
+    let (src, dst) = checking_tracks((&m0, &m1), &p0, &model, c, p, lens)?;
     let features = p0.len() as u32;
     let tracked = src.len() as u32;
     let lost = FitStats {
@@ -51,21 +54,24 @@ pub(super) fn verify(
     if tracked < p.min_inliers {
         return Ok((lost, 0.0));
     }
-    let (tracks_fit, stats, _) = fit(&src, &dst, p, false, (prev.width, prev.height))?;
+    let (tracks_fit, stats, _) = fit(&src, &dst, p, false, (prev.width, prev.height), lens)?;
     // Where the tracks are, the estimate and the tracks' own fit must agree.
     let fa = Prior {
         a: tracks_fit.a,
         b_px: tracks_fit.b_px,
     };
-    let sq: f64 = src
-        .iter()
-        .map(|q| {
-            let (u, v) = (f64::from(q.x) - c.0, f64::from(q.y) - c.1);
-            let (x, y) = (model.apply(u, v), fa.apply(u, v));
-            (x.0 - y.0).powi(2) + (x.1 - y.1).powi(2)
-        })
-        .sum();
-    let gap = (sq / f64::from(tracked)).sqrt();
+    let (mut sq, mut n) = (0.0, 0u32);
+    for q in &src {
+        let (x, y) = (f64::from(q.x), f64::from(q.y));
+        let Some((x, y)) = lens.map_or(Some((x, y)), |l| l.to_ideal(x, y)) else {
+            continue;
+        };
+        let (u, v) = (x - c.0, y - c.1);
+        let (a, b) = (model.apply(u, v), fa.apply(u, v));
+        sq += (a.0 - b.0).powi(2) + (a.1 - b.1).powi(2);
+        n += 1;
+    }
+    let gap = (sq / f64::from(n.max(1))).sqrt();
     // The tracks' fit is itself only as affine as the motion: allow the estimate to differ
     // from it by as much as it misses its own tracks.
     let allowed = MIN_GAP_PX.max(GAP_PER_RESIDUAL * stats.residual_px);
@@ -86,12 +92,14 @@ fn checking_tracks(
     model: &Prior,
     c: (f64, f64),
     p: &FeatureParams,
+    lens: Option<&SectionLens>,
 ) -> Result<(Vector<Point2f>, Vector<Point2f>), EstimateError> {
-    let mut p1 = crate::lk::moved_about(p0, model, c);
+    let mut p1 = crate::lk::moved_about(p0, model, c, lens);
     let st = lk(m0, m1, p0, &mut p1)?;
-    let mut back = model
-        .inverse()
-        .map_or_else(|| p0.clone(), |inv| crate::lk::moved_about(&p1, &inv, c));
+    let mut back = model.inverse().map_or_else(
+        || p0.clone(),
+        |inv| crate::lk::moved_about(&p1, &inv, c, lens),
+    );
     let st_b = lk(m1, m0, &p1, &mut back)?;
     let (mut src, mut dst) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
     for i in 0..p0.len() {
