@@ -375,24 +375,31 @@ impl ObstacleDetector {
     }
 
     /// The off-ground regions of the tracks that span the baseline.
-    fn regions(&mut self, view: &View) -> Result<Vec<ObstacleDetection>, ObstacleError> {
-        let p = self.params;
+    /// The tracks that span the baseline (their indices), with their first and last camera
+    /// positions.
+    fn long_tracks(&self, view: &View) -> (Vec<usize>, Vector<Point2f>, Vector<Point2f>) {
         let pt = |q: Option<&Point2f>| {
             self.camera_px(view, q?)
                 .map(|q| Point2f::new(q.0 as f32, q.1 as f32))
         };
         let (mut long, mut src, mut dst) = (Vec::new(), Vector::new(), Vector::new());
-        for t in self
-            .tracks
-            .iter()
-            .filter(|t| t.at.len() > p.baseline_frames)
-        {
+        for (i, t) in self.tracks.iter().enumerate() {
+            if t.at.len() <= self.params.baseline_frames {
+                continue;
+            }
             if let (Some(a), Some(b)) = (pt(t.at.front()), pt(t.at.back())) {
-                long.push(t);
+                long.push(i);
                 src.push(a);
                 dst.push(b);
             }
         }
+        (long, src, dst)
+    }
+
+    fn regions(&mut self, view: &View) -> Result<Vec<ObstacleDetection>, ObstacleError> {
+        let p = self.params;
+        let (at, src, dst) = self.long_tracks(view);
+        let long: Vec<&Track> = at.iter().filter_map(|i| self.tracks.get(*i)).collect();
         if long.len() < 12 {
             self.regions.clear();
             return Ok(Vec::new());
