@@ -315,6 +315,27 @@ fn python_checks() -> Result<(), String> {
         Command::new(&python)
             .arg(root().join("tests/python/mcap_check.py"))
             .arg(&flight),
+    )?;
+    // An obstacle seen in the frames: its bearings on their own channel.
+    let avoid = scratch.join("mcap-avoidance");
+    run(
+        "ofvision fly data/scenarios/vision_avoidance_collision.toml --mcap",
+        Command::new(&ofvision)
+            .current_dir(root())
+            .args([
+                "fly",
+                "data/scenarios/vision_avoidance_collision.toml",
+                "--mcap",
+                "--out",
+            ])
+            .arg(&avoid),
+    )?;
+    run(
+        "its flight.mcap (obstacle bearings) read back by the mcap package",
+        Command::new(&python)
+            .arg(root().join("tests/python/mcap_check.py"))
+            .arg(&avoid)
+            .args(["200", "10"]),
     )
 }
 

@@ -11,6 +11,7 @@
 //! | `/flow/used_ned`, `/flow/true_ned`, `/flow/raw_ned` | `foxglove.Vector3` | the filtered flow the law uses, the truth `-v/d`, eq (28)'s raw measurement, 1/s |
 //! | `/setpoint` | `ofuav.Setpoint` | the attitude setpoint (rad) and the thrust (N) |
 //! | `/target/bearing_body` | `foxglove.Vector3` | the target's unit bearing in the body frame, when it is measured |
+//! | `/obstacles/bearing_body` | `ofuav.ObstacleBearings` | each obstacle slot the controller measures or holds: its unit bearing in the body frame (`p_o` of eq (10)) |
 //! | `/vision` | `ofuav.VisionFrame` | each frame's estimator figures and detections (`vision.csv`'s row) |
 //! | `/camera/image` | `foxglove.CompressedImage` | each frame's section, PNG |
 //!
@@ -116,6 +117,14 @@ fn schemas() -> Vec<(&'static str, Vec<u8>)> {
             ),
         ),
         (
+            "ofuav.ObstacleBearings",
+            schema(
+                "ofuav.ObstacleBearings",
+                json!({ "slots": { "type": "array", "items": { "type": "object", "properties": {
+                    "slot": { "type": "integer" }, "x": number(), "y": number(), "z": number() } } } }),
+            ),
+        ),
+        (
             "ofuav.VisionFrame",
             schema("ofuav.VisionFrame", json!({ "t_s": number() })),
         ),
@@ -132,6 +141,7 @@ const TOPICS: &[(&str, &str)] = &[
     ("/flow/raw_ned", "foxglove.Vector3"),
     ("/setpoint", "ofuav.Setpoint"),
     ("/target/bearing_body", "foxglove.Vector3"),
+    ("/obstacles/bearing_body", "ofuav.ObstacleBearings"),
     ("/vision", "ofuav.VisionFrame"),
     ("/camera/image", "foxglove.CompressedImage"),
 ];
@@ -164,11 +174,22 @@ fn row_messages(r: &LogRow, camera: &CameraParams) -> Vec<(&'static str, Value)>
         out.push(("/flow/raw_ned", vec3(w)));
     }
     if let Some((u, v)) = r.target_px {
-        // Pixel to the body frame: image x along body x, y along y, the optical axis along z.
-        let cx = (f64::from(camera.width_px) - 1.0) / 2.0;
-        let cy = (f64::from(camera.height_px) - 1.0) / 2.0;
-        let b = ofsim::vehicle::V3::new((u - cx) / camera.f_px, (v - cy) / camera.f_px, 1.0);
+        // The pixel is from the principal point (the ideal pinhole's): image x along body x,
+        // y along y, the optical axis along z.
+        let b = ofsim::vehicle::V3::new(u, v, camera.f_px);
         out.push(("/target/bearing_body", vec3(&b.normalize())));
+    }
+    let slots: Vec<Value> = r
+        .obstacle_dirs_ned
+        .iter()
+        .enumerate()
+        .filter_map(|(i, d)| {
+            let b = q.inverse_transform_vector(d.as_ref()?);
+            Some(json!({ "slot": i, "x": b.x, "y": b.y, "z": b.z }))
+        })
+        .collect();
+    if !slots.is_empty() {
+        out.push(("/obstacles/bearing_body", json!({ "slots": slots })));
     }
     out
 }

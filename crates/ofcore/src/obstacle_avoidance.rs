@@ -418,6 +418,14 @@ impl<const N: usize> ObstacleAvoidance<N> {
             .map(|s| s.gamma.gamma())
     }
 
+    /// The unit direction (NED) slot `i`'s repulsion acts along, while it is measured or held.
+    pub fn direction_ned(&self, i: usize) -> Option<Vec3> {
+        self.slots
+            .get(i)
+            .filter(|s| matches!(s.status, SlotStatus::Measured | SlotStatus::Held))
+            .and_then(|s| s.last_dir_ned)
+    }
+
     /// What slot `i` did in the last update.
     pub fn status(&self, i: usize) -> SlotStatus {
         self.slots.get(i).map_or(SlotStatus::Unused, |s| s.status)
@@ -700,14 +708,18 @@ mod tests {
         }
         assert!(oa.gamma(0).unwrap() < 0.0);
         assert!(f.x < 0.0, "pushes south, away from the obstacle north");
+        assert_eq!(oa.direction_ned(0), Some(Vec3::x()));
         assert_eq!(oa.status(1), SlotStatus::Unused);
+        assert_eq!(oa.direction_ned(1), None);
         let g = oa.gamma(0).unwrap();
         let f_held = oa.update(&[None, None], &att, 1.0, 0.05);
         assert_eq!(oa.status(0), SlotStatus::Held);
         assert_eq!(oa.gamma(0), Some(g));
         assert!(f_held.x < 0.0);
+        assert_eq!(oa.direction_ned(0), Some(Vec3::x()));
         oa.update(&[None, None], &att, 1.0, 0.1);
         assert_eq!(oa.status(0), SlotStatus::Lost);
+        assert_eq!(oa.direction_ned(0), None);
         let bad = Some(ObstacleMeasurement {
             bearing_body: Vec3::new(f32::NAN, 0.0, 0.0),
             w_ned_1_s: Vec3::zeros(),

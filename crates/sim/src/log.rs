@@ -38,6 +38,9 @@ pub struct LogRow {
     pub target_px: Option<(f64, f64)>,
     /// The flow-bias estimate the controller subtracted, NED, 1/s.
     pub flow_bias_ned_1_s: V3,
+    /// Each obstacle slot's direction (unit, NED) while the controller measures or holds it
+    /// (not a CSV column: for the MCAP's obstacle bearings).
+    pub obstacle_dirs_ned: [Option<V3>; crate::scenario::CAPACITY],
 }
 
 /// A column: its name and its value in a row (`None`: an empty cell).
@@ -181,6 +184,7 @@ mod tests {
             gamma0: Some(0.25),
             target_px: None,
             flow_bias_ned_1_s: V3::zeros(),
+            obstacle_dirs_ned: [None; crate::scenario::CAPACITY],
         };
         let text = String::from_utf8(log_csv(&[row]).unwrap()).unwrap();
         let lines: Vec<&str> = text.lines().collect();

@@ -425,6 +425,9 @@ impl<'a> Flight<'a> {
             gamma0: self.ctrl.obstacles().gamma(0).map(f64::from),
             target_px: self.last_target_px,
             flow_bias_ned_1_s: f64v(&out.status.flow_bias_ned_1_s),
+            obstacle_dirs_ned: std::array::from_fn(|i| {
+                self.ctrl.obstacles().direction_ned(i).map(|d| f64v(&d))
+            }),
         });
     }
 
