@@ -298,7 +298,8 @@ fn estimates_through_a_distorted_lens_are_the_pinholes() {
         // The paper's chain matches Harris corners, good to a few tenths of a pixel.
         let (tol_b, tol_a) = match kind {
             EstimatorKind::HarrisRigid => (0.3, 3e-3),
-            _ => (0.05, 1e-3),
+            // The goal: within 0.02 px of the pinhole's motion.
+            _ => (0.02, 1e-3),
         };
         assert!(
             err_b < tol_b && err_a < tol_a,
