@@ -71,10 +71,8 @@ fn undistorted(img: &GrayImage, lens: &SectionLens) -> Result<GrayImage, Estimat
         core::BORDER_REFLECT_101,
         core::Scalar::all(0.0),
     )?;
-    Ok(
-        GrayImage::from_raw(img.width, img.height, out.data_bytes()?.to_vec())
-            .map_err(|e| EstimateError::BadFrame(e.to_string()))?,
-    )
+    GrayImage::from_raw(img.width, img.height, out.data_bytes()?.to_vec())
+        .map_err(|e| EstimateError::BadFrame(e.to_string()))
 }
 
 /// ECC from `init` (or the identity) on two pinhole sections.
