@@ -302,3 +302,28 @@ fn without_attitude_lag_the_translational_path_is_the_point_mass_closed_loop() {
     assert!(rows.len() > 5000);
     assert!(worst < 0.01, "paths differ by {worst} m");
 }
+
+/// A target lost near the ground off to the side (2.9 m off at 1.3 m, 66 deg off the axis, the
+/// camera sees 56 deg): the vehicle climbs at a constant flow until it is in view again, then
+/// lands on it; with the search disabled it hovers where it lost it until the time limit.
+#[test]
+fn a_target_lost_near_the_ground_is_found_again_by_climbing() {
+    let set = [
+        ("initial.position_ned_m", "[2.4, -1.75, -1.3]"),
+        ("sim.stop_when_target_leaves_view", "false"),
+        ("sim.t_max_s", "60"),
+    ];
+    let (s, rows) = fly(&scenario("tracking", &set));
+    assert_landed(&s);
+    assert!(s.landing_error_m.unwrap() < 0.5, "{}", s.exit_reason);
+    let top = rows.iter().map(|r| -r.pos_ned_m.z).fold(0.0, f64::max);
+    // In view again at 1.67 m: 2.4 m along x is 431 px from the centre of the 900 px image.
+    assert!((1.5..4.0).contains(&top), "climbed to {top} m");
+    let mut off = set.to_vec();
+    off.extend([
+        ("controller.target_search.climb_flow_1_s", "0"),
+        ("controller.target_search.climb_s", "0"),
+    ]);
+    let (s, _) = fly(&scenario("tracking", &off));
+    assert_eq!(s.exit, ExitStatus::Timeout, "{}", s.exit_reason);
+}

@@ -9,7 +9,9 @@ use ofcore::affine_flow::{AffineFlowParams, DivergenceForm};
 use ofcore::attitude_loop::AttitudeGains;
 use ofcore::command_mapping::{CommandLimits, Inversion};
 use ofcore::constant_flow::ConstantFlowParams;
-use ofcore::controller::{ControllerParams, HoldTimes, IntegralGain, NoFlowFallback, Validity};
+use ofcore::controller::{
+    ControllerParams, HoldTimes, IntegralGain, NoFlowFallback, TargetSearch, Validity,
+};
 use ofcore::flow_bias_observer::FlowBiasObserverParams;
 use ofcore::obstacle_avoidance::ObstacleParams;
 
@@ -112,6 +114,8 @@ pub struct OfParams {
     pub validity: Validity,
     /// The flow-loss fallback.
     pub no_flow: NoFlowFallback,
+    /// The target-loss fallback's search climb.
+    pub target_search: TargetSearch,
     /// The flow-bias observer.
     pub flow_bias: FlowBiasObserverParams,
 }
@@ -177,6 +181,7 @@ impl From<&ControllerParams<OF_MAX_OBSTACLES>> for OfParams {
             hold: p.hold,
             validity: p.validity,
             no_flow: p.no_flow,
+            target_search: p.target_search,
             flow_bias: p.flow_bias,
         }
     }
@@ -230,6 +235,7 @@ impl TryFrom<&OfParams> for ControllerParams<OF_MAX_OBSTACLES> {
             hold: c.hold,
             validity: c.validity,
             no_flow: c.no_flow,
+            target_search: c.target_search,
             flow_bias: c.flow_bias,
         })
     }

@@ -79,6 +79,8 @@ fn params_from(f: &[f32], b: &[u8]) -> P {
         v.max_identical_flow_samples,
     ) = (byte(), byte(), byte());
     (p.no_flow.climb_m_s2, p.no_flow.climb_s) = (x(), x());
+    let t = &mut p.target_search;
+    (t.climb_flow_1_s, t.climb_s) = (x(), x());
     let o = &mut p.flow_bias;
     (o.omega_rad_s, o.damping, o.max_bias_1_s) = (x(), x(), x());
     (

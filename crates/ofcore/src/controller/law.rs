@@ -25,6 +25,8 @@ pub(crate) struct LawInputs {
     pub height_m: Option<f32>,
     /// Time since the flow was last valid, s.
     pub flow_age_s: f32,
+    /// Time since the target's bearing was last valid, s.
+    pub target_age_s: f32,
 }
 
 /// Level hover: `-m g e_z`, N.
@@ -54,11 +56,24 @@ pub(crate) fn command_force<const N: usize>(
     match (mode, x.target_dir_ned) {
         (Mode::Hover, _) => (brake, Fallback::None),
         (Mode::ConstantFlow, _) => (constant_flow.update(&w, x.height_m, dt_s), Fallback::None),
-        (Mode::Tracking | Mode::TrackingWithAvoidance, None) => (brake, Fallback::NoTarget),
+        (Mode::Tracking | Mode::TrackingWithAvoidance, None) => {
+            (brake + search_force(p, x.target_age_s), Fallback::NoTarget)
+        }
         (Mode::Tracking, Some(dir)) => (track(&dir), Fallback::None),
         (Mode::TrackingWithAvoidance, Some(dir)) => {
             (track(&dir) + x.repulsion_ned_n, Fallback::None)
         }
+    }
+}
+
+/// Without the target: the search climb's force beside the brake, `-m k_P c e_z`, for
+/// `target_search.climb_s` after the hold time (params' [`super::params::TargetSearch`]).
+fn search_force<const N: usize>(p: &ControllerParams<N>, target_age_s: f32) -> Vec3 {
+    let lost_for_s = target_age_s - p.hold.target_s;
+    if lost_for_s > 0.0 && lost_for_s <= p.target_search.climb_s {
+        -e_z() * (p.mass_kg * p.k_p_m_s * p.target_search.climb_flow_1_s)
+    } else {
+        Vec3::zeros()
     }
 }
 
@@ -87,6 +102,7 @@ mod tests {
             repulsion_ned_n: Vec3::new(0.0, 5.0, 0.0),
             height_m: None,
             flow_age_s: 0.0,
+            target_age_s: 0.0,
         }
     }
 
@@ -106,6 +122,7 @@ mod tests {
         let no_flow = LawInputs {
             w_ned_1_s: None,
             flow_age_s: 1.0,
+            target_age_s: 0.0,
             ..inputs()
         };
         let (u, fb) = run(&no_flow, Mode::Tracking, &mut cf);
@@ -118,6 +135,25 @@ mod tests {
         let (u, fb) = run(&no_target, Mode::TrackingWithAvoidance, &mut cf);
         assert_eq!(fb, Fallback::NoTarget);
         assert!(u.x < 0.0 && u.y == 0.0, "brakes, no repulsion: {u:?}");
+        // Within the hold time: the brake alone; past it, the search climb's m k_P c upward for
+        // climb_s; after that, the brake alone again.
+        let brake = u;
+        let climb = p.mass_kg * p.k_p_m_s * p.target_search.climb_flow_1_s;
+        let at = |age_s: f32| {
+            let x = LawInputs {
+                target_age_s: age_s,
+                ..no_target
+            };
+            run(
+                &x,
+                Mode::Tracking,
+                &mut ConstantFlow::new(ConstantFlowParams::PAPER, 94.0, 9.8, 2.5),
+            )
+            .0
+        };
+        assert_eq!(at(p.hold.target_s), brake);
+        assert!((at(p.hold.target_s + 0.5).z - (brake.z - climb)).abs() < 1e-3);
+        assert_eq!(at(p.hold.target_s + p.target_search.climb_s + 0.1), brake);
         // Only the avoidance mode adds the repulsion.
         let (a, _) = run(&inputs(), Mode::TrackingWithAvoidance, &mut cf);
         let (b, _) = run(&inputs(), Mode::Tracking, &mut cf);

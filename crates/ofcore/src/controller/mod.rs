@@ -51,7 +51,7 @@
 //! | attitude | last valid attitude | **level hover**: level setpoint at hover thrust, torque from rate damping only ([`Fallback::NoAttitude`]) |
 //! | body rates | last valid rates | rates taken as zero in eq (23); affine flow samples without their [`FrameImu`] refused (they cannot be derotated) |
 //! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`] |
-//! | target | last NED direction `R p` | **brake to hover**: the flow term alone, `u = -m g e_z + m k_P w`, drives `v` to zero ([`Fallback::NoTarget`]) |
+//! | target | last NED direction `R p` | **brake to hover and climb to search**: `u = -m g e_z + m k_P (w - c e_z)` drives `v` to zero horizontally and the height up by `c = target_search.climb_flow_1_s` a second for `target_search.climb_s`, widening the view until the target is back, then `u = -m g e_z + m k_P w` ([`Fallback::NoTarget`], [`TargetSearch`]) |
 //! | obstacle `i` | `gamma_i` frozen, last NED direction repels | no repulsion from it |
 //! | height (constant flow) | — | flow damping holds the vertical speed at zero |
 //!
@@ -77,7 +77,7 @@ mod target_stage;
 
 pub use measurements::{FlowSample, FrameImu, Measurements, Mode};
 pub use params::{
-    ControllerParams, HoldTimes, IntegralGain, NoFlowFallback, ParamError, Validity,
+    ControllerParams, HoldTimes, IntegralGain, NoFlowFallback, ParamError, TargetSearch, Validity,
     MAX_FLOW_BIAS_OMEGA_RAD_S, MAX_LAW_FORCE_N, MAX_LAW_TORQUE_NM,
 };
 pub use status::{Fallback, Output, SignalStatus, Status};
@@ -220,6 +220,7 @@ impl<const N: usize> Controller<N> {
             repulsion_ned_n: repulsion,
             height_m,
             flow_age_s: self.flow.age_s(),
+            target_age_s: self.target.age_s(),
         };
         let (u, fallback) = law::command_force(p, mode, &inputs, &mut self.constant_flow, dt);
         status.fallback = fallback;

@@ -219,6 +219,56 @@ impl Default for Validity {
     }
 }
 
+/// What the controller does when the target is lost (after its hold time): it brakes to hover
+/// and climbs at a constant flow, `u = -m g e_z + m k_P (w - c e_z)` (the vertical flow driven
+/// to `c`: the height grows by `c` a second), so that the camera's footprint widens until the
+/// target is in view again, then tracks as before; after `climb_s` it holds hover. A target lost
+/// near the ground, off to the side (an avoidance manoeuvre that carried the vehicle past it),
+/// re-enters the view once the height exceeds its offset over `tan` of the half field of view.
+/// Not in the paper (its simulator stops when the target leaves the view); before it the
+/// vehicle hovered where it lost the target (11 of 200 all-vision avoidance runs reached the
+/// time limit that way).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
+pub struct TargetSearch {
+    /// The vertical flow of the climb, `c`, 1/s (upward). Ours: 0.2 (from 1.3 m, where those
+    /// runs lost a target 2.9 m off, the 2.2 m it needs in 3 s).
+    pub climb_flow_1_s: f32,
+    /// How long the climb lasts, s; hover after. Ours: 10 (the height times 7.4 at most).
+    pub climb_s: f32,
+}
+
+/// cbindgen:ignore
+impl TargetSearch {
+    /// Our values (see each field).
+    pub const OURS: Self = Self {
+        climb_flow_1_s: 0.2,
+        climb_s: 10.0,
+    };
+
+    /// No search: hover where the target was lost.
+    pub const DISABLED: Self = Self {
+        climb_flow_1_s: 0.0,
+        climb_s: 0.0,
+    };
+
+    fn is_valid(&self) -> bool {
+        let nonneg = |x: f32| x >= 0.0 && x.is_finite();
+        nonneg(self.climb_flow_1_s) && nonneg(self.climb_s)
+    }
+}
+
+impl Default for TargetSearch {
+    fn default() -> Self {
+        Self::OURS
+    }
+}
+
 /// What the controller does when the flow is lost (after its hold time).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -296,6 +346,8 @@ pub struct ControllerParams<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     pub validity: Validity,
     /// The flow-loss fallback.
     pub no_flow: NoFlowFallback,
+    /// The target-loss fallback's search climb.
+    pub target_search: TargetSearch,
     /// The flow-bias observer ([`crate::flow_bias_observer`]; not in the paper). Ours:
     /// [`FlowBiasObserverParams::OURS`]; [`FlowBiasObserverParams::DISABLED`] flies the paper's
     /// law on the measured flow.
@@ -328,6 +380,7 @@ impl<const N: usize> ControllerParams<N> {
             hold: HoldTimes::OURS,
             validity: Validity::OURS,
             no_flow: NoFlowFallback::OURS,
+            target_search: TargetSearch::OURS,
             flow_bias: FlowBiasObserverParams::OURS,
         }
     }
@@ -348,6 +401,11 @@ impl<const N: usize> ControllerParams<N> {
             (self.constant_flow.is_valid(), ParamError::ConstantFlow),
             (self.yaw_sp_rad.is_finite(), ParamError::YawSetpoint),
             (self.no_flow.is_valid(), ParamError::NoFlowFallback),
+            (
+                self.target_search.is_valid()
+                    && self.target_search.climb_flow_1_s <= self.validity.max_flow_1_s,
+                ParamError::TargetSearch,
+            ),
             (self.attitude_gains.is_valid(), ParamError::AttitudeGains),
             (self.affine.is_valid(), ParamError::AffineFlow),
             (
@@ -391,6 +449,7 @@ impl<const N: usize> ControllerParams<N> {
         let forces = [
             m * (self.gravity_m_s2 + self.no_flow.climb_m_s2),
             m * self.k_p_m_s * (v.max_flow_1_s + self.k_i.max_k_i_1_s()),
+            m * self.k_p_m_s * (v.max_flow_1_s + self.target_search.climb_flow_1_s),
             m * k_o_max * GAMMA_LIMIT * N as f32,
             m * self.k_p_m_s
                 * (v.max_flow_1_s + cf.flow_ref_x_1_s.abs() + cf.k_i_1_s * cf.max_integral),
@@ -453,6 +512,9 @@ pub enum ParamError {
     Validity,
     /// The no-flow fallback's climb is negative or not finite.
     NoFlowFallback,
+    /// The target search's climb flow or duration is negative, not finite, or the flow above
+    /// `validity.max_flow_1_s`.
+    TargetSearch,
     /// A flow-bias observer parameter is out of range or not finite.
     FlowBias,
     /// A force or torque the laws can form exceeds [`MAX_LAW_FORCE_N`] or
@@ -479,6 +541,7 @@ impl ParamError {
             Self::HoldTimes => "hold",
             Self::Validity => "validity",
             Self::NoFlowFallback => "no_flow",
+            Self::TargetSearch => "target_search",
             Self::FlowBias => "flow_bias",
             Self::Overflow => return None,
         })
@@ -512,6 +575,9 @@ impl fmt::Display for ParamError {
             Self::NoFlowFallback => {
                 f.write_str("no_flow climb and duration must be non-negative and finite")
             }
+            Self::TargetSearch => f.write_str(
+                "target_search climb flow and duration must be non-negative and finite, the flow at most validity.max_flow_1_s",
+            ),
             Self::FlowBias => f.write_str(
                 "flow_bias: omega_rad_s in [0, 100], the others positive, finite, min_cos_line_of_sight <= 1",
             ),
@@ -537,7 +603,7 @@ mod tests {
     fn every_group_is_checked() {
         type P = ControllerParams<2>;
         type Case = (fn(&mut P), ParamError);
-        let cases: [Case; 12] = [
+        let cases: [Case; 14] = [
             (|p| p.mass_kg = 0.0, ParamError::Mass),
             (|p| p.gravity_m_s2 = f32::NAN, ParamError::Gravity),
             (|p| p.k_p_m_s = -1.0, ParamError::TrackingGain),
@@ -557,6 +623,11 @@ mod tests {
             (|p| p.hold.flow_s = f32::NAN, ParamError::HoldTimes),
             (|p| p.validity.max_dt_s = 0.0, ParamError::Validity),
             (|p| p.no_flow.climb_s = -2.0, ParamError::NoFlowFallback),
+            (
+                |p| p.target_search.climb_flow_1_s = f32::NAN,
+                ParamError::TargetSearch,
+            ),
+            (|p| p.target_search.climb_s = -1.0, ParamError::TargetSearch),
             (|p| p.flow_bias.omega_rad_s = 1e3, ParamError::FlowBias),
             (|p| p.flow_cutoff_hz = -1.0, ParamError::FlowCutoff),
         ];

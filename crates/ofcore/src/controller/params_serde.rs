@@ -24,6 +24,7 @@ pub const FIELDS: &[&str] = &[
     "hold",
     "validity",
     "no_flow",
+    "target_search",
     "flow_bias",
 ];
 
@@ -94,6 +95,7 @@ impl<'de, const N: usize> Visitor<'de> for ParamsVisitor<N> {
                 "hold" => p.hold = map.next_value()?,
                 "validity" => p.validity = map.next_value()?,
                 "no_flow" => p.no_flow = map.next_value()?,
+                "target_search" => p.target_search = map.next_value()?,
                 _ => p.flow_bias = map.next_value()?,
             }
         }

@@ -35,6 +35,11 @@ impl TargetStage {
         }
     }
 
+    /// Time since the last valid bearing (since the start before any), s.
+    pub fn age_s(&self) -> f32 {
+        self.dir_ned.age_s()
+    }
+
     /// `k_I` in force, 1/s (0 before the latch).
     pub fn k_i_1_s(&self) -> f32 {
         self.k_i_1_s.unwrap_or(0.0)
