@@ -32,7 +32,7 @@ pub struct Detector {
 pub struct TargetSighting {
     /// Bearing in the body frame (unit).
     pub bearing_body: V3,
-    /// Pixel from the principal point.
+    /// Pixel from the principal point (the ideal pinhole's, through a lens).
     pub pixel: (f64, f64),
 }
 
@@ -57,9 +57,10 @@ impl Detector {
             u += self.params.target_noise_px * gauss(&mut self.target_rng);
             v += self.params.target_noise_px * gauss(&mut self.target_rng);
         }
+        // The sensor's pixel (noise is a sensor's) to the ideal pinhole's, as vision reports it.
         Some(TargetSighting {
             bearing_body: self.camera.bearing_of(u, v)?,
-            pixel: (u, v),
+            pixel: self.camera.ideal_px(u, v)?,
         })
     }
 
