@@ -297,46 +297,35 @@ fn python_checks() -> Result<(), String> {
                 .args([&ulg, &frames, &samples]),
         )?;
     }
-    let flight = scratch.join("mcap-flight");
-    run(
-        "ofvision fly data/scenarios/vision_all_tracking.toml --mcap",
-        Command::new(&ofvision)
-            .current_dir(root())
-            .args([
-                "fly",
-                "data/scenarios/vision_all_tracking.toml",
-                "--mcap",
-                "--out",
-            ])
-            .arg(&flight),
-    )?;
-    run(
-        "its flight.mcap read back by the mcap package",
-        Command::new(&python)
-            .arg(root().join("tests/python/mcap_check.py"))
-            .arg(&flight),
-    )?;
-    // An obstacle seen in the frames: its bearings on their own channel.
-    let avoid = scratch.join("mcap-avoidance");
-    run(
-        "ofvision fly data/scenarios/vision_avoidance_collision.toml --mcap",
-        Command::new(&ofvision)
-            .current_dir(root())
-            .args([
-                "fly",
-                "data/scenarios/vision_avoidance_collision.toml",
-                "--mcap",
-                "--out",
-            ])
-            .arg(&avoid),
-    )?;
-    run(
-        "its flight.mcap (obstacle bearings) read back by the mcap package",
-        Command::new(&python)
-            .arg(root().join("tests/python/mcap_check.py"))
-            .arg(&avoid)
-            .args(["200", "10"]),
-    )
+    // An all-vision landing, and an obstacle seen in the frames (its bearings on their own
+    // channel).
+    let checks = [
+        ("vision_all_tracking", "mcap-flight", &[][..]),
+        (
+            "vision_avoidance_collision",
+            "mcap-avoidance",
+            &["200", "10"][..],
+        ),
+    ];
+    for (scenario, folder, check_args) in checks {
+        let flight = scratch.join(folder);
+        let file = format!("data/scenarios/{scenario}.toml");
+        run(
+            &format!("ofvision fly {file} --mcap"),
+            Command::new(&ofvision)
+                .current_dir(root())
+                .args(["fly", &file, "--mcap", "--out"])
+                .arg(&flight),
+        )?;
+        run(
+            &format!("{scenario}'s flight.mcap read back by the mcap package"),
+            Command::new(&python)
+                .arg(root().join("tests/python/mcap_check.py"))
+                .arg(&flight)
+                .args(check_args),
+        )?;
+    }
+    Ok(())
 }
 
 /// The fuzz targets of `fuzz/`, with the longest input each is given (the C ABI's raw structs
