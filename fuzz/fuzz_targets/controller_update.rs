@@ -78,6 +78,10 @@ fuzz_target!(|data: &[u8]| {
         if flags & 32 != 0 {
             m.height_m = Some(b.f32());
         }
+        if flags & 128 != 0 {
+            // Ages: wild, or a plausible one the history covers.
+            (m.flow_age_s, m.target_age_s) = (b.f32(), (b.u8() % 31) as f32 * 0.01);
+        }
         let mode = [
             Mode::Tracking,
             Mode::TrackingWithAvoidance,

@@ -15,11 +15,11 @@
 #endif
 
 // Bytes of [`OfController`] storage.
-#define OF_CONTROLLER_STORAGE_BYTES 1536
+#define OF_CONTROLLER_STORAGE_BYTES 6144
 
 // The version of this ABI: a caller compiled against another header must not call in.
 // Bumped on every change of a struct's layout or a function's signature.
-#define OF_ABI_VERSION 2
+#define OF_ABI_VERSION 3
 
 // Obstacle slots of the C controller.
 #define OF_MAX_OBSTACLES 16
@@ -270,6 +270,42 @@ typedef struct OfFlowBiasObserverParams {
   float max_correction_dt_s;
 } OfFlowBiasObserverParams;
 
+// Parameters of the observer.
+typedef struct InverseDistanceParams {
+  // Time constant of the forgetting, s. Ours: 3 (75 pairs at 25 Hz; shorter follows the
+  // noise of the flow differences).
+  float memory_s;
+  // Weight of the prior `kappa = 0`, (m/s)^2 of `|X|^2`. Ours: 0.002 (about a second of
+  // pairs at 1 m/s^2 of acceleration).
+  float prior_weight_m2_s2;
+  // Largest estimate, 1/m. Ours: 10 (a distance of 0.1 m).
+  float max_1_m;
+} InverseDistanceParams;
+// Ours (the field docs).
+#define InverseDistanceParams_OURS (InverseDistanceParams){ .memory_s = 3.0, .prior_weight_m2_s2 = 0.002, .max_1_m = 10.0 }
+
+// Delay compensation ([`crate::delay_prediction`]; not in the paper): a flow sample or target
+// bearing that comes with its age (`Measurements::flow_age_s`, `target_age_s`: the time from
+// its frames' exposure to this step) is predicted to the present over the controller's own
+// steps since, with `kappa = 1/d` from [`crate::inverse_distance_observer`].
+typedef struct DelayCompensation {
+  // Oldest sample predicted, s; an older one is refused. 0 ignores ages (every sample taken
+  // as of now, the paper's reading). Ours: 0.3 (three times the 0.1 s of a real camera
+  // pipeline's exposure-to-measurement delay; within the 64 steps remembered at up to
+  // 200 Hz).
+  float max_age_s;
+  // Largest `k_P kappa^ tau`, the flow loop's gain `k_P / d` times the age `tau` of the flow
+  // it flies on: near the ground `k_P` is scaled down to keep it there (the law's force
+  // less gravity scales with it, so the paper's equilibrium `v = k_I d R p` stays; only the
+  // loop's bandwidth is bounded). `x_dot = -K x(t - tau)` is stable for `K tau < pi/2`; the
+  // prediction removes most of `tau`, the bound covers what it misses. Ours: 0.5 (the
+  // simulator's latency campaign with 10 ms of jitter lands every one of 1000 runs from 0 to
+  // 0.25 s with 0.3, 0.5 and 0.7; with 1.0 it lands 99.1 % at 0.1 s).
+  float max_gain_age;
+  // The `kappa = 1/d` observer.
+  struct InverseDistanceParams inverse_distance;
+} DelayCompensation;
+
 // Controller parameters (ofcore's `ControllerParams`; its docs give every unit and source).
 // Start from [`crate::of_params_paper`] and change what you need.
 typedef struct OfParams {
@@ -305,6 +341,8 @@ typedef struct OfParams {
   struct TargetSearch target_search;
   // The flow-bias observer.
   struct OfFlowBiasObserverParams flow_bias;
+  // Delay compensation of late samples (their ages in `OfMeasurements`).
+  struct DelayCompensation delay;
 } OfParams;
 
 // One obstacle's measurement.
@@ -360,6 +398,12 @@ typedef struct OfMeasurements {
   uint8_t has_height;
   // Height above ground, m.
   float height_m;
+  // Age of the flow sample, s: from its frames' exposure (the later frame, on the IMU's
+  // clock) to this step; 0 when taken now. Predicted to the present when
+  // `params.delay.max_age_s > 0`; an age outside `[0, max_age_s]` refuses the sample.
+  float flow_age_s;
+  // Age of the target bearing, s (as `flow_age_s`).
+  float target_age_s;
 } OfMeasurements;
 
 // Caller-owned storage for one controller: declare one (static, global or on the stack) and
@@ -418,6 +462,10 @@ typedef struct OfOutput {
   float k_i_1_s;
   // Flow-bias estimate subtracted from the flow, NED, 1/s.
   struct OfVec3 flow_bias_ned_1_s;
+  // Non-zero when a late sample was refused for its age.
+  uint8_t late_refused;
+  // The delay compensation's estimate of `1/d`, 1/m.
+  float kappa_1_m;
 } OfOutput;
 
 // Success.

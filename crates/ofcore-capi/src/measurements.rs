@@ -65,6 +65,12 @@ pub struct OfMeasurements {
     pub has_height: u8,
     /// Height above ground, m.
     pub height_m: f32,
+    /// Age of the flow sample, s: from its frames' exposure (the later frame, on the IMU's
+    /// clock) to this step; 0 when taken now. Predicted to the present when
+    /// `params.delay.max_age_s > 0`; an age outside `[0, max_age_s]` refuses the sample.
+    pub flow_age_s: f32,
+    /// Age of the target bearing, s (as `flow_age_s`).
+    pub target_age_s: f32,
 }
 
 impl OfMeasurements {
@@ -92,6 +98,8 @@ impl OfMeasurements {
         }; OF_MAX_OBSTACLES],
         has_height: 0,
         height_m: 0.0,
+        flow_age_s: 0.0,
+        target_age_s: 0.0,
     };
 }
 
@@ -152,6 +160,8 @@ impl TryFrom<&OfMeasurements> for Measurements<OF_MAX_OBSTACLES> {
                 })
             }),
             height_m: (c.has_height != 0).then_some(c.height_m),
+            flow_age_s: c.flow_age_s,
+            target_age_s: c.target_age_s,
         })
     }
 }

@@ -52,6 +52,10 @@ pub struct OfOutput {
     pub k_i_1_s: f32,
     /// Flow-bias estimate subtracted from the flow, NED, 1/s.
     pub flow_bias_ned_1_s: OfVec3,
+    /// Non-zero when a late sample was refused for its age.
+    pub late_refused: u8,
+    /// The delay compensation's estimate of `1/d`, 1/m.
+    pub kappa_1_m: f32,
 }
 
 fn saturation_bits(s: &Saturation) -> u8 {
@@ -90,6 +94,8 @@ impl From<&Output> for OfOutput {
             internal_fault: u8::from(s.internal_fault),
             k_i_1_s: s.k_i_1_s,
             flow_bias_ned_1_s: s.flow_bias_ned_1_s.into(),
+            late_refused: u8::from(s.late_refused),
+            kappa_1_m: s.kappa_1_m,
         }
     }
 }

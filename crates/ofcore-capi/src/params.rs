@@ -10,7 +10,8 @@ use ofcore::attitude_loop::AttitudeGains;
 use ofcore::command_mapping::{CommandLimits, Inversion};
 use ofcore::constant_flow::ConstantFlowParams;
 use ofcore::controller::{
-    ControllerParams, HoldTimes, IntegralGain, NoFlowFallback, TargetSearch, Validity,
+    ControllerParams, DelayCompensation, HoldTimes, IntegralGain, NoFlowFallback, TargetSearch,
+    Validity,
 };
 use ofcore::flow_bias_observer::FlowBiasObserverParams;
 use ofcore::obstacle_avoidance::ObstacleParams;
@@ -118,6 +119,8 @@ pub struct OfParams {
     pub target_search: TargetSearch,
     /// The flow-bias observer.
     pub flow_bias: FlowBiasObserverParams,
+    /// Delay compensation of late samples (their ages in `OfMeasurements`).
+    pub delay: DelayCompensation,
 }
 
 /// A C code that names no value of the enum it stands for.
@@ -183,6 +186,7 @@ impl From<&ControllerParams<OF_MAX_OBSTACLES>> for OfParams {
             no_flow: p.no_flow,
             target_search: p.target_search,
             flow_bias: p.flow_bias,
+            delay: p.delay,
         }
     }
 }
@@ -237,6 +241,7 @@ impl TryFrom<&OfParams> for ControllerParams<OF_MAX_OBSTACLES> {
             no_flow: c.no_flow,
             target_search: c.target_search,
             flow_bias: c.flow_bias,
+            delay: c.delay,
         })
     }
 }

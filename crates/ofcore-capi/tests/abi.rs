@@ -88,6 +88,10 @@ fn params_from(f: &[f32], b: &[u8]) -> P {
         o.max_innovation_rad,
         o.max_correction_dt_s,
     ) = (x(), x(), x());
+    let d = &mut p.delay;
+    (d.max_age_s, d.max_gain_age) = (x(), x());
+    let k = &mut d.inverse_distance;
+    (k.memory_s, k.prior_weight_m2_s2, k.max_1_m) = (x(), x(), x());
     p
 }
 
@@ -350,4 +354,60 @@ fn the_free_functions_refuse_what_overflows() {
         unsafe { of_flow_from_affine(&a, &b, 0.04, zero, &bad_q, 300.0, &mut w) },
         OF_ERR_BAD_INPUT
     );
+}
+
+#[test]
+fn late_samples_give_the_same_commands_through_c_as_through_rust() {
+    use ofcore::controller::{Controller, FlowSample, Measurements, Mode};
+    use ofcore::Attitude;
+    // GIVEN the same controller in Rust and behind the C ABI
+    let mut rust = Controller::<OF_MAX_OBSTACLES>::new(P::paper()).unwrap();
+    let mut c = storage();
+    assert_eq!(init(&mut c, &paper()), OF_OK);
+    let mut refused = 0;
+    for k in 0..400_u16 {
+        let t = f32::from(k) * 0.01;
+        // A descent whose flow and bearing arrive 0.1 s (+- 10 ms) after their frames, at 25 Hz
+        let age = 0.1 + 0.01 * (t * 7.0).sin();
+        let frame = k % 4 == 0;
+        let w = Vec3::new(-0.2 * (t * 0.5).cos(), 0.1, -0.3 + 0.05 * (t * 2.0).sin());
+        let att = Attitude::from_euler_rad(0.05 * t.sin(), -0.04 * t.cos(), 0.0).unwrap();
+        // (as the C side reads it: from its quaternion's numbers)
+        let att = Attitude::from_wxyz(att.wxyz()).unwrap();
+        let mut m = Measurements::<OF_MAX_OBSTACLES>::none();
+        m.attitude = Some(att);
+        m.omega_body_rad_s = Some(Vec3::new(0.05 * t.cos(), 0.04 * t.sin(), 0.0));
+        if frame {
+            m.flow = FlowSample::Ned {
+                w_ned_1_s: w,
+                quality: 200,
+            };
+            m.target_bearing_body = Some(Vec3::new(-0.3, 0.2 + 0.01 * t, 1.0));
+            (m.flow_age_s, m.target_age_s) = (age, age + 0.005);
+        }
+        let mut cm = none();
+        cm.has_attitude = 1;
+        cm.q_body_to_ned_wxyz = att.wxyz();
+        cm.has_rates = 1;
+        cm.omega_body_rad_s = m.omega_body_rad_s.unwrap().into();
+        if frame {
+            cm.flow_kind = OF_FLOW_KIND_NED;
+            cm.w_ned_1_s = w.into();
+            cm.flow_quality = 200;
+            cm.has_target = 1;
+            cm.target_bearing_body = m.target_bearing_body.unwrap().into();
+            (cm.flow_age_s, cm.target_age_s) = (m.flow_age_s, m.target_age_s);
+        }
+        let r = rust.update(&m, Mode::Tracking, 0.01);
+        let mut out = std::mem::MaybeUninit::<OfOutput>::uninit();
+        let st =
+            unsafe { of_controller_update(&mut *c, &cm, OF_MODE_TRACKING, 0.01, out.as_mut_ptr()) };
+        assert_eq!(st, OF_OK);
+        let out = unsafe { out.assume_init() };
+        // THEN every step's command is the same, bit for bit
+        assert_eq!(out, OfOutput::from(&r), "step {k}");
+        refused += u32::from(out.late_refused);
+    }
+    // (the jittered ages come out of order now and then: those samples are refused by both)
+    assert!(refused > 0 && refused < 50, "{refused}");
 }

@@ -40,6 +40,8 @@
 //! | [`obstacle_avoidance`] | `gamma` integrators, the repulsion, the gain bound, Assumptions 2 and 4 | (10)-(19) |
 //! | [`obstacle_flow`] | an obstacle's `p_o` and `w_o` from the affine displacement of its image region (eq (28) in a camera turned to it; ours) | (10)-(12), (28) |
 //! | [`constant_flow`] | the constant-flow mode with its vertical hold | (29) |
+//! | [`delay_prediction`] | a late flow sample and target bearing predicted to the present over the controller's own steps (ours) | (5), (9) |
+//! | [`inverse_distance_observer`] | `1/d` from the flow and the commanded acceleration (ours) | (5) |
 //! | [`flow_bias_observer`] | the flow bias across the line of sight, from the target bearing's kinematics (ours) | — |
 //! | [`command_mapping`] | force `u` to thrust and attitude setpoint, with limits | (22) |
 //! | [`attitude_loop`] | the attitude PD torque law and its gain design | (23) |
@@ -84,8 +86,10 @@ pub mod attitude_loop;
 pub mod command_mapping;
 pub mod constant_flow;
 pub mod controller;
+pub mod delay_prediction;
 pub mod flow_bias_observer;
 pub mod gain_design;
+pub mod inverse_distance_observer;
 pub mod low_pass;
 pub mod obstacle_avoidance;
 pub mod obstacle_flow;

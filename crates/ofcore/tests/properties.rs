@@ -191,6 +191,14 @@ fn build(flags: &[u8; 10], x: &[f32]) -> (Measurements<2>, Mode, f32) {
     };
     m.obstacles = [on(5).then(|| obstacle(20)), on(6).then(|| obstacle(26))];
     m.height_m = on(7).then_some(x[32]);
+    // Ages: none, a plausible one (predicted over the history), or anything.
+    let age = |v: f32, k: u8| match k % 3 {
+        0 => 0.0,
+        1 => v.abs().min(0.3),
+        _ => v,
+    };
+    m.flow_age_s = age(x[34], flags[5] / 4);
+    m.target_age_s = age(x[35], flags[6] / 4);
     let mode = [
         Mode::Tracking,
         Mode::TrackingWithAvoidance,
@@ -206,7 +214,7 @@ proptest! {
     /// The controller never outputs NaN or infinity, whatever its inputs, over sequences of steps.
     #[test]
     fn controller_outputs_are_always_finite(
-        steps in prop::collection::vec((any::<[u8; 10]>(), prop::collection::vec(wild(), 34)), 1..12),
+        steps in prop::collection::vec((any::<[u8; 10]>(), prop::collection::vec(wild(), 36)), 1..40),
     ) {
         let mut p = ControllerParams::<2>::paper();
         p.obstacles[0] = ObstacleParams { enabled: true, alpha: 0.1, k_o_m_s2: 21.0 };

@@ -26,6 +26,8 @@ pub enum Stream {
     Render = 7,
     /// Fault draws (dropped frames, outliers, dropouts).
     Faults = 8,
+    /// The jitter of frames' delays.
+    Latency = 9,
 }
 
 /// A generator for `stream` of the scenario's `seed`.

@@ -20,6 +20,7 @@ use crate::faults::FaultState;
 use crate::frames::{Frames, Truth, VisionRow};
 use crate::metrics::{Metrics, SAFE_IMPACT_M_S};
 use crate::render::{obstacle_spheres, LandingPad, Renderer, Texture};
+use crate::rng::{gauss, rng, Stream};
 use crate::scenario::{Scenario, CAPACITY};
 use crate::sensors::{
     Detector, FlowOut, FlowSensor, FlowSensorMode, FrameVision, Imu, ImuSample, Source,
@@ -31,6 +32,7 @@ use crate::world::{Wind, SKID_HEIGHT_M};
 use nalgebra::UnitQuaternion;
 use ofcore::controller::{Controller, FlowSample, FrameImu, Measurements, Mode, Output};
 use ofcore::obstacle_avoidance::ObstacleMeasurement;
+use rand_chacha::ChaCha8Rng;
 
 pub use crate::exits::ExitStatus;
 pub use crate::log::LogRow;
@@ -137,6 +139,10 @@ struct Flight<'a> {
     /// Each flow sample with the IMU of its frames (when `latency.flow_frame_imu`).
     flow_q: Delay<(FlowOut, Option<FrameImu>)>,
     target_q: Delay<Option<TargetSighting>>,
+    /// The draws of the frames' delay jitter.
+    jitter_rng: ChaCha8Rng,
+    /// This frame's jitter, s.
+    frame_jitter_s: f64,
     last_imu: Option<ImuSample>,
     frame_rates: RateMean,
     cmd: ActuatorCommand,
@@ -197,8 +203,10 @@ impl<'a> Flight<'a> {
             target: V3::from(sc.target.position_ned_m),
             obstacle_points: spheres.iter().map(|(c, _)| *c).collect(),
             imu_q: Delay::new(sc.latency.imu_s),
-            flow_q: Delay::new(sc.latency.flow_s),
-            target_q: Delay::new(sc.latency.target_s),
+            flow_q: Delay::new(sc.latency.flow_s).dropping_after(sc.latency.drop_late_s),
+            target_q: Delay::new(sc.latency.target_s).dropping_after(sc.latency.drop_late_s),
+            jitter_rng: rng(sc.seed, Stream::Latency),
+            frame_jitter_s: 0.0,
             last_imu: None,
             frame_rates: RateMean::default(),
             meas: Measurements::none(),
@@ -219,10 +227,20 @@ impl<'a> Flight<'a> {
         })
     }
 
+    /// A frame's delay jitter, s (none drawn without jitter).
+    fn draw_jitter(&mut self) -> f64 {
+        let sigma = self.sc.latency.jitter_s;
+        if sigma > 0.0 {
+            sigma * gauss(&mut self.jitter_rng)
+        } else {
+            0.0
+        }
+    }
+
     /// The IMU of this controller step, through its latency.
     fn sense(&mut self, t: f64) -> Option<ImuSample> {
         self.imu_q.push(t, self.imu.sample(&self.state));
-        let imu_now = self.imu_q.pop_latest(t);
+        let imu_now = self.imu_q.pop_latest(t).map(|(_, s)| s);
         if let Some(s) = imu_now {
             self.last_imu = Some(s);
             self.frame_rates.add(s.omega_body_rad_s);
@@ -235,6 +253,7 @@ impl<'a> Flight<'a> {
     /// view and the scenario stops then.
     fn camera_frame(&mut self, k: usize, t: f64) -> Option<Exit> {
         let f_px = self.sc.camera.f_px;
+        self.frame_jitter_s = self.draw_jitter();
         let frame_lost = self.faults.frame_lost();
         let from_frames = if frame_lost {
             // A lost frame: nothing measured (vision keeps its previous frame).
@@ -249,7 +268,8 @@ impl<'a> Flight<'a> {
             let sample = self.flow.sample(&self.state, dt_frame);
             let imu = self.frame_imu(self.last_imu.map(|s| s.omega_body_rad_s));
             let sample = self.faults.flow(t, sample, f_px);
-            self.flow_q.push(t, (sample, imu));
+            self.flow_q
+                .push_jittered(t, self.frame_jitter_s, (sample, imu));
         }
         let (sighting, in_view) = if self.sc.sensing.target == Source::Vision {
             let p = self
@@ -267,7 +287,7 @@ impl<'a> Flight<'a> {
         if !frame_lost {
             // A dropout is drawn only for a target in view.
             let seen = sighting.filter(|_| !self.faults.target_dropped());
-            self.target_q.push(t, seen);
+            self.target_q.push_jittered(t, self.frame_jitter_s, seen);
         }
         None
     }
@@ -293,7 +313,8 @@ impl<'a> Flight<'a> {
                 FlowOut::Affine(d, interval_s, quality),
                 self.sc.camera.f_px,
             );
-            self.flow_q.push(t, (sample, imu));
+            self.flow_q
+                .push_jittered(t, self.frame_jitter_s, (sample, imu));
         }
         self.frame_rates.restart();
         out.target
@@ -306,14 +327,16 @@ impl<'a> Flight<'a> {
         if !self.flow.frame_based() {
             let sample = self.flow.sample(&self.state, dt_ctrl);
             let sample = self.faults.flow(t, sample, self.sc.camera.f_px);
-            self.flow_q.push(t, (sample, None));
+            let jitter_s = self.draw_jitter();
+            self.flow_q.push_jittered(t, jitter_s, (sample, None));
         }
         self.meas.attitude = imu_now.map(|s| s.attitude);
         self.meas.omega_body_rad_s = imu_now.map(|s| f32v(&s.omega_body_rad_s));
         self.meas.flow = self.flow_measurement(t, imu_now);
         self.meas.target_bearing_body = match self.target_q.pop_latest(t) {
-            Some(Some(s)) => {
+            Some((exposure_s, Some(s))) => {
                 self.last_target_px = Some(s.pixel);
+                self.meas.target_age_s = (t - exposure_s) as f32;
                 Some(f32v(&s.bearing_body))
             }
             _ => None,
@@ -343,9 +366,10 @@ impl<'a> Flight<'a> {
     /// The flow sample due now, and for the log the raw `w*` of eq (28) with the IMU the
     /// controller derotates it with.
     fn flow_measurement(&mut self, t: f64, imu_now: Option<ImuSample>) -> FlowSample {
-        let Some((flow, flow_imu)) = self.flow_q.pop_latest(t) else {
+        let Some((exposure_s, (flow, flow_imu))) = self.flow_q.pop_latest(t) else {
             return FlowSample::Missing;
         };
+        self.meas.flow_age_s = (t - exposure_s) as f32;
         match flow {
             FlowOut::Ned(w) => FlowSample::Ned {
                 w_ned_1_s: f32v(&w),

@@ -1,6 +1,7 @@
 //! The flow stage: a sample through eq (28), the validity bounds, the stuck and innovation
 //! gates, the low-pass filter that follows eq (28), and the hold.
 
+use super::delay_stage::DelayStage;
 use super::flow_derotation::flow_of_sample;
 use super::flow_gates::{GateVerdict, InnovationGate, StuckDetector};
 use super::hold::Held;
@@ -38,13 +39,17 @@ impl FlowStage {
         self.held.age_s()
     }
 
-    /// This step's sample in; the filtered flow in force (fresh or held) out, NED, 1/s.
+    /// This step's sample (`age_s` old) in; the filtered flow in force (fresh or held) out,
+    /// NED, 1/s.
+    #[allow(clippy::too_many_arguments)]
     pub fn update<const N: usize>(
         &mut self,
         sample: &FlowSample,
+        age_s: f32,
         imu: &ImuNow,
         dt_s: f32,
         p: &ControllerParams<N>,
+        delay: &mut DelayStage,
         status: &mut Status,
     ) -> Option<Vec3> {
         self.since_filtered_s += dt_s;
@@ -52,7 +57,7 @@ impl FlowStage {
         status.reject(refused);
         let w_valid = w_raw.filter(|w| all_finite(w) && w.norm() <= p.validity.max_flow_1_s);
         status.reject(w_raw.is_some() && w_valid.is_none());
-        let w_gated = w_valid.and_then(|w| self.gates(w, p, status));
+        let w_gated = w_valid.and_then(|w| self.gates(w, age_s, p, delay, status));
         let w_filtered = w_gated.and_then(|w| {
             let dt = self.since_filtered_s;
             self.since_filtered_s = 0.0;
@@ -63,24 +68,32 @@ impl FlowStage {
         w
     }
 
-    /// The stuck check, then the innovation gate.
+    /// The stuck check on the sample as measured, its prediction to the present, then the
+    /// innovation gate; a sample taken goes to the delay stage's `kappa` regression.
     fn gates<const N: usize>(
         &mut self,
         w: Vec3,
+        age_s: f32,
         p: &ControllerParams<N>,
+        delay: &mut DelayStage,
         status: &mut Status,
     ) -> Option<Vec3> {
         let v = &p.validity;
         let (w, stuck) = self.stuck.check(w, v.max_identical_flow_samples);
         status.flow_stuck = stuck;
         status.reject(stuck);
-        let w = w?;
-        match self.gate.check(
+        let w_measured = w?;
+        let w = delay.flow_now(w_measured, age_s, status)?;
+        let verdict = self.gate.check(
             &w,
             self.filter.value(),
             v.max_flow_innovation_1_s,
             v.gate_reopen_after,
-        ) {
+        );
+        if verdict != GateVerdict::Refused {
+            delay.took_flow(w_measured, age_s);
+        }
+        match verdict {
             GateVerdict::Pass => Some(w),
             GateVerdict::Reopened => {
                 self.filter.reset();
@@ -121,15 +134,18 @@ mod tests {
         let p = ControllerParams::<1>::paper();
         let mut f = FlowStage::new(p.flow_cutoff_hz);
         let mut st = Status::default();
+        let mut d = DelayStage::new(p.delay);
         assert_eq!(
-            f.update(&ned(0.0), &imu(), 0.01, &p, &mut st),
+            f.update(&ned(0.0), 0.0, &imu(), 0.01, &p, &mut d, &mut st),
             Some(Vec3::zeros())
         );
         for _ in 0..3 {
-            f.update(&FlowSample::Missing, &imu(), 0.01, &p, &mut st);
+            f.update(&FlowSample::Missing, 0.0, &imu(), 0.01, &p, &mut d, &mut st);
         }
         // THEN the next sample is filtered with dt = 0.04 s
-        let w = f.update(&ned(0.3), &imu(), 0.01, &p, &mut st).unwrap();
+        let w = f
+            .update(&ned(0.3), 0.0, &imu(), 0.01, &p, &mut d, &mut st)
+            .unwrap();
         let gain = LowPass3::new(2.0).gain(0.04);
         assert!((w.x - 0.3 * gain).abs() < 1e-6, "{w:?}");
     }
@@ -139,7 +155,11 @@ mod tests {
         let p = ControllerParams::<1>::paper();
         let mut f = FlowStage::new(p.flow_cutoff_hz);
         let mut st = Status::default();
-        assert_eq!(f.update(&ned(11.0), &imu(), 0.01, &p, &mut st), None);
+        let mut d = DelayStage::new(p.delay);
+        assert_eq!(
+            f.update(&ned(11.0), 0.0, &imu(), 0.01, &p, &mut d, &mut st),
+            None
+        );
         assert_eq!(st.rejected, 1);
     }
 }

@@ -27,6 +27,9 @@ pub(crate) struct LawInputs {
     pub flow_age_s: f32,
     /// Time since the target's bearing was last valid, s.
     pub target_age_s: f32,
+    /// The delay stage's scale on `k_P` (1: the paper's gain; below 1 near the ground with
+    /// late measurements, [`super::params::DelayCompensation::max_gain_age`]).
+    pub k_p_scale: f32,
 }
 
 /// Level hover: `-m g e_z`, N.
@@ -50,9 +53,9 @@ pub(crate) fn command_force<const N: usize>(
             (hover, Fallback::NoAttitude)
         };
     };
-    let brake = hover + w * (p.mass_kg * p.k_p_m_s);
-    let track =
-        |dir: &Vec3| tracking_force_ned(p.mass_kg, p.gravity_m_s2, p.k_p_m_s, x.k_i_1_s, &w, dir);
+    let k_p = p.k_p_m_s * x.k_p_scale;
+    let brake = hover + w * (p.mass_kg * k_p);
+    let track = |dir: &Vec3| tracking_force_ned(p.mass_kg, p.gravity_m_s2, k_p, x.k_i_1_s, &w, dir);
     match (mode, x.target_dir_ned) {
         (Mode::Hover, _) => (brake, Fallback::None),
         (Mode::ConstantFlow, _) => (constant_flow.update(&w, x.height_m, dt_s), Fallback::None),
@@ -103,6 +106,7 @@ mod tests {
             height_m: None,
             flow_age_s: 0.0,
             target_age_s: 0.0,
+            k_p_scale: 1.0,
         }
     }
 

@@ -70,6 +70,13 @@ pub struct Measurements<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     pub obstacles: [Option<ObstacleMeasurement>; N],
     /// Height above ground, m (for the constant-flow vertical hold only).
     pub height_m: Option<f32>,
+    /// Age of this step's flow sample, s: from its frames' exposure (the later frame's
+    /// timestamp, on the IMU's clock) to this step. 0: taken now. With
+    /// `params.delay.max_age_s > 0` a late sample is predicted to the present
+    /// ([`crate::delay_prediction`]); an age that is not a number in `[0, max_age_s]` refuses it.
+    pub flow_age_s: f32,
+    /// Age of this step's target bearing, s (as `flow_age_s`).
+    pub target_age_s: f32,
 }
 
 impl<const N: usize> Measurements<N> {
@@ -82,6 +89,8 @@ impl<const N: usize> Measurements<N> {
             target_bearing_body: None,
             obstacles: [None; N],
             height_m: None,
+            flow_age_s: 0.0,
+            target_age_s: 0.0,
         }
     }
 }

@@ -60,6 +60,7 @@
 //! last check replaces any non-finite output by the level-hover command and flags
 //! [`Status::internal_fault`] (never seen in tests).
 
+mod delay_stage;
 mod flow_derotation;
 mod flow_gates;
 mod flow_stage;
@@ -77,14 +78,15 @@ mod target_stage;
 
 pub use measurements::{FlowSample, FrameImu, Measurements, Mode};
 pub use params::{
-    ControllerParams, HoldTimes, IntegralGain, NoFlowFallback, ParamError, TargetSearch, Validity,
-    MAX_FLOW_BIAS_OMEGA_RAD_S, MAX_LAW_FORCE_N, MAX_LAW_TORQUE_NM,
+    ControllerParams, DelayCompensation, HoldTimes, IntegralGain, NoFlowFallback, ParamError,
+    TargetSearch, Validity, MAX_FLOW_BIAS_OMEGA_RAD_S, MAX_LAW_FORCE_N, MAX_LAW_TORQUE_NM,
 };
 pub use status::{Fallback, Output, SignalStatus, Status};
 
 use crate::constant_flow::ConstantFlow;
 use crate::flow_bias_observer::FlowBiasObserver;
 use crate::obstacle_avoidance::{ObstacleAvoidance, DEFAULT_OBSTACLE_CAPACITY};
+use delay_stage::{DelayStage, PreviousStep};
 use flow_stage::FlowStage;
 use imu_stage::ImuStage;
 use law::LawInputs;
@@ -100,6 +102,9 @@ pub struct Controller<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     flow_bias: FlowBiasObserver,
     obstacles: ObstacleAvoidance<N>,
     constant_flow: ConstantFlow,
+    delay: DelayStage,
+    /// The last step's thrust and flow (the delay stage's memory of it).
+    prev: PreviousStep,
 }
 
 impl<const N: usize> Controller<N> {
@@ -125,6 +130,8 @@ impl<const N: usize> Controller<N> {
                 params.gravity_m_s2,
                 params.k_p_m_s,
             ),
+            delay: DelayStage::new(params.delay),
+            prev: first_step(&params),
         })
     }
 
@@ -166,6 +173,8 @@ impl<const N: usize> Controller<N> {
         self.flow_bias.reset();
         self.obstacles.reset();
         self.constant_flow.reset();
+        self.delay.reset();
+        self.prev = first_step(p);
     }
 
     /// One control step. `dt_s` is the time since the previous call, s.
@@ -183,16 +192,28 @@ impl<const N: usize> Controller<N> {
             &p.validity,
             &mut status,
         );
-        let w = self.flow.update(&meas.flow, &imu, dt, p, &mut status);
+        self.delay.begin(&self.prev, imu.attitude.as_ref(), dt, p);
+        let w = self.flow.update(
+            &meas.flow,
+            meas.flow_age_s,
+            &imu,
+            dt,
+            p,
+            &mut self.delay,
+            &mut status,
+        );
         let r = imu.r_body_to_ned.as_ref();
         let target = self.target.update(
             meas.target_bearing_body,
+            meas.target_age_s,
             r,
             &p.k_i,
             dt,
             p.hold.target_s,
+            &mut self.delay,
             &mut status,
         );
+        status.kappa_1_m = self.delay.kappa_1_m();
         // The laws fly on the flow less the estimated bias.
         let bias = self
             .flow_bias
@@ -221,11 +242,25 @@ impl<const N: usize> Controller<N> {
             height_m,
             flow_age_s: self.flow.age_s(),
             target_age_s: self.target.age_s(),
+            k_p_scale: self.delay.k_p_scale(p.k_p_m_s),
         };
         let (u, fallback) = law::command_force(p, mode, &inputs, &mut self.constant_flow, dt);
         status.fallback = fallback;
         let w_used = w.unwrap_or_else(crate::Vec3::zeros);
-        output_guard::guarded(p, u, imu.attitude, imu.omega_or_zero(), w_used, status)
+        let out = output_guard::guarded(p, u, imu.attitude, imu.omega_or_zero(), w_used, status);
+        self.prev = PreviousStep {
+            thrust_n: out.thrust_n,
+            w_ned_1_s: w_used,
+        };
+        out
+    }
+}
+
+/// What the delay stage takes the step before the first to have flown: hover, no flow.
+fn first_step<const N: usize>(p: &ControllerParams<N>) -> PreviousStep {
+    PreviousStep {
+        thrust_n: p.mass_kg * p.gravity_m_s2,
+        w_ned_1_s: crate::Vec3::zeros(),
     }
 }
 
@@ -503,6 +538,70 @@ mod tests {
             let out = c.update(&m, Mode::Tracking, 0.01);
             assert_eq!(out.status.flow, SignalStatus::Lost, "{bad}");
             assert!(all_finite(&out.w_ned_1_s) && out.thrust_n.is_finite());
+        }
+    }
+
+    #[test]
+    fn late_samples_are_predicted_and_refused_when_too_old_or_out_of_order() {
+        let flow = |x: f32| FlowSample::Ned {
+            w_ned_1_s: Vec3::new(x, 0.0, 0.0),
+            quality: 255,
+        };
+        // GIVEN a controller that has flown 0.2 s on samples 0.1 s old (the first ten
+        // refused: its history did not reach back that far yet)
+        let mut c = ctrl();
+        let mut m = good();
+        m.flow_age_s = 0.1;
+        let refused = (0..20)
+            .filter(|k| {
+                // (changing, or the stuck-sensor check would refuse it first)
+                m.flow = flow(1e-3 * *k as f32);
+                c.update(&m, Mode::Tracking, 0.01).status.late_refused
+            })
+            .count();
+        assert_eq!(refused, 9);
+        // WHEN the next sample 0.1 s old arrives THEN it is taken
+        m.flow = flow(0.0);
+        let out = c.update(&m, Mode::Tracking, 0.01);
+        assert!(!out.status.late_refused && out.status.flow == SignalStatus::Fresh);
+        // AND one exposed before it (out of order) is refused, as are bad ages
+        for (k, age) in [0.2, -0.01, f32::NAN, f32::INFINITY, 0.31]
+            .into_iter()
+            .enumerate()
+        {
+            m.flow = flow(0.01 * k as f32);
+            m.flow_age_s = age;
+            let out = c.update(&m, Mode::Tracking, 0.01);
+            assert!(out.status.late_refused, "{age}");
+            assert_eq!(out.status.flow, SignalStatus::Held, "{age}");
+            assert!(out.is_finite());
+        }
+        // AND a target bearing beyond the history is refused too
+        m.flow = FlowSample::Missing;
+        m.target_age_s = 0.29;
+        let mut fresh = Controller::<2>::new(ControllerParams::paper()).unwrap();
+        let out = fresh.update(&m, Mode::Tracking, 0.01);
+        assert!(out.status.late_refused && out.status.target == SignalStatus::Lost);
+    }
+
+    #[test]
+    fn disabled_compensation_ignores_ages() {
+        let mut p = ControllerParams::<2>::paper();
+        p.delay = DelayCompensation::DISABLED;
+        let mut late = Controller::new(p).unwrap();
+        let mut now = Controller::new(p).unwrap();
+        let mut m = good();
+        for k in 0..50 {
+            m.flow = FlowSample::Ned {
+                w_ned_1_s: Vec3::new(0.01 * k as f32, 0.0, -0.1),
+                quality: 255,
+            };
+            m.flow_age_s = 0.0;
+            m.target_age_s = 0.0;
+            let a = now.update(&m, Mode::Tracking, 0.01);
+            m.flow_age_s = 5.0;
+            m.target_age_s = f32::NAN;
+            assert_eq!(late.update(&m, Mode::Tracking, 0.01), a);
         }
     }
 

@@ -15,6 +15,7 @@ use crate::attitude_loop::AttitudeGains;
 use crate::command_mapping::{CommandError, CommandLimits};
 use crate::constant_flow::ConstantFlowParams;
 use crate::flow_bias_observer::FlowBiasObserverParams;
+use crate::inverse_distance_observer::InverseDistanceParams;
 use crate::obstacle_avoidance::{
     ObstacleError, ObstacleParams, DEFAULT_OBSTACLE_CAPACITY, GAMMA_LIMIT,
 };
@@ -269,6 +270,66 @@ impl Default for TargetSearch {
     }
 }
 
+/// Delay compensation ([`crate::delay_prediction`]; not in the paper): a flow sample or target
+/// bearing that comes with its age (`Measurements::flow_age_s`, `target_age_s`: the time from
+/// its frames' exposure to this step) is predicted to the present over the controller's own
+/// steps since, with `kappa = 1/d` from [`crate::inverse_distance_observer`].
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
+pub struct DelayCompensation {
+    /// Oldest sample predicted, s; an older one is refused. 0 ignores ages (every sample taken
+    /// as of now, the paper's reading). Ours: 0.3 (three times the 0.1 s of a real camera
+    /// pipeline's exposure-to-measurement delay; within the 64 steps remembered at up to
+    /// 200 Hz).
+    pub max_age_s: f32,
+    /// Largest `k_P kappa^ tau`, the flow loop's gain `k_P / d` times the age `tau` of the flow
+    /// it flies on: near the ground `k_P` is scaled down to keep it there (the law's force
+    /// less gravity scales with it, so the paper's equilibrium `v = k_I d R p` stays; only the
+    /// loop's bandwidth is bounded). `x_dot = -K x(t - tau)` is stable for `K tau < pi/2`; the
+    /// prediction removes most of `tau`, the bound covers what it misses. Ours: 0.5 (the
+    /// simulator's latency campaign with 10 ms of jitter lands every one of 1000 runs from 0 to
+    /// 0.25 s with 0.3, 0.5 and 0.7; with 1.0 it lands 99.1 % at 0.1 s).
+    pub max_gain_age: f32,
+    /// The `kappa = 1/d` observer.
+    pub inverse_distance: InverseDistanceParams,
+}
+
+/// cbindgen:ignore
+impl DelayCompensation {
+    /// Our values (see each field).
+    pub const OURS: Self = Self {
+        max_age_s: 0.3,
+        max_gain_age: 0.5,
+        inverse_distance: InverseDistanceParams::OURS,
+    };
+
+    /// Ages ignored: the paper's reading.
+    pub const DISABLED: Self = Self {
+        max_age_s: 0.0,
+        max_gain_age: 0.5,
+        inverse_distance: InverseDistanceParams::OURS,
+    };
+
+    fn is_valid(&self) -> bool {
+        self.max_age_s >= 0.0
+            && self.max_age_s <= 10.0
+            && self.max_gain_age > 0.0
+            && self.max_gain_age.is_finite()
+            && self.inverse_distance.is_valid()
+    }
+}
+
+impl Default for DelayCompensation {
+    fn default() -> Self {
+        Self::OURS
+    }
+}
+
 /// What the controller does when the flow is lost (after its hold time).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -352,6 +413,9 @@ pub struct ControllerParams<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     /// [`FlowBiasObserverParams::OURS`]; [`FlowBiasObserverParams::DISABLED`] flies the paper's
     /// law on the measured flow.
     pub flow_bias: FlowBiasObserverParams,
+    /// Delay compensation (not in the paper). Ours: [`DelayCompensation::OURS`];
+    /// [`DelayCompensation::DISABLED`] takes every sample as of now.
+    pub delay: DelayCompensation,
 }
 
 impl<const N: usize> Default for ControllerParams<N> {
@@ -382,6 +446,7 @@ impl<const N: usize> ControllerParams<N> {
             no_flow: NoFlowFallback::OURS,
             target_search: TargetSearch::OURS,
             flow_bias: FlowBiasObserverParams::OURS,
+            delay: DelayCompensation::OURS,
         }
     }
 
@@ -419,6 +484,7 @@ impl<const N: usize> ControllerParams<N> {
                     && self.flow_bias.omega_rad_s <= MAX_FLOW_BIAS_OMEGA_RAD_S,
                 ParamError::FlowBias,
             ),
+            (self.delay.is_valid(), ParamError::Delay),
         ];
         if let Some((_, e)) = checks.iter().find(|(ok, _)| !ok) {
             return Err(*e);
@@ -517,6 +583,9 @@ pub enum ParamError {
     TargetSearch,
     /// A flow-bias observer parameter is out of range or not finite.
     FlowBias,
+    /// The delay compensation's oldest age is outside `[0, 10]` s, or an observer parameter is
+    /// not a positive finite number.
+    Delay,
     /// A force or torque the laws can form exceeds [`MAX_LAW_FORCE_N`] or
     /// [`MAX_LAW_TORQUE_NM`] (a mass, gain or bound too large for `f32`).
     Overflow,
@@ -543,6 +612,7 @@ impl ParamError {
             Self::NoFlowFallback => "no_flow",
             Self::TargetSearch => "target_search",
             Self::FlowBias => "flow_bias",
+            Self::Delay => "delay",
             Self::Overflow => return None,
         })
     }
@@ -580,6 +650,9 @@ impl fmt::Display for ParamError {
             ),
             Self::FlowBias => f.write_str(
                 "flow_bias: omega_rad_s in [0, 100], the others positive, finite, min_cos_line_of_sight <= 1",
+            ),
+            Self::Delay => f.write_str(
+                "delay: max_age_s in [0, 10] s, the inverse_distance parameters positive and finite",
             ),
             Self::Overflow => f.write_str(
                 "a force or torque the laws can form exceeds 1e12 (mass, gains or bounds too large)",

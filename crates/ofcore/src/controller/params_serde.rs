@@ -26,6 +26,7 @@ pub const FIELDS: &[&str] = &[
     "no_flow",
     "target_search",
     "flow_bias",
+    "delay",
 ];
 
 /// The obstacle slots, as a sequence of at most `N`.
@@ -96,7 +97,8 @@ impl<'de, const N: usize> Visitor<'de> for ParamsVisitor<N> {
                 "validity" => p.validity = map.next_value()?,
                 "no_flow" => p.no_flow = map.next_value()?,
                 "target_search" => p.target_search = map.next_value()?,
-                _ => p.flow_bias = map.next_value()?,
+                "flow_bias" => p.flow_bias = map.next_value()?,
+                _ => p.delay = map.next_value()?,
             }
         }
         Ok(p)

@@ -56,6 +56,11 @@ pub struct Status {
     pub obstacles_lost: u8,
     /// Some enabled obstacle has `gamma < 0`.
     pub inside_influence_sphere: bool,
+    /// A late sample was refused for its age (not in `[0, delay.max_age_s]`, beyond the
+    /// remembered steps, or older than the last one taken).
+    pub late_refused: bool,
+    /// `kappa^ = 1/d^`, the inverse distance to the ground the delay stage predicts with, 1/m.
+    pub kappa_1_m: f32,
     /// `dt_s` was not a positive finite number.
     pub bad_dt: bool,
     /// A non-finite output was replaced by level hover (a bug if ever set).

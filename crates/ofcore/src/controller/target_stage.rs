@@ -1,6 +1,7 @@
 //! The target stage: the bearing `p` to its NED direction `R p`, held, and the latch of
 //! `k_I = k_I' / <p, eta>` at the first sighting (Sec. IV).
 
+use super::delay_stage::DelayStage;
 use super::hold::Held;
 use super::params::IntegralGain;
 use super::status::Status;
@@ -45,15 +46,20 @@ impl TargetStage {
         self.k_i_1_s.unwrap_or(0.0)
     }
 
-    /// Take this step's bearing (body frame, any length). A bearing that is not finite or
-    /// shorter than 1e-6, or one without an attitude to rotate it, is refused (counted).
+    /// Take this step's bearing (body frame, any length), `age_s` old (the delay stage
+    /// rotates it by the attitude of its exposure and predicts it to the present). A bearing
+    /// that is not finite or shorter than 1e-6, one without an attitude to rotate it, or one
+    /// whose age the delay stage refuses, is refused (counted).
+    #[allow(clippy::too_many_arguments)]
     pub fn update(
         &mut self,
         bearing_body: Option<Vec3>,
+        age_s: f32,
         r_body_to_ned: Option<&Mat3>,
         k_i: &IntegralGain,
         dt_s: f32,
         hold_s: f32,
+        delay: &mut DelayStage,
         status: &mut Status,
     ) -> TargetNow {
         let fresh = match (bearing_body, r_body_to_ned) {
@@ -61,7 +67,8 @@ impl TargetStage {
                 let n = b.norm();
                 let ok = all_finite(&b) && n > 1e-6 && n.is_finite();
                 status.reject(!ok);
-                ok.then(|| r * (b / n))
+                ok.then(|| delay.target_dir_now(&(b / n), age_s, r, status))
+                    .flatten()
             }
             (Some(_), None) => {
                 status.reject(true);
@@ -100,31 +107,45 @@ mod tests {
         let mut t = TargetStage::new(&k_i);
         let r = Mat3::identity();
         let mut st = Status::default();
+        let mut d = DelayStage::new(crate::controller::params::DelayCompensation::OURS);
         assert_eq!(t.k_i_1_s(), 0.0);
         t.update(
             Some(Vec3::new(0.0, 0.0, 0.0)),
+            0.0,
             Some(&r),
             &k_i,
             0.01,
             1.0,
+            &mut d,
             &mut st,
         );
         assert_eq!((t.k_i_1_s(), st.rejected), (0.0, 1));
         t.update(
             Some(Vec3::new(1.0, 0.0, 1.0)),
+            0.0,
             Some(&r),
             &k_i,
             0.01,
             1.0,
+            &mut d,
             &mut st,
         );
         let latched = 0.25 * core::f32::consts::SQRT_2;
         assert!((t.k_i_1_s() - latched).abs() < 1e-6);
-        t.update(Some(Vec3::z()), Some(&r), &k_i, 0.01, 1.0, &mut st);
+        t.update(
+            Some(Vec3::z()),
+            0.0,
+            Some(&r),
+            &k_i,
+            0.01,
+            1.0,
+            &mut d,
+            &mut st,
+        );
         assert!((t.k_i_1_s() - latched).abs() < 1e-6);
         // A bearing without an attitude cannot be rotated to NED: refused.
         let mut st = Status::default();
-        let now = t.update(Some(Vec3::z()), None, &k_i, 0.01, 1.0, &mut st);
+        let now = t.update(Some(Vec3::z()), 0.0, None, &k_i, 0.01, 1.0, &mut d, &mut st);
         assert_eq!((now.fresh_dir_ned, st.rejected), (None, 1));
         assert!(now.dir_ned.is_some());
     }

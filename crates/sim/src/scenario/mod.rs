@@ -74,6 +74,14 @@ pub struct Latency {
     pub flow_s: f64,
     /// Target detection, s. Paper: 0.
     pub target_s: f64,
+    /// Jitter of a frame's delay, s: the standard deviation of a normal draw (one per frame,
+    /// from the scenario's seed) added to `flow_s` and `target_s` (the sum at least 0). A
+    /// frame may then arrive after a later one (out of order). Paper: 0; real pipelines: a few
+    /// ms (USB/CSI transfer and decoding; PX4's camera streams over UDP more).
+    pub jitter_s: f64,
+    /// A frame whose delay exceeds this is dropped (a pipeline that skips late frames); 0
+    /// never drops. Ours: 0.
+    pub drop_late_s: f64,
     /// An affine flow sample carries the IMU of its own frames (ofcore's `FrameImu`: for
     /// rendered frames the rates averaged over the frame interval, for the noisy sensor the
     /// rates it was formed with; the attitude at the later frame), as PX4's flow messages
@@ -89,6 +97,8 @@ impl Default for Latency {
             imu_s: 0.0,
             flow_s: 0.0,
             target_s: 0.0,
+            jitter_s: 0.0,
+            drop_late_s: 0.0,
             flow_frame_imu: true,
         }
     }

@@ -218,6 +218,8 @@ impl Scenario {
             ("latency.imu_s", self.latency.imu_s),
             ("latency.flow_s", self.latency.flow_s),
             ("latency.target_s", self.latency.target_s),
+            ("latency.jitter_s", self.latency.jitter_s),
+            ("latency.drop_late_s", self.latency.drop_late_s),
             ("imu.attitude_noise_rad", self.imu.attitude_noise_rad),
             ("imu.gyro_noise_rad_s", self.imu.gyro_noise_rad_s),
             ("imu.gyro_bias_sigma_rad_s", self.imu.gyro_bias_sigma_rad_s),
@@ -240,10 +242,19 @@ impl Scenario {
             ("latency.imu_s", self.latency.imu_s),
             ("latency.flow_s", self.latency.flow_s),
             ("latency.target_s", self.latency.target_s),
+            ("latency.jitter_s", self.latency.jitter_s),
+            ("latency.drop_late_s", self.latency.drop_late_s),
         ] {
             if v > MAX_LATENCY_S {
                 return Err(at(key, K::Invalid("must be at most 10 s")));
             }
+        }
+        let l = &self.latency;
+        if l.drop_late_s > 0.0 && l.drop_late_s < l.flow_s.max(l.target_s) {
+            return Err(at(
+                "latency.drop_late_s",
+                K::Invalid("must be 0 (never drop) or at least latency.flow_s and latency.target_s: every frame would be dropped"),
+            ));
         }
         match &self.flow {
             FlowSensorMode::Vision { pixel_noise, .. } if !nonneg(*pixel_noise) => Err(at(
