@@ -37,6 +37,7 @@ const CASES: &[(Profile, f64, &str, u64)] = &[
     (Profile::Wind, 1.5, "noisy_tracking", 24),    // 99.97 % of 10 000
     (Profile::ThrustSaturation, 1.15, "noisy_tracking", 24), // 100 % of 10 000
     (Profile::LateObstacle, 1.0, "avoidance_on_path", 24), // 100 % of 10 000
+    (Profile::LatencyJitter, 0.1, "noisy_tracking", 24), // 100 % of 10 000
 ];
 
 #[test]
@@ -197,12 +198,14 @@ fn the_flow_bias_observer_keeps_a_biased_descent_on_target() {
     );
 }
 
-/// A flow sample 50 ms late: derotated with the IMU of its own frames (ofcore's `FrameImu`, the
-/// simulator's default) the campaign lands 94 % of 1000 runs; derotated with the IMU of the step
-/// it arrives at, as the paper reads eq (28), 30 %.
+/// A flow sample 50 ms late, without the delay compensation: derotated with the IMU of its own
+/// frames (ofcore's `FrameImu`, the simulator's default) the campaign lands 94 % of 1000 runs;
+/// derotated with the IMU of the step it arrives at, as the paper reads eq (28), 30 %. (With
+/// the compensation: 100 % and 95 %; at 0.1 s 100 % and 58 %.)
 #[test]
 fn a_late_flow_sample_derotated_with_its_frame_imu_lands() {
-    let sc = scenario("noisy_tracking");
+    let mut sc = scenario("noisy_tracking");
+    sc.controller.params.delay.max_age_s = 0.0;
     let with = campaign(&sc, Profile::Latency, 0.05, 24);
     let mut paper = sc.clone();
     paper.latency.flow_frame_imu = false;
@@ -218,4 +221,49 @@ fn a_late_flow_sample_derotated_with_its_frame_imu_lands() {
         without.succeeded
     );
     assert_eq!(with.collisions + with.diverged, 0);
+}
+
+/// A camera pipeline's latency (plus 10 ms of jitter): with ofcore's delay compensation every
+/// run lands at 0.1 s and 0.15 s (10 000 of 10 000 each, `ofsim campaign
+/// data/scenarios/noisy_tracking.toml --profiles latency_jitter --levels 0.1,0.15 --runs
+/// 10000`); without it (`controller.delay.max_age_s = 0`) 22 % and 8.6 % of 1000.
+#[test]
+fn delay_compensation_lands_through_a_camera_pipelines_latency() {
+    let sc = scenario("noisy_tracking");
+    let mut off = sc.clone();
+    off.controller.params.delay.max_age_s = 0.0;
+    for level in [0.1, 0.15] {
+        let with = campaign(&sc, Profile::LatencyJitter, level, 48);
+        let without = campaign(&off, Profile::LatencyJitter, level, 48);
+        assert!(
+            with.succeeded >= 47,
+            "{level} s: {} of 48 with",
+            with.succeeded
+        );
+        assert!(
+            without.succeeded <= 24,
+            "{level} s: {} of 48 without",
+            without.succeeded
+        );
+        assert_eq!(with.collisions + with.diverged, 0);
+    }
+}
+
+/// Jittered delays are drawn from the run's seed: a run replays bit for bit; and at zero
+/// latency the compensation changes nothing (every sample is taken as of now).
+#[test]
+fn jittered_runs_replay_and_zero_latency_is_untouched() {
+    let sc = scenario("noisy_tracking");
+    let run = || ofsim::campaign::run_scenario(&sc, Profile::LatencyJitter, 0.1, 3).unwrap();
+    let (mut la, mut lb) = (Vec::new(), Vec::new());
+    let a = ofsim::sim::run(&run(), Some(&mut la));
+    let b = ofsim::sim::run(&run(), Some(&mut lb));
+    assert_eq!((a, la), (b, lb));
+    let mut off = sc.clone();
+    off.controller.params.delay.max_age_s = 0.0;
+    let (mut lon, mut loff) = (Vec::new(), Vec::new());
+    let on = ofsim::sim::run(&sc, Some(&mut lon));
+    let without = ofsim::sim::run(&off, Some(&mut loff));
+    assert_eq!(lon, loff);
+    assert_eq!(on.impact_speed_m_s, without.impact_speed_m_s);
 }

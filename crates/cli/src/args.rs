@@ -73,10 +73,11 @@ pub enum ProfileArg {
 
 impl ValueEnum for ProfileArg {
     fn value_variants<'a>() -> &'a [Self] {
-        const V: [ProfileArg; 11] = {
-            let mut v = [ProfileArg::All; 11];
+        const N: usize = Profile::ALL.len();
+        const V: [ProfileArg; N + 1] = {
+            let mut v = [ProfileArg::All; N + 1];
             let mut i = 0;
-            while i < 10 {
+            while i < N {
                 v[i + 1] = ProfileArg::One(Profile::ALL[i]);
                 i += 1;
             }

@@ -241,13 +241,13 @@ typedef struct OfNoFlowFallback {
 // Not in the paper (its simulator stops when the target leaves the view); before it the
 // vehicle hovered where it lost the target (11 of 200 all-vision avoidance runs reached the
 // time limit that way).
-typedef struct TargetSearch {
+typedef struct OfTargetSearch {
   // The vertical flow of the climb, `c`, 1/s (upward). Ours: 0.2 (from 1.3 m, where those
   // runs lost a target 2.9 m off, the 2.2 m it needs in 3 s).
   float climb_flow_1_s;
   // How long the climb lasts, s; hover after. Ours: 10 (the height times 7.4 at most).
   float climb_s;
-} TargetSearch;
+} OfTargetSearch;
 
 // Parameters of the observer.
 typedef struct OfFlowBiasObserverParams {
@@ -271,7 +271,7 @@ typedef struct OfFlowBiasObserverParams {
 } OfFlowBiasObserverParams;
 
 // Parameters of the observer.
-typedef struct InverseDistanceParams {
+typedef struct OfInverseDistanceParams {
   // Time constant of the forgetting, s. Ours: 3 (75 pairs at 25 Hz; shorter follows the
   // noise of the flow differences).
   float memory_s;
@@ -280,15 +280,13 @@ typedef struct InverseDistanceParams {
   float prior_weight_m2_s2;
   // Largest estimate, 1/m. Ours: 10 (a distance of 0.1 m).
   float max_1_m;
-} InverseDistanceParams;
-// Ours (the field docs).
-#define InverseDistanceParams_OURS (InverseDistanceParams){ .memory_s = 3.0, .prior_weight_m2_s2 = 0.002, .max_1_m = 10.0 }
+} OfInverseDistanceParams;
 
 // Delay compensation ([`crate::delay_prediction`]; not in the paper): a flow sample or target
 // bearing that comes with its age (`Measurements::flow_age_s`, `target_age_s`: the time from
 // its frames' exposure to this step) is predicted to the present over the controller's own
 // steps since, with `kappa = 1/d` from [`crate::inverse_distance_observer`].
-typedef struct DelayCompensation {
+typedef struct OfDelayCompensation {
   // Oldest sample predicted, s; an older one is refused. 0 ignores ages (every sample taken
   // as of now, the paper's reading). Ours: 0.3 (three times the 0.1 s of a real camera
   // pipeline's exposure-to-measurement delay; within the 64 steps remembered at up to
@@ -303,8 +301,8 @@ typedef struct DelayCompensation {
   // 0.25 s with 0.3, 0.5 and 0.7; with 1.0 it lands 99.1 % at 0.1 s).
   float max_gain_age;
   // The `kappa = 1/d` observer.
-  struct InverseDistanceParams inverse_distance;
-} DelayCompensation;
+  struct OfInverseDistanceParams inverse_distance;
+} OfDelayCompensation;
 
 // Controller parameters (ofcore's `ControllerParams`; its docs give every unit and source).
 // Start from [`crate::of_params_paper`] and change what you need.
@@ -338,11 +336,11 @@ typedef struct OfParams {
   // The flow-loss fallback.
   struct OfNoFlowFallback no_flow;
   // The target-loss fallback's search climb.
-  struct TargetSearch target_search;
+  struct OfTargetSearch target_search;
   // The flow-bias observer.
   struct OfFlowBiasObserverParams flow_bias;
   // Delay compensation of late samples (their ages in `OfMeasurements`).
-  struct DelayCompensation delay;
+  struct OfDelayCompensation delay;
 } OfParams;
 
 // One obstacle's measurement.

@@ -43,6 +43,7 @@ pub struct InverseDistanceParams {
     pub max_1_m: f32,
 }
 
+/// cbindgen:ignore
 impl InverseDistanceParams {
     /// Ours (the field docs).
     pub const OURS: Self = Self {
@@ -91,7 +92,8 @@ impl InverseDistanceObserver {
     pub fn kappa_1_m(&self) -> f32 {
         let k = self.z / (self.s + self.params.prior_weight_m2_s2);
         if k.is_finite() {
-            k.clamp(0.0, self.params.max_1_m)
+            // (not `clamp`: it panics on a bound it cannot see is ordered)
+            k.max(0.0).min(self.params.max_1_m)
         } else {
             0.0
         }

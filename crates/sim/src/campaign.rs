@@ -45,11 +45,17 @@ pub enum Profile {
     ThrustSaturation,
     /// Obstacle detection range, m.
     LateObstacle,
+    /// Flow and target latency, s, with [`LATENCY_JITTER_S`] of jitter.
+    LatencyJitter,
 }
+
+/// The jitter of the `latency_jitter` profile, s (one normal draw a frame): USB/CSI transfer
+/// and decoding vary by a few ms; 10 ms is issue 15's figure.
+pub const LATENCY_JITTER_S: f64 = 0.01;
 
 impl Profile {
     /// Every profile.
-    pub const ALL: [Self; 10] = [
+    pub const ALL: [Self; 11] = [
         Self::Nominal,
         Self::FrameDrop,
         Self::Latency,
@@ -60,6 +66,7 @@ impl Profile {
         Self::Wind,
         Self::ThrustSaturation,
         Self::LateObstacle,
+        Self::LatencyJitter,
     ];
 
     /// Its name on the command line and in the JSON.
@@ -75,6 +82,7 @@ impl Profile {
             Self::Wind => "wind",
             Self::ThrustSaturation => "thrust_saturation",
             Self::LateObstacle => "late_obstacle",
+            Self::LatencyJitter => "latency_jitter",
         }
     }
 
@@ -91,6 +99,7 @@ impl Profile {
             Self::Wind => "gust sigma per axis, m/s (2 s correlation, drag on)",
             Self::ThrustSaturation => "largest thrust over the weight",
             Self::LateObstacle => "obstacle detection range, m (from the scenario's own start: random starts rarely pass an obstacle)",
+            Self::LatencyJitter => "flow and target latency, s, plus 10 ms of jitter (a normal draw a frame)",
         }
     }
 
@@ -107,6 +116,7 @@ impl Profile {
             Self::Wind => 1.5,
             Self::ThrustSaturation => 1.15,
             Self::LateObstacle => 1.0,
+            Self::LatencyJitter => 0.1,
         }
     }
 
@@ -138,6 +148,11 @@ impl Profile {
                 sc.vehicle.max_thrust_n = level * sc.vehicle.mass_kg * sc.sim.gravity_m_s2
             }
             Self::LateObstacle => sc.faults.obstacle_detection_range_m = level,
+            Self::LatencyJitter => {
+                sc.latency.flow_s = level;
+                sc.latency.target_s = level;
+                sc.latency.jitter_s = LATENCY_JITTER_S;
+            }
         }
     }
 }

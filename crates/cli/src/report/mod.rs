@@ -2,10 +2,12 @@
 //! summary that puts our figures beside the paper's statements ([`Check`]).
 //!
 //! Modules: [`panels`] (the time-series panels the figures share), [`paper`] (Fig. 4, 7, 8,
-//! 11-12 and the attitude loop), [`avoidance`] (Fig. 5-6 and the collision scenarios, each flown
+//! 11-12 and the attitude loop), [`latency`] (landing through a camera pipeline's latency,
+//! with and without the delay compensation), [`avoidance`] (Fig. 5-6 and the collision scenarios, each flown
 //! with and without the repulsion), [`vision`] (vision in the loop).
 
 pub mod avoidance;
+pub mod latency;
 pub mod panels;
 pub mod paper;
 pub mod vision;
@@ -97,6 +99,7 @@ pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>
     checks.push(paper::fig11_12(&load("constant_flow")?, out, &mut runs)?);
     checks.push(paper::fig8(&load("fov_domain")?, out, progress)?);
     checks.push(paper::attitude_check(&load("noisy_tracking")?));
+    checks.push(latency::check(&load("noisy_tracking")?, out)?);
     for name in ["vision_tracking", "vision_all_tracking", "vision_avoidance"] {
         checks.push(vision::check(&load(name)?, &out.join(name), &mut runs)?);
     }

@@ -28,11 +28,12 @@
 //! |---|---|---|
 //! | time step | here | a `dt_s` outside `(0, max_dt_s]` integrates nothing ([`Status::bad_dt`]) |
 //! | IMU | `imu_stage` | attitude and rates, validated and held |
-//! | flow | `flow_stage` (with `flow_derotation`, `flow_gates`) | eq (28) with the sample's own IMU, validity bounds, stuck sensor, innovation gate, the low-pass filter, the hold |
-//! | target | `target_stage` | `R p`, held; the `k_I` latch |
+//! | delay | `delay_stage` | the last step remembered (its thrust, attitude, flow) for [`crate::delay_prediction`]; `1/d` propagated |
+//! | flow | `flow_stage` (with `flow_derotation`, `flow_gates`, `delay_stage`) | eq (28) with the sample's own IMU, validity bounds, stuck sensor, the sample's age checked and the sample predicted to the present, innovation gate, the low-pass filter, the hold |
+//! | target | `target_stage` (with `delay_stage`) | `R p` with the attitude of its exposure, predicted to the present, held; the `k_I` latch |
 //! | bias | [`crate::flow_bias_observer`] | the flow less the bias estimate |
 //! | obstacles | `obstacle_stage` | the `gamma_i` integrators and the repulsion |
-//! | law | `law` | the mode's law or its fallback |
+//! | law | `law` | the mode's law or its fallback, `k_P` scaled down near the ground when the flow is late ([`DelayCompensation::max_gain_age`]) |
 //! | output | `output_guard` | eq (22), eq (23), and the guard that every output is finite |
 //!
 //! # What the controller does with missing or invalid measurements
@@ -43,8 +44,11 @@
 //! that eq (28) refuses, a flow sample farther than `validity.max_flow_innovation_1_s` from the
 //! filtered flow (an outlier: [`Status::flow_gated`]; after `validity.gate_reopen_after` refusals in
 //! a row the filter restarts on the new sample), a flow sample repeated bit for bit
-//! `validity.max_identical_flow_samples` times (a stuck sensor: [`Status::flow_stuck`]). Invalid
-//! is treated as absent and counted in [`Status`]. Then:
+//! `validity.max_identical_flow_samples` times (a stuck sensor: [`Status::flow_stuck`]), a flow
+//! sample or bearing whose age ([`Measurements::flow_age_s`], [`Measurements::target_age_s`]) is
+//! not a number in `[0, delay.max_age_s]`, reaches beyond the remembered steps, or is older than
+//! the last one taken (out of order: [`Status::late_refused`]). Invalid is treated as absent and
+//! counted in [`Status`]. Then:
 //!
 //! | signal | within its hold time | after the hold time (or never seen) |
 //! |---|---|---|
