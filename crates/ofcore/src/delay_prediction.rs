@@ -26,6 +26,22 @@
 //! cover its age (the oldest in part): this is the state-prediction form of a Smith predictor,
 //! with the process model above in place of a fixed plant.
 //!
+//! # The gain bound near the ground
+//!
+//! Eq (9) closes `v_dot = u/m + g e_z = k_P (w + k_I R p)` with `w = -v/d`: the flow loop
+//! alone is `v_dot = -(k_P/d) v`, a first-order loop of gain `K = k_P/d` (eq (21)'s pole
+//! placement fixes `k_P` for one design height; the pole moves with `1/d` as the vehicle
+//! descends: 12.5 rad/s at 0.2 m for the paper's `k_P = 2.5`). Delayed by `tau`,
+//! `v_dot = -K v(t - tau)` is stable only for `K tau < pi/2`, and its damping is poor well
+//! before that; with the low-pass filter of Sec. V and the attitude loop in series the margin
+//! is smaller still. The prediction removes the delay as far as its model holds; what it misses
+//! (an error in `kappa`, unmodelled forces) acts through the full delay. So near the ground
+//! the controller flies eq (9) with `k_P' = s k_P`, `s = min(1, c / (k_P kappa^ tau))`, which
+//! keeps `k_P' kappa^ tau <= c` (`delay.max_gain_age`, ours 0.5). The whole law less gravity
+//! scales with `s`, so the equilibrium `v = k_I d R p` of eq (9) and the target it converges to
+//! are the paper's; only the loop's bandwidth is bounded (the final metres take longer). At
+//! zero age `s = 1`: the paper's landings are unchanged, bit for bit.
+//!
 //! What it assumes: a flat ground (the flow's `d` and the target's ground are the same plane);
 //! the thrust is delivered as commanded; the measurement's age is known (the frame's exposure
 //! time against the IMU clock). Memory is bounded: [`StepHistory`] holds the last `H` steps,

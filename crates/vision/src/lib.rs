@@ -9,9 +9,12 @@
 //!   clear [`EstimateError`]; implementations in [`estimators`] (OpenCV 4.6);
 //! * [`lens`]: estimates in a real camera (distortion undistorted at the tracks), and
 //!   [`calibration`]: OpenCV's and ROS's calibration files;
-//! * [`recorded`]: the recorded-frame format (`data/README.md`), reader and writer.
+//! * [`recorded`]: the recorded-frame format (`data/README.md`), reader and writer;
+//! * [`pipeline`]: the estimator, the pad tracker and the obstacle detector as one vision
+//!   layer over any frames' owner (the `offrame` contract): the simulator's renderer in the
+//!   loop, a real camera in the flight runtime.
 //!
-//! It knows no simulator: vision in the simulator's loop is the `ofloop` crate's.
+//! It knows no simulator: the simulator's side of vision in the loop is the `ofloop` crate's.
 //!
 //! Coordinates: OpenCV's points have the pixel centre of column `c`, row `r` at `(c, r)`; a
 //! section of side `S` is centred at `((S-1)/2, (S-1)/2)`, so `u = x - (S-1)/2`. With
@@ -24,6 +27,7 @@ pub mod lens;
 mod lk;
 pub mod obstacles;
 pub mod photometric;
+pub mod pipeline;
 pub mod prior;
 pub mod recorded;
 pub mod target;
