@@ -14,6 +14,8 @@ use ofcore::affine_flow::AffineDisplacement;
 use ofcore::obstacle_flow::ObstacleRegion;
 use ofio::{GrayImage, View};
 
+pub mod wire;
+
 /// What the owner of the frames asks of one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrameRequest {

@@ -29,6 +29,7 @@ pub mod rng;
 pub mod scenario;
 pub mod sensors;
 pub mod sim;
+pub mod sitl;
 pub mod sweep;
 pub mod timing;
 pub mod vehicle;

@@ -26,6 +26,7 @@ use crate::sensors::{
     Detector, FlowOut, FlowSensor, FlowSensorMode, FrameVision, Imu, ImuSample, Source,
     TargetSighting,
 };
+use crate::sitl::{ExternalPilot, PilotCommand, PilotInput};
 use crate::timing::{Delay, RateMean};
 use crate::vehicle::{ActuatorCommand, Vehicle, VehicleState, V3};
 use crate::world::{Wind, SKID_HEIGHT_M};
@@ -48,7 +49,7 @@ pub fn run(scenario: &Scenario, log: Option<&mut Vec<LogRow>>) -> Summary {
             "vision sensing needs a vision layer: fly it with `ofvision fly`",
         );
     }
-    fly(scenario, log, None, None)
+    fly(scenario, log, None, None, None)
 }
 
 /// Fly `scenario` with vision in the loop: every camera frame is rendered as `vision` asks and
@@ -60,7 +61,20 @@ pub fn run_with_vision<'a>(
     vision_log: Option<&mut Vec<VisionRow>>,
     vision: &'a mut dyn FrameVision,
 ) -> Summary {
-    fly(scenario, log, vision_log, Some(vision))
+    fly(scenario, log, vision_log, Some(vision), None)
+}
+
+/// Fly `scenario` with an autopilot outside the simulator ([`crate::sitl`]): each controller
+/// step `pilot` gets the IMU and the true state and answers with the thrust and attitude
+/// setpoint the vehicle flies; the frames go to `vision` (which may ship them to the pilot's
+/// companion computer). The simulator's own controller does not fly; the log's rows are not
+/// recorded (the pilot logs).
+pub fn run_sitl<'a>(
+    scenario: &'a Scenario,
+    vision: Option<&'a mut dyn FrameVision>,
+    pilot: &'a mut dyn ExternalPilot,
+) -> Summary {
+    fly(scenario, None, None, vision, Some(pilot))
 }
 
 fn fly<'a>(
@@ -68,11 +82,13 @@ fn fly<'a>(
     log: Option<&mut Vec<LogRow>>,
     vision_log: Option<&mut Vec<VisionRow>>,
     vision: Option<&'a mut dyn FrameVision>,
+    pilot: Option<&'a mut dyn ExternalPilot>,
 ) -> Summary {
     let mut flight = match Flight::new(sc, vision) {
         Ok(f) => f,
         Err(why) => return Summary::refused(sc, &why),
     };
+    flight.pilot = pilot;
     let mut summary = flight.fly(log);
     if let Some(frames) = flight.frames.as_mut() {
         summary.vision = Some(frames.finish());
@@ -99,7 +115,11 @@ impl Flight<'_> {
                 }
             }
             if ctrl_now {
-                self.control(t, imu_now);
+                if self.pilot.is_some() {
+                    self.piloted(t, imu_now);
+                } else {
+                    self.control(t, imu_now);
+                }
             }
             if let (Some(log), true) = (log.as_deref_mut(), k.is_multiple_of(self.log_every)) {
                 self.record(t, log);
@@ -152,6 +172,8 @@ struct Flight<'a> {
     last_target_px: Option<(f64, f64)>,
     metrics: Metrics,
     summary: Summary,
+    /// An autopilot outside the simulator, flying instead of the controller.
+    pilot: Option<&'a mut dyn ExternalPilot>,
 }
 
 impl<'a> Flight<'a> {
@@ -215,6 +237,7 @@ impl<'a> Flight<'a> {
             last_target_px: None,
             metrics: Metrics::new(spheres),
             summary: Summary::new(sc),
+            pilot: None,
         })
     }
 
@@ -361,6 +384,39 @@ impl<'a> Flight<'a> {
         self.vehicle
             .on_command(&mut self.state, &self.cmd, &f64v(&out.attitude_sp_rad));
         self.last_out = Some(out);
+    }
+
+    /// The external pilot's step: the IMU and the true state out, its setpoint flown through
+    /// eq (23) with the scenario's attitude gains (the autopilot's attitude controller).
+    fn piloted(&mut self, t: f64, imu_now: Option<ImuSample>) {
+        let dt_ctrl = self.dt * self.ctrl_every as f64;
+        self.wind.step(dt_ctrl);
+        let input = PilotInput {
+            t_s: t,
+            imu: imu_now,
+            pos_ned_m: self.state.pos_ned_m,
+            vel_ned_m_s: self.state.vel_ned_m_s,
+        };
+        let Some(pilot) = self.pilot.as_deref_mut() else {
+            return;
+        };
+        let PilotCommand {
+            thrust_n,
+            attitude_sp_rad,
+        } = pilot.step(&input);
+        let (r, p, y) = self.state.q_body_to_ned.euler_angles();
+        let torque = ofcore::attitude_loop::attitude_torque_body(
+            &self.ctrl.params().attitude_gains,
+            &f32v(&attitude_sp_rad),
+            &f32v(&V3::new(r, p, y)),
+            &f32v(&self.state.omega_body_rad_s),
+        );
+        self.cmd = ActuatorCommand {
+            thrust_n,
+            torque_body_nm: f64v(&torque),
+        };
+        self.vehicle
+            .on_command(&mut self.state, &self.cmd, &attitude_sp_rad);
     }
 
     /// The flow sample due now, and for the log the raw `w*` of eq (28) with the IMU the

@@ -521,7 +521,7 @@ impl Sequence {
     }
 
     /// Frame `i` whole (frames are read in order).
-    fn frame(&mut self, i: usize) -> Result<GrayImage, RecordedError> {
+    pub fn frame(&mut self, i: usize) -> Result<GrayImage, RecordedError> {
         let Some(cap) = &mut self.video else {
             let p = self.frame_path(i);
             return GrayImage::load_png(&p).map_err(|x| e(&p, RecordedErrorKind::Image(x)));

@@ -1,0 +1,58 @@
+//! `ofrt CONFIG`: run the companion-computer runtime (the `ofrt` crate's doc); `--out` writes
+//! its log folder (steps.csv, frames.csv) when it ends.
+
+use clap::Parser;
+use ofrt::log::Log;
+use ofrt::{Runtime, RuntimeConfig};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+#[derive(Parser)]
+#[command(about = "Fly ofcore on a vehicle: camera frames and MAVLink in, SET_ATTITUDE_TARGET out")]
+struct Args {
+    /// The configuration (TOML).
+    config: PathBuf,
+    /// The log folder, written whole when the runtime ends.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long)]
+    duration: Option<f64>,
+}
+
+fn main() -> ExitCode {
+    let a = Args::parse();
+    let cfg = match RuntimeConfig::load(&a.config) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("ofrt: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let log = match &a.out {
+        Some(dir) => match Log::create(dir) {
+            Ok(l) => l,
+            Err(e) => {
+                eprintln!("ofrt: {}: {e}", dir.display());
+                return ExitCode::from(2);
+            }
+        },
+        None => Log::none(),
+    };
+    let until = a
+        .duration
+        .filter(|d| *d > 0.0 && d.is_finite())
+        .map(Duration::from_secs_f64);
+    match Runtime::start(cfg, log) {
+        Ok(rt) => {
+            let report = rt.run(until);
+            println!("{}", report.summary());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("ofrt: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,267 @@
+//! Where frames come from, each on its own thread into a one-frame slot (the newest wins: a
+//! frame the runtime had no time for is dropped and counted, never queued behind).
+//!
+//! * `stream:HOST:PORT`: the frame stream of [`offrame::wire`] (ofsitl's), stamped on the
+//!   autopilot's clock; the thread reconnects when the stream ends.
+//! * `folder:PATH`: a recorded-frame folder (`data/README.md`), played at its own times (a
+//!   dry run), stamped on our clock.
+//! * `device:N`, `file:PATH`, `gst:PIPELINE`: OpenCV's VideoCapture (a V4L2 device, a video
+//!   file, a GStreamer pipeline such as `udpsrc port=5600 ! application/x-rtp ! rtph264depay !
+//!   avdec_h264 ! videoconvert ! appsink` for PX4's simulation cameras), stamped on our clock
+//!   at arrival less `camera.capture_delay_s`.
+
+use ofio::GrayImage;
+use opencv::prelude::*;
+use std::net::TcpStream;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// A frame's exposure time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stamp {
+    /// µs on the autopilot's clock.
+    Autopilot(u64),
+    /// Our clock.
+    Local(Instant),
+}
+
+/// A frame as it arrived.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// When it was exposed.
+    pub exposure: Stamp,
+    /// When it arrived here.
+    pub arrival: Instant,
+    /// The image, 8-bit gray.
+    pub image: GrayImage,
+}
+
+/// The slot the source thread fills and the runtime empties.
+#[derive(Debug, Default)]
+pub struct Slot {
+    frame: Mutex<Option<Frame>>,
+    /// Frames that arrived.
+    pub arrived: AtomicU64,
+    /// Frames overwritten before the runtime took them.
+    pub dropped: AtomicU64,
+    /// The source's last error, for the log.
+    pub error: Mutex<Option<String>>,
+}
+
+impl Slot {
+    fn put(&self, f: Frame) {
+        self.arrived.fetch_add(1, Ordering::Relaxed);
+        if let Ok(mut g) = self.frame.lock() {
+            if g.replace(f).is_some() {
+                self.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// The newest frame, if one arrived since the last take.
+    pub fn take(&self) -> Option<Frame> {
+        self.frame.lock().ok().and_then(|mut g| g.take())
+    }
+
+    fn fail(&self, e: String) {
+        if let Ok(mut g) = self.error.lock() {
+            *g = Some(e);
+        }
+    }
+}
+
+/// A source, parsed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Source {
+    /// The frame stream.
+    Stream(String),
+    /// A recorded folder.
+    Folder(PathBuf),
+    /// VideoCapture on a device index.
+    Device(i32),
+    /// VideoCapture on a file.
+    File(String),
+    /// VideoCapture on a GStreamer pipeline.
+    Gst(String),
+}
+
+impl std::str::FromStr for Source {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (kind, rest) = s.split_once(':').ok_or_else(|| {
+            format!("`{s}` names no frame source (stream:, folder:, device:, file:, gst:)")
+        })?;
+        Ok(match kind {
+            "stream" => Self::Stream(rest.into()),
+            "folder" => Self::Folder(rest.into()),
+            "device" => Self::Device(
+                rest.parse()
+                    .map_err(|_| format!("device `{rest}` is not an index"))?,
+            ),
+            "file" => Self::File(rest.into()),
+            "gst" => Self::Gst(rest.into()),
+            _ => {
+                return Err(format!(
+                    "`{kind}:` is no frame source (stream:, folder:, device:, file:, gst:)"
+                ))
+            }
+        })
+    }
+}
+
+/// Start the source's thread; it runs until `stop`.
+pub fn spawn(source: Source, capture_delay_s: f64, slot: Arc<Slot>, stop: Arc<AtomicBool>) {
+    let delay = Duration::from_secs_f64(capture_delay_s);
+    std::thread::spawn(move || match source {
+        Source::Stream(addr) => stream(&addr, &slot, &stop),
+        Source::Folder(dir) => folder(&dir, &slot, &stop),
+        Source::Device(i) => capture(
+            opencv::videoio::VideoCapture::new(i, opencv::videoio::CAP_ANY),
+            delay,
+            &slot,
+            &stop,
+        ),
+        Source::File(p) => capture(
+            opencv::videoio::VideoCapture::from_file(&p, opencv::videoio::CAP_ANY),
+            delay,
+            &slot,
+            &stop,
+        ),
+        Source::Gst(p) => capture(
+            opencv::videoio::VideoCapture::from_file(&p, opencv::videoio::CAP_GSTREAMER),
+            delay,
+            &slot,
+            &stop,
+        ),
+    });
+}
+
+fn stream(addr: &str, slot: &Slot, stop: &AtomicBool) {
+    while !stop.load(Ordering::Relaxed) {
+        let Ok(mut s) = TcpStream::connect(addr) else {
+            std::thread::sleep(Duration::from_millis(50));
+            continue;
+        };
+        let _ = s.set_read_timeout(Some(Duration::from_millis(500)));
+        while !stop.load(Ordering::Relaxed) {
+            match offrame::wire::read_frame(&mut s) {
+                Ok(f) => slot.put(Frame {
+                    exposure: Stamp::Autopilot(f.exposure_us),
+                    arrival: Instant::now(),
+                    image: f.image,
+                }),
+                Err(offrame::wire::WireError::Io(e))
+                    if e.kind() == std::io::ErrorKind::WouldBlock
+                        || e.kind() == std::io::ErrorKind::TimedOut => {}
+                Err(e) => {
+                    slot.fail(e.to_string());
+                    break;
+                }
+            }
+        }
+    }
+}
+
+fn folder(dir: &std::path::Path, slot: &Slot, stop: &AtomicBool) {
+    let mut seq = match ofvision::recorded::Sequence::open(dir) {
+        Ok(s) => s,
+        Err(e) => return slot.fail(e.to_string()),
+    };
+    let t0 = Instant::now();
+    let first = seq.rows.first().map_or(0.0, |r| r.t_s);
+    for i in 0..seq.rows.len() {
+        if stop.load(Ordering::Relaxed) {
+            return;
+        }
+        let t = seq.rows.get(i).map_or(0.0, |r| r.t_s) - first;
+        if let Some(wait) = Duration::from_secs_f64(t.max(0.0)).checked_sub(t0.elapsed()) {
+            std::thread::sleep(wait);
+        }
+        match seq.frame(i) {
+            Ok(image) => {
+                let now = Instant::now();
+                slot.put(Frame {
+                    exposure: Stamp::Local(now),
+                    arrival: now,
+                    image,
+                });
+            }
+            Err(e) => return slot.fail(e.to_string()),
+        }
+    }
+}
+
+fn capture(
+    cap: opencv::Result<opencv::videoio::VideoCapture>,
+    delay: Duration,
+    slot: &Slot,
+    stop: &AtomicBool,
+) {
+    let mut cap = match cap {
+        Ok(c) if c.is_opened().unwrap_or(false) => c,
+        Ok(_) => return slot.fail("the capture could not be opened".into()),
+        Err(e) => return slot.fail(e.to_string()),
+    };
+    let mut m = opencv::core::Mat::default();
+    while !stop.load(Ordering::Relaxed) {
+        match cap.read(&mut m) {
+            Ok(true) if !m.empty() => {
+                let now = Instant::now();
+                if let Some(image) = gray(&m) {
+                    slot.put(Frame {
+                        exposure: Stamp::Local(now.checked_sub(delay).unwrap_or(now)),
+                        arrival: now,
+                        image,
+                    });
+                }
+            }
+            Ok(_) => return slot.fail("the capture ended".into()),
+            Err(e) => return slot.fail(e.to_string()),
+        }
+    }
+}
+
+fn gray(m: &opencv::core::Mat) -> Option<GrayImage> {
+    let mut g = opencv::core::Mat::default();
+    if m.channels() == 1 {
+        g = m.clone();
+    } else {
+        opencv::imgproc::cvt_color_def(m, &mut g, opencv::imgproc::COLOR_BGR2GRAY).ok()?;
+    }
+    let data = g.data_bytes().ok()?.to_vec();
+    GrayImage::from_raw(
+        u32::try_from(g.cols()).ok()?,
+        u32::try_from(g.rows()).ok()?,
+        data,
+    )
+    .ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sources_parse_and_the_slot_keeps_the_newest() {
+        assert_eq!(
+            "stream:127.0.0.1:5600".parse(),
+            Ok(Source::Stream("127.0.0.1:5600".into()))
+        );
+        assert_eq!("device:0".parse(), Ok(Source::Device(0)));
+        assert!("device:x".parse::<Source>().is_err());
+        assert!("http://x".parse::<Source>().is_err());
+        let slot = Slot::default();
+        let f = |t| Frame {
+            exposure: Stamp::Autopilot(t),
+            arrival: Instant::now(),
+            image: GrayImage::new(1, 1),
+        };
+        slot.put(f(1));
+        slot.put(f(2));
+        assert_eq!(slot.take().map(|f| f.exposure), Some(Stamp::Autopilot(2)));
+        assert!(slot.take().is_none());
+        assert_eq!(slot.dropped.load(Ordering::Relaxed), 1);
+    }
+}

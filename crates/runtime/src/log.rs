@@ -1,0 +1,157 @@
+//! The run's log: `steps.csv` (every controller step: the state, ofcore's command and status,
+//! the setpoint sent if any) and `frames.csv` (every frame measured), in a folder that is whole
+//! or absent: written into a staging folder and moved into place when the run ends
+//! (`ofio::output::StagedDir`), so that a killed runtime never leaves a log that looks complete.
+
+use crate::setpoint::Setpoint;
+use ofcore::controller::Output;
+use ofio::output::StagedDir;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+/// One controller step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepRow {
+    /// Our clock, s.
+    pub t_s: f64,
+    /// The safety state.
+    pub state: &'static str,
+    /// ofcore's thrust, N, and attitude setpoint, rad.
+    pub thrust_n: f32,
+    /// `(phi, theta, psi)`, rad.
+    pub attitude_sp_rad: [f32; 3],
+    /// The flow the law used, NED, 1/s.
+    pub w_ned_1_s: [f32; 3],
+    /// ofcore's fallback code and refused measurements.
+    pub fallback: u8,
+    /// Measurements refused this step.
+    pub rejected: u8,
+    /// `kappa^`, 1/m.
+    pub kappa_1_m: f32,
+    /// What was sent: quaternion and normalised thrust.
+    pub sent: Option<Setpoint>,
+}
+
+impl StepRow {
+    /// The row of a step.
+    pub fn of(t_s: f64, state: &'static str, o: &Output, sent: Option<Setpoint>) -> Self {
+        let v = |x: &ofcore::Vec3| [x.x, x.y, x.z];
+        Self {
+            t_s,
+            state,
+            thrust_n: o.thrust_n,
+            attitude_sp_rad: v(&o.attitude_sp_rad),
+            w_ned_1_s: v(&o.w_ned_1_s),
+            fallback: o.status.fallback as u8,
+            rejected: o.status.rejected,
+            kappa_1_m: o.status.kappa_1_m,
+            sent,
+        }
+    }
+}
+
+/// One frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameRow {
+    /// Our clock, s.
+    pub t_s: f64,
+    /// Exposure, µs on the autopilot's clock.
+    pub exposure_us: u64,
+    /// From arrival to the measurement, ms.
+    pub arrival_to_measured_ms: f64,
+    /// The flow estimate's quality, when accepted.
+    pub flow_quality: Option<u8>,
+    /// Why it was refused.
+    pub flow_failure: Option<String>,
+    /// The target's pixel.
+    pub target_px: Option<(f64, f64)>,
+    /// Its confidence.
+    pub target_confidence: Option<f64>,
+}
+
+/// The log (or none).
+pub struct Log {
+    inner: Option<(StagedDir, BufWriter<File>, BufWriter<File>)>,
+}
+
+fn opt<T: std::fmt::Display>(x: Option<T>) -> String {
+    x.map_or_else(String::new, |x| x.to_string())
+}
+
+impl Log {
+    /// No log.
+    pub fn none() -> Self {
+        Self { inner: None }
+    }
+
+    /// A log that lands in `dir` when the run ends.
+    pub fn create(dir: &Path) -> Result<Self, String> {
+        let staged = StagedDir::create(dir).map_err(|e| e.to_string())?;
+        let open = |name: &str, header: &str| -> Result<BufWriter<File>, String> {
+            let mut w =
+                BufWriter::new(File::create(staged.path().join(name)).map_err(|e| e.to_string())?);
+            writeln!(w, "{header}").map_err(|e| e.to_string())?;
+            Ok(w)
+        };
+        let steps = open("steps.csv", "t_s,state,thrust_n,roll_sp_rad,pitch_sp_rad,yaw_sp_rad,wx_ned_1_s,wy_ned_1_s,wz_ned_1_s,fallback,rejected,kappa_1_m,sent_qw,sent_qx,sent_qy,sent_qz,sent_thrust")?;
+        let frames = open("frames.csv", "t_s,exposure_us,arrival_to_measured_ms,flow_quality,flow_failure,target_u_px,target_v_px,target_confidence")?;
+        Ok(Self {
+            inner: Some((staged, steps, frames)),
+        })
+    }
+
+    /// A step's row.
+    pub fn step(&mut self, r: &StepRow) {
+        let Some((_, w, _)) = &mut self.inner else {
+            return;
+        };
+        let [a, b, c] = r.attitude_sp_rad;
+        let [x, y, z] = r.w_ned_1_s;
+        let sent = r.sent.map_or_else(
+            || ",,,,".to_owned(),
+            |s| {
+                let [qw, qx, qy, qz] = s.q_wxyz;
+                format!("{qw},{qx},{qy},{qz},{}", s.thrust)
+            },
+        );
+        let _ = writeln!(
+            w,
+            "{:.4},{},{},{a},{b},{c},{x},{y},{z},{},{},{},{sent}",
+            r.t_s, r.state, r.thrust_n, r.fallback, r.rejected, r.kappa_1_m
+        );
+    }
+
+    /// A frame's row.
+    pub fn frame(&mut self, r: &FrameRow) {
+        let Some((_, _, w)) = &mut self.inner else {
+            return;
+        };
+        let failure = r
+            .flow_failure
+            .as_deref()
+            .unwrap_or("")
+            .replace([',', '\n'], ";");
+        let _ = writeln!(
+            w,
+            "{:.4},{},{:.3},{},{failure},{},{},{}",
+            r.t_s,
+            r.exposure_us,
+            r.arrival_to_measured_ms,
+            opt(r.flow_quality),
+            opt(r.target_px.map(|p| p.0)),
+            opt(r.target_px.map(|p| p.1)),
+            opt(r.target_confidence),
+        );
+    }
+
+    /// Flush and move the folder into place.
+    pub fn finish(&mut self) {
+        if let Some((staged, mut a, mut b)) = self.inner.take() {
+            if a.flush().is_ok() && b.flush().is_ok() {
+                drop((a, b));
+                let _ = staged.commit();
+            }
+        }
+    }
+}

@@ -1,0 +1,494 @@
+//! The loop: MAVLink in (its own thread), frames in (their own thread, newest wins), each frame
+//! through the vision pipeline into a late measurement with its age, ofcore's controller at
+//! `rate_hz`, the safety state machine, SET_ATTITUDE_TARGET out, every step and every frame
+//! logged.
+
+use crate::config::RuntimeConfig;
+use crate::frames::{self, Frame, Slot, Stamp};
+use crate::image_views::ImageViews;
+use crate::imu_buffer::ImuBuffer;
+use crate::link::{self, TimeSync, Vehicle};
+use crate::log::{FrameRow, Log, StepRow};
+use crate::safety::{self, Action, Inputs, State};
+use crate::setpoint;
+use mavlink::dialects::common::MavMessage;
+use mavlink::{MavConnection, MavHeader};
+use ofcore::affine_flow::AffineDisplacement;
+use ofcore::controller::{Controller, FlowSample, FrameImu, Measurements, Mode};
+use ofcore::{Attitude, Vec3};
+use offrame::{FrameRequest, FrameVision};
+use ofvision::pipeline::InLoop;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{sync_channel, Receiver, TrySendError};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+type Conn = Arc<mavlink::Connection<MavMessage>>;
+
+/// Messages queued from the link thread, at most.
+pub const LINK_QUEUE: usize = 4096;
+
+/// A measurement made from a frame, waiting for the next controller step.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    flow: FlowSample,
+    target_body: Option<Vec3>,
+    exposure_us: u64,
+    arrival: Instant,
+}
+
+/// Why the runtime could not start.
+#[derive(Debug)]
+pub struct StartError(pub String);
+
+impl std::fmt::Display for StartError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for StartError {}
+
+/// What a run did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunReport {
+    /// Controller steps.
+    pub steps: u64,
+    /// Setpoints sent.
+    pub setpoints: u64,
+    /// Frames measured.
+    pub frames: u64,
+    /// Frames dropped (the runtime was busy).
+    pub frames_dropped: u64,
+    /// Frame-arrival-to-setpoint latencies, ms, one per frame that reached a setpoint.
+    pub latencies_ms: Vec<f64>,
+    /// Setpoints replaced by hover for a non-finite command (never seen).
+    pub non_finite: u64,
+    /// The state changes: time (s) and the new state's name, with its cause.
+    pub transitions: Vec<(f64, String)>,
+    /// Land requests sent.
+    pub land_requests: u64,
+}
+
+impl RunReport {
+    /// The latency percentile `q` (0-1), ms.
+    pub fn latency_ms(&self, q: f64) -> Option<f64> {
+        let mut v = self.latencies_ms.clone();
+        v.sort_by(f64::total_cmp);
+        let i = ((v.len() as f64 - 1.0) * q).round();
+        v.get(i.max(0.0) as usize).copied()
+    }
+
+    /// One paragraph for the terminal.
+    pub fn summary(&self) -> String {
+        let ms = |q| {
+            self.latency_ms(q)
+                .map_or_else(|| "-".into(), |x| format!("{x:.2}"))
+        };
+        format!(
+            "ofrt: {} steps, {} setpoints, {} frames ({} dropped), frame-to-setpoint latency median {} ms, p99 {} ms; {} land requests; states: {:?}",
+            self.steps,
+            self.setpoints,
+            self.frames,
+            self.frames_dropped,
+            ms(0.5),
+            ms(0.99),
+            self.land_requests,
+            self.transitions
+        )
+    }
+}
+
+/// The runtime.
+pub struct Runtime {
+    cfg: RuntimeConfig,
+    conn: Conn,
+    inbox: Receiver<(MavHeader, MavMessage)>,
+    slot: Arc<Slot>,
+    stop: Arc<AtomicBool>,
+    ctrl: Controller,
+    vision: InLoop,
+    imu: ImuBuffer,
+    sync: TimeSync,
+    vehicle: Vehicle,
+    start: Instant,
+    state: State,
+    failed_estimates: u32,
+    last_frame_s: Option<f64>,
+    prev_exposure_us: Option<u64>,
+    pending: Option<Pending>,
+    awaiting_setpoint: Vec<Instant>,
+    report: RunReport,
+    log: Log,
+    seq: u8,
+}
+
+impl Runtime {
+    /// Connect to the autopilot, start the frame source.
+    pub fn start(cfg: RuntimeConfig, log: Log) -> Result<Self, StartError> {
+        let conn: Conn = Arc::new(
+            mavlink::connect::<MavMessage>(&cfg.link.url)
+                .map_err(|e| StartError(format!("link {}: {e}", cfg.link.url)))?,
+        );
+        let source: frames::Source = cfg.camera.source.parse().map_err(StartError)?;
+        let kind: ofvision::EstimatorKind = cfg
+            .vision
+            .estimator
+            .parse()
+            .map_err(|e: ofvision::estimators::UnknownEstimator| StartError(e.to_string()))?;
+        let estimator = kind.build().map_err(|e| StartError(e.to_string()))?;
+        let ctrl = Controller::new(cfg.controller).map_err(|e| StartError(e.to_string()))?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let slot = Arc::new(Slot::default());
+        frames::spawn(
+            source,
+            cfg.camera.capture_delay_s,
+            slot.clone(),
+            stop.clone(),
+        );
+        let inbox = spawn_receiver(conn.clone(), stop.clone());
+        Ok(Self {
+            cfg,
+            conn,
+            inbox,
+            slot,
+            stop,
+            ctrl,
+            vision: InLoop::new(estimator),
+            imu: ImuBuffer::default(),
+            sync: TimeSync::default(),
+            vehicle: Vehicle::default(),
+            start: Instant::now(),
+            state: State::Standby,
+            failed_estimates: 0,
+            last_frame_s: None,
+            prev_exposure_us: None,
+            pending: None,
+            awaiting_setpoint: Vec::new(),
+            report: RunReport::default(),
+            log,
+            seq: 0,
+        })
+    }
+
+    fn now_s(&self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+
+    fn now_ns(&self) -> i64 {
+        i64::try_from(self.start.elapsed().as_nanos()).unwrap_or(i64::MAX)
+    }
+
+    /// The autopilot's clock now, µs (through TIMESYNC; before it, from the last attitude).
+    fn autopilot_now_us(&self) -> Option<u64> {
+        if let Some(off) = self.sync.offset_ns() {
+            return u64::try_from((self.now_ns() + off) / 1000).ok();
+        }
+        let (t_us, _, _) = self.vehicle.attitude?;
+        let since = self.now_s() - self.vehicle.attitude_s?;
+        Some(t_us + (since.max(0.0) * 1e6) as u64)
+    }
+
+    fn send(&mut self, msg: &MavMessage) {
+        let header = MavHeader {
+            system_id: u32::from(self.cfg.link.system_id),
+            component_id: self.cfg.link.component_id,
+            sequence: self.seq,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        // A send that fails (the link is down) is the link watchdog's to notice.
+        let _ = self.conn.send(&header, msg);
+    }
+
+    /// Run until `until` (or forever), or until `stop` is set.
+    pub fn run(mut self, until: Option<Duration>) -> RunReport {
+        let period = Duration::from_secs_f64(1.0 / self.cfg.rate_hz);
+        let mut next = Instant::now();
+        let mut last_step = Instant::now();
+        let mut next_heartbeat = Instant::now();
+        while until.is_none_or(|u| self.start.elapsed() < u) && !self.stop.load(Ordering::Relaxed) {
+            self.drain_link();
+            if let Some(f) = self.slot.take() {
+                self.measure(f);
+                // A new measurement goes out at once (a step of the time since the last),
+                // not at the next tick: the frame's latency is the pipeline's alone.
+                self.drain_link();
+                self.control(last_step.elapsed().as_secs_f64().max(1e-4));
+                last_step = Instant::now();
+                next = last_step + period;
+            }
+            if Instant::now() >= next_heartbeat {
+                self.send(&link::heartbeat());
+                let now_ns = self.now_ns();
+                self.send(&link::timesync_request(now_ns));
+                next_heartbeat += Duration::from_secs(1);
+            }
+            if Instant::now() >= next {
+                self.control(last_step.elapsed().as_secs_f64().max(1e-4));
+                last_step = Instant::now();
+                next += period;
+                if next < Instant::now() {
+                    next = Instant::now() + period;
+                }
+            }
+            std::thread::sleep(Duration::from_micros(500));
+        }
+        self.stop.store(true, Ordering::Relaxed);
+        self.report.frames_dropped = self.slot.dropped.load(Ordering::Relaxed);
+        self.log.finish();
+        self.report
+    }
+
+    fn drain_link(&mut self) {
+        while let Ok((h, msg)) = self.inbox.try_recv() {
+            self.on_message(&h, &msg);
+        }
+    }
+
+    fn on_message(&mut self, h: &MavHeader, msg: &MavMessage) {
+        let now_s = self.now_s();
+        match msg {
+            MavMessage::HEARTBEAT(hb) if h.component_id == self.cfg.link.target_component => {
+                self.vehicle.heartbeat_s = Some(now_s);
+                self.vehicle.armed = hb
+                    .base_mode
+                    .contains(mavlink::dialects::common::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+                self.vehicle.offboard = link::flies_offboard(hb);
+            }
+            MavMessage::ATTITUDE_QUATERNION(a) => {
+                let Ok(att) = Attitude::from_wxyz([a.q1, a.q2, a.q3, a.q4]) else {
+                    return;
+                };
+                let t_us = u64::from(a.time_boot_ms) * 1000;
+                let rates = Vec3::new(a.rollspeed, a.pitchspeed, a.yawspeed);
+                self.imu.push_attitude(t_us, att);
+                self.vehicle.attitude = Some((t_us, att, rates));
+                self.vehicle.attitude_s = Some(now_s);
+            }
+            MavMessage::HIGHRES_IMU(i) => {
+                self.imu
+                    .push_rates(i.time_usec, Vec3::new(i.xgyro, i.ygyro, i.zgyro));
+            }
+            MavMessage::LOCAL_POSITION_NED(p) => {
+                self.vehicle.local = Some((Vec3::new(p.x, p.y, p.z), Vec3::new(p.vx, p.vy, p.vz)));
+            }
+            MavMessage::TIMESYNC(t) if t.tc1 == 0 => {
+                let now_ns = self.now_ns();
+                self.send(&MavMessage::TIMESYNC(
+                    mavlink::dialects::common::TIMESYNC_DATA {
+                        tc1: now_ns,
+                        ts1: t.ts1,
+                    },
+                ));
+            }
+            MavMessage::TIMESYNC(t) => {
+                let now_ns = self.now_ns();
+                self.sync.reply(t.tc1, t.ts1, now_ns);
+            }
+            _ => {}
+        }
+    }
+
+    /// The exposure of a frame on the autopilot's clock, µs.
+    fn exposure_us(&self, f: &Frame) -> Option<u64> {
+        match f.exposure {
+            Stamp::Autopilot(t) => Some(t),
+            Stamp::Local(at) => {
+                let local_ns =
+                    i64::try_from(at.saturating_duration_since(self.start).as_nanos()).ok()?;
+                u64::try_from((local_ns + self.sync.offset_ns()?) / 1000).ok()
+            }
+        }
+    }
+
+    /// A frame through the vision pipeline into the pending measurement.
+    fn measure(&mut self, f: Frame) {
+        let now_s = self.now_s();
+        self.last_frame_s = Some(now_s);
+        let Some(exposure_us) = self.exposure_us(&f) else {
+            return;
+        };
+        let interval = self
+            .prev_exposure_us
+            .filter(|p| *p < exposure_us)
+            .and_then(|p| self.imu.interval(p, exposure_us).map(|i| (p, i)));
+        let interval_s = interval.map_or(0.0, |(p, _)| (exposure_us - p) as f64 * 1e-6);
+        let omega = interval.map_or(Vec3::zeros(), |(_, i)| i.mean_omega_body_rad_s);
+        let req = FrameRequest {
+            t_s: exposure_us as f64 * 1e-6,
+            flow: true,
+            target: true,
+            obstacles: false,
+            interval_s,
+            omega_body_rad_s: [f64::from(omega.x), f64::from(omega.y), f64::from(omega.z)],
+            f_px: self.cfg.camera.f_px,
+            image_px: (f.image.width, f.image.height),
+            lens: None,
+        };
+        let mut views = ImageViews {
+            image: &f.image,
+            section_px: self.cfg.camera.section_px,
+        };
+        let report = self.vision.frame(&req, &mut views);
+        self.prev_exposure_us = Some(exposure_us);
+        let failure = report.flow_stats.as_ref().and_then(|s| s.failure.clone());
+        if report.flow_stats.is_some() {
+            self.failed_estimates = if report.flow.is_some() {
+                0
+            } else {
+                self.failed_estimates + 1
+            };
+        }
+        let flow = match (report.flow, interval) {
+            (Some(r), Some((_, imu))) => FlowSample::Affine {
+                displacement: AffineDisplacement {
+                    a: r.displacement.a,
+                    b_px: r.displacement.b_px,
+                },
+                frame_dt_s: interval_s as f32,
+                quality: r.quality,
+                frame_imu: Some(FrameImu {
+                    omega_body_rad_s: imu.mean_omega_body_rad_s,
+                    attitude: imu.attitude,
+                }),
+            },
+            _ => FlowSample::Missing,
+        };
+        let f_px = self.cfg.camera.f_px;
+        let target_body = report
+            .target
+            .map(|t| Vec3::new(t.pixel.0 as f32, t.pixel.1 as f32, f_px as f32).normalize());
+        self.report.frames += 1;
+        self.pending = Some(Pending {
+            flow,
+            target_body,
+            exposure_us,
+            arrival: f.arrival,
+        });
+        self.log.frame(&FrameRow {
+            t_s: now_s,
+            exposure_us,
+            arrival_to_measured_ms: f.arrival.elapsed().as_secs_f64() * 1e3,
+            flow_quality: report.flow.map(|r| r.quality),
+            flow_failure: failure,
+            target_px: report.target.map(|t| t.pixel),
+            target_confidence: report.target.map(|t| t.confidence),
+        });
+    }
+
+    fn measurements(&mut self) -> (Measurements, Option<Instant>) {
+        let mut m = Measurements::none();
+        if let Some((_, att, rates)) = self.vehicle.attitude {
+            m.attitude = Some(att);
+            m.omega_body_rad_s = Some(rates);
+        }
+        let now_us = self.autopilot_now_us();
+        let Some(p) = self.pending.take() else {
+            return (m, None);
+        };
+        let age_s = now_us.map_or(0.0, |n| n.saturating_sub(p.exposure_us) as f32 * 1e-6);
+        m.flow = p.flow;
+        m.flow_age_s = age_s;
+        m.target_bearing_body = p.target_body;
+        m.target_age_s = age_s;
+        (m, Some(p.arrival))
+    }
+
+    fn inputs(&self) -> Inputs {
+        let now_s = self.now_s();
+        let since = |t: Option<f64>| t.map_or(f64::INFINITY, |t| now_s - t);
+        Inputs {
+            now_s,
+            armed: self.vehicle.armed,
+            offboard: self.vehicle.offboard,
+            since_heartbeat_s: since(self.vehicle.heartbeat_s),
+            since_imu_s: since(self.vehicle.attitude_s),
+            since_frame_s: since(self.last_frame_s),
+            failed_estimates: self.failed_estimates,
+            altitude_m: self.vehicle.local.map(|(p, _)| f64::from(-p.z)),
+            speed_m_s: self.vehicle.local.map(|(_, v)| f64::from(v.norm())),
+        }
+    }
+
+    /// One controller step.
+    fn control(&mut self, dt_s: f64) {
+        self.report.steps += 1;
+        let (m, arrival) = self.measurements();
+        if let Some(a) = arrival {
+            self.awaiting_setpoint.push(a);
+        }
+        let x = self.inputs();
+        let (state, action) = safety::step(self.state, &self.cfg.safety, &x);
+        // A watchdog's hover is ofcore's: flow braking, or without flow its climb then level
+        // hover, or without attitude the level hover at hover thrust.
+        let mode = if action == Action::Hover {
+            Mode::Hover
+        } else {
+            Mode::Tracking
+        };
+        let out = self.ctrl.update(&m, mode, dt_s as f32);
+        if state.name() != self.state.name() {
+            let cause = match state {
+                State::Hover { cause, .. } => format!(" ({cause})"),
+                _ => String::new(),
+            };
+            self.report
+                .transitions
+                .push((x.now_s, format!("{}{cause}", state.name())));
+        }
+        self.state = state;
+        if matches!(action, Action::Nothing | Action::Land) {
+            // The controller flies on (its state stays warm) but nothing goes out; a frame's
+            // latency is only counted for one that reached a setpoint.
+            self.awaiting_setpoint.clear();
+            if action == Action::Land {
+                self.report.land_requests += 1;
+                let target = (self.cfg.link.target_system, self.cfg.link.target_component);
+                self.send(&link::land(target));
+            }
+            self.log
+                .step(&StepRow::of(x.now_s, state.name(), &out, None));
+            return;
+        }
+        let (sp, finite) = setpoint::setpoint(
+            &out.attitude_sp_rad,
+            f64::from(out.thrust_n),
+            &self.cfg.thrust,
+        );
+        self.report.non_finite += u64::from(!finite);
+        let time_boot_ms = self.autopilot_now_us().map_or(0, |t| (t / 1000) as u32);
+        let target = (self.cfg.link.target_system, self.cfg.link.target_component);
+        self.send(&link::attitude_target(
+            time_boot_ms,
+            sp.q_wxyz,
+            sp.thrust,
+            target,
+        ));
+        self.report.setpoints += 1;
+        let sent = Instant::now();
+        for a in self.awaiting_setpoint.drain(..) {
+            self.report
+                .latencies_ms
+                .push(sent.duration_since(a).as_secs_f64() * 1e3);
+        }
+        self.log
+            .step(&StepRow::of(x.now_s, state.name(), &out, Some(sp)));
+    }
+}
+
+/// The link thread: every message into a bounded queue (a full queue drops, never blocks).
+fn spawn_receiver(conn: Conn, stop: Arc<AtomicBool>) -> Receiver<(MavHeader, MavMessage)> {
+    let (tx, rx) = sync_channel(LINK_QUEUE);
+    std::thread::spawn(move || {
+        while !stop.load(Ordering::Relaxed) {
+            match conn.recv() {
+                Ok(m) => match tx.try_send(m) {
+                    Ok(()) | Err(TrySendError::Full(_)) => {}
+                    Err(TrySendError::Disconnected(_)) => return,
+                },
+                Err(_) => std::thread::sleep(Duration::from_millis(1)),
+            }
+        }
+    });
+    rx
+}

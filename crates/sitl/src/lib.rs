@@ -1,0 +1,254 @@
+//! # ofsitl: the simulator as the autopilot
+//!
+//! The simulated RMAX ([`ofsim`]) flown by a MAVLink autopilot of ours ([`autopilot`]: PX4's
+//! Hold, Offboard and Land modes) that a companion-computer runtime (`ofrt`) talks to as it
+//! would to PX4: [`mav`] speaks MAVLink on two UDP endpoints (the companion's and the ground
+//! station's), [`frame_stream`] streams the rendered frames over TCP. The simulation runs in
+//! real time (or `speed` times it): the autopilot's clock is the simulation time.
+//!
+//! Fault injection for the runtime's watchdogs: the frames stop, the IMU stops, the link drops
+//! (everything the autopilot sends stops), each from a given time.
+
+pub mod autopilot;
+pub mod frame_stream;
+pub mod mav;
+
+use autopilot::{Autopilot, AutopilotParams, FlightMode};
+use frame_stream::{FrameStreamer, Outbox};
+use mav::Endpoint;
+use ofsim::metrics::Summary;
+use ofsim::scenario::Scenario;
+use ofsim::sitl::{ExternalPilot, PilotCommand, PilotInput};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Where the SITL listens, and its faults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SitlOptions {
+    /// The companion computer's endpoint (`udpin:127.0.0.1:14540`).
+    pub companion_url: String,
+    /// The ground station's endpoint (`udpin:127.0.0.1:14550`).
+    pub gcs_url: String,
+    /// The frame stream's TCP address (`127.0.0.1:5600`).
+    pub frames_addr: String,
+    /// Simulated seconds per wall second. 1: real time.
+    pub speed: f64,
+    /// The normalised thrust of hover. Ours: 0.5.
+    pub hover_normalized: f64,
+    /// Frames stop from this simulation time, s.
+    pub frames_stop_at_s: Option<f64>,
+    /// The IMU messages stop from this time, s.
+    pub imu_stop_at_s: Option<f64>,
+    /// Everything the autopilot sends stops from this time, s (a lost link).
+    pub link_drop_at_s: Option<f64>,
+    /// The ground station switches to Hold at this time, s (a mode change mid-flight).
+    pub hold_at_s: Option<f64>,
+    /// Start in Offboard (no ground station needed).
+    pub start_offboard: bool,
+}
+
+impl Default for SitlOptions {
+    fn default() -> Self {
+        Self {
+            companion_url: "udpin:127.0.0.1:14540".into(),
+            gcs_url: "udpin:127.0.0.1:14550".into(),
+            frames_addr: "127.0.0.1:5600".into(),
+            speed: 1.0,
+            hover_normalized: 0.5,
+            frames_stop_at_s: None,
+            imu_stop_at_s: None,
+            link_drop_at_s: None,
+            hold_at_s: None,
+            start_offboard: false,
+        }
+    }
+}
+
+/// What the SITL saw besides the flight's summary.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SitlReport {
+    /// SET_ATTITUDE_TARGET received in Offboard.
+    pub setpoints_in_offboard: u64,
+    /// SET_ATTITUDE_TARGET received outside Offboard (the companion must send none).
+    pub setpoints_outside_offboard: u64,
+    /// Simulation time of the first setpoint in Offboard, s.
+    pub first_setpoint_s: Option<f64>,
+    /// The mode changes: time (s) and the mode.
+    pub modes: Vec<(f64, String)>,
+    /// Frames streamed and dropped.
+    pub frames_sent: u64,
+    /// Frames dropped before they could be sent.
+    pub frames_dropped: u64,
+    /// Mean time drawing a whole frame, ms.
+    pub render_ms: f64,
+    /// The longest, ms.
+    pub render_max_ms: f64,
+}
+
+impl SitlReport {
+    /// As JSON.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "setpoints_in_offboard": self.setpoints_in_offboard,
+            "setpoints_outside_offboard": self.setpoints_outside_offboard,
+            "first_setpoint_s": self.first_setpoint_s,
+            "modes": self.modes,
+            "frames_sent": self.frames_sent,
+            "frames_dropped": self.frames_dropped,
+            "render_ms": self.render_ms,
+            "render_max_ms": self.render_max_ms,
+        })
+    }
+}
+
+struct Pilot {
+    opts: SitlOptions,
+    ap: Autopilot,
+    companion: Endpoint,
+    gcs: Endpoint,
+    wall0: Instant,
+    next_heartbeat_s: f64,
+    next_position_s: f64,
+    report: SitlReport,
+}
+
+impl Pilot {
+    fn pace(&self, t_s: f64) {
+        let due = Duration::from_secs_f64((t_s / self.opts.speed).max(0.0));
+        if let Some(wait) = due.checked_sub(self.wall0.elapsed()) {
+            std::thread::sleep(wait);
+        }
+    }
+
+    fn receive(&mut self, t_s: f64) {
+        let mode = self.ap.mode;
+        let outside = self.ap.setpoints_outside_offboard;
+        for (from_gcs, m) in self
+            .companion
+            .drain()
+            .into_iter()
+            .map(|m| (false, m))
+            .chain(self.gcs.drain().into_iter().map(|m| (true, m)))
+        {
+            if matches!(
+                m,
+                mavlink::dialects::common::MavMessage::SET_ATTITUDE_TARGET(_)
+            ) && self.ap.mode == FlightMode::Offboard
+            {
+                self.report.setpoints_in_offboard += 1;
+                self.report.first_setpoint_s.get_or_insert(t_s);
+            }
+            if let Some(reply) = mav::handle(&mut self.ap, &m, t_s) {
+                if from_gcs {
+                    self.gcs.send(&reply)
+                } else {
+                    self.companion.send(&reply)
+                }
+            }
+        }
+        if self.opts.hold_at_s.is_some_and(|h| t_s >= h) && self.ap.mode == FlightMode::Offboard {
+            self.opts.hold_at_s = None;
+            self.ap.set_mode(FlightMode::Hold, t_s);
+        }
+        self.report.setpoints_outside_offboard += self.ap.setpoints_outside_offboard - outside;
+        if self.ap.mode != mode {
+            self.report.modes.push((t_s, format!("{:?}", self.ap.mode)));
+        }
+    }
+
+    fn transmit(&mut self, x: &PilotInput) {
+        if self.opts.link_drop_at_s.is_some_and(|t| x.t_s >= t) {
+            return;
+        }
+        if x.t_s >= self.next_heartbeat_s {
+            let hb = mav::heartbeat(&self.ap);
+            self.companion.send(&hb);
+            self.gcs.send(&hb);
+            self.next_heartbeat_s += 1.0;
+        }
+        if !self.opts.imu_stop_at_s.is_some_and(|t| x.t_s >= t) {
+            for m in mav::imu_messages(x) {
+                self.companion.send(&m);
+            }
+        }
+        if x.t_s >= self.next_position_s {
+            self.companion.send(&mav::local_position(x));
+            self.next_position_s += 0.1;
+        }
+    }
+}
+
+impl ExternalPilot for Pilot {
+    fn step(&mut self, x: &PilotInput) -> PilotCommand {
+        self.pace(x.t_s);
+        self.receive(x.t_s);
+        self.transmit(x);
+        let mode = self.ap.mode;
+        let c = self.ap.command(x);
+        if self.ap.mode != mode {
+            // Offboard lost its setpoints: the autopilot's own failsafe.
+            self.report
+                .modes
+                .push((x.t_s, format!("{:?}", self.ap.mode)));
+        }
+        c
+    }
+}
+
+/// Why the SITL could not start.
+#[derive(Debug)]
+pub struct SitlError(pub String);
+
+impl std::fmt::Display for SitlError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for SitlError {}
+
+/// Fly `sc` as the autopilot of a companion computer, to its end (touchdown, a failure, or
+/// its time limit).
+pub fn run(sc: &Scenario, opts: &SitlOptions) -> Result<(Summary, SitlReport), SitlError> {
+    if !sc.needs_vision() {
+        return Err(SitlError(format!(
+            "{}: a SITL scenario renders frames: its flow or target must be `vision`",
+            sc.name
+        )));
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut streamer = FrameStreamer::listen(&opts.frames_addr, stop.clone())
+        .map_err(|e| SitlError(format!("frame stream {}: {e}", opts.frames_addr)))?;
+    streamer.stop_at_s = opts.frames_stop_at_s;
+    let outbox: Arc<Outbox> = streamer.outbox();
+    let open = |url: &str| Endpoint::open(url).map_err(|e| SitlError(format!("{url}: {e}")));
+    let mut ap = Autopilot::new(AutopilotParams {
+        mass_kg: sc.vehicle.mass_kg,
+        gravity_m_s2: sc.sim.gravity_m_s2,
+        hover_normalized: opts.hover_normalized,
+        offboard_loss_s: 0.5,
+        land_speed_m_s: 0.5,
+    });
+    if opts.start_offboard {
+        ap.set_mode(FlightMode::Offboard, 0.0);
+    }
+    let mut pilot = Pilot {
+        opts: opts.clone(),
+        ap,
+        companion: open(&opts.companion_url)?,
+        gcs: open(&opts.gcs_url)?,
+        wall0: Instant::now(),
+        next_heartbeat_s: 0.0,
+        next_position_s: 0.0,
+        report: SitlReport::default(),
+    };
+    let summary = ofsim::sim::run_sitl(sc, Some(&mut streamer), &mut pilot);
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let mut report = pilot.report;
+    report.frames_sent = outbox.sent.load(std::sync::atomic::Ordering::Relaxed);
+    report.frames_dropped = outbox.dropped.load(std::sync::atomic::Ordering::Relaxed);
+    report.render_ms = 1e3 * streamer.render_s / streamer.rendered.max(1) as f64;
+    report.render_max_ms = 1e3 * streamer.render_max_s;
+    Ok((summary, report))
+}

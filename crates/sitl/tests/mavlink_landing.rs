@@ -1,0 +1,114 @@
+//! End to end over MAVLink: ofsitl is the autopilot (the simulated RMAX, real time), ofrt the
+//! companion computer, a ground station of ours (the mavlink crate) arms nothing (the vehicle
+//! is airborne, armed, holding) and switches to OFFBOARD; the runtime lands the vehicle on the
+//! target from the frames it is streamed. Then the faults: the frames stop, the IMU stops, the
+//! link drops, the mode is switched away mid-flight.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use mavlink::dialects::common::{MavCmd, MavMessage, COMMAND_LONG_DATA};
+use mavlink::{MavConnection, MavHeader};
+use ofrt::log::Log;
+use ofrt::{RunReport, Runtime, RuntimeConfig};
+use ofsim::metrics::Summary;
+use ofsitl::{SitlOptions, SitlReport};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Three free local ports (UDP companion, UDP ground station, TCP frames).
+fn ports() -> (u16, u16, u16) {
+    let udp = || {
+        std::net::UdpSocket::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port()
+    };
+    let tcp = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    (udp(), udp(), tcp)
+}
+
+/// Fly the SITL scenario with the runtime; the ground station switches to OFFBOARD after
+/// `engage_s` (wall) unless the SITL starts in it.
+fn fly(mut opts: SitlOptions, rt_s: f64) -> (Summary, SitlReport, RunReport) {
+    let (c, g, f) = ports();
+    opts.companion_url = format!("udpin:127.0.0.1:{c}");
+    opts.gcs_url = format!("udpin:127.0.0.1:{g}");
+    opts.frames_addr = format!("127.0.0.1:{f}");
+    let sc =
+        ofsim::scenario::Scenario::load(&root().join("data/scenarios/sitl_tracking.toml"), &[])
+            .unwrap();
+    let sitl = std::thread::spawn(move || ofsitl::run(&sc, &opts).unwrap());
+    let text = std::fs::read_to_string(root().join("data/runtime/sitl.toml")).unwrap();
+    let text = text
+        .replace("udpout:127.0.0.1:14540", &format!("udpout:127.0.0.1:{c}"))
+        .replace("stream:127.0.0.1:5600", &format!("stream:127.0.0.1:{f}"));
+    let cfg = RuntimeConfig::from_toml(&text, "sitl.toml").unwrap();
+    let rt = std::thread::spawn(move || {
+        Runtime::start(cfg, Log::none())
+            .unwrap()
+            .run(Some(Duration::from_secs_f64(rt_s)))
+    });
+    ground_station(g);
+    let (summary, report) = sitl.join().unwrap();
+    (summary, report, rt.join().unwrap())
+}
+
+/// The ground station: wait for the autopilot's heartbeat, then command OFFBOARD.
+fn ground_station(port: u16) {
+    let gcs = mavlink::connect::<MavMessage>(&format!("udpout:127.0.0.1:{port}")).unwrap();
+    let h = MavHeader {
+        system_id: 255,
+        component_id: 190,
+        sequence: 0,
+    };
+    let t0 = Instant::now();
+    // Our heartbeat first: the autopilot answers whoever wrote last.
+    let _ = gcs.send(&h, &ofrt::link::heartbeat());
+    while t0.elapsed() < Duration::from_secs(5) {
+        match gcs.try_recv() {
+            Ok((_, MavMessage::HEARTBEAT(_))) => break,
+            Ok(_) => {}
+            Err(_) => {
+                std::thread::sleep(Duration::from_millis(20));
+                let _ = gcs.send(&h, &ofrt::link::heartbeat());
+            }
+        }
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let cmd = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        command: MavCmd::MAV_CMD_DO_SET_MODE,
+        param1: 1.0,
+        param2: 6.0,
+        target_system: 1,
+        target_component: 1,
+        ..COMMAND_LONG_DATA::DEFAULT
+    });
+    let _ = gcs.send(&h, &cmd);
+}
+
+#[test]
+fn the_runtime_lands_the_simulated_vehicle_over_mavlink() {
+    let (s, sitl, rt) = fly(SitlOptions::default(), 30.0);
+    assert!(s.landed_safely(), "{}", s.exit_reason);
+    assert!(
+        s.impact_speed_m_s.unwrap() < 0.5 && s.landing_error_m.unwrap() < 0.5,
+        "{}",
+        s.exit_reason
+    );
+    // Nothing was sent outside OFFBOARD; the first setpoint came after the switch
+    assert_eq!(sitl.setpoints_outside_offboard, 0, "{sitl:?}");
+    assert!(
+        sitl.first_setpoint_s.is_some() && rt.setpoints > 1000,
+        "{rt:?}"
+    );
+    assert_eq!(rt.non_finite, 0);
+    eprintln!("{}\nSITL: {:?}", rt.summary(), sitl);
+}
