@@ -171,6 +171,11 @@ impl Runtime {
         })
     }
 
+    /// The flag that ends [`run`](Self::run) when set (from another thread).
+    pub fn stopper(&self) -> Arc<AtomicBool> {
+        self.stop.clone()
+    }
+
     fn now_s(&self) -> f64 {
         self.start.elapsed().as_secs_f64()
     }

@@ -23,6 +23,11 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// After the mode leaves Offboard the autopilot sends its heartbeat at once; setpoints that
+/// arrive within this time were on their way before the runtime could know, s (a heartbeat's
+/// one-way trip and one controller step of 10 ms, with margin).
+pub const HANDOVER_GRACE_S: f64 = 0.05;
+
 /// Where the SITL listens, and its faults.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SitlOptions {
@@ -70,7 +75,8 @@ impl Default for SitlOptions {
 pub struct SitlReport {
     /// SET_ATTITUDE_TARGET received in Offboard.
     pub setpoints_in_offboard: u64,
-    /// SET_ATTITUDE_TARGET received outside Offboard (the companion must send none).
+    /// SET_ATTITUDE_TARGET received outside Offboard, later than [`HANDOVER_GRACE_S`] after
+    /// leaving it (the companion must send none).
     pub setpoints_outside_offboard: u64,
     /// Simulation time of the first setpoint in Offboard, s.
     pub first_setpoint_s: Option<f64>,
@@ -110,6 +116,7 @@ struct Pilot {
     wall0: Instant,
     next_heartbeat_s: f64,
     next_position_s: f64,
+    left_offboard_s: f64,
     report: SitlReport,
 }
 
@@ -121,23 +128,46 @@ impl Pilot {
         }
     }
 
+    /// The mode changed at `t_s`: tell both links at once, and note it.
+    fn mode_changed(&mut self, t_s: f64) {
+        self.report.modes.push((t_s, format!("{:?}", self.ap.mode)));
+        if self.ap.mode != FlightMode::Offboard {
+            self.left_offboard_s = t_s;
+        }
+        if !self.link_down(t_s) {
+            let hb = mav::heartbeat(&self.ap);
+            self.companion.send(&hb);
+            self.gcs.send(&hb);
+        }
+    }
+
+    fn link_down(&self, t_s: f64) -> bool {
+        self.opts.link_drop_at_s.is_some_and(|t| t_s >= t)
+    }
+
     fn receive(&mut self, t_s: f64) {
         let mode = self.ap.mode;
-        let outside = self.ap.setpoints_outside_offboard;
-        for (from_gcs, m) in self
-            .companion
-            .drain()
+        let companion = self.companion.drain();
+        let gcs = self.gcs.drain();
+        if self.link_down(t_s) {
+            // A lost link: what the companion sends is lost too.
+            return;
+        }
+        for (from_gcs, m) in companion
             .into_iter()
             .map(|m| (false, m))
-            .chain(self.gcs.drain().into_iter().map(|m| (true, m)))
+            .chain(gcs.into_iter().map(|m| (true, m)))
         {
             if matches!(
                 m,
                 mavlink::dialects::common::MavMessage::SET_ATTITUDE_TARGET(_)
-            ) && self.ap.mode == FlightMode::Offboard
-            {
-                self.report.setpoints_in_offboard += 1;
-                self.report.first_setpoint_s.get_or_insert(t_s);
+            ) {
+                if self.ap.mode == FlightMode::Offboard {
+                    self.report.setpoints_in_offboard += 1;
+                    self.report.first_setpoint_s.get_or_insert(t_s);
+                } else if t_s - self.left_offboard_s > HANDOVER_GRACE_S {
+                    self.report.setpoints_outside_offboard += 1;
+                }
             }
             if let Some(reply) = mav::handle(&mut self.ap, &m, t_s) {
                 if from_gcs {
@@ -151,14 +181,13 @@ impl Pilot {
             self.opts.hold_at_s = None;
             self.ap.set_mode(FlightMode::Hold, t_s);
         }
-        self.report.setpoints_outside_offboard += self.ap.setpoints_outside_offboard - outside;
         if self.ap.mode != mode {
-            self.report.modes.push((t_s, format!("{:?}", self.ap.mode)));
+            self.mode_changed(t_s);
         }
     }
 
     fn transmit(&mut self, x: &PilotInput) {
-        if self.opts.link_drop_at_s.is_some_and(|t| x.t_s >= t) {
+        if self.link_down(x.t_s) {
             return;
         }
         if x.t_s >= self.next_heartbeat_s {
@@ -241,6 +270,7 @@ pub fn run(sc: &Scenario, opts: &SitlOptions) -> Result<(Summary, SitlReport), S
         wall0: Instant::now(),
         next_heartbeat_s: 0.0,
         next_position_s: 0.0,
+        left_offboard_s: f64::NEG_INFINITY,
         report: SitlReport::default(),
     };
     let summary = ofsim::sim::run_sitl(sc, Some(&mut streamer), &mut pilot);

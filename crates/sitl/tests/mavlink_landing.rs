@@ -35,29 +35,32 @@ fn ports() -> (u16, u16, u16) {
     (udp(), udp(), tcp)
 }
 
-/// Fly the SITL scenario with the runtime; the ground station switches to OFFBOARD after
-/// `engage_s` (wall) unless the SITL starts in it.
-fn fly(mut opts: SitlOptions, rt_s: f64) -> (Summary, SitlReport, RunReport) {
+/// Fly the SITL scenario (to `t_max_s`) with the runtime; the ground station switches to
+/// OFFBOARD unless the SITL starts in it. The runtime stops when the flight ends.
+fn fly(mut opts: SitlOptions, t_max_s: f64) -> (Summary, SitlReport, RunReport) {
     let (c, g, f) = ports();
     opts.companion_url = format!("udpin:127.0.0.1:{c}");
     opts.gcs_url = format!("udpin:127.0.0.1:{g}");
     opts.frames_addr = format!("127.0.0.1:{f}");
-    let sc =
+    let mut sc =
         ofsim::scenario::Scenario::load(&root().join("data/scenarios/sitl_tracking.toml"), &[])
             .unwrap();
+    sc.sim.t_max_s = t_max_s;
+    let engage = !opts.start_offboard;
     let sitl = std::thread::spawn(move || ofsitl::run(&sc, &opts).unwrap());
     let text = std::fs::read_to_string(root().join("data/runtime/sitl.toml")).unwrap();
     let text = text
         .replace("udpout:127.0.0.1:14540", &format!("udpout:127.0.0.1:{c}"))
         .replace("stream:127.0.0.1:5600", &format!("stream:127.0.0.1:{f}"));
     let cfg = RuntimeConfig::from_toml(&text, "sitl.toml").unwrap();
-    let rt = std::thread::spawn(move || {
-        Runtime::start(cfg, Log::none())
-            .unwrap()
-            .run(Some(Duration::from_secs_f64(rt_s)))
-    });
-    ground_station(g);
+    let runtime = Runtime::start(cfg, Log::none()).unwrap();
+    let stop = runtime.stopper();
+    let rt = std::thread::spawn(move || runtime.run(Some(Duration::from_secs_f64(t_max_s + 5.0))));
+    if engage {
+        ground_station(g);
+    }
     let (summary, report) = sitl.join().unwrap();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
     (summary, report, rt.join().unwrap())
 }
 
@@ -96,7 +99,7 @@ fn ground_station(port: u16) {
 
 #[test]
 fn the_runtime_lands_the_simulated_vehicle_over_mavlink() {
-    let (s, sitl, rt) = fly(SitlOptions::default(), 30.0);
+    let (s, sitl, rt) = fly(SitlOptions::default(), 40.0);
     assert!(s.landed_safely(), "{}", s.exit_reason);
     assert!(
         s.impact_speed_m_s.unwrap() < 0.5 && s.landing_error_m.unwrap() < 0.5,
@@ -111,4 +114,79 @@ fn the_runtime_lands_the_simulated_vehicle_over_mavlink() {
     );
     assert_eq!(rt.non_finite, 0);
     eprintln!("{}\nSITL: {:?}", rt.summary(), sitl);
+}
+
+/// When the runtime's state first became `name` (its clock, s).
+fn first(rt: &RunReport, name: &str) -> Option<f64> {
+    rt.transitions
+        .iter()
+        .find(|(_, s)| s.starts_with(name))
+        .map(|(t, _)| *t)
+}
+
+/// Each fault at 4 s of a flight started in OFFBOARD: the runtime hovers within 0.5 s of its
+/// watchdog's time (or, for a mode change, stops sending), and says why.
+#[test]
+fn every_fault_ends_in_hover_or_silence_within_half_a_second() {
+    let at = 4.0;
+    let base = SitlOptions {
+        start_offboard: true,
+        ..SitlOptions::default()
+    };
+    // (the runtime's clock starts a few ms after the SITL's: within the 0.5 s)
+    let (_, _, rt) = fly(
+        SitlOptions {
+            frames_stop_at_s: Some(at),
+            ..base.clone()
+        },
+        6.0,
+    );
+    let t = first(&rt, "hover (no frames)").expect("no frames watchdog");
+    assert!(t > at && t - (at + 0.25) < 0.5, "{:?}", rt.transitions);
+    let (_, _, rt) = fly(
+        SitlOptions {
+            imu_stop_at_s: Some(at),
+            ..base.clone()
+        },
+        6.0,
+    );
+    let t = first(&rt, "hover (no IMU)").expect("no IMU watchdog");
+    assert!(t > at && t - (at + 0.3) < 0.5, "{:?}", rt.transitions);
+    // A lost link: the runtime hovers (the IMU stops with it), then goes silent; the autopilot
+    // falls back to Hold on its own offboard timeout
+    let (_, sitl, rt) = fly(
+        SitlOptions {
+            link_drop_at_s: Some(at),
+            ..base.clone()
+        },
+        7.0,
+    );
+    let t = first(&rt, "hover").expect("hover on a lost link");
+    assert!(t > at && t - (at + 0.3) < 0.5, "{:?}", rt.transitions);
+    assert!(
+        first(&rt, "standby").is_some_and(|s| s > t),
+        "{:?}",
+        rt.transitions
+    );
+    let hold = sitl
+        .modes
+        .iter()
+        .find(|(_, m)| m == "Hold")
+        .map(|(t, _)| *t);
+    assert!(
+        hold.is_some_and(|h| h > at && h - at < 1.0),
+        "{:?}",
+        sitl.modes
+    );
+    // The mode switched away: not one setpoint more past the handover
+    let (_, sitl, rt) = fly(
+        SitlOptions {
+            hold_at_s: Some(at),
+            ..base
+        },
+        6.0,
+    );
+    let t = first(&rt, "standby").expect("standby on a mode change");
+    assert!(t > at && t - at < 0.5, "{:?}", rt.transitions);
+    assert_eq!(sitl.setpoints_outside_offboard, 0, "{sitl:?}");
 }
