@@ -16,6 +16,8 @@ pub struct ImageViews<'a> {
     pub image: &'a GrayImage,
     /// The section's side, px.
     pub section_px: u32,
+    /// Time spent drawing views, s.
+    pub spent_s: f64,
 }
 
 impl ImageViews<'_> {
@@ -34,11 +36,46 @@ impl ImageViews<'_> {
         top * (1.0 - fr) + bottom * fr
     }
 
+    /// A view on the pixel grid (an integer step, its corner on a pixel corner): each pixel
+    /// the mean of the `step x step` frame pixels it covers, as the general path gives it,
+    /// without its interpolation.
+    fn draw_aligned(&self, view: &View, c0: i64, r0: i64, n: i64) -> Option<GrayImage> {
+        let (w, h) = (i64::from(self.image.width), i64::from(self.image.height));
+        let mut out = Vec::with_capacity(view.width as usize * view.height as usize);
+        for y in 0..i64::from(view.height) {
+            for x in 0..i64::from(view.width) {
+                let mut sum = 0u32;
+                for j in 0..n {
+                    let r = (r0 + y * n + j).clamp(0, h - 1);
+                    let row = (r * w) as usize;
+                    for i in 0..n {
+                        let c = (c0 + x * n + i).clamp(0, w - 1) as usize;
+                        sum += u32::from(self.image.data.get(row + c).copied().unwrap_or(0));
+                    }
+                }
+                let count = (n * n) as u32;
+                out.push(((sum + count / 2) / count) as u8);
+            }
+        }
+        GrayImage::from_raw(view.width, view.height, out).ok()
+    }
+
     /// The view, drawn from the frame.
     pub fn draw(&self, view: &View) -> Option<GrayImage> {
         if !(view.step > 0.0 && view.step.is_finite() && view.u0.is_finite() && view.v0.is_finite())
         {
             return None;
+        }
+        let c0 = view.u0 + f64::from(self.image.width) / 2.0;
+        let r0 = view.v0 + f64::from(self.image.height) / 2.0;
+        let on_grid = |x: f64| (x - x.round()).abs() < 1e-9 && x.abs() < 1e9;
+        if on_grid(view.step) && on_grid(c0) && on_grid(r0) && view.step <= 64.0 {
+            return self.draw_aligned(
+                view,
+                c0.round() as i64,
+                r0.round() as i64,
+                view.step.round() as i64,
+            );
         }
         let n = view.step.round().max(1.0) as u32;
         let half_w = f64::from(self.image.width) / 2.0;
@@ -65,12 +102,19 @@ impl ImageViews<'_> {
 
 impl FrameSource for ImageViews<'_> {
     fn section(&mut self) -> GrayImage {
-        self.draw(&View::centred(self.section_px))
-            .unwrap_or_else(|| GrayImage::new(self.section_px.max(1), self.section_px.max(1)))
+        let t0 = std::time::Instant::now();
+        let s = self
+            .draw(&View::centred(self.section_px))
+            .unwrap_or_else(|| GrayImage::new(self.section_px.max(1), self.section_px.max(1)));
+        self.spent_s += t0.elapsed().as_secs_f64();
+        s
     }
 
     fn view(&mut self, view: &View) -> Option<GrayImage> {
-        self.draw(view)
+        let t0 = std::time::Instant::now();
+        let v = self.draw(view);
+        self.spent_s += t0.elapsed().as_secs_f64();
+        v
     }
 }
 
@@ -87,6 +131,7 @@ mod tests {
         let mut v = ImageViews {
             image: &image,
             section_px: 4,
+            spent_s: 0.0,
         };
         let s = v.section();
         // The central 4 x 4: columns 2..6, rows 1..5
@@ -120,5 +165,29 @@ mod tests {
                 height: 2
             })
             .is_none());
+    }
+
+    #[test]
+    fn off_the_grid_a_view_is_interpolated() {
+        let data: Vec<u8> = (0..48).map(|i| (i * 5) as u8).collect();
+        let image =
+            GrayImage::from_raw(8, 6, data.clone()).unwrap_or_else(|_| GrayImage::new(1, 1));
+        let v = ImageViews {
+            image: &image,
+            section_px: 4,
+            spent_s: 0.0,
+        };
+        // Half a pixel right of the grid: the mean of two neighbours
+        let off = v
+            .draw(&View {
+                u0: -3.5,
+                v0: -1.0,
+                step: 1.0,
+                width: 2,
+                height: 1,
+            })
+            .unwrap_or_else(|| GrayImage::new(1, 1));
+        let want = ((f64::from(data[2 * 8]) + f64::from(data[2 * 8 + 1])) / 2.0).round() as u8;
+        assert_eq!(off.data[0], want);
     }
 }

@@ -60,6 +60,12 @@ pub struct FrameRow {
     pub exposure_us: u64,
     /// From arrival to the measurement, ms.
     pub arrival_to_measured_ms: f64,
+    /// Of it, drawing the views the pipeline asked for, ms.
+    pub views_ms: f64,
+    /// The flow estimate, ms.
+    pub estimate_ms: f64,
+    /// Finding the target (and obstacles), ms.
+    pub detect_ms: f64,
     /// The flow estimate's quality, when accepted.
     pub flow_quality: Option<u8>,
     /// Why it was refused.
@@ -95,7 +101,7 @@ impl Log {
             Ok(w)
         };
         let steps = open("steps.csv", "t_s,state,thrust_n,roll_sp_rad,pitch_sp_rad,yaw_sp_rad,wx_ned_1_s,wy_ned_1_s,wz_ned_1_s,fallback,rejected,kappa_1_m,sent_qw,sent_qx,sent_qy,sent_qz,sent_thrust")?;
-        let frames = open("frames.csv", "t_s,exposure_us,arrival_to_measured_ms,flow_quality,flow_failure,target_u_px,target_v_px,target_confidence")?;
+        let frames = open("frames.csv", "t_s,exposure_us,arrival_to_measured_ms,views_ms,estimate_ms,detect_ms,flow_quality,flow_failure,target_u_px,target_v_px,target_confidence")?;
         Ok(Self {
             inner: Some((staged, steps, frames)),
         })
@@ -134,10 +140,13 @@ impl Log {
             .replace([',', '\n'], ";");
         let _ = writeln!(
             w,
-            "{:.4},{},{:.3},{},{failure},{},{},{}",
+            "{:.4},{},{:.3},{:.3},{:.3},{:.3},{},{failure},{},{},{}",
             r.t_s,
             r.exposure_us,
             r.arrival_to_measured_ms,
+            r.views_ms,
+            r.estimate_ms,
+            r.detect_ms,
             opt(r.flow_quality),
             opt(r.target_px.map(|p| p.0)),
             opt(r.target_px.map(|p| p.1)),

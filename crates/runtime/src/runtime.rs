@@ -333,8 +333,10 @@ impl Runtime {
         let mut views = ImageViews {
             image: &f.image,
             section_px: self.cfg.camera.section_px,
+            spent_s: 0.0,
         };
         let report = self.vision.frame(&req, &mut views);
+        let views_ms = views.spent_s * 1e3;
         self.prev_exposure_us = Some(exposure_us);
         let failure = report.flow_stats.as_ref().and_then(|s| s.failure.clone());
         if report.flow_stats.is_some() {
@@ -374,6 +376,9 @@ impl Runtime {
             t_s: now_s,
             exposure_us,
             arrival_to_measured_ms: f.arrival.elapsed().as_secs_f64() * 1e3,
+            views_ms,
+            estimate_ms: report.flow_stats.as_ref().map_or(0.0, |s| s.ms),
+            detect_ms: report.detect_ms,
             flow_quality: report.flow.map(|r| r.quality),
             flow_failure: failure,
             target_px: report.target.map(|t| t.pixel),
