@@ -13,7 +13,8 @@
 //!   compare its SHA-256 hashes with `xtask/guard.sha256` ([`guard`]).
 //! * `python` — the checks against independent Python readers (`test` runs them too): a venv
 //!   in `target/py` with pinned packages from PyPI, then `data/ulog`'s logs imported and
-//!   compared with pyulog's, and an all-vision landing's MCAP read by the mcap package.
+//!   compared with pyulog's, an all-vision landing's MCAP read by the mcap package, and
+//!   pymavlink playing the autopilot of ofrt (its messages, rates and a mode change).
 
 mod guard;
 
@@ -232,7 +233,12 @@ fn test() -> Result<(), String> {
 }
 
 /// The Python packages of the checks, pinned (PyPI).
-const PYTHON_PACKAGES: &[&str] = &["pyulog==1.3.0", "mcap==1.6.0", "numpy<3"];
+const PYTHON_PACKAGES: &[&str] = &[
+    "pyulog==1.3.0",
+    "mcap==1.6.0",
+    "numpy<3",
+    "pymavlink==2.4.50",
+];
 
 /// A venv in `target/py` with [`PYTHON_PACKAGES`] (made once; nothing outside the clone).
 fn python_env() -> Result<PathBuf, String> {
@@ -266,7 +272,7 @@ fn python_env() -> Result<PathBuf, String> {
 
 /// Checks against independent Python implementations: the ULog import against pyulog on both
 /// of `data/ulog`'s real flight logs; an all-vision landing's MCAP read back by the mcap
-/// package.
+/// package; pymavlink as the autopilot of ofrt.
 fn python_checks() -> Result<(), String> {
     let python = python_env()?;
     run(
@@ -325,6 +331,17 @@ fn python_checks() -> Result<(), String> {
                 .args(check_args),
         )?;
     }
+    run(
+        "cargo build -p ofrt --bin ofrt",
+        cargo().args(["build", "--quiet", "-p", "ofrt", "--bin", "ofrt"]),
+    )?;
+    run(
+        "pymavlink as the autopilot: ofrt's messages, rates and a mode change",
+        Command::new(&python)
+            .arg(root().join("tests/python/pymavlink_peer.py"))
+            .arg(root().join("target/debug/ofrt"))
+            .arg(scratch.join("pymavlink")),
+    )?;
     Ok(())
 }
 

@@ -90,6 +90,9 @@ pub struct SitlReport {
     pub render_ms: f64,
     /// The longest, ms.
     pub render_max_ms: f64,
+    /// The vehicle's position at the last controller step, NED, m (at touchdown, where the
+    /// flight ended on the ground).
+    pub last_position_ned_m: [f64; 3],
 }
 
 impl SitlReport {
@@ -104,6 +107,7 @@ impl SitlReport {
             "frames_dropped": self.frames_dropped,
             "render_ms": self.render_ms,
             "render_max_ms": self.render_max_ms,
+            "last_position_ned_m": self.last_position_ned_m,
         })
     }
 }
@@ -210,6 +214,7 @@ impl Pilot {
 
 impl ExternalPilot for Pilot {
     fn step(&mut self, x: &PilotInput) -> PilotCommand {
+        self.report.last_position_ned_m = x.pos_ned_m.into();
         self.pace(x.t_s);
         self.receive(x.t_s);
         self.transmit(x);

@@ -113,7 +113,24 @@ fn the_runtime_lands_the_simulated_vehicle_over_mavlink() {
         "{rt:?}"
     );
     assert_eq!(rt.non_finite, 0);
-    eprintln!("{}\nSITL: {:?}", rt.summary(), sitl);
+    // Against the same scenario flown in process (the same estimator, no MAVLink): the
+    // touchdown points agree (the MAVLink flight starts ~0.6 s later, at the switch)
+    let sc =
+        ofsim::scenario::Scenario::load(&root().join("data/scenarios/sitl_tracking.toml"), &[])
+            .unwrap();
+    let mut log = Vec::new();
+    let (inproc, _) = ofloop::in_loop::fly(&sc, None, Some(&mut log), None).unwrap();
+    let p = log.last().unwrap().pos_ned_m;
+    let q = sitl.last_position_ned_m;
+    let apart = ((p.x - q[0]).powi(2) + (p.y - q[1]).powi(2)).sqrt();
+    eprintln!(
+        "{}\nSITL: {:?}\nin process: {}; touchdowns {apart:.3} m apart",
+        rt.summary(),
+        sitl,
+        inproc.exit_reason
+    );
+    assert!(inproc.landed_safely());
+    assert!(apart < 0.1, "{apart} m apart");
 }
 
 /// When the runtime's state first became `name` (its clock, s).

@@ -1,0 +1,118 @@
+"""An independent peer on the wire: pymavlink (PyPI) plays the autopilot for ofrt and checks its
+messages and that it obeys a mode change.
+
+    python pymavlink_peer.py OFRT_BINARY SCRATCH_DIR
+
+1. Armed, in POSCTL: ofrt sends its heartbeat (an onboard controller) and no setpoint.
+2. Switched to OFFBOARD: SET_ATTITUDE_TARGET at the runtime's 100 Hz (80-120 a second), body
+   rates ignored (type_mask 7), a unit quaternion, thrust in [0, 1], addressed to us; TIMESYNC
+   requests answered. (No camera frames reach it: its no-frames watchdog flies ofcore's hover,
+   which still streams setpoints.)
+3. Switched back to POSCTL: not one setpoint more past 0.1 s.
+"""
+import os
+import socket
+import subprocess
+import sys
+import time
+
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mav
+
+PX4_POSCTL = 3 << 16
+PX4_OFFBOARD = 6 << 16
+
+
+def free_port(kind):
+    s = socket.socket(socket.AF_INET, kind)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def main():
+    ofrt, scratch = sys.argv[1], sys.argv[2]
+    os.makedirs(scratch, exist_ok=True)
+    port = free_port(socket.SOCK_DGRAM)
+    frames = free_port(socket.SOCK_STREAM)
+    config = os.path.join(scratch, "peer.toml")
+    with open(config, "w") as f:
+        f.write(f'[link]\nurl = "udpout:127.0.0.1:{port}"\n[camera]\nsource = "stream:127.0.0.1:{frames}"\nf_px = 300.0\n')
+    ap = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=1, source_component=1, dialect="common")
+    rt = subprocess.Popen([ofrt, config, "--duration", "20"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    failures = []
+    try:
+        t0 = time.monotonic()
+        state = {"mode": PX4_POSCTL, "last_hb": -1.0}
+        seen = []  # (time, message)
+
+        def pump(until):
+            while time.monotonic() - t0 < until:
+                now = time.monotonic() - t0
+                if now - state["last_hb"] >= 1.0:
+                    send_heartbeat(now)
+                ap.mav.attitude_quaternion_send(int(now * 1e3), 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                ap.mav.highres_imu_send(int(now * 1e6), 0, 0, -9.8, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0b111111)
+                end = time.monotonic() + 0.01
+                while time.monotonic() < end:
+                    m = ap.recv_match(blocking=True, timeout=max(0.0, end - time.monotonic()))
+                    if m is None:
+                        continue
+                    seen.append((time.monotonic() - t0, m))
+                    if m.get_type() == "TIMESYNC" and m.tc1 == 0:
+                        ap.mav.timesync_send(int((time.monotonic() - t0) * 1e9), m.ts1)
+
+        def send_heartbeat(now):
+            ap.mav.heartbeat_send(mav.MAV_TYPE_HELICOPTER, mav.MAV_AUTOPILOT_PX4,
+                                  mav.MAV_MODE_FLAG_SAFETY_ARMED | mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                                  state["mode"], mav.MAV_STATE_ACTIVE)
+            state["last_hb"] = now
+
+        def of(kind, a, b):
+            return [(t, m) for t, m in seen if m.get_type() == kind and a <= t < b]
+
+        # 1. Armed, not in OFFBOARD
+        pump(3.0)
+        hbs = of("HEARTBEAT", 0.0, 3.0)
+        if len(hbs) < 2 or any(m.type != mav.MAV_TYPE_ONBOARD_CONTROLLER for _, m in hbs):
+            failures.append(f"runtime heartbeats in 3 s: {[(m.type, m.autopilot) for _, m in hbs]}")
+        if of("SET_ATTITUDE_TARGET", 0.0, 3.0):
+            failures.append("setpoints outside OFFBOARD")
+        # 2. OFFBOARD
+        state["mode"] = PX4_OFFBOARD
+        send_heartbeat(time.monotonic() - t0)
+        pump(6.0)
+        sps = of("SET_ATTITUDE_TARGET", 4.0, 6.0)
+        rate = len(sps) / 2.0
+        if not 80 <= rate <= 120:
+            failures.append(f"setpoint rate {rate} Hz")
+        for _, m in sps:
+            q = m.q
+            n = sum(x * x for x in q) ** 0.5
+            if m.type_mask != 7 or abs(n - 1) > 1e-3 or not 0.0 <= m.thrust <= 1.0 or m.target_system != 1:
+                failures.append(f"a bad setpoint: {m}")
+                break
+        if not of("TIMESYNC", 0.0, 6.0):
+            failures.append("no TIMESYNC request")
+        # 3. Back to POSCTL
+        state["mode"] = PX4_POSCTL
+        switched = time.monotonic() - t0
+        send_heartbeat(switched)
+        pump(switched + 1.5)
+        late = of("SET_ATTITUDE_TARGET", switched + 0.1, switched + 2.0)
+        if late:
+            failures.append(f"{len(late)} setpoints after the switch away from OFFBOARD")
+        print(f"pymavlink peer: {len(hbs)} runtime heartbeats in 3 s, {rate:.0f} setpoints/s in OFFBOARD, "
+              f"{len(of('SET_ATTITUDE_TARGET', switched, switched + 0.1))} in the 0.1 s after the switch, {len(late)} later")
+    finally:
+        rt.kill()
+        rt.wait()
+    if failures:
+        for f in failures:
+            print("FAIL:", f)
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()
