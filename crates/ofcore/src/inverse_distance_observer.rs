@@ -1,8 +1,8 @@
 //! `kappa = 1/d`, the inverse distance to the ground, from the flow and the controller's own
-//! acceleration (ours, not in the paper): what [`crate::delay_prediction`] needs to carry a
+//! acceleration (ours, not in the paper): what the delay prediction needs to carry a
 //! late flow through the commands that followed it.
 //!
-//! Between two flow samples exposed at `t1 < t2` ([`crate::delay_prediction`]'s model):
+//! Between two flow samples exposed at `t1 < t2` (the delay prediction's model):
 //!
 //! ```text
 //! w2 - w1 + int_{t1}^{t2} w_z w dt = -int_{t1}^{t2} kappa a dt ~= kappa(t2) X,   X = -int a dt

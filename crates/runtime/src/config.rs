@@ -232,31 +232,45 @@ impl RuntimeConfig {
     fn check(&self) -> Result<(), (&'static str, &'static str)> {
         let pos = |x: f64| x > 0.0 && x.is_finite();
         let s = &self.safety;
+        let positive = [
+            (self.camera.f_px, "camera.f_px"),
+            (self.thrust.hover_thrust_n, "thrust.hover_thrust_n"),
+            (s.frame_timeout_s, "safety.frame_timeout_s"),
+            (s.imu_timeout_s, "safety.imu_timeout_s"),
+            (s.link_timeout_s, "safety.link_timeout_s"),
+            (s.hover_then_land_s, "safety.hover_then_land_s"),
+            (s.max_altitude_m, "safety.max_altitude_m"),
+            (s.max_speed_m_s, "safety.max_speed_m_s"),
+        ];
+        if let Some((_, key)) = positive.iter().find(|(x, _)| !pos(*x)) {
+            return Err((key, "must be a positive finite number"));
+        }
+        self.check_ranges()?;
+        self.controller.validate().map_err(|e| {
+            (
+                e.field().unwrap_or("controller"),
+                "refused by ofcore's validation",
+            )
+        })
+    }
+
+    fn check_ranges(&self) -> Result<(), (&'static str, &'static str)> {
+        let c = &self.camera;
         let checks = [
             (
-                pos(self.camera.f_px),
-                "camera.f_px",
-                "must be a positive finite number",
-            ),
-            (
-                self.camera.section_px >= 16,
+                c.section_px >= 16,
                 "camera.section_px",
                 "must be at least 16 px",
             ),
             (
-                self.camera.capture_delay_s >= 0.0 && self.camera.capture_delay_s < 1.0,
+                c.capture_delay_s >= 0.0 && c.capture_delay_s < 1.0,
                 "camera.capture_delay_s",
                 "must be in [0, 1) s",
             ),
             (
-                pos(self.rate_hz) && self.rate_hz <= 1000.0,
+                self.rate_hz > 0.0 && self.rate_hz <= 1000.0,
                 "rate_hz",
                 "must be in (0, 1000] Hz",
-            ),
-            (
-                pos(self.thrust.hover_thrust_n),
-                "thrust.hover_thrust_n",
-                "must be a positive finite number",
             ),
             (
                 self.thrust.hover_normalized > 0.0 && self.thrust.hover_normalized < 1.0,
@@ -264,39 +278,9 @@ impl RuntimeConfig {
                 "must be in (0, 1)",
             ),
             (
-                pos(s.frame_timeout_s),
-                "safety.frame_timeout_s",
-                "must be a positive finite number",
-            ),
-            (
-                pos(s.imu_timeout_s),
-                "safety.imu_timeout_s",
-                "must be a positive finite number",
-            ),
-            (
-                pos(s.link_timeout_s),
-                "safety.link_timeout_s",
-                "must be a positive finite number",
-            ),
-            (
-                s.max_failed_estimates >= 1,
+                self.safety.max_failed_estimates >= 1,
                 "safety.max_failed_estimates",
                 "must be at least 1",
-            ),
-            (
-                pos(s.hover_then_land_s),
-                "safety.hover_then_land_s",
-                "must be a positive finite number",
-            ),
-            (
-                pos(s.max_altitude_m),
-                "safety.max_altitude_m",
-                "must be a positive finite number",
-            ),
-            (
-                pos(s.max_speed_m_s),
-                "safety.max_speed_m_s",
-                "must be a positive finite number",
             ),
             (
                 self.vision
@@ -307,15 +291,10 @@ impl RuntimeConfig {
                 "names no ofvision estimator (klt, lk, ecc, lk-ecc, harris-rigid)",
             ),
         ];
-        if let Some((_, key, why)) = checks.iter().find(|(ok, _, _)| !ok) {
-            return Err((key, why));
+        match checks.iter().find(|(ok, _, _)| !ok) {
+            Some((_, key, why)) => Err((key, why)),
+            None => Ok(()),
         }
-        self.controller.validate().map_err(|e| {
-            (
-                e.field().unwrap_or("controller"),
-                "refused by ofcore's validation",
-            )
-        })
     }
 }
 
