@@ -137,16 +137,15 @@ impl Default for Safety {
 #[serde(deny_unknown_fields, default)]
 pub struct Vision {
     /// The estimator (`ofvision` names: klt, lk, ecc, lk-ecc, harris-rigid). Ours: klt.
+    /// (The runtime measures the ground flow and the target; obstacles from the frames are
+    /// not flown by it yet.)
     pub estimator: String,
-    /// Look for obstacles in the frames. Ours: false.
-    pub obstacles: bool,
 }
 
 impl Default for Vision {
     fn default() -> Self {
         Self {
             estimator: "klt".into(),
-            obstacles: false,
         }
     }
 }

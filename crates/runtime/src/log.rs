@@ -31,11 +31,20 @@ pub struct StepRow {
     pub kappa_1_m: f32,
     /// What was sent: quaternion and normalised thrust.
     pub sent: Option<Setpoint>,
+    /// When this step took a frame's measurement: its age, ms (from the frame's exposure to
+    /// this step, whose setpoint goes out at once: the exposure-to-setpoint latency).
+    pub measurement_age_ms: Option<f64>,
 }
 
 impl StepRow {
     /// The row of a step.
-    pub fn of(t_s: f64, state: &'static str, o: &Output, sent: Option<Setpoint>) -> Self {
+    pub fn of(
+        t_s: f64,
+        state: &'static str,
+        o: &Output,
+        sent: Option<Setpoint>,
+        measurement_age_ms: Option<f64>,
+    ) -> Self {
         let v = |x: &ofcore::Vec3| [x.x, x.y, x.z];
         Self {
             t_s,
@@ -47,6 +56,7 @@ impl StepRow {
             rejected: o.status.rejected,
             kappa_1_m: o.status.kappa_1_m,
             sent,
+            measurement_age_ms,
         }
     }
 }
@@ -100,7 +110,7 @@ impl Log {
             writeln!(w, "{header}").map_err(|e| e.to_string())?;
             Ok(w)
         };
-        let steps = open("steps.csv", "t_s,state,thrust_n,roll_sp_rad,pitch_sp_rad,yaw_sp_rad,wx_ned_1_s,wy_ned_1_s,wz_ned_1_s,fallback,rejected,kappa_1_m,sent_qw,sent_qx,sent_qy,sent_qz,sent_thrust")?;
+        let steps = open("steps.csv", "t_s,state,thrust_n,roll_sp_rad,pitch_sp_rad,yaw_sp_rad,wx_ned_1_s,wy_ned_1_s,wz_ned_1_s,fallback,rejected,kappa_1_m,sent_qw,sent_qx,sent_qy,sent_qz,sent_thrust,measurement_age_ms")?;
         let frames = open("frames.csv", "t_s,exposure_us,arrival_to_measured_ms,views_ms,estimate_ms,detect_ms,flow_quality,flow_failure,target_u_px,target_v_px,target_confidence")?;
         Ok(Self {
             inner: Some((staged, steps, frames)),
@@ -123,8 +133,14 @@ impl Log {
         );
         let _ = writeln!(
             w,
-            "{:.4},{},{},{a},{b},{c},{x},{y},{z},{},{},{},{sent}",
-            r.t_s, r.state, r.thrust_n, r.fallback, r.rejected, r.kappa_1_m
+            "{:.4},{},{},{a},{b},{c},{x},{y},{z},{},{},{},{sent},{}",
+            r.t_s,
+            r.state,
+            r.thrust_n,
+            r.fallback,
+            r.rejected,
+            r.kappa_1_m,
+            opt(r.measurement_age_ms.map(|a| format!("{a:.3}")))
         );
     }
 
@@ -162,5 +178,30 @@ impl Log {
                 let _ = staged.commit();
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ofcore::controller::{Controller, ControllerParams, Measurements, Mode};
+
+    #[test]
+    fn the_log_folder_appears_whole_when_the_run_ends() {
+        let tmp = tempfile::tempdir().map_err(|e| e.to_string());
+        let Ok(tmp) = tmp else { return };
+        let dir = tmp.path().join("rt");
+        let mut log = Log::create(&dir).unwrap_or_else(|_| Log::none());
+        let ctrl = Controller::<8>::new(ControllerParams::paper());
+        let out = ctrl.map(|mut c| c.update(&Measurements::none(), Mode::Tracking, 0.01));
+        let Ok(out) = out else { return };
+        log.step(&StepRow::of(0.01, "active", &out, None, Some(12.5)));
+        // Not there while the run goes on
+        assert!(!dir.exists());
+        log.finish();
+        let steps = std::fs::read_to_string(dir.join("steps.csv")).unwrap_or_default();
+        assert_eq!(steps.lines().count(), 2, "{steps}");
+        assert!(steps.lines().nth(1).is_some_and(|l| l.ends_with(",12.500")));
+        assert!(dir.join("frames.csv").exists());
     }
 }

@@ -274,6 +274,14 @@ impl Runtime {
                 self.imu
                     .push_rates(i.time_usec, Vec3::new(i.xgyro, i.ygyro, i.zgyro));
             }
+            // ArduPilot's and older stacks' IMU: mrad/s, stamped in ms.
+            MavMessage::SCALED_IMU(i) => {
+                let mrad = |x: i16| f32::from(x) * 1e-3;
+                self.imu.push_rates(
+                    u64::from(i.time_boot_ms) * 1000,
+                    Vec3::new(mrad(i.xgyro), mrad(i.ygyro), mrad(i.zgyro)),
+                );
+            }
             MavMessage::LOCAL_POSITION_NED(p) => {
                 self.vehicle.local = Some((Vec3::new(p.x, p.y, p.z), Vec3::new(p.vx, p.vy, p.vz)));
             }
@@ -424,6 +432,7 @@ impl Runtime {
     fn control(&mut self, dt_s: f64) {
         self.report.steps += 1;
         let (m, arrival) = self.measurements();
+        let age_ms = arrival.map(|_| f64::from(m.flow_age_s) * 1e3);
         if let Some(a) = arrival {
             self.awaiting_setpoint.push(a);
         }
@@ -457,7 +466,7 @@ impl Runtime {
                 self.send(&link::land(target));
             }
             self.log
-                .step(&StepRow::of(x.now_s, state.name(), &out, None));
+                .step(&StepRow::of(x.now_s, state.name(), &out, None, age_ms));
             return;
         }
         let (sp, finite) = setpoint::setpoint(
@@ -482,7 +491,7 @@ impl Runtime {
                 .push(sent.duration_since(a).as_secs_f64() * 1e3);
         }
         self.log
-            .step(&StepRow::of(x.now_s, state.name(), &out, Some(sp)));
+            .step(&StepRow::of(x.now_s, state.name(), &out, Some(sp), age_ms));
     }
 }
 
