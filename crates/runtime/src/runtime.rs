@@ -445,6 +445,11 @@ impl Runtime {
         } else {
             Mode::Tracking
         };
+        if state == State::Active && matches!(self.state, State::Standby | State::Handback) {
+            // Engaged: the controller starts from what the vehicle flies from now on (its
+            // delay history and integrators saw the autopilot's own flight until here).
+            self.ctrl.reset();
+        }
         let out = self.ctrl.update(&m, mode, dt_s as f32);
         if state.name() != self.state.name() {
             let cause = match state {

@@ -93,6 +93,9 @@ pub struct SitlReport {
     /// The vehicle's position at the last controller step, NED, m (at touchdown, where the
     /// flight ended on the ground).
     pub last_position_ned_m: [f64; 3],
+    /// Wall time since the SITL started when the first fault took effect, s (a slow machine's
+    /// simulation lags real time: the runtime's watchdogs are judged against this).
+    pub fault_wall_s: Option<f64>,
 }
 
 impl SitlReport {
@@ -108,6 +111,7 @@ impl SitlReport {
             "render_ms": self.render_ms,
             "render_max_ms": self.render_max_ms,
             "last_position_ned_m": self.last_position_ned_m,
+            "fault_wall_s": self.fault_wall_s,
         })
     }
 }
@@ -216,6 +220,19 @@ impl ExternalPilot for Pilot {
     fn step(&mut self, x: &PilotInput) -> PilotCommand {
         self.report.last_position_ned_m = x.pos_ned_m.into();
         self.pace(x.t_s);
+        let o = &self.opts;
+        let fault = [
+            o.frames_stop_at_s,
+            o.imu_stop_at_s,
+            o.link_drop_at_s,
+            o.hold_at_s,
+        ]
+        .iter()
+        .flatten()
+        .any(|t| x.t_s >= *t);
+        if fault && self.report.fault_wall_s.is_none() {
+            self.report.fault_wall_s = Some(self.wall0.elapsed().as_secs_f64());
+        }
         self.receive(x.t_s);
         self.transmit(x);
         let mode = self.ap.mode;

@@ -142,7 +142,9 @@ fn first(rt: &RunReport, name: &str) -> Option<f64> {
 }
 
 /// Each fault at 4 s of a flight started in OFFBOARD: the runtime hovers within 0.5 s of its
-/// watchdog's time (or, for a mode change, stops sending), and says why.
+/// watchdog's time (or, for a mode change, stops sending), and says why. Times are wall times
+/// from the fault (a slow machine's simulation lags real time; both clocks start within a few
+/// ms of each other: 0.1 s of slack).
 #[test]
 fn every_fault_ends_in_hover_or_silence_within_half_a_second() {
     let at = 4.0;
@@ -150,25 +152,36 @@ fn every_fault_ends_in_hover_or_silence_within_half_a_second() {
         start_offboard: true,
         ..SitlOptions::default()
     };
-    // (the runtime's clock starts a few ms after the SITL's: within the 0.5 s)
-    let (_, _, rt) = fly(
+    let after = |rt: &RunReport, sitl: &SitlReport, name: &str| -> f64 {
+        let t = first(rt, name).unwrap_or_else(|| panic!("no {name}: {:?}", rt.transitions));
+        t - sitl.fault_wall_s.expect("the fault took effect")
+    };
+    let (_, sitl, rt) = fly(
         SitlOptions {
             frames_stop_at_s: Some(at),
             ..base.clone()
         },
         6.0,
     );
-    let t = first(&rt, "hover (no frames)").expect("no frames watchdog");
-    assert!(t > at && t - (at + 0.25) < 0.5, "{:?}", rt.transitions);
-    let (_, _, rt) = fly(
+    let dt = after(&rt, &sitl, "hover (no frames)");
+    assert!(
+        dt > -0.1 && dt < 0.25 + 0.5 + 0.1,
+        "{dt}: {:?}",
+        rt.transitions
+    );
+    let (_, sitl, rt) = fly(
         SitlOptions {
             imu_stop_at_s: Some(at),
             ..base.clone()
         },
         6.0,
     );
-    let t = first(&rt, "hover (no IMU)").expect("no IMU watchdog");
-    assert!(t > at && t - (at + 0.3) < 0.5, "{:?}", rt.transitions);
+    let dt = after(&rt, &sitl, "hover (no IMU)");
+    assert!(
+        dt > -0.1 && dt < 0.3 + 0.5 + 0.1,
+        "{dt}: {:?}",
+        rt.transitions
+    );
     // A lost link: the runtime hovers (the IMU stops with it), then goes silent; the autopilot
     // falls back to Hold on its own offboard timeout
     let (_, sitl, rt) = fly(
@@ -178,13 +191,13 @@ fn every_fault_ends_in_hover_or_silence_within_half_a_second() {
         },
         7.0,
     );
-    let t = first(&rt, "hover").expect("hover on a lost link");
-    assert!(t > at && t - (at + 0.3) < 0.5, "{:?}", rt.transitions);
+    let dt = after(&rt, &sitl, "hover");
     assert!(
-        first(&rt, "standby").is_some_and(|s| s > t),
-        "{:?}",
+        dt > -0.1 && dt < 0.3 + 0.5 + 0.1,
+        "{dt}: {:?}",
         rt.transitions
     );
+    assert!(after(&rt, &sitl, "standby") > dt, "{:?}", rt.transitions);
     let hold = sitl
         .modes
         .iter()
@@ -203,7 +216,7 @@ fn every_fault_ends_in_hover_or_silence_within_half_a_second() {
         },
         6.0,
     );
-    let t = first(&rt, "standby").expect("standby on a mode change");
-    assert!(t > at && t - at < 0.5, "{:?}", rt.transitions);
+    let dt = after(&rt, &sitl, "standby");
+    assert!(dt > -0.1 && dt < 0.5, "{dt}: {:?}", rt.transitions);
     assert_eq!(sitl.setpoints_outside_offboard, 0, "{sitl:?}");
 }
