@@ -8,7 +8,7 @@
 //! ```
 //!
 //! * **Standby**: nothing is sent until the vehicle is armed and in OFFBOARD (PX4) or GUIDED
-//!   (ArduPilot), the link alive and the IMU fresh. Leaving that mode, disarming or losing the
+//!   (ArduPilot), the link alive and the IMU and the frames fresh. Leaving that mode, disarming or losing the
 //!   link returns here from any state at once: not a single setpoint more.
 //! * **Active**: ofcore's command, every step.
 //! * **Hover**: a watchdog fired (no frame for `frame_timeout_s`, no IMU for `imu_timeout_s`,
@@ -152,7 +152,12 @@ pub fn step(state: State, s: &Safety, x: &Inputs) -> (State, Action) {
     }
     let fired = watchdog(s, x);
     match (state, fired) {
-        (State::Standby, _) if x.since_imu_s > s.imu_timeout_s => (State::Standby, Action::Nothing),
+        // Engage only with every input live (not into a watchdog's hover).
+        (State::Standby, _)
+            if x.since_imu_s > s.imu_timeout_s || x.since_frame_s > s.frame_timeout_s =>
+        {
+            (State::Standby, Action::Nothing)
+        }
         (State::Standby | State::Active, None) => (State::Active, Action::Command),
         (State::Standby | State::Active, Some(cause)) => (
             State::Hover {
@@ -233,6 +238,10 @@ mod tests {
             },
             Inputs {
                 since_imu_s: 1.0,
+                ..ok(0.0)
+            },
+            Inputs {
+                since_frame_s: f64::INFINITY,
                 ..ok(0.0)
             },
         ] {

@@ -133,14 +133,6 @@ fn the_runtime_lands_the_simulated_vehicle_over_mavlink() {
     assert!(apart < 0.1, "{apart} m apart");
 }
 
-/// When the runtime's state first became `name` (its clock, s).
-fn first(rt: &RunReport, name: &str) -> Option<f64> {
-    rt.transitions
-        .iter()
-        .find(|(_, s)| s.starts_with(name))
-        .map(|(t, _)| *t)
-}
-
 /// Each fault at 4 s of a flight started in OFFBOARD: the runtime hovers within 0.5 s of its
 /// watchdog's time (or, for a mode change, stops sending), and says why. Times are wall times
 /// from the fault (a slow machine's simulation lags real time; both clocks start within a few
@@ -152,9 +144,16 @@ fn every_fault_ends_in_hover_or_silence_within_half_a_second() {
         start_offboard: true,
         ..SitlOptions::default()
     };
+    // The first transition to `name` from the fault on, in s after it.
     let after = |rt: &RunReport, sitl: &SitlReport, name: &str| -> f64 {
-        let t = first(rt, name).unwrap_or_else(|| panic!("no {name}: {:?}", rt.transitions));
-        t - sitl.fault_wall_s.expect("the fault took effect")
+        let fault = sitl.fault_wall_s.expect("the fault took effect");
+        let t = rt
+            .transitions
+            .iter()
+            .find(|(t, s)| *t >= fault - 0.1 && s.starts_with(name))
+            .map(|(t, _)| *t)
+            .unwrap_or_else(|| panic!("no {name}: {:?}", rt.transitions));
+        t - fault
     };
     let (_, sitl, rt) = fly(
         SitlOptions {
