@@ -6,15 +6,20 @@ messages and that it obeys a mode change.
 1. Armed, in POSCTL: ofrt sends its heartbeat (an onboard controller) and no setpoint.
 2. Switched to OFFBOARD: SET_ATTITUDE_TARGET at the runtime's 100 Hz (80-120 a second), body
    rates ignored (type_mask 7), a unit quaternion, thrust in [0, 1], addressed to us; TIMESYNC
-   requests answered. (No camera frames reach it: its no-frames watchdog flies ofcore's hover,
-   which still streams setpoints.)
+   requests answered. Camera frames of a still, textured ground reach it at 25 Hz on the frame
+   stream (`offrame::wire`, stamped on our clock): ofrt engages only with its IMU and its
+   frames live.
 3. Switched back to POSCTL: not one setpoint more past 0.1 s.
 """
 import os
 import socket
+import struct
 import subprocess
 import sys
+import threading
 import time
+
+import numpy as np
 
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
@@ -31,6 +36,28 @@ def free_port(kind):
     return port
 
 
+def serve_frames(listener, t0, stop):
+    """The frame stream of offrame::wire: a 320 x 320 textured ground, still, at 25 Hz, each
+    frame stamped with its exposure on the autopilot's clock (µs since t0)."""
+    rng = np.random.default_rng(7)
+    image = np.kron(rng.integers(0, 256, (80, 80), dtype=np.uint8), np.ones((4, 4), np.uint8))
+    listener.settimeout(0.2)
+    while not stop.is_set():
+        try:
+            conn, _ = listener.accept()
+        except socket.timeout:
+            continue
+        with conn:
+            try:
+                while not stop.is_set():
+                    exposure_us = int((time.monotonic() - t0) * 1e6)
+                    header = b"OFFR" + bytes([1, 0, 0, 0]) + struct.pack("<QII", exposure_us, 320, 320)
+                    conn.sendall(header + image.tobytes())
+                    time.sleep(0.04)
+            except OSError:
+                continue
+
+
 def main():
     ofrt, scratch = sys.argv[1], sys.argv[2]
     os.makedirs(scratch, exist_ok=True)
@@ -40,10 +67,16 @@ def main():
     with open(config, "w") as f:
         f.write(f'[link]\nurl = "udpout:127.0.0.1:{port}"\n[camera]\nsource = "stream:127.0.0.1:{frames}"\nf_px = 300.0\n')
     ap = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=1, source_component=1, dialect="common")
+    listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    listener.bind(("127.0.0.1", frames))
+    listener.listen(1)
+    t0 = time.monotonic()
+    stop = threading.Event()
+    server = threading.Thread(target=serve_frames, args=(listener, t0, stop), daemon=True)
+    server.start()
     rt = subprocess.Popen([ofrt, config, "--duration", "20"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     failures = []
     try:
-        t0 = time.monotonic()
         state = {"mode": PX4_POSCTL, "last_hb": -1.0}
         seen = []  # (time, message)
 
@@ -108,6 +141,9 @@ def main():
     finally:
         rt.kill()
         rt.wait()
+        stop.set()
+        server.join()
+        listener.close()
     if failures:
         for f in failures:
             print("FAIL:", f)
