@@ -14,7 +14,8 @@
 //! * `python` — the checks against independent Python readers (`test` runs them too): a venv
 //!   in `target/py` with pinned packages from PyPI, then `data/ulog`'s logs imported and
 //!   compared with pyulog's, an all-vision landing's MCAP read by the mcap package, and
-//!   pymavlink playing the autopilot of ofrt (its messages, rates and a mode change).
+//!   pymavlink playing the autopilot of ofrt (its messages, rates and a mode change), and the
+//!   Python package (`crates/py`) installed by pip and tested by pytest.
 
 mod guard;
 
@@ -238,7 +239,25 @@ const PYTHON_PACKAGES: &[&str] = &[
     "mcap==1.6.0",
     "numpy<3",
     "pymavlink==2.4.50",
+    // The Python package's tests (crates/py): pytest, Gymnasium's checker, OpenCV's own
+    // Python bindings to check the estimators against.
+    "pytest==8.4.2",
+    "gymnasium==1.2.2",
+    "opencv-python-headless==4.10.0.84",
 ];
+
+/// `python -m pip install`, quietly.
+fn pip_install(python: &Path) -> Command {
+    let mut c = Command::new(python);
+    c.args([
+        "-m",
+        "pip",
+        "install",
+        "--quiet",
+        "--disable-pip-version-check",
+    ]);
+    c
+}
 
 /// A venv in `target/py` with [`PYTHON_PACKAGES`] (made once; nothing outside the clone).
 fn python_env() -> Result<PathBuf, String> {
@@ -255,15 +274,7 @@ fn python_env() -> Result<PathBuf, String> {
     if std::fs::read_to_string(&stamp).ok().as_deref() != Some(want.as_str()) {
         run(
             "pip install (target/py)",
-            Command::new(&python)
-                .args([
-                    "-m",
-                    "pip",
-                    "install",
-                    "--quiet",
-                    "--disable-pip-version-check",
-                ])
-                .args(PYTHON_PACKAGES),
+            pip_install(&python).args(PYTHON_PACKAGES),
         )?;
         std::fs::write(&stamp, want).map_err(|e| format!("{}: {e}", stamp.display()))?;
     }
@@ -342,7 +353,31 @@ fn python_checks() -> Result<(), String> {
             .arg(root().join("target/debug/ofrt"))
             .arg(scratch.join("pymavlink")),
     )?;
-    Ok(())
+    python_package(&python)
+}
+
+/// The Python package (`crates/py`): `pip install` from the checkout as a user does (maturin
+/// from PyPI builds it), in the test profile so that it reuses the tests' build, then its
+/// pytest suite against the command lines' outputs.
+fn python_package(python: &Path) -> Result<(), String> {
+    run(
+        "cargo build -p ofcli (the CLIs the bindings are checked against)",
+        cargo().args(["build", "--quiet", "-p", "ofcli", "--bins"]),
+    )?;
+    run(
+        "pip install ./crates/py (maturin, profile dev)",
+        pip_install(python)
+            .args(["--force-reinstall", "--no-deps"])
+            .arg(root().join("crates/py"))
+            .env("MATURIN_PEP517_ARGS", "--profile dev"),
+    )?;
+    run(
+        "pytest crates/py/tests",
+        Command::new(python)
+            .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
+            .arg(root().join("crates/py/tests"))
+            .env("OFUAV_BIN_DIR", root().join("target/debug")),
+    )
 }
 
 /// The fuzz targets of `fuzz/`, with the longest input each is given (the C ABI's raw structs

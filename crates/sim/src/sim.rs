@@ -347,25 +347,7 @@ impl<'a> Flight<'a> {
     fn control(&mut self, t: f64, imu_now: Option<ImuSample>) {
         let dt_ctrl = self.dt * self.ctrl_every as f64;
         self.wind.step(dt_ctrl);
-        if !self.flow.frame_based() {
-            let sample = self.flow.sample(&self.state, dt_ctrl);
-            let sample = self.faults.flow(t, sample, self.sc.camera.f_px);
-            let jitter_s = self.draw_jitter();
-            self.flow_q.push_jittered(t, jitter_s, (sample, None));
-        }
-        self.meas.attitude = imu_now.map(|s| s.attitude);
-        self.meas.omega_body_rad_s = imu_now.map(|s| f32v(&s.omega_body_rad_s));
-        self.meas.flow = self.flow_measurement(t, imu_now);
-        self.meas.target_bearing_body = match self.target_q.pop_latest(t) {
-            Some((exposure_s, Some(s))) => {
-                self.last_target_px = Some(s.pixel);
-                self.meas.target_age_s = (t - exposure_s) as f32;
-                Some(f32v(&s.bearing_body))
-            }
-            _ => None,
-        };
-        self.measure_obstacles();
-        self.meas.height_m = Some(self.state.height_m() as f32);
+        self.measure(t, dt_ctrl, imu_now);
         let out = self.ctrl.update(&self.meas, self.mode, dt_ctrl as f32);
         if out.status.fallback != ofcore::controller::Fallback::None {
             self.summary.fallback_steps += 1;
@@ -386,16 +368,48 @@ impl<'a> Flight<'a> {
         self.last_out = Some(out);
     }
 
+    /// This step's measurements into `self.meas`, as the controller gets them: the flow (a
+    /// non-frame sensor samples now), the target, the obstacles, the IMU and the height.
+    fn measure(&mut self, t: f64, dt_ctrl: f64, imu_now: Option<ImuSample>) {
+        if !self.flow.frame_based() {
+            let sample = self.flow.sample(&self.state, dt_ctrl);
+            let sample = self.faults.flow(t, sample, self.sc.camera.f_px);
+            let jitter_s = self.draw_jitter();
+            self.flow_q.push_jittered(t, jitter_s, (sample, None));
+        }
+        self.meas.attitude = imu_now.map(|s| s.attitude);
+        self.meas.omega_body_rad_s = imu_now.map(|s| f32v(&s.omega_body_rad_s));
+        self.meas.flow = self.flow_measurement(t, imu_now);
+        self.meas.target_bearing_body = match self.target_q.pop_latest(t) {
+            Some((exposure_s, Some(s))) => {
+                self.last_target_px = Some(s.pixel);
+                self.meas.target_age_s = (t - exposure_s) as f32;
+                Some(f32v(&s.bearing_body))
+            }
+            _ => None,
+        };
+        self.measure_obstacles();
+        self.meas.height_m = Some(self.state.height_m() as f32);
+    }
+
     /// The external pilot's step: the IMU and the true state out, its setpoint flown through
     /// eq (23) with the scenario's attitude gains (the autopilot's attitude controller).
     fn piloted(&mut self, t: f64, imu_now: Option<ImuSample>) {
         let dt_ctrl = self.dt * self.ctrl_every as f64;
         self.wind.step(dt_ctrl);
+        let wants = self
+            .pilot
+            .as_deref()
+            .is_some_and(|p| p.wants_measurements());
+        if wants {
+            self.measure(t, dt_ctrl, imu_now);
+        }
         let input = PilotInput {
             t_s: t,
             imu: imu_now,
             pos_ned_m: self.state.pos_ned_m,
             vel_ned_m_s: self.state.vel_ned_m_s,
+            measurements: wants.then_some(self.meas),
         };
         let Some(pilot) = self.pilot.as_deref_mut() else {
             return;

@@ -7,8 +7,10 @@
 //! The `ofsitl` crate is such a pilot: the autopilot's side of MAVLink (heartbeat, attitude,
 //! IMU, modes, SET_ATTITUDE_TARGET) for a companion-computer runtime.
 
+use crate::scenario::CAPACITY;
 use crate::sensors::ImuSample;
 use crate::vehicle::V3;
+use ofcore::controller::Measurements;
 
 /// What the vehicle measured in a controller step, and its true state (an autopilot's own
 /// estimate: its GPS and barometer, for its hold and land modes and LOCAL_POSITION_NED).
@@ -22,6 +24,10 @@ pub struct PilotInput {
     pub pos_ned_m: V3,
     /// Velocity, NED, m/s.
     pub vel_ned_m_s: V3,
+    /// What the simulator's own controller would be given this step (the flow, the target,
+    /// the obstacles, with their ages, after the scenario's faults and latencies), when the
+    /// pilot [asks for it](ExternalPilot::wants_measurements).
+    pub measurements: Option<Measurements<CAPACITY>>,
 }
 
 /// What the pilot commands for the next controller step.
@@ -37,4 +43,11 @@ pub struct PilotCommand {
 pub trait ExternalPilot {
     /// This step's measurements in, the command out.
     fn step(&mut self, input: &PilotInput) -> PilotCommand;
+    /// Whether [`PilotInput::measurements`] is filled. Measuring takes the samples out of the
+    /// sensors' latency queues (and draws a non-frame sensor's jitter), as the simulator's
+    /// controller does; a pilot that measures for itself (a companion computer with the
+    /// frames) leaves it false.
+    fn wants_measurements(&self) -> bool {
+        false
+    }
 }

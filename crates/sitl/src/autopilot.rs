@@ -220,6 +220,7 @@ mod tests {
             imu: None,
             pos_ned_m: V3::new(0.0, 0.0, -10.0),
             vel_ned_m_s: V3::new(1.0, 0.0, 0.2),
+            measurements: None,
         }
     }
 
