@@ -71,3 +71,13 @@ def test_observations_are_what_the_vehicle_senses(root):
     assert set(m) == set(ofuav.gym.UPDATE_KEYS)
     # The target seen from the start: a unit bearing, flagged valid.
     assert obs[10] == 1.0 and abs(np.linalg.norm(obs[11:14]) - 1.0) < 1e-5
+
+
+def test_vision_in_the_loop_through_the_env_lands(root):
+    # The flow from rendered frames (klt, eq (28)): the observation is the estimator's.
+    env = LandingEnv(root / "data/scenarios/vision_tracking.toml")
+    _, _, info = episode(env, seed=3)
+    s = info["summary"]
+    assert s["exit"] == "landed", s["exit_reason"]
+    assert s["impact_speed_m_s"] < 0.5 and s["landing_error_m"] < 0.5
+    assert s["vision"]["frames"] > 400
