@@ -80,7 +80,8 @@ fn vec3(v: [f32; 3]) -> Vec3 {
     Vec3::new(v[0], v[1], v[2])
 }
 
-fn tuple3(v: &Vec3) -> (f32, f32, f32) {
+/// A vector as a Python 3-tuple.
+pub fn tuple3(v: &Vec3) -> (f32, f32, f32) {
     (v.x, v.y, v.z)
 }
 

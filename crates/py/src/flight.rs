@@ -8,7 +8,7 @@ use numpy::PyArray1;
 use ofsim::campaign::{Plan, Profile};
 use ofsim::log::{LogRow, COLUMNS};
 use ofsim::metrics::Summary;
-use ofsim::provenance::{Provenance, Stamped};
+use ofsim::provenance::Provenance;
 use ofsim::scenario::{parse_set_args, Scenario as Sc};
 use ofsim::sweep::Shard;
 use pyo3::exceptions::PyValueError;
@@ -197,12 +197,10 @@ impl Flown {
     }
 }
 
-fn stamped_json(summary: &Summary, provenance: &Provenance) -> PyResult<String> {
-    let stamped = Stamped {
-        value: summary,
-        provenance,
-    };
-    serde_json::to_string_pretty(&stamped).map_err(|e| PyValueError::new_err(e.to_string()))
+/// `summary.json`'s text, as ofsim writes it ([`ofsim::log::summary_json`]).
+pub fn stamped_json(summary: &Summary, provenance: &Provenance) -> Result<String, String> {
+    let bytes = ofsim::log::summary_json(summary, provenance).map_err(|e| e.to_string())?;
+    String::from_utf8(bytes).map_err(|e| e.to_string())
 }
 
 /// Fly a scenario as `ofvision fly` does (one OpenCV thread), `estimator` the flow's (default:
@@ -261,7 +259,7 @@ fn fly(py: Python<'_>, scenario: &Scenario, log: bool, estimator: Option<&str>) 
     });
     let (summary, rows, vision_rows, provenance) = flown.map_err(errors::scenario)?;
     Ok(Flown {
-        summary_json: stamped_json(&summary, &provenance)?,
+        summary_json: stamped_json(&summary, &provenance).map_err(PyValueError::new_err)?,
         rows,
         vision_rows,
     })

@@ -8,9 +8,10 @@
 //! The same scenario and seed give the same flight for the same commands, bit for bit: the
 //! thread only waits for the commands, it draws nothing of its own.
 
-use crate::flight::Scenario;
+use crate::controller::tuple3 as tuple3f;
+use crate::flight::{stamped_json, Scenario};
 use ofcore::controller::{FlowSample, Measurements};
-use ofsim::provenance::{Provenance, Stamped};
+use ofsim::provenance::Provenance;
 use ofsim::scenario::CAPACITY;
 use ofsim::sitl::{ExternalPilot, PilotCommand, PilotInput};
 use ofsim::vehicle::V3;
@@ -73,13 +74,7 @@ fn fly(sc: ofsim::scenario::Scenario, mut pilot: ChannelPilot) {
             Provenance::of(&sc),
         ))
     };
-    let json = report.and_then(|(summary, provenance)| {
-        serde_json::to_string_pretty(&Stamped {
-            value: &summary,
-            provenance: &provenance,
-        })
-        .map_err(|e| e.to_string())
-    });
+    let json = report.and_then(|(summary, provenance)| stamped_json(&summary, &provenance));
     // The stepper may be gone: nobody is left to tell.
     let _ = events.send(Event::Done(json));
 }
@@ -228,10 +223,6 @@ impl Stepper {
 }
 
 fn tuple3(v: &V3) -> (f64, f64, f64) {
-    (v.x, v.y, v.z)
-}
-
-fn tuple3f(v: &ofcore::Vec3) -> (f32, f32, f32) {
     (v.x, v.y, v.z)
 }
 

@@ -145,6 +145,14 @@ pub fn write_vision_log(dir: &Path, rows: &[VisionRow]) -> Result<(), WriteError
     Ok(())
 }
 
+/// `summary.json`'s bytes: the summary, then its `provenance`.
+pub fn summary_json(summary: &Summary, provenance: &Provenance) -> serde_json::Result<Vec<u8>> {
+    serde_json::to_vec_pretty(&Stamped {
+        value: summary,
+        provenance,
+    })
+}
+
 /// Write `log.csv` and `summary.json` (the summary, then its `provenance`) of a run into `dir`.
 pub fn write_run(
     dir: &Path,
@@ -154,12 +162,7 @@ pub fn write_run(
 ) -> Result<(), WriteError> {
     let csv = log_csv(rows).map_err(|e| WriteError::Encode(e.to_string()))?;
     write_atomic(&dir.join("log.csv"), &csv)?;
-    let stamped = Stamped {
-        value: summary,
-        provenance,
-    };
-    let json =
-        serde_json::to_vec_pretty(&stamped).map_err(|e| WriteError::Encode(e.to_string()))?;
+    let json = summary_json(summary, provenance).map_err(|e| WriteError::Encode(e.to_string()))?;
     write_atomic(&dir.join("summary.json"), &json)?;
     Ok(())
 }
