@@ -14,6 +14,7 @@ use ofcore::affine_flow::AffineDisplacement;
 use ofcore::obstacle_flow::ObstacleRegion;
 use ofio::{GrayImage, View};
 
+pub mod slots;
 pub mod wire;
 
 /// What the owner of the frames asks of one.

@@ -84,6 +84,12 @@ pub struct FrameRow {
     pub target_px: Option<(f64, f64)>,
     /// Its confidence.
     pub target_confidence: Option<f64>,
+    /// Why the target was not found.
+    pub target_miss: Option<String>,
+    /// Obstacles found in the frame (when sensed).
+    pub obstacles: u32,
+    /// Of them, measured into the controller's slots.
+    pub obstacles_measured: u32,
 }
 
 /// The log (or none).
@@ -111,7 +117,7 @@ impl Log {
             Ok(w)
         };
         let steps = open("steps.csv", "t_s,state,thrust_n,roll_sp_rad,pitch_sp_rad,yaw_sp_rad,wx_ned_1_s,wy_ned_1_s,wz_ned_1_s,fallback,rejected,kappa_1_m,sent_qw,sent_qx,sent_qy,sent_qz,sent_thrust,measurement_age_ms")?;
-        let frames = open("frames.csv", "t_s,exposure_us,arrival_to_measured_ms,views_ms,estimate_ms,detect_ms,flow_quality,flow_failure,target_u_px,target_v_px,target_confidence")?;
+        let frames = open("frames.csv", "t_s,exposure_us,arrival_to_measured_ms,views_ms,estimate_ms,detect_ms,flow_quality,flow_failure,target_u_px,target_v_px,target_confidence,target_miss,obstacles,obstacles_measured")?;
         Ok(Self {
             inner: Some((staged, steps, frames)),
         })
@@ -154,9 +160,14 @@ impl Log {
             .as_deref()
             .unwrap_or("")
             .replace([',', '\n'], ";");
+        let miss = r
+            .target_miss
+            .as_deref()
+            .unwrap_or("")
+            .replace([',', '\n'], ";");
         let _ = writeln!(
             w,
-            "{:.4},{},{:.3},{:.3},{:.3},{:.3},{},{failure},{},{},{}",
+            "{:.4},{},{:.3},{:.3},{:.3},{:.3},{},{failure},{},{},{},{miss},{},{}",
             r.t_s,
             r.exposure_us,
             r.arrival_to_measured_ms,
@@ -167,6 +178,8 @@ impl Log {
             opt(r.target_px.map(|p| p.0)),
             opt(r.target_px.map(|p| p.1)),
             opt(r.target_confidence),
+            r.obstacles,
+            r.obstacles_measured,
         );
     }
 

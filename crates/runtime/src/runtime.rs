@@ -15,8 +15,11 @@ use mavlink::dialects::common::MavMessage;
 use mavlink::{MavConnection, MavHeader};
 use ofcore::affine_flow::AffineDisplacement;
 use ofcore::controller::{Controller, FlowSample, FrameImu, Measurements, Mode};
+use ofcore::obstacle_avoidance::{ObstacleMeasurement, DEFAULT_OBSTACLE_CAPACITY as SLOTS};
+use ofcore::obstacle_flow::obstacle_from_region;
 use ofcore::{Attitude, Vec3};
-use offrame::{FrameRequest, FrameVision};
+use offrame::slots::ObstacleSlots;
+use offrame::{FrameReport, FrameRequest, FrameVision};
 use ofvision::pipeline::InLoop;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, TrySendError};
@@ -117,6 +120,11 @@ pub struct Runtime {
     last_frame_s: Option<f64>,
     prev_exposure_us: Option<u64>,
     pending: Option<Pending>,
+    /// The controller's enabled obstacle slots, in order (none: obstacles are not sensed).
+    obstacle_slots: Vec<usize>,
+    slots: ObstacleSlots,
+    /// The last frame's obstacles, held until the next frame.
+    obstacles: [Option<ObstacleMeasurement>; SLOTS],
     awaiting_setpoint: Vec<Instant>,
     report: RunReport,
     log: Log,
@@ -138,6 +146,9 @@ impl Runtime {
             .map_err(|e: ofvision::estimators::UnknownEstimator| StartError(e.to_string()))?;
         let estimator = kind.build().map_err(|e| StartError(e.to_string()))?;
         let ctrl = Controller::new(cfg.controller).map_err(|e| StartError(e.to_string()))?;
+        let obstacle_slots: Vec<usize> = (0..SLOTS)
+            .filter(|i| cfg.controller.obstacles.get(*i).is_some_and(|o| o.enabled))
+            .collect();
         let stop = Arc::new(AtomicBool::new(false));
         let slot = Arc::new(Slot::default());
         frames::spawn(
@@ -164,6 +175,9 @@ impl Runtime {
             last_frame_s: None,
             prev_exposure_us: None,
             pending: None,
+            slots: ObstacleSlots::new(obstacle_slots.len()),
+            obstacle_slots,
+            obstacles: [None; SLOTS],
             awaiting_setpoint: Vec::new(),
             report: RunReport::default(),
             log,
@@ -331,7 +345,7 @@ impl Runtime {
             t_s: exposure_us as f64 * 1e-6,
             flow: true,
             target: true,
-            obstacles: false,
+            obstacles: !self.obstacle_slots.is_empty(),
             interval_s,
             omega_body_rad_s: [f64::from(omega.x), f64::from(omega.y), f64::from(omega.z)],
             f_px: self.cfg.camera.f_px,
@@ -369,6 +383,15 @@ impl Runtime {
             },
             _ => FlowSample::Missing,
         };
+        self.obstacles = match interval {
+            Some((_, imu)) => self.obstacles_of(
+                &report,
+                interval_s,
+                &imu.mean_omega_body_rad_s,
+                &imu.attitude,
+            ),
+            None => [None; SLOTS],
+        };
         let f_px = self.cfg.camera.f_px;
         let target_body = report
             .target
@@ -391,7 +414,44 @@ impl Runtime {
             flow_failure: failure,
             target_px: report.target.map(|t| t.pixel),
             target_confidence: report.target.map(|t| t.confidence),
+            target_miss: report.target_miss.clone(),
+            obstacles: report.obstacles.len() as u32,
+            obstacles_measured: self.obstacles.iter().flatten().count() as u32,
         });
+    }
+
+    /// The frame's obstacles in the controller's slots: `p_o` and `w_o` from each region
+    /// (ofcore's `obstacle_flow`, eq (10)-(12) with eq (28)'s derotation), each in the slot
+    /// [`ObstacleSlots`] gives it; past the slots an obstacle is ignored.
+    fn obstacles_of(
+        &mut self,
+        report: &FrameReport,
+        interval_s: f64,
+        omega_body_rad_s: &Vec3,
+        attitude: &Attitude,
+    ) -> [Option<ObstacleMeasurement>; SLOTS] {
+        let mut out = [None; SLOTS];
+        let f_px = self.cfg.camera.f_px as f32;
+        for o in &report.obstacles {
+            let Ok(m) = obstacle_from_region(
+                &o.region,
+                interval_s as f32,
+                omega_body_rad_s,
+                attitude,
+                f_px,
+            ) else {
+                continue;
+            };
+            let dir_ned = attitude.body_to_ned(&m.bearing_body).cast::<f64>();
+            let slot = self
+                .slots
+                .slot_of(o.id, &dir_ned)
+                .and_then(|k| self.obstacle_slots.get(k));
+            if let Some(s) = slot.and_then(|i| out.get_mut(*i)) {
+                *s = Some(m);
+            }
+        }
+        out
     }
 
     fn measurements(&mut self) -> (Measurements, Option<Instant>) {
@@ -399,6 +459,13 @@ impl Runtime {
         if let Some((_, att, rates)) = self.vehicle.attitude {
             m.attitude = Some(att);
             m.omega_body_rad_s = Some(rates);
+        }
+        // The last frame's obstacles hold until the next frame, while frames come.
+        let fresh = self
+            .last_frame_s
+            .is_some_and(|t| self.now_s() - t <= self.cfg.safety.frame_timeout_s);
+        if fresh {
+            m.obstacles = self.obstacles;
         }
         let now_us = self.autopilot_now_us();
         let Some(p) = self.pending.take() else {
@@ -440,10 +507,10 @@ impl Runtime {
         let (state, action) = safety::step(self.state, &self.cfg.safety, &x);
         // A watchdog's hover is ofcore's: flow braking, or without flow its climb then level
         // hover, or without attitude the level hover at hover thrust.
-        let mode = if action == Action::Hover {
-            Mode::Hover
-        } else {
-            Mode::Tracking
+        let mode = match action {
+            Action::Hover => Mode::Hover,
+            _ if self.obstacle_slots.is_empty() => Mode::Tracking,
+            _ => Mode::TrackingWithAvoidance,
         };
         if state == State::Active && matches!(self.state, State::Standby | State::Handback) {
             // Engaged: the controller starts from what the vehicle flies from now on (its

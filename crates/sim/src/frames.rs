@@ -4,10 +4,10 @@
 //! by ofcore's [`ofcore::obstacle_flow`]), assigns the obstacles to the controller's slots, and
 //! logs each frame against the truth ([`VisionRow`]).
 //!
-//! Obstacle slots: a new obstacle takes the first slot never used; an obstacle seen again under
-//! a new id (after it was lost) takes back the slot whose last direction is within
-//! [`SAME_OBSTACLE_RAD`] of its own, and with it that slot's `gamma`; past the slots, an
-//! obstacle is counted and ignored. The measurements of a frame hold until the next frame.
+//! Obstacle slots: offrame's [`ObstacleSlots`] (a new obstacle takes the first slot never used,
+//! one seen again under a new id takes back its slot within [`SAME_OBSTACLE_RAD`]); past the
+//! slots, an obstacle is counted and ignored. The measurements of a frame hold until the next
+//! frame.
 
 use crate::camera::CameraParams;
 use crate::render::Renderer;
@@ -19,13 +19,9 @@ use nalgebra::UnitQuaternion;
 use ofcore::obstacle_avoidance::ObstacleMeasurement;
 use ofcore::obstacle_flow::obstacle_from_region;
 use ofcore::Attitude;
+pub use offrame::slots::{ObstacleSlots, SAME_OBSTACLE_RAD};
 use ofio::{GrayImage, View};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
-
-/// Within this angle (NED) of a lost slot's last direction, a newly seen obstacle is that slot's
-/// obstacle again, rad (10 deg).
-pub const SAME_OBSTACLE_RAD: f64 = 0.1745;
 
 /// A detection within this angle of a true obstacle's disc (its angular radius plus this) is a
 /// true one, rad (5 deg): for the log and the summary only.
@@ -147,7 +143,7 @@ pub(crate) struct Frames<'a> {
     want: (bool, bool, bool),
     /// The step of the last frame measured.
     last_k: Option<usize>,
-    slots: Slots,
+    slots: ObstacleSlots,
     /// The obstacle measurements of the last frame (held until the next).
     pub(crate) obstacles: [Option<ObstacleMeasurement>; CAPACITY],
     pub(crate) summary: VisionSummary,
@@ -191,7 +187,7 @@ impl<'a> Frames<'a> {
                 sc.sensing.obstacles == Source::Vision,
             ),
             last_k: None,
-            slots: Slots::new(sc.obstacles.len().min(CAPACITY)),
+            slots: ObstacleSlots::new(sc.obstacles.len().min(CAPACITY)),
             obstacles: [None; CAPACITY],
             summary: VisionSummary::default(),
             target_errors: Vec::new(),
@@ -400,51 +396,5 @@ impl Truth {
             let off = dir_ned.normalize().dot(&(to / d)).clamp(-1.0, 1.0).acos();
             off <= disc + TRUE_DETECTION_MARGIN_RAD
         })
-    }
-}
-
-/// The controller's obstacle slots as the frames fill them.
-#[derive(Debug, Clone)]
-struct Slots {
-    /// Slots in use (the scenario's obstacles).
-    count: usize,
-    ids: HashMap<u64, usize>,
-    /// Each slot's last direction (NED), once used.
-    last_dir: Vec<Option<V3>>,
-}
-
-impl Slots {
-    fn new(count: usize) -> Self {
-        Self {
-            count,
-            ids: HashMap::new(),
-            last_dir: vec![None; count],
-        }
-    }
-
-    /// The slot of obstacle `id` seen along `dir_ned`, if it has one or one is free.
-    fn slot_of(&mut self, id: u64, dir_ned: &V3) -> Option<usize> {
-        let slot = match self.ids.get(&id) {
-            Some(s) => *s,
-            None => {
-                let dir = dir_ned.normalize();
-                let again =
-                    (0..self.count).find(|s| {
-                        self.last_dir.get(*s).copied().flatten().is_some_and(|d| {
-                            d.dot(&dir).clamp(-1.0, 1.0).acos() <= SAME_OBSTACLE_RAD
-                        })
-                    });
-                let fresh =
-                    (0..self.count).find(|s| self.last_dir.get(*s).copied().flatten().is_none());
-                let s = again.or(fresh)?;
-                self.ids.retain(|_, v| *v != s);
-                self.ids.insert(id, s);
-                s
-            }
-        };
-        if let Some(d) = self.last_dir.get_mut(slot) {
-            *d = Some(dir_ned.normalize());
-        }
-        Some(slot)
     }
 }

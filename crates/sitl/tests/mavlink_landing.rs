@@ -35,24 +35,34 @@ fn ports() -> (u16, u16, u16) {
     (udp(), udp(), tcp)
 }
 
-/// Fly the SITL scenario (to `t_max_s`) with the runtime; the ground station switches to
-/// OFFBOARD unless the SITL starts in it. The runtime stops when the flight ends.
-fn fly(mut opts: SitlOptions, t_max_s: f64) -> (Summary, SitlReport, RunReport) {
+/// Fly the SITL tracking scenario (to `t_max_s`) with the runtime; the ground station switches
+/// to OFFBOARD unless the SITL starts in it. The runtime stops when the flight ends.
+fn fly(opts: SitlOptions, t_max_s: f64) -> (Summary, SitlReport, RunReport) {
+    fly_with("sitl_tracking.toml", "sitl.toml", opts, t_max_s)
+}
+
+/// Fly `data/scenarios/{scenario}` with ofrt configured by `data/runtime/{runtime}`.
+fn fly_with(
+    scenario: &str,
+    runtime: &str,
+    mut opts: SitlOptions,
+    t_max_s: f64,
+) -> (Summary, SitlReport, RunReport) {
     let (c, g, f) = ports();
     opts.companion_url = format!("udpin:127.0.0.1:{c}");
     opts.gcs_url = format!("udpin:127.0.0.1:{g}");
     opts.frames_addr = format!("127.0.0.1:{f}");
     let mut sc =
-        ofsim::scenario::Scenario::load(&root().join("data/scenarios/sitl_tracking.toml"), &[])
+        ofsim::scenario::Scenario::load(&root().join("data/scenarios").join(scenario), &[])
             .unwrap();
     sc.sim.t_max_s = t_max_s;
     let engage = !opts.start_offboard;
     let sitl = std::thread::spawn(move || ofsitl::run(&sc, &opts).unwrap());
-    let text = std::fs::read_to_string(root().join("data/runtime/sitl.toml")).unwrap();
+    let text = std::fs::read_to_string(root().join("data/runtime").join(runtime)).unwrap();
     let text = text
         .replace("udpout:127.0.0.1:14540", &format!("udpout:127.0.0.1:{c}"))
         .replace("stream:127.0.0.1:5600", &format!("stream:127.0.0.1:{f}"));
-    let cfg = RuntimeConfig::from_toml(&text, "sitl.toml").unwrap();
+    let cfg = RuntimeConfig::from_toml(&text, runtime).unwrap();
     let runtime = Runtime::start(cfg, Log::none()).unwrap();
     let stop = runtime.stopper();
     let rt = std::thread::spawn(move || runtime.run(Some(Duration::from_secs_f64(t_max_s + 5.0))));
@@ -131,6 +141,51 @@ fn the_runtime_lands_the_simulated_vehicle_over_mavlink() {
     );
     assert!(inproc.landed_safely());
     assert!(apart < 0.1, "{apart} m apart");
+}
+
+/// The obstacle seen in the frames: ofrt finds the sphere as the region whose flow departs from
+/// the ground's, measures `p_o` and `w_o` from it and flies the repulsion; the vehicle, which
+/// without it flies into the sphere (the in-process run without the repulsion, below), lands on
+/// the target clear of it, near the in-process run with it.
+#[test]
+fn the_runtime_avoids_the_obstacle_it_sees_in_the_frames() {
+    let (s, sitl, rt) = fly_with(
+        "sitl_avoidance.toml",
+        "sitl_avoidance.toml",
+        SitlOptions::default(),
+        40.0,
+    );
+    let load = |set: &[&str]| {
+        let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+        let set = ofsim::scenario::parse_set_args(&set).unwrap();
+        ofsim::scenario::Scenario::load(&root().join("data/scenarios/sitl_avoidance.toml"), &set)
+            .unwrap()
+    };
+    let (with, _) = ofloop::in_loop::fly(&load(&[]), None, None, None).unwrap();
+    let (without, _) =
+        ofloop::in_loop::fly(&load(&["controller.mode=tracking"]), None, None, None).unwrap();
+    eprintln!(
+        "{}\nSITL: {}, clearance {:?}; in process: {:?} with the repulsion, {:?} without",
+        rt.summary(),
+        s.exit_reason,
+        s.min_obstacle_clearance_m,
+        with.min_obstacle_clearance_m,
+        without.min_obstacle_clearance_m
+    );
+    assert!(
+        without.min_obstacle_clearance_m.unwrap() < 0.0,
+        "{without:?}"
+    );
+    assert!(with.min_obstacle_clearance_m.unwrap() > 0.0, "{with:?}");
+    assert!(s.landed_safely(), "{}", s.exit_reason);
+    assert!(
+        s.impact_speed_m_s.unwrap() < 0.5 && s.landing_error_m.unwrap() < 0.5,
+        "{}",
+        s.exit_reason
+    );
+    assert!(s.min_obstacle_clearance_m.unwrap() > 0.0, "{s:?}");
+    assert_eq!(sitl.setpoints_outside_offboard, 0, "{sitl:?}");
+    assert_eq!(rt.non_finite, 0);
 }
 
 /// Each fault at 4 s of a flight started in OFFBOARD: the runtime hovers within 0.5 s of its

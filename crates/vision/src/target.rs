@@ -15,11 +15,15 @@
 //!
 //! [`PadDetector::detect`] runs OpenCV's `aruco::detectMarkers` (corners refined to subpixel)
 //! on a view and keeps the markers of the pad. Each gives the pad's centre as the intersection
-//! of its diagonals (the image of a square's centre under perspective). A detection is refused
-//! ([`TargetMiss`]) when no pad marker is found, when one id is found twice, or when the markers
-//! found disagree on the centre by more than a tenth of the smallest one's side: the controller
-//! then gets no target measurement and holds (ofcore's documented hold and fallback). The
-//! centre is the side-weighted mean of the markers' centres.
+//! of its diagonals (the image of a square's centre under perspective). The pad's markers lie
+//! in one plane about one centre, so all of them show the same pixels a metre: a smaller
+//! marker whose scale is more than [`SCALE_TOLERANCE`] off the largest's, or which is under
+//! [`MIN_READABLE_SIDE_PX`] view pixels, is a false reading inside a larger marker's pattern
+//! (DICT_4X4_50's codes recur in its cells: in ofsitl's frames id 0 was read at 28 px inside a
+//! 137 px id 45, where the true id 0 is 17 px) and is set aside. A detection is refused ([`TargetMiss`]) when no pad marker is found, when one id is
+//! found twice, or when the markers kept disagree on the centre by more than a tenth of the
+//! smallest one's side: the controller then gets no target measurement and holds (ofcore's
+//! documented hold and fallback). The centre is the side-weighted mean of the markers' centres.
 //!
 //! Confidence, 0 to 1: `min(1, (s - 12) / 28)` for the largest marker of side `s` view pixels
 //! (a marker is decoded from about 12 px; from 40 px its corners are good to a tenth of a
@@ -149,6 +153,8 @@ struct Found {
     side_m: f64,
     centre: (f64, f64),
     side_px: f64,
+    /// The side in the view's own pixels.
+    view_side_px: f64,
 }
 
 /// Finds a pad in views.
@@ -239,7 +245,21 @@ impl PadDetector {
                 found.push((id, f));
             }
         }
-        combine(&found.iter().map(|(_, f)| *f).collect::<Vec<_>>(), others)
+        combine(&found.iter().map(|(_, f)| *f).collect::<Vec<_>>(), others).map_err(|e| match e {
+            TargetMiss::Ambiguous(why) => {
+                let list: Vec<String> = found
+                    .iter()
+                    .map(|(id, f)| {
+                        format!(
+                            "{id} at ({:.1}, {:.1}) px, {:.1} px a side",
+                            f.centre.0, f.centre.1, f.side_px
+                        )
+                    })
+                    .collect();
+                TargetMiss::Ambiguous(format!("{why}: {}", list.join("; ")))
+            }
+            e => e,
+        })
     }
 }
 
@@ -265,14 +285,36 @@ fn marker(c: &Vector<Point2f>, view: &View, side_m: f64) -> Option<Found> {
         side_m,
         centre,
         side_px,
+        view_side_px: side_px / view.step,
     })
 }
+
+/// The largest relative difference of a marker's pixels a metre from the largest marker's for
+/// it to count as the same pad's (module doc): the perspective of a tilted view changes nested
+/// markers' scales by a few per cent; false readings come at about half the scale.
+pub const SCALE_TOLERANCE: f64 = 0.25;
+
+/// The smallest side, view pixels, at which a marker smaller than the largest found counts: a
+/// 4 x 4 code in its border is 6 cells across, and decoding needs 2 px a cell. Smaller readings
+/// beside a larger marker are its cells read as a code (ofsitl's frames: "id 45" at 6 view px
+/// inside id 16, whose 0.67 m cells are within [`SCALE_TOLERANCE`] of id 45's 0.5 m).
+pub const MIN_READABLE_SIDE_PX: f64 = 12.0;
 
 /// One pad from the markers found, or why not.
 fn combine(found: &[Found], others: u32) -> Result<TargetDetection, TargetMiss> {
     let Some(largest) = found.iter().max_by(|a, b| a.side_px.total_cmp(&b.side_px)) else {
         return Err(TargetMiss::NotFound { others });
     };
+    let scale = |f: &Found| f.side_px / f.side_m;
+    let readable = |f: &Found| f.view_side_px >= MIN_READABLE_SIDE_PX;
+    let found: Vec<Found> = found
+        .iter()
+        .filter(|f| {
+            std::ptr::eq(*f, largest)
+                || (readable(f) && (scale(f) / scale(largest) - 1.0).abs() <= SCALE_TOLERANCE)
+        })
+        .copied()
+        .collect();
     let smallest = found
         .iter()
         .map(|f| f.side_px)
@@ -284,7 +326,7 @@ fn combine(found: &[Found], others: u32) -> Result<TargetDetection, TargetMiss> 
             acc.1 + f.centre.1 * f.side_px / w,
         )
     });
-    for f in found {
+    for f in &found {
         let off = ((f.centre.0 - centre.0).powi(2) + (f.centre.1 - centre.1).powi(2)).sqrt();
         if off > 0.1 * smallest {
             return Err(TargetMiss::Ambiguous(format!(
@@ -427,5 +469,49 @@ impl PadTracker {
             }
         }
         r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn found(side_m: f64, centre: (f64, f64), side_px: f64) -> Found {
+        Found {
+            side_m,
+            centre,
+            side_px,
+            view_side_px: side_px,
+        }
+    }
+
+    #[test]
+    fn a_reading_at_the_wrong_scale_is_set_aside_and_one_at_the_right_scale_must_agree() {
+        // ofsitl's frame: id 45 (0.5 m) at 137.5 px, "id 0" (62.5 mm) read at 27.9 px (the
+        // true one is 17 px) 14 px off the centre.
+        let true_45 = found(0.5, (32.5, 45.5), 137.5);
+        let false_0 = found(0.0625, (45.9, 51.7), 27.9);
+        let d = combine(&[false_0, true_45], 0).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!((d.pixel, d.markers), ((32.5, 45.5), 1));
+        assert!((d.px_per_m - 275.0).abs() < 1e-9);
+        // At the pad's scale (17.2 px) the same offset is a second pad: refused.
+        let off_0 = found(0.0625, (45.9, 51.7), 17.2);
+        assert!(matches!(
+            combine(&[off_0, true_45], 0),
+            Err(TargetMiss::Ambiguous(_))
+        ));
+        // At the pad's scale and centre: both kept.
+        let on_0 = found(0.0625, (32.6, 45.4), 17.2);
+        let d = combine(&[on_0, true_45], 0).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(d.markers, 2);
+        // At the right scale but 6 view px across (a 3.8 px binning): a cell of the 4 m
+        // marker read as id 45, set aside.
+        let true_16 = found(4.0, (-274.6, -272.0), 172.1);
+        let cell_45 = Found {
+            view_side_px: 6.0,
+            ..found(0.5, (-301.1, -271.2), 23.0)
+        };
+        let d = combine(&[cell_45, true_16], 0).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!((d.pixel, d.markers), ((-274.6, -272.0), 1));
     }
 }
