@@ -136,16 +136,20 @@ impl Default for Safety {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Vision {
-    /// The estimator (`ofvision` names: klt, lk, ecc, lk-ecc, harris-rigid). Ours: klt.
-    /// (The runtime measures the ground flow and the target; obstacles from the frames are
-    /// not flown by it yet.)
+    /// The estimator (`ofvision` names: klt, lk, ecc, lk-ecc, harris-rigid). Ours: klt. (The
+    /// obstacles are sensed when a `controller.obstacles` slot is enabled.)
     pub estimator: String,
+    /// OpenCV's worker threads for the vision (0: OpenCV's choice, every core). Ours: 1, the
+    /// measured latency's (README): on a companion computer the other cores serve the camera,
+    /// the link and the logs.
+    pub opencv_threads: u32,
 }
 
 impl Default for Vision {
     fn default() -> Self {
         Self {
             estimator: "klt".into(),
+            opencv_threads: 1,
         }
     }
 }

@@ -44,6 +44,9 @@ impl ImageViews<'_> {
             }
             return GrayImage::from_raw(view.width, view.height, out).ok();
         }
+        if c0 >= 0 && r0 >= 0 && c0 + vw * n <= w && r0 + vh * n <= h {
+            return self.bin_inside(view, c0 as usize, r0 as usize, n as usize);
+        }
         let mut out = Vec::with_capacity(view.width as usize * view.height as usize);
         for y in 0..i64::from(view.height) {
             for x in 0..i64::from(view.width) {
@@ -59,6 +62,30 @@ impl ImageViews<'_> {
                 let count = (n * n) as u32;
                 out.push(((sum + count / 2) / count) as u8);
             }
+        }
+        GrayImage::from_raw(view.width, view.height, out).ok()
+    }
+
+    /// [`Self::draw_aligned`] for a view inside the frame: each output row sums its `n` frame
+    /// rows' slices, then each `n`-pixel run of the sums (the same integers, the same rounding).
+    fn bin_inside(&self, view: &View, c0: usize, r0: usize, n: usize) -> Option<GrayImage> {
+        let (w, vw) = (self.image.width as usize, view.width as usize);
+        let mut out = Vec::with_capacity(vw * view.height as usize);
+        let mut sums = vec![0u32; vw * n];
+        let count = (n * n) as u32;
+        for y in 0..view.height as usize {
+            sums.fill(0);
+            for j in 0..n {
+                let at = (r0 + y * n + j) * w + c0;
+                let row = self.image.data.get(at..at + vw * n)?;
+                for (s, p) in sums.iter_mut().zip(row) {
+                    *s += u32::from(*p);
+                }
+            }
+            out.extend(
+                sums.chunks_exact(n)
+                    .map(|c| ((c.iter().sum::<u32>() + count / 2) / count) as u8),
+            );
         }
         GrayImage::from_raw(view.width, view.height, out).ok()
     }

@@ -145,6 +145,8 @@ impl Runtime {
             .parse()
             .map_err(|e: ofvision::estimators::UnknownEstimator| StartError(e.to_string()))?;
         let estimator = kind.build().map_err(|e| StartError(e.to_string()))?;
+        ofvision::set_opencv_threads(cfg.vision.opencv_threads)
+            .map_err(|e| StartError(format!("vision.opencv_threads: {e}")))?;
         let ctrl = Controller::new(cfg.controller).map_err(|e| StartError(e.to_string()))?;
         let obstacle_slots: Vec<usize> = (0..SLOTS)
             .filter(|i| cfg.controller.obstacles.get(*i).is_some_and(|o| o.enabled))
@@ -368,21 +370,7 @@ impl Runtime {
                 self.failed_estimates + 1
             };
         }
-        let flow = match (report.flow, interval) {
-            (Some(r), Some((_, imu))) => FlowSample::Affine {
-                displacement: AffineDisplacement {
-                    a: r.displacement.a,
-                    b_px: r.displacement.b_px,
-                },
-                frame_dt_s: interval_s as f32,
-                quality: r.quality,
-                frame_imu: Some(FrameImu {
-                    omega_body_rad_s: imu.mean_omega_body_rad_s,
-                    attitude: imu.attitude,
-                }),
-            },
-            _ => FlowSample::Missing,
-        };
+        let flow = flow_sample(report.flow.as_ref(), interval.map(|(_, i)| i), interval_s);
         self.obstacles = match interval {
             Some((_, imu)) => self.obstacles_of(
                 &report,
@@ -564,6 +552,29 @@ impl Runtime {
         }
         self.log
             .step(&StepRow::of(x.now_s, state.name(), &out, Some(sp), age_ms));
+    }
+}
+
+/// The flow measurement of a frame: its estimate with the IMU of its interval, or missing.
+fn flow_sample(
+    flow: Option<&offrame::FlowReport>,
+    imu: Option<crate::imu_buffer::IntervalImu>,
+    interval_s: f64,
+) -> FlowSample {
+    match (flow, imu) {
+        (Some(r), Some(imu)) => FlowSample::Affine {
+            displacement: AffineDisplacement {
+                a: r.displacement.a,
+                b_px: r.displacement.b_px,
+            },
+            frame_dt_s: interval_s as f32,
+            quality: r.quality,
+            frame_imu: Some(FrameImu {
+                omega_body_rad_s: imu.mean_omega_body_rad_s,
+                attitude: imu.attitude,
+            }),
+        },
+        _ => FlowSample::Missing,
     }
 }
 
