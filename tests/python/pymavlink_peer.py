@@ -10,8 +10,13 @@ messages and that it obeys a mode change.
    stream (`offrame::wire`, stamped on our clock): ofrt engages only with its IMU and its
    frames live.
 3. Switched back to POSCTL: not one setpoint more past 0.1 s.
+4. ofrt ends by itself and its log lands: its run.mcap, read by the mcap package, holds each
+   setpoint received on the wire (attitude and thrust, in order) and a frame for each row of
+   frames.csv.
 """
+import json
 import os
+import shutil
 import socket
 import struct
 import subprocess
@@ -21,6 +26,7 @@ import time
 
 import numpy as np
 
+from mcap.reader import make_reader
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
 
@@ -74,7 +80,11 @@ def main():
     stop = threading.Event()
     server = threading.Thread(target=serve_frames, args=(listener, t0, stop), daemon=True)
     server.start()
-    rt = subprocess.Popen([ofrt, config, "--duration", "20"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    out = os.path.join(scratch, "rt")
+    shutil.rmtree(out, ignore_errors=True)
+    # ofrt ends by itself after 12 s (the checks take about 10.5 s), so that its log lands.
+    rt = subprocess.Popen([ofrt, config, "--duration", "12", "--out", out],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     failures = []
     try:
         state = {"mode": PX4_POSCTL, "last_hb": -1.0}
@@ -138,6 +148,9 @@ def main():
             failures.append(f"{len(late)} setpoints after the switch away from OFFBOARD")
         print(f"pymavlink peer: {len(hbs)} runtime heartbeats in 3 s, {rate:.0f} setpoints/s in OFFBOARD, "
               f"{len(of('SET_ATTITUDE_TARGET', switched, switched + 0.1))} in the 0.1 s after the switch, {len(late)} later")
+        rt.wait(timeout=30)
+        wire = [m for _, m in of("SET_ATTITUDE_TARGET", 0.0, 1e9)]
+        failures.extend(check_log(out, wire))
     finally:
         rt.kill()
         rt.wait()
@@ -148,6 +161,38 @@ def main():
         for f in failures:
             print("FAIL:", f)
         sys.exit(1)
+
+
+def check_log(out, wire):
+    """ofrt's run.mcap (read by the mcap package) against the wire: one /setpoint/attitude and
+    one step with `sent` for each SET_ATTITUDE_TARGET pymavlink received, the same attitudes
+    and thrusts in the same order; one /runtime/frame for each row of frames.csv."""
+    failures = []
+    path = os.path.join(out, "run.mcap")
+    if not os.path.isfile(path):
+        return [f"no {path}: the log did not land"]
+    steps, attitudes, frames = [], [], 0
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            m = json.loads(message.data)
+            if channel.topic == "/runtime/step" and m["sent"] is not None:
+                steps.append(m["sent"])
+            elif channel.topic == "/setpoint/attitude":
+                attitudes.append([m["w"], m["x"], m["y"], m["z"]])
+            elif channel.topic == "/runtime/frame":
+                frames += 1
+    if not len(steps) == len(attitudes) == len(wire):
+        failures.append(f"MCAP: {len(steps)} steps sent, {len(attitudes)} attitudes; the wire: {len(wire)}")
+    for s, q, w in zip(steps, attitudes, wire):
+        if max(abs(a - b) for a, b in zip(q, w.q)) > 1e-6 or abs(s["thrust"] - w.thrust) > 1e-6:
+            failures.append(f"MCAP setpoint {s} / {q} against the wire's {w}")
+            break
+    with open(os.path.join(out, "frames.csv")) as f:
+        rows = len(f.readlines()) - 1
+    if rows != frames or frames == 0:
+        failures.append(f"{frames} frames in run.mcap, {rows} in frames.csv")
+    print(f"pymavlink peer: run.mcap holds the {len(wire)} setpoints seen on the wire and {frames} frames")
+    return failures
 
 
 if __name__ == "__main__":

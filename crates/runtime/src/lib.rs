@@ -5,7 +5,7 @@
 //! autopilot's attitude and IMU in over MAVLink ([`link`], [`imu_buffer`]), ofvision's pipeline
 //! and ofcore's controller with its delay compensation in between ([`runtime`]), attitude and
 //! thrust setpoints out as SET_ATTITUDE_TARGET ([`setpoint`]), under PX4-style offboard
-//! safety ([`safety`]), every step and frame logged ([`log`]). One TOML file configures it
+//! safety ([`safety`]), every step and frame logged ([`log`]: CSV, and MCAP by [`mcap_log`]). One TOML file configures it
 //! ([`config`]).
 //!
 //! It knows no simulator: `ofsitl` is the simulator acting as its autopilot.
@@ -16,6 +16,7 @@ pub mod image_views;
 pub mod imu_buffer;
 pub mod link;
 pub mod log;
+pub mod mcap_log;
 pub mod runtime;
 pub mod safety;
 pub mod setpoint;

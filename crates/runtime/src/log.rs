@@ -1,8 +1,10 @@
 //! The run's log: `steps.csv` (every controller step: the state, ofcore's command and status,
-//! the setpoint sent if any) and `frames.csv` (every frame measured), in a folder that is whole
+//! the setpoint sent if any), `frames.csv` (every frame measured) and `run.mcap` (both, for
+//! Foxglove and any MCAP reader: [`crate::mcap_log`]), in a folder that is whole
 //! or absent: written into a staging folder and moved into place when the run ends
 //! (`ofio::output::StagedDir`), so that a killed runtime never leaves a log that looks complete.
 
+use crate::mcap_log::McapLog;
 use crate::setpoint::Setpoint;
 use ofcore::controller::Output;
 use ofio::output::StagedDir;
@@ -94,7 +96,7 @@ pub struct FrameRow {
 
 /// The log (or none).
 pub struct Log {
-    inner: Option<(StagedDir, BufWriter<File>, BufWriter<File>)>,
+    inner: Option<(StagedDir, BufWriter<File>, BufWriter<File>, McapLog)>,
 }
 
 fn opt<T: std::fmt::Display>(x: Option<T>) -> String {
@@ -118,16 +120,18 @@ impl Log {
         };
         let steps = open("steps.csv", "t_s,state,thrust_n,roll_sp_rad,pitch_sp_rad,yaw_sp_rad,wx_ned_1_s,wy_ned_1_s,wz_ned_1_s,fallback,rejected,kappa_1_m,sent_qw,sent_qx,sent_qy,sent_qz,sent_thrust,measurement_age_ms")?;
         let frames = open("frames.csv", "t_s,exposure_us,arrival_to_measured_ms,views_ms,estimate_ms,detect_ms,flow_quality,flow_failure,target_u_px,target_v_px,target_confidence,target_miss,obstacles,obstacles_measured")?;
+        let mcap = McapLog::create(&staged.path().join("run.mcap"))?;
         Ok(Self {
-            inner: Some((staged, steps, frames)),
+            inner: Some((staged, steps, frames, mcap)),
         })
     }
 
     /// A step's row.
     pub fn step(&mut self, r: &StepRow) {
-        let Some((_, w, _)) = &mut self.inner else {
+        let Some((_, w, _, mcap)) = &mut self.inner else {
             return;
         };
+        mcap.step(r);
         let [a, b, c] = r.attitude_sp_rad;
         let [x, y, z] = r.w_ned_1_s;
         let sent = r.sent.map_or_else(
@@ -152,9 +156,10 @@ impl Log {
 
     /// A frame's row.
     pub fn frame(&mut self, r: &FrameRow) {
-        let Some((_, _, w)) = &mut self.inner else {
+        let Some((_, _, w, mcap)) = &mut self.inner else {
             return;
         };
+        mcap.frame(r);
         let failure = r
             .flow_failure
             .as_deref()
@@ -185,8 +190,8 @@ impl Log {
 
     /// Flush and move the folder into place.
     pub fn finish(&mut self) {
-        if let Some((staged, mut a, mut b)) = self.inner.take() {
-            if a.flush().is_ok() && b.flush().is_ok() {
+        if let Some((staged, mut a, mut b, mcap)) = self.inner.take() {
+            if a.flush().is_ok() && b.flush().is_ok() && mcap.finish().is_ok() {
                 drop((a, b));
                 let _ = staged.commit();
             }
@@ -200,21 +205,71 @@ mod tests {
     use ofcore::controller::{Controller, ControllerParams, Measurements, Mode};
 
     #[test]
+    #[allow(clippy::panic)]
     fn the_log_folder_appears_whole_when_the_run_ends() {
-        let tmp = tempfile::tempdir().map_err(|e| e.to_string());
-        let Ok(tmp) = tmp else { return };
+        let tmp = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
         let dir = tmp.path().join("rt");
-        let mut log = Log::create(&dir).unwrap_or_else(|_| Log::none());
-        let ctrl = Controller::<8>::new(ControllerParams::paper());
-        let out = ctrl.map(|mut c| c.update(&Measurements::none(), Mode::Tracking, 0.01));
-        let Ok(out) = out else { return };
-        log.step(&StepRow::of(0.01, "active", &out, None, Some(12.5)));
+        let mut log = Log::create(&dir).unwrap_or_else(|e| panic!("{e}"));
+        let mut ctrl =
+            Controller::<8>::new(ControllerParams::paper()).unwrap_or_else(|e| panic!("{e:?}"));
+        let out = ctrl.update(&Measurements::none(), Mode::Tracking, 0.01);
+        let sent = Setpoint {
+            q_wxyz: [1.0, 0.0, 0.0, 0.0],
+            thrust: 0.5,
+        };
+        log.step(&StepRow::of(0.01, "standby", &out, None, None));
+        log.step(&StepRow::of(0.02, "active", &out, Some(sent), Some(12.5)));
+        log.frame(&FrameRow {
+            t_s: 0.015,
+            exposure_us: 15_000,
+            arrival_to_measured_ms: 3.5,
+            views_ms: 0.5,
+            estimate_ms: 0.9,
+            detect_ms: 2.1,
+            flow_quality: Some(120),
+            flow_failure: None,
+            target_px: Some((-12.5, 40.25)),
+            target_confidence: Some(1.0),
+            target_miss: None,
+            obstacles: 1,
+            obstacles_measured: 1,
+        });
         // Not there while the run goes on
         assert!(!dir.exists());
         log.finish();
         let steps = std::fs::read_to_string(dir.join("steps.csv")).unwrap_or_default();
-        assert_eq!(steps.lines().count(), 2, "{steps}");
-        assert!(steps.lines().nth(1).is_some_and(|l| l.ends_with(",12.500")));
-        assert!(dir.join("frames.csv").exists());
+        assert_eq!(steps.lines().count(), 3, "{steps}");
+        assert!(steps.lines().nth(2).is_some_and(|l| l.ends_with(",12.500")));
+        let frames = std::fs::read_to_string(dir.join("frames.csv")).unwrap_or_default();
+        assert!(frames
+            .lines()
+            .nth(1)
+            .is_some_and(|l| l.ends_with(",-12.5,40.25,1,,1,1")));
+        // The MCAP file: the same rows, and the attitude of the one setpoint sent
+        let bytes = std::fs::read(dir.join("run.mcap")).unwrap_or_default();
+        let mut seen = Vec::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap_or_else(|e| panic!("{e}")) {
+            let m = m.unwrap_or_else(|e| panic!("{e}"));
+            let v: serde_json::Value =
+                serde_json::from_slice(&m.data).unwrap_or_else(|e| panic!("{e}"));
+            seen.push((m.channel.topic.clone(), m.log_time, v));
+        }
+        let topics: Vec<&str> = seen.iter().map(|(t, _, _)| t.as_str()).collect();
+        assert_eq!(
+            topics,
+            [
+                "/runtime/step",
+                "/runtime/step",
+                "/setpoint/attitude",
+                "/runtime/frame"
+            ]
+        );
+        assert_eq!(seen[1].1, 20_000_000);
+        assert_eq!(seen[0].2["sent"], serde_json::Value::Null);
+        assert_eq!(seen[1].2["sent"]["thrust"], 0.5);
+        assert_eq!(seen[1].2["measurement_age_ms"], 12.5);
+        assert_eq!(seen[2].2["w"], 1.0);
+        assert_eq!(seen[3].2["target_px"]["v"], 40.25);
+        assert_eq!(seen[3].2["flow_quality"], 120);
     }
 }
