@@ -116,6 +116,10 @@ pub struct Safety {
     pub max_altitude_m: f64,
     /// Highest speed (same source), m/s. Ours: 8.
     pub max_speed_m_s: f64,
+    /// Stream a priming setpoint (the vehicle's attitude at hover thrust) while armed outside
+    /// OFFBOARD with every input live, so that PX4 takes the switch to OFFBOARD ([`crate::safety`]).
+    /// Ours: false (nothing outside OFFBOARD; ArduPilot's GUIDED needs no priming).
+    pub prime_offboard: bool,
 }
 
 impl Default for Safety {
@@ -128,6 +132,7 @@ impl Default for Safety {
             hover_then_land_s: 3.0,
             max_altitude_m: 40.0,
             max_speed_m_s: 8.0,
+            prime_offboard: false,
         }
     }
 }

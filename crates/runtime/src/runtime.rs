@@ -71,6 +71,8 @@ pub struct RunReport {
     pub transitions: Vec<(f64, String)>,
     /// Land requests sent.
     pub land_requests: u64,
+    /// Priming setpoints sent outside OFFBOARD (`safety.prime_offboard`).
+    pub primes: u64,
 }
 
 impl RunReport {
@@ -89,9 +91,10 @@ impl RunReport {
                 .map_or_else(|| "-".into(), |x| format!("{x:.2}"))
         };
         format!(
-            "ofrt: {} steps, {} setpoints, {} frames ({} dropped), frame-to-setpoint latency median {} ms, p99 {} ms; {} land requests; states: {:?}",
+            "ofrt: {} steps, {} setpoints ({} priming), {} frames ({} dropped), frame-to-setpoint latency median {} ms, p99 {} ms; {} land requests; states: {:?}",
             self.steps,
             self.setpoints,
+            self.primes,
             self.frames,
             self.frames_dropped,
             ms(0.5),
@@ -483,6 +486,18 @@ impl Runtime {
         }
     }
 
+    /// SET_ATTITUDE_TARGET of `sp`, stamped on the autopilot's clock.
+    fn send_setpoint(&mut self, sp: &setpoint::Setpoint) {
+        let time_boot_ms = self.autopilot_now_us().map_or(0, |t| (t / 1000) as u32);
+        let target = (self.cfg.link.target_system, self.cfg.link.target_component);
+        self.send(&link::attitude_target(
+            time_boot_ms,
+            sp.q_wxyz,
+            sp.thrust,
+            target,
+        ));
+    }
+
     /// One controller step.
     fn control(&mut self, dt_s: f64) {
         self.report.steps += 1;
@@ -516,6 +531,21 @@ impl Runtime {
                 .push((x.now_s, format!("{}{cause}", state.name())));
         }
         self.state = state;
+        if action == Action::Prime {
+            // PX4's priming stream: the vehicle's own attitude at hover thrust.
+            self.awaiting_setpoint.clear();
+            let sp = self.vehicle.attitude.map(|(_, att, _)| setpoint::Setpoint {
+                q_wxyz: att.wxyz(),
+                thrust: self.cfg.thrust.hover_normalized as f32,
+            });
+            if let Some(sp) = sp {
+                self.send_setpoint(&sp);
+                self.report.primes += 1;
+            }
+            self.log
+                .step(&StepRow::of(x.now_s, state.name(), &out, sp, age_ms));
+            return;
+        }
         if matches!(action, Action::Nothing | Action::Land) {
             // The controller flies on (its state stays warm) but nothing goes out; a frame's
             // latency is only counted for one that reached a setpoint.
@@ -535,14 +565,7 @@ impl Runtime {
             &self.cfg.thrust,
         );
         self.report.non_finite += u64::from(!finite);
-        let time_boot_ms = self.autopilot_now_us().map_or(0, |t| (t / 1000) as u32);
-        let target = (self.cfg.link.target_system, self.cfg.link.target_component);
-        self.send(&link::attitude_target(
-            time_boot_ms,
-            sp.q_wxyz,
-            sp.thrust,
-            target,
-        ));
+        self.send_setpoint(&sp);
         self.report.setpoints += 1;
         let sent = Instant::now();
         for a in self.awaiting_setpoint.drain(..) {

@@ -9,7 +9,11 @@
 //!
 //! * **Standby**: nothing is sent until the vehicle is armed and in OFFBOARD (PX4) or GUIDED
 //!   (ArduPilot), the link alive and the IMU and the frames fresh. Leaving that mode, disarming or losing the
-//!   link returns here from any state at once: not a single setpoint more.
+//!   link returns here from any state at once: not a single setpoint more. One exception, off
+//!   unless `prime_offboard` is set: PX4 takes the switch to OFFBOARD only while setpoints
+//!   already arrive, so while armed, not in OFFBOARD, with the link, the IMU and the frames
+//!   live, the runtime streams the vehicle's own attitude at hover thrust (PX4 ignores it
+//!   outside OFFBOARD; at the switch it holds the attitude the vehicle has).
 //! * **Active**: ofcore's command, every step.
 //! * **Hover**: a watchdog fired (no frame for `frame_timeout_s`, no IMU for `imu_timeout_s`,
 //!   `max_failed_estimates` failed estimates in a row, the altitude or speed envelope): ofcore's
@@ -116,6 +120,8 @@ pub enum Action {
     Hover,
     /// The land request (once), then nothing.
     Land,
+    /// Standby's priming setpoint (`prime_offboard`): the vehicle's attitude, hover thrust.
+    Prime,
 }
 
 /// How long a cleared cause must stay clear before flying on, s.
@@ -146,18 +152,23 @@ pub fn watchdog(s: &Safety, x: &Inputs) -> Option<Cause> {
 
 /// One step of the state machine: the next state and what to send.
 pub fn step(state: State, s: &Safety, x: &Inputs) -> (State, Action) {
-    let engaged = x.armed && x.offboard && x.since_heartbeat_s <= s.link_timeout_s;
-    if !engaged {
-        return (State::Standby, Action::Nothing);
+    let link = x.since_heartbeat_s <= s.link_timeout_s;
+    let live = x.since_imu_s <= s.imu_timeout_s && x.since_frame_s <= s.frame_timeout_s;
+    if !(x.armed && x.offboard && link) {
+        let prime = s.prime_offboard && x.armed && !x.offboard && link && live;
+        return (
+            State::Standby,
+            if prime {
+                Action::Prime
+            } else {
+                Action::Nothing
+            },
+        );
     }
     let fired = watchdog(s, x);
     match (state, fired) {
         // Engage only with every input live (not into a watchdog's hover).
-        (State::Standby, _)
-            if x.since_imu_s > s.imu_timeout_s || x.since_frame_s > s.frame_timeout_s =>
-        {
-            (State::Standby, Action::Nothing)
-        }
+        (State::Standby, _) if !live => (State::Standby, Action::Nothing),
         (State::Standby | State::Active, None) => (State::Active, Action::Command),
         (State::Standby | State::Active, Some(cause)) => (
             State::Hover {
@@ -218,6 +229,57 @@ mod tests {
             altitude_m: Some(10.0),
             speed_m_s: Some(1.0),
         }
+    }
+
+    #[test]
+    fn the_priming_stream_runs_only_when_asked_armed_outside_offboard_with_every_input_live() {
+        let prime = Safety {
+            prime_offboard: true,
+            ..Safety::default()
+        };
+        let outside = Inputs {
+            offboard: false,
+            ..ok(0.0)
+        };
+        assert_eq!(step(State::Standby, &prime, &outside).1, Action::Prime);
+        assert_eq!(
+            step(State::Standby, &Safety::default(), &outside).1,
+            Action::Nothing
+        );
+        for x in [
+            Inputs {
+                armed: false,
+                ..outside
+            },
+            Inputs {
+                since_frame_s: 1.0,
+                ..outside
+            },
+            Inputs {
+                since_imu_s: 1.0,
+                ..outside
+            },
+            Inputs {
+                since_heartbeat_s: 5.0,
+                ..outside
+            },
+        ] {
+            assert_eq!(
+                step(State::Standby, &prime, &x),
+                (State::Standby, Action::Nothing),
+                "{x:?}"
+            );
+        }
+        // In OFFBOARD: ofcore's command, as without priming
+        assert_eq!(
+            step(State::Standby, &prime, &ok(0.0)),
+            (State::Active, Action::Command)
+        );
+        // Leaving OFFBOARD mid-flight: at once back to Standby's priming, no command
+        assert_eq!(
+            step(State::Active, &prime, &outside),
+            (State::Standby, Action::Prime)
+        );
     }
 
     #[test]

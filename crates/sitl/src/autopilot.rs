@@ -9,9 +9,9 @@
 //! * **Offboard** (main mode 6): the last SET_ATTITUDE_TARGET flown as it is: its quaternion,
 //!   its normalised thrust mapped back through the hover point (`T = T_hover t / t_hover`).
 //!   Without a setpoint for `offboard_loss_s` (PX4's `COM_OF_LOSS_T`) it falls back to Hold;
-//!   entered before any setpoint it holds until the first (as ArduPilot's GUIDED does; PX4
-//!   itself refuses OFFBOARD until a setpoint stream runs, which a runtime that sends nothing
-//!   outside OFFBOARD cannot give it: see the README).
+//!   entered before any setpoint it holds until the first (as ArduPilot's GUIDED does). With
+//!   [`AutopilotParams::offboard_needs_stream`] (`ofsitl --px4-offboard-check`) it refuses the
+//!   switch, as PX4 does, unless setpoints are arriving (ofrt's `safety.prime_offboard`).
 //! * **Land**: Hold's horizontal law, descending at `land_speed_m_s`.
 
 use ofsim::sitl::{PilotCommand, PilotInput};
@@ -72,6 +72,10 @@ pub struct AutopilotParams {
     pub offboard_loss_s: f64,
     /// Land's descent speed, m/s. PX4: 0.7 (`MPC_LAND_SPEED`); ours 0.5.
     pub land_speed_m_s: f64,
+    /// Refuse the switch to Offboard unless setpoints are arriving (the last one younger than
+    /// `offboard_loss_s`), as PX4 does (its commander needs `offboard_control_mode` live).
+    /// PX4: true; ours false (ArduPilot's GUIDED takes the switch first).
+    pub offboard_needs_stream: bool,
 }
 
 /// A setpoint received: when (sim time, s), its quaternion `[w, x, y, z]` and thrust.
@@ -116,6 +120,16 @@ impl Autopilot {
             setpoints_outside_offboard: 0,
             offboard_since_s: 0.0,
         }
+    }
+
+    /// Whether a request to switch to `mode` at `t_s` is taken ([`AutopilotParams::offboard_needs_stream`]).
+    pub fn may_enter(&self, mode: FlightMode, t_s: f64) -> bool {
+        mode != FlightMode::Offboard
+            || self.mode == mode
+            || !self.params.offboard_needs_stream
+            || self
+                .setpoint
+                .is_some_and(|s| t_s - s.t_s <= self.params.offboard_loss_s)
     }
 
     /// Switch to `mode` at `t_s`.
@@ -211,6 +225,7 @@ mod tests {
             hover_normalized: 0.5,
             offboard_loss_s: 0.5,
             land_speed_m_s: 0.5,
+            offboard_needs_stream: false,
         }
     }
 
@@ -222,6 +237,27 @@ mod tests {
             vel_ned_m_s: V3::new(1.0, 0.0, 0.2),
             measurements: None,
         }
+    }
+
+    #[test]
+    fn with_px4s_check_offboard_is_entered_only_over_a_live_setpoint_stream() {
+        let mut a = Autopilot::new(AutopilotParams {
+            offboard_needs_stream: true,
+            ..params()
+        });
+        assert!(!a.may_enter(FlightMode::Offboard, 1.0), "no setpoint yet");
+        assert!(a.may_enter(FlightMode::Land, 1.0));
+        a.on_setpoint(Received {
+            t_s: 1.0,
+            q_wxyz: [1.0, 0.0, 0.0, 0.0],
+            thrust: 0.5,
+        });
+        assert!(a.may_enter(FlightMode::Offboard, 1.4));
+        assert!(
+            !a.may_enter(FlightMode::Offboard, 1.6),
+            "the stream stopped 0.6 s ago"
+        );
+        assert!(Autopilot::new(params()).may_enter(FlightMode::Offboard, 0.0));
     }
 
     #[test]

@@ -51,6 +51,9 @@ pub struct SitlOptions {
     pub hold_at_s: Option<f64>,
     /// Start in Offboard (no ground station needed).
     pub start_offboard: bool,
+    /// Refuse the switch to Offboard unless setpoints are arriving, as PX4 does
+    /// ([`autopilot::AutopilotParams::offboard_needs_stream`]).
+    pub px4_offboard_check: bool,
 }
 
 impl Default for SitlOptions {
@@ -66,6 +69,7 @@ impl Default for SitlOptions {
             link_drop_at_s: None,
             hold_at_s: None,
             start_offboard: false,
+            px4_offboard_check: false,
         }
     }
 }
@@ -78,6 +82,8 @@ pub struct SitlReport {
     /// SET_ATTITUDE_TARGET received outside Offboard, later than [`HANDOVER_GRACE_S`] after
     /// leaving it (the companion must send none).
     pub setpoints_outside_offboard: u64,
+    /// Of them, those before Offboard was first entered (a PX4 priming stream).
+    pub setpoints_before_offboard: u64,
     /// Simulation time of the first setpoint in Offboard, s.
     pub first_setpoint_s: Option<f64>,
     /// The mode changes: time (s) and the mode.
@@ -104,6 +110,7 @@ impl SitlReport {
         serde_json::json!({
             "setpoints_in_offboard": self.setpoints_in_offboard,
             "setpoints_outside_offboard": self.setpoints_outside_offboard,
+            "setpoints_before_offboard": self.setpoints_before_offboard,
             "first_setpoint_s": self.first_setpoint_s,
             "modes": self.modes,
             "frames_sent": self.frames_sent,
@@ -175,6 +182,9 @@ impl Pilot {
                     self.report.first_setpoint_s.get_or_insert(t_s);
                 } else if t_s - self.left_offboard_s > HANDOVER_GRACE_S {
                     self.report.setpoints_outside_offboard += 1;
+                    if self.report.first_setpoint_s.is_none() {
+                        self.report.setpoints_before_offboard += 1;
+                    }
                 }
             }
             if let Some(reply) = mav::handle(&mut self.ap, &m, t_s) {
@@ -280,6 +290,7 @@ pub fn run(sc: &Scenario, opts: &SitlOptions) -> Result<(Summary, SitlReport), S
         hover_normalized: opts.hover_normalized,
         offboard_loss_s: 0.5,
         land_speed_m_s: 0.5,
+        offboard_needs_stream: opts.px4_offboard_check,
     });
     if opts.start_offboard {
         ap.set_mode(FlightMode::Offboard, 0.0);

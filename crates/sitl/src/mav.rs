@@ -160,10 +160,11 @@ pub fn handle(a: &mut Autopilot, m: &MavMessage, t_s: f64) -> Option<MavMessage>
                 let mode = FlightMode::of_custom_mode(
                     ((c.param2 as u32) << 16) | ((c.param3 as u32) << 24),
                 );
-                if let Some(mode) = mode {
+                let taken = mode.filter(|m| a.may_enter(*m, t_s));
+                if let Some(mode) = taken {
                     a.set_mode(mode, t_s);
                 }
-                ack(c.command, mode.is_some())
+                ack(c.command, taken.is_some())
             }
             MavCmd::MAV_CMD_NAV_LAND => {
                 a.set_mode(FlightMode::Land, t_s);
@@ -175,7 +176,9 @@ pub fn handle(a: &mut Autopilot, m: &MavMessage, t_s: f64) -> Option<MavMessage>
         #[allow(deprecated)]
         MavMessage::SET_MODE(s) => {
             if let Some(mode) = FlightMode::of_custom_mode(s.custom_mode) {
-                a.set_mode(mode, t_s);
+                if a.may_enter(mode, t_s) {
+                    a.set_mode(mode, t_s);
+                }
             }
             None
         }

@@ -45,6 +45,17 @@ fn fly(opts: SitlOptions, t_max_s: f64) -> (Summary, SitlReport, RunReport) {
 fn fly_with(
     scenario: &str,
     runtime: &str,
+    opts: SitlOptions,
+    t_max_s: f64,
+) -> (Summary, SitlReport, RunReport) {
+    fly_edited(scenario, runtime, |t| t, opts, t_max_s)
+}
+
+/// [`fly_with`], the runtime's configuration text edited by `edit` first.
+fn fly_edited(
+    scenario: &str,
+    runtime: &str,
+    edit: impl Fn(String) -> String,
     mut opts: SitlOptions,
     t_max_s: f64,
 ) -> (Summary, SitlReport, RunReport) {
@@ -59,7 +70,7 @@ fn fly_with(
     let engage = !opts.start_offboard;
     let sitl = std::thread::spawn(move || ofsitl::run(&sc, &opts).unwrap());
     let text = std::fs::read_to_string(root().join("data/runtime").join(runtime)).unwrap();
-    let text = text
+    let text = edit(text)
         .replace("udpout:127.0.0.1:14540", &format!("udpout:127.0.0.1:{c}"))
         .replace("stream:127.0.0.1:5600", &format!("stream:127.0.0.1:{f}"));
     let cfg = RuntimeConfig::from_toml(&text, runtime).unwrap();
@@ -74,7 +85,8 @@ fn fly_with(
     (summary, report, rt.join().unwrap())
 }
 
-/// The ground station: wait for the autopilot's heartbeat, then command OFFBOARD.
+/// The ground station: wait for the autopilot's heartbeat, then command OFFBOARD, four times
+/// half a second apart (as a pilot tries again when PX4 refuses the switch).
 fn ground_station(port: u16) {
     let gcs = mavlink::connect::<MavMessage>(&format!("udpout:127.0.0.1:{port}")).unwrap();
     let h = MavHeader {
@@ -95,7 +107,6 @@ fn ground_station(port: u16) {
             }
         }
     }
-    std::thread::sleep(Duration::from_millis(500));
     let cmd = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
         command: MavCmd::MAV_CMD_DO_SET_MODE,
         param1: 1.0,
@@ -104,7 +115,10 @@ fn ground_station(port: u16) {
         target_component: 1,
         ..COMMAND_LONG_DATA::DEFAULT
     });
-    let _ = gcs.send(&h, &cmd);
+    for _ in 0..4 {
+        std::thread::sleep(Duration::from_millis(500));
+        let _ = gcs.send(&h, &cmd);
+    }
 }
 
 #[test]
@@ -141,6 +155,41 @@ fn the_runtime_lands_the_simulated_vehicle_over_mavlink() {
     );
     assert!(inproc.landed_safely());
     assert!(apart < 0.1, "{apart} m apart");
+}
+
+/// PX4's offboard check (the switch to OFFBOARD taken only while setpoints arrive): a runtime
+/// that sends nothing outside OFFBOARD is refused; with `safety.prime_offboard` its priming
+/// stream gets the switch, and nothing is sent outside OFFBOARD but before it.
+#[test]
+fn px4s_offboard_check_is_met_by_the_priming_stream_alone() {
+    let strict = SitlOptions {
+        px4_offboard_check: true,
+        ..SitlOptions::default()
+    };
+    let (_, sitl, rt) = fly_with("sitl_tracking.toml", "sitl.toml", strict.clone(), 4.0);
+    assert!(
+        !sitl.modes.iter().any(|(_, m)| m == "Offboard"),
+        "{:?}",
+        sitl.modes
+    );
+    assert_eq!(
+        (rt.setpoints, rt.primes, sitl.setpoints_outside_offboard),
+        (0, 0, 0)
+    );
+    let prime = |t: String| t.replace("[safety]\n", "[safety]\nprime_offboard = true\n");
+    let (_, sitl, rt) = fly_edited("sitl_tracking.toml", "sitl.toml", prime, strict, 6.0);
+    eprintln!("{}\nSITL: {sitl:?}", rt.summary());
+    assert!(
+        sitl.modes.iter().any(|(_, m)| m == "Offboard"),
+        "{:?}",
+        sitl.modes
+    );
+    assert!(rt.primes > 0 && rt.setpoints > 300, "{rt:?}");
+    assert!(sitl.setpoints_before_offboard > 0);
+    assert_eq!(
+        sitl.setpoints_outside_offboard, sitl.setpoints_before_offboard,
+        "{sitl:?}"
+    );
 }
 
 /// The obstacle seen in the frames: ofrt finds the sphere as the region whose flow departs from

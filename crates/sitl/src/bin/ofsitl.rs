@@ -28,6 +28,10 @@ struct Args {
     /// Start in Offboard (no ground station needed).
     #[arg(long)]
     start_offboard: bool,
+    /// Refuse the switch to Offboard unless setpoints are arriving, as PX4 does (ofrt's
+    /// `safety.prime_offboard` streams them).
+    #[arg(long)]
+    px4_offboard_check: bool,
     /// Fault: the frames stop at this simulation time, s.
     #[arg(long)]
     frames_stop_at: Option<f64>,
@@ -64,6 +68,7 @@ fn main() -> ExitCode {
         frames_addr: a.frames,
         speed: a.speed,
         start_offboard: a.start_offboard,
+        px4_offboard_check: a.px4_offboard_check,
         frames_stop_at_s: a.frames_stop_at,
         imu_stop_at_s: a.imu_stop_at,
         link_drop_at_s: a.link_drop_at,
