@@ -11,9 +11,10 @@ messages and that it obeys a mode change.
    frames live.
 3. Switched back to POSCTL: not one setpoint more past 0.1 s.
 4. ofrt ends by itself and its log lands: its run.mcap, read by the mcap package, holds each
-   setpoint received on the wire (attitude and thrust, in order) and a frame for each row of
-   frames.csv.
+   setpoint received on the wire (attitude and thrust, in order), a frame and its section for
+   each row of frames.csv, and the attitudes, IMU samples and heartbeats we sent.
 """
+import base64
 import json
 import os
 import shutil
@@ -23,6 +24,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections import Counter
 
 import numpy as np
 
@@ -87,7 +89,7 @@ def main():
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     failures = []
     try:
-        state = {"mode": PX4_POSCTL, "last_hb": -1.0}
+        state = {"mode": PX4_POSCTL, "last_hb": -1.0, "attitudes": 0, "heartbeats": 0}
         seen = []  # (time, message)
 
         def pump(until):
@@ -96,6 +98,7 @@ def main():
                 if now - state["last_hb"] >= 1.0:
                     send_heartbeat(now)
                 ap.mav.attitude_quaternion_send(int(now * 1e3), 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                state["attitudes"] += 1
                 ap.mav.highres_imu_send(int(now * 1e6), 0, 0, -9.8, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0b111111)
                 end = time.monotonic() + 0.01
                 while time.monotonic() < end:
@@ -111,6 +114,7 @@ def main():
                                   mav.MAV_MODE_FLAG_SAFETY_ARMED | mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
                                   state["mode"], mav.MAV_STATE_ACTIVE)
             state["last_hb"] = now
+            state["heartbeats"] += 1
 
         def of(kind, a, b):
             return [(t, m) for t, m in seen if m.get_type() == kind and a <= t < b]
@@ -150,7 +154,7 @@ def main():
               f"{len(of('SET_ATTITUDE_TARGET', switched, switched + 0.1))} in the 0.1 s after the switch, {len(late)} later")
         rt.wait(timeout=30)
         wire = [m for _, m in of("SET_ATTITUDE_TARGET", 0.0, 1e9)]
-        failures.extend(check_log(out, wire))
+        failures.extend(check_log(out, wire, state))
     finally:
         rt.kill()
         rt.wait()
@@ -163,7 +167,7 @@ def main():
         sys.exit(1)
 
 
-def check_log(out, wire):
+def check_log(out, wire, sent):
     """ofrt's run.mcap (read by the mcap package) against the wire: one /setpoint/attitude and
     one step with `sent` for each SET_ATTITUDE_TARGET pymavlink received, the same attitudes
     and thrusts in the same order; one /runtime/frame for each row of frames.csv."""
@@ -171,7 +175,7 @@ def check_log(out, wire):
     path = os.path.join(out, "run.mcap")
     if not os.path.isfile(path):
         return [f"no {path}: the log did not land"]
-    steps, attitudes, frames = [], [], 0
+    steps, attitudes, frames, inputs, sections = [], [], 0, Counter(), 0
     with open(path, "rb") as f:
         for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
             m = json.loads(message.data)
@@ -181,6 +185,15 @@ def check_log(out, wire):
                 attitudes.append([m["w"], m["x"], m["y"], m["z"]])
             elif channel.topic == "/runtime/frame":
                 frames += 1
+            elif channel.topic == "/camera/section":
+                pixels = base64.b64decode(m["data"])
+                if m["encoding"] != "mono8" or len(pixels) != m["width"] * m["height"]:
+                    failures.append(f"a bad section: {m['width']} x {m['height']}, {len(pixels)} bytes")
+                sections += 1
+            elif channel.topic.startswith("/input/"):
+                inputs[channel.topic] += 1
+                if channel.topic == "/input/attitude" and m["q"]["w"] != 1.0:
+                    failures.append(f"an attitude we did not send: {m}")
     if not len(steps) == len(attitudes) == len(wire):
         failures.append(f"MCAP: {len(steps)} steps sent, {len(attitudes)} attitudes; the wire: {len(wire)}")
     for s, q, w in zip(steps, attitudes, wire):
@@ -189,9 +202,16 @@ def check_log(out, wire):
             break
     with open(os.path.join(out, "frames.csv")) as f:
         rows = len(f.readlines()) - 1
-    if rows != frames or frames == 0:
-        failures.append(f"{frames} frames in run.mcap, {rows} in frames.csv")
-    print(f"pymavlink peer: run.mcap holds the {len(wire)} setpoints seen on the wire and {frames} frames")
+    if rows != frames or frames == 0 or sections != frames:
+        failures.append(f"{frames} frames and {sections} sections in run.mcap, {rows} in frames.csv")
+    # What we sent, but for the few before ofrt's first packet told pymavlink where to send.
+    expect = {"/input/attitude": sent["attitudes"], "/input/imu": sent["attitudes"],
+              "/input/heartbeat": sent["heartbeats"]}
+    for topic, n in expect.items():
+        if not 0.9 * n - 2 <= inputs[topic] <= n:
+            failures.append(f"{inputs[topic]} messages on {topic} in run.mcap, {n} sent")
+    print(f"pymavlink peer: run.mcap holds the {len(wire)} setpoints seen on the wire, {frames} frames "
+          f"with their sections, and the inputs {dict(inputs)}")
     return failures
 
 

@@ -188,6 +188,18 @@ impl Log {
         );
     }
 
+    /// Whether a log is written.
+    pub fn enabled(&self) -> bool {
+        self.inner.is_some()
+    }
+
+    /// An input as it came in, at `t_s` (our clock): into `run.mcap` only.
+    pub fn input(&mut self, t_s: f64, input: &crate::mcap_log::Input<'_>) {
+        if let Some((_, _, _, mcap)) = &mut self.inner {
+            mcap.input(t_s, input);
+        }
+    }
+
     /// Flush and move the folder into place.
     pub fn finish(&mut self) {
         if let Some((staged, mut a, mut b, mcap)) = self.inner.take() {
@@ -234,6 +246,21 @@ mod tests {
             obstacles: 1,
             obstacles_measured: 1,
         });
+        log.input(
+            0.016,
+            &crate::mcap_log::Input::Attitude {
+                time_boot_ms: 14,
+                q_wxyz: [1.0, 0.0, 0.0, 0.0],
+                rates_rad_s: [0.0, 0.25, 0.0],
+            },
+        );
+        let section =
+            ofio::GrayImage::from_raw(2, 2, vec![0, 1, 2, 255]).unwrap_or_else(|e| panic!("{e:?}"));
+        let input = crate::mcap_log::Input::Section {
+            exposure_us: 15_000,
+            image: &section,
+        };
+        log.input(0.016, &input);
         // Not there while the run goes on
         assert!(!dir.exists());
         log.finish();
@@ -261,9 +288,14 @@ mod tests {
                 "/runtime/step",
                 "/runtime/step",
                 "/setpoint/attitude",
-                "/runtime/frame"
+                "/runtime/frame",
+                "/input/attitude",
+                "/camera/section"
             ]
         );
+        assert_eq!(seen[4].2["rates_rad_s"]["y"], 0.25);
+        assert_eq!(seen[5].2["data"], "AAEC/w==", "0, 1, 2, 255 in base64");
+        assert_eq!(seen[5].2["timestamp"]["nsec"], 15_000_000);
         assert_eq!(seen[1].1, 20_000_000);
         assert_eq!(seen[0].2["sent"], serde_json::Value::Null);
         assert_eq!(seen[1].2["sent"]["thrust"], 0.5);

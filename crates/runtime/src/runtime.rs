@@ -9,6 +9,7 @@ use crate::image_views::ImageViews;
 use crate::imu_buffer::ImuBuffer;
 use crate::link::{self, TimeSync, Vehicle};
 use crate::log::{FrameRow, Log, StepRow};
+use crate::mcap_log::Input;
 use crate::safety::{self, Action, Inputs, State};
 use crate::setpoint;
 use mavlink::dialects::common::MavMessage;
@@ -271,6 +272,7 @@ impl Runtime {
 
     fn on_message(&mut self, h: &MavHeader, msg: &MavMessage) {
         let now_s = self.now_s();
+        self.log_input(now_s, h, msg);
         match msg {
             MavMessage::HEARTBEAT(hb) if h.component_id == self.cfg.link.target_component => {
                 self.vehicle.heartbeat_s = Some(now_s);
@@ -321,6 +323,60 @@ impl Runtime {
         }
     }
 
+    /// The autopilot's message into the log, as it came.
+    fn log_input(&mut self, now_s: f64, h: &MavHeader, msg: &MavMessage) {
+        let v = |x: f32, y: f32, z: f32| [x, y, z];
+        let input = match msg {
+            MavMessage::HEARTBEAT(hb) if h.component_id == self.cfg.link.target_component => {
+                Input::Heartbeat {
+                    armed: hb.base_mode.contains(
+                        mavlink::dialects::common::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED,
+                    ),
+                    offboard: link::flies_offboard(hb),
+                    custom_mode: hb.custom_mode,
+                }
+            }
+            MavMessage::ATTITUDE_QUATERNION(a) => Input::Attitude {
+                time_boot_ms: a.time_boot_ms,
+                q_wxyz: [a.q1, a.q2, a.q3, a.q4],
+                rates_rad_s: v(a.rollspeed, a.pitchspeed, a.yawspeed),
+            },
+            MavMessage::HIGHRES_IMU(i) => Input::Imu {
+                time_us: i.time_usec,
+                gyro_rad_s: v(i.xgyro, i.ygyro, i.zgyro),
+            },
+            MavMessage::SCALED_IMU(i) => Input::Imu {
+                time_us: u64::from(i.time_boot_ms) * 1000,
+                gyro_rad_s: v(
+                    f32::from(i.xgyro) * 1e-3,
+                    f32::from(i.ygyro) * 1e-3,
+                    f32::from(i.zgyro) * 1e-3,
+                ),
+            },
+            MavMessage::LOCAL_POSITION_NED(p) => Input::LocalPosition {
+                position_ned_m: v(p.x, p.y, p.z),
+                velocity_ned_m_s: v(p.vx, p.vy, p.vz),
+            },
+            _ => return,
+        };
+        self.log.input(now_s, &input);
+    }
+
+    /// The frame's section into the log (the flow's input; the views the detectors draw are
+    /// not kept).
+    fn log_section(&mut self, now_s: f64, exposure_us: u64, views: &ImageViews<'_>) {
+        if !self.log.enabled() {
+            return;
+        }
+        if let Some(image) = views.draw(&ofio::View::centred(self.cfg.camera.section_px)) {
+            let input = Input::Section {
+                exposure_us,
+                image: &image,
+            };
+            self.log.input(now_s, &input);
+        }
+    }
+
     /// The exposure of a frame on the autopilot's clock, µs.
     fn exposure_us(&self, f: &Frame) -> Option<u64> {
         match f.exposure {
@@ -364,6 +420,7 @@ impl Runtime {
         };
         let report = self.vision.frame(&req, &mut views);
         let views_ms = views.spent_s * 1e3;
+        self.log_section(now_s, exposure_us, &views);
         self.prev_exposure_us = Some(exposure_us);
         let failure = report.flow_stats.as_ref().and_then(|s| s.failure.clone());
         if report.flow_stats.is_some() {
