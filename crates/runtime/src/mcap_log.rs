@@ -161,7 +161,7 @@ pub fn frame_message(r: &FrameRow) -> Value {
     })
 }
 
-/// An input's channel (in [`channels`]' order) and message.
+/// An input's channel (in the order of the module doc's table) and message.
 pub fn input_message(input: &Input<'_>) -> (usize, Value) {
     let xyz = |v: [f32; 3]| json!({ "x": v[0], "y": v[1], "z": v[2] });
     match *input {
@@ -212,7 +212,7 @@ pub fn input_message(input: &Input<'_>) -> (usize, Value) {
 /// The MCAP file being written.
 pub struct McapLog {
     writer: Writer<BufWriter<File>>,
-    /// Channel ids in [`channels`]' order, and each one's next sequence number.
+    /// Channel ids in the module doc's order, and each one's next sequence number.
     ids: [(u16, u32); 8],
 }
 
