@@ -298,6 +298,11 @@ impl RuntimeConfig {
                 "vision.estimator",
                 "names no ofvision estimator (klt, lk, ecc, lk-ecc, harris-rigid)",
             ),
+            (
+                self.vision.opencv_threads <= 256,
+                "vision.opencv_threads",
+                "must be at most 256 (0: OpenCV's choice)",
+            ),
         ];
         match checks.iter().find(|(ok, _, _)| !ok) {
             Some((_, key, why)) => Err((key, why)),
@@ -328,6 +333,14 @@ mod tests {
             ),
             ("[safety]\nimu_timeout_s = nan\n", "safety.imu_timeout_s"),
             ("[vision]\nestimator = \"magic\"\n", "vision.estimator"),
+            (
+                "[vision]\nopencv_threads = 100000\n",
+                "vision.opencv_threads",
+            ),
+            (
+                "[[controller.obstacles]]\nenabled = true\nalpha = 1.5\nk_o_m_s2 = 21.0\n",
+                "obstacles",
+            ),
             ("[controller]\nk_p_m_s = 0.0\n", "k_p_m_s"),
         ] {
             let text = if extra.starts_with('[') {
