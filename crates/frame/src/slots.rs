@@ -78,7 +78,13 @@ mod tests {
         // A new id 5 deg from slot 1's last direction: slot 1's obstacle again
         let near_y = Vector3::new(0.0872, 0.9962, 0.0);
         assert_eq!(s.slot_of(9, &near_y), Some(1));
-        assert_eq!(s.slot_of(8, &y), None, "id 8 gave its slot to id 9");
+        // Id 8 again along y: its direction is slot 1's again, so slot 1 (from id 9)
+        assert_eq!(s.slot_of(8, &y), Some(1));
+        assert_eq!(
+            s.slot_of(9, &near_y),
+            Some(1),
+            "id 9 is again the new id there"
+        );
         // A third obstacle, far from both: no slot left
         assert_eq!(s.slot_of(10, &Vector3::new(0.0, 0.0, 1.0)), None);
     }
