@@ -117,7 +117,8 @@ pub struct Safety {
     /// Highest speed (same source), m/s. Ours: 8.
     pub max_speed_m_s: f64,
     /// Stream a priming setpoint (the vehicle's attitude at hover thrust) while armed outside
-    /// OFFBOARD with every input live, so that PX4 takes the switch to OFFBOARD ([`crate::safety`]).
+    /// OFFBOARD with every input live, so that PX4 takes the switch to OFFBOARD (the safety
+    /// module's Standby).
     /// Ours: false (nothing outside OFFBOARD; ArduPilot's GUIDED needs no priming).
     pub prime_offboard: bool,
 }

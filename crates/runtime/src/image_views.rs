@@ -35,15 +35,6 @@ impl ImageViews<'_> {
     fn draw_aligned(&self, view: &View, c0: i64, r0: i64, n: i64) -> Option<GrayImage> {
         let (w, h) = (i64::from(self.image.width), i64::from(self.image.height));
         let (vw, vh) = (i64::from(view.width), i64::from(view.height));
-        if n == 1 && c0 >= 0 && r0 >= 0 && c0 + vw <= w && r0 + vh <= h {
-            // A crop inside the frame: its rows copied whole.
-            let mut out = Vec::with_capacity((vw * vh) as usize);
-            for r in r0..r0 + vh {
-                let at = (r * w + c0) as usize;
-                out.extend_from_slice(self.image.data.get(at..at + vw as usize)?);
-            }
-            return GrayImage::from_raw(view.width, view.height, out).ok();
-        }
         if c0 >= 0 && r0 >= 0 && c0 + vw * n <= w && r0 + vh * n <= h {
             return self.bin_inside(view, c0 as usize, r0 as usize, n as usize);
         }
@@ -67,10 +58,17 @@ impl ImageViews<'_> {
     }
 
     /// [`Self::draw_aligned`] for a view inside the frame: each output row sums its `n` frame
-    /// rows' slices, then each `n`-pixel run of the sums (the same integers, the same rounding).
+    /// rows' slices, then each `n`-pixel run of the sums (the same integers, the same rounding);
+    /// at `n = 1` a crop, its rows copied whole.
     fn bin_inside(&self, view: &View, c0: usize, r0: usize, n: usize) -> Option<GrayImage> {
         let (w, vw) = (self.image.width as usize, view.width as usize);
         let mut out = Vec::with_capacity(vw * view.height as usize);
+        if n == 1 {
+            for r in r0..r0 + view.height as usize {
+                out.extend_from_slice(self.image.data.get(r * w + c0..r * w + c0 + vw)?);
+            }
+            return GrayImage::from_raw(view.width, view.height, out).ok();
+        }
         let mut sums = vec![0u32; vw * n];
         let count = (n * n) as u32;
         for y in 0..view.height as usize {

@@ -17,6 +17,7 @@ pub mod imu_buffer;
 pub mod link;
 pub mod log;
 pub mod mcap_log;
+pub mod rows;
 pub mod runtime;
 pub mod safety;
 pub mod setpoint;

@@ -5,94 +5,11 @@
 //! (`ofio::output::StagedDir`), so that a killed runtime never leaves a log that looks complete.
 
 use crate::mcap_log::McapLog;
-use crate::setpoint::Setpoint;
-use ofcore::controller::Output;
+pub use crate::rows::{FrameRow, StepRow};
 use ofio::output::StagedDir;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
-
-/// One controller step.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StepRow {
-    /// Our clock, s.
-    pub t_s: f64,
-    /// The safety state.
-    pub state: &'static str,
-    /// ofcore's thrust, N, and attitude setpoint, rad.
-    pub thrust_n: f32,
-    /// `(phi, theta, psi)`, rad.
-    pub attitude_sp_rad: [f32; 3],
-    /// The flow the law used, NED, 1/s.
-    pub w_ned_1_s: [f32; 3],
-    /// ofcore's fallback code and refused measurements.
-    pub fallback: u8,
-    /// Measurements refused this step.
-    pub rejected: u8,
-    /// `kappa^`, 1/m.
-    pub kappa_1_m: f32,
-    /// What was sent: quaternion and normalised thrust.
-    pub sent: Option<Setpoint>,
-    /// When this step took a frame's measurement: its age, ms (from the frame's exposure to
-    /// this step, whose setpoint goes out at once: the exposure-to-setpoint latency).
-    pub measurement_age_ms: Option<f64>,
-}
-
-impl StepRow {
-    /// The row of a step.
-    pub fn of(
-        t_s: f64,
-        state: &'static str,
-        o: &Output,
-        sent: Option<Setpoint>,
-        measurement_age_ms: Option<f64>,
-    ) -> Self {
-        let v = |x: &ofcore::Vec3| [x.x, x.y, x.z];
-        Self {
-            t_s,
-            state,
-            thrust_n: o.thrust_n,
-            attitude_sp_rad: v(&o.attitude_sp_rad),
-            w_ned_1_s: v(&o.w_ned_1_s),
-            fallback: o.status.fallback as u8,
-            rejected: o.status.rejected,
-            kappa_1_m: o.status.kappa_1_m,
-            sent,
-            measurement_age_ms,
-        }
-    }
-}
-
-/// One frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FrameRow {
-    /// Our clock, s.
-    pub t_s: f64,
-    /// Exposure, µs on the autopilot's clock.
-    pub exposure_us: u64,
-    /// From arrival to the measurement, ms.
-    pub arrival_to_measured_ms: f64,
-    /// Of it, drawing the views the pipeline asked for, ms.
-    pub views_ms: f64,
-    /// The flow estimate, ms.
-    pub estimate_ms: f64,
-    /// Finding the target (and obstacles), ms.
-    pub detect_ms: f64,
-    /// The flow estimate's quality, when accepted.
-    pub flow_quality: Option<u8>,
-    /// Why it was refused.
-    pub flow_failure: Option<String>,
-    /// The target's pixel.
-    pub target_px: Option<(f64, f64)>,
-    /// Its confidence.
-    pub target_confidence: Option<f64>,
-    /// Why the target was not found.
-    pub target_miss: Option<String>,
-    /// Obstacles found in the frame (when sensed).
-    pub obstacles: u32,
-    /// Of them, measured into the controller's slots.
-    pub obstacles_measured: u32,
-}
 
 /// The log (or none).
 pub struct Log {
@@ -214,6 +131,7 @@ impl Log {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::setpoint::Setpoint;
     use ofcore::controller::{Controller, ControllerParams, Measurements, Mode};
 
     #[test]

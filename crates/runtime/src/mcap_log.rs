@@ -16,7 +16,7 @@
 //! Times (`log_time`, ns) are the runtime's clock from its start. Chunks are not compressed:
 //! compressing one in the control loop would cost a frame's latency.
 
-use crate::log::{FrameRow, StepRow};
+use crate::rows::{FrameRow, StepRow};
 use base64::Engine as _;
 use mcap::records::MessageHeader;
 use mcap::{WriteOptions, Writer};

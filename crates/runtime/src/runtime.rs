@@ -272,40 +272,11 @@ impl Runtime {
 
     fn on_message(&mut self, h: &MavHeader, msg: &MavMessage) {
         let now_s = self.now_s();
-        self.log_input(now_s, h, msg);
+        if let Some(input) = self.input_of(h, msg) {
+            self.log.input(now_s, &input);
+            self.apply(now_s, &input);
+        }
         match msg {
-            MavMessage::HEARTBEAT(hb) if h.component_id == self.cfg.link.target_component => {
-                self.vehicle.heartbeat_s = Some(now_s);
-                self.vehicle.armed = hb
-                    .base_mode
-                    .contains(mavlink::dialects::common::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
-                self.vehicle.offboard = link::flies_offboard(hb);
-            }
-            MavMessage::ATTITUDE_QUATERNION(a) => {
-                let Ok(att) = Attitude::from_wxyz([a.q1, a.q2, a.q3, a.q4]) else {
-                    return;
-                };
-                let t_us = u64::from(a.time_boot_ms) * 1000;
-                let rates = Vec3::new(a.rollspeed, a.pitchspeed, a.yawspeed);
-                self.imu.push_attitude(t_us, att);
-                self.vehicle.attitude = Some((t_us, att, rates));
-                self.vehicle.attitude_s = Some(now_s);
-            }
-            MavMessage::HIGHRES_IMU(i) => {
-                self.imu
-                    .push_rates(i.time_usec, Vec3::new(i.xgyro, i.ygyro, i.zgyro));
-            }
-            // ArduPilot's and older stacks' IMU: mrad/s, stamped in ms.
-            MavMessage::SCALED_IMU(i) => {
-                let mrad = |x: i16| f32::from(x) * 1e-3;
-                self.imu.push_rates(
-                    u64::from(i.time_boot_ms) * 1000,
-                    Vec3::new(mrad(i.xgyro), mrad(i.ygyro), mrad(i.zgyro)),
-                );
-            }
-            MavMessage::LOCAL_POSITION_NED(p) => {
-                self.vehicle.local = Some((Vec3::new(p.x, p.y, p.z), Vec3::new(p.vx, p.vy, p.vz)));
-            }
             MavMessage::TIMESYNC(t) if t.tc1 == 0 => {
                 let now_ns = self.now_ns();
                 self.send(&MavMessage::TIMESYNC(
@@ -323,10 +294,10 @@ impl Runtime {
         }
     }
 
-    /// The autopilot's message into the log, as it came.
-    fn log_input(&mut self, now_s: f64, h: &MavHeader, msg: &MavMessage) {
+    /// The autopilot's message as an input (what the log keeps and the runtime flies on).
+    fn input_of(&self, h: &MavHeader, msg: &MavMessage) -> Option<Input<'static>> {
         let v = |x: f32, y: f32, z: f32| [x, y, z];
-        let input = match msg {
+        Some(match msg {
             MavMessage::HEARTBEAT(hb) if h.component_id == self.cfg.link.target_component => {
                 Input::Heartbeat {
                     armed: hb.base_mode.contains(
@@ -345,6 +316,7 @@ impl Runtime {
                 time_us: i.time_usec,
                 gyro_rad_s: v(i.xgyro, i.ygyro, i.zgyro),
             },
+            // ArduPilot's and older stacks' IMU: mrad/s, stamped in ms.
             MavMessage::SCALED_IMU(i) => Input::Imu {
                 time_us: u64::from(i.time_boot_ms) * 1000,
                 gyro_rad_s: v(
@@ -357,9 +329,44 @@ impl Runtime {
                 position_ned_m: v(p.x, p.y, p.z),
                 velocity_ned_m_s: v(p.vx, p.vy, p.vz),
             },
-            _ => return,
-        };
-        self.log.input(now_s, &input);
+            _ => return None,
+        })
+    }
+
+    /// An autopilot input into what the runtime knows of the vehicle.
+    fn apply(&mut self, now_s: f64, input: &Input<'_>) {
+        let v3 = |v: &[f32; 3]| Vec3::new(v[0], v[1], v[2]);
+        match input {
+            Input::Heartbeat {
+                armed, offboard, ..
+            } => {
+                self.vehicle.heartbeat_s = Some(now_s);
+                self.vehicle.armed = *armed;
+                self.vehicle.offboard = *offboard;
+            }
+            Input::Attitude {
+                time_boot_ms,
+                q_wxyz,
+                rates_rad_s,
+            } => {
+                let Ok(att) = Attitude::from_wxyz(*q_wxyz) else {
+                    return;
+                };
+                let t_us = u64::from(*time_boot_ms) * 1000;
+                self.imu.push_attitude(t_us, att);
+                self.vehicle.attitude = Some((t_us, att, v3(rates_rad_s)));
+                self.vehicle.attitude_s = Some(now_s);
+            }
+            Input::Imu {
+                time_us,
+                gyro_rad_s,
+            } => self.imu.push_rates(*time_us, v3(gyro_rad_s)),
+            Input::LocalPosition {
+                position_ned_m,
+                velocity_ned_m_s,
+            } => self.vehicle.local = Some((v3(position_ned_m), v3(velocity_ned_m_s))),
+            Input::Section { .. } => {}
+        }
     }
 
     /// The frame's section into the log (the flow's input; the views the detectors draw are
