@@ -37,6 +37,13 @@ fn read_log(log: &Path) -> Result<Imported, CliError> {
 }
 
 fn note_skipped(log: &Imported) {
+    if let Some(t) = log.truncated_at_us {
+        eprintln!(
+            "ofvision: the log ends inside a message (cut short?): read up to its last whole \
+             message, at {:.3} s",
+            t as f64 * 1e-6
+        );
+    }
     if log.skipped > 0 {
         eprintln!(
             "ofvision: {} samples left out (a non-finite value, or a timestamp that goes back)",

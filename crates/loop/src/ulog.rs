@@ -82,6 +82,9 @@ pub struct Imported {
     pub position: Vec<Sample<4>>,
     /// Samples left out for a non-finite value or a timestamp that goes back.
     pub skipped: usize,
+    /// The log ends inside a message (a log cut short, as a power loss leaves it): read up to
+    /// its last whole message, whose timestamp (us) this is.
+    pub truncated_at_us: Option<u64>,
 }
 
 /// Why a log could not be used.
@@ -129,7 +132,10 @@ fn push<const N: usize>(to: &mut Vec<Sample<N>>, t: u64, v: Option<[f32; N]>, sk
 
 /// Read a log's gyro, attitude and position samples.
 pub fn read(path: &Path) -> Result<Imported, UlogError> {
-    let bytes = read_regular(path, MAX_LOG_BYTES).map_err(UlogError::Read)?;
+    let mut bytes = read_regular(path, MAX_LOG_BYTES).map_err(UlogError::Read)?;
+    let whole = whole_messages(&bytes);
+    let cut = whole < bytes.len();
+    bytes.truncate(whole);
     let parse = |e: &dyn fmt::Display| UlogError::Parse(format!("{}: {e}", path.display()));
     let stream = Logged::stream(Cursor::new(bytes)).map_err(|e| parse(&e))?;
     let mut out = Imported::default();
@@ -155,6 +161,15 @@ pub fn read(path: &Path) -> Result<Imported, UlogError> {
             }
         }
     }
+    if cut {
+        out.truncated_at_us = Some(last_timestamp(&out));
+    }
+    if cut && (out.gyro.is_empty() || out.attitude.is_empty()) {
+        return Err(UlogError::Invalid(format!(
+            "the log ends inside a message after {whole} bytes (cut short?), before both \
+             `sensor_combined` and `vehicle_attitude` were logged"
+        )));
+    }
     if out.gyro.is_empty() {
         return Err(UlogError::Missing("sensor_combined"));
     }
@@ -162,6 +177,31 @@ pub fn read(path: &Path) -> Result<Imported, UlogError> {
         return Err(UlogError::Missing("vehicle_attitude"));
     }
     Ok(out)
+}
+
+/// The length of `bytes` up to the end of its last whole message: a ULog is a 16-byte header,
+/// then messages of a 3-byte header (`u16` payload size, little-endian, and a type byte) and
+/// their payload. A log cut inside a message (a power loss) is read up to the message before:
+/// the parser would otherwise decode the cut message from a partly filled buffer.
+fn whole_messages(bytes: &[u8]) -> usize {
+    const FILE_HEADER: usize = 16;
+    let mut at = FILE_HEADER;
+    while let Some(&[lo, hi, _]) = bytes.get(at..at + 3) {
+        let end = at + 3 + usize::from(u16::from_le_bytes([lo, hi]));
+        if end > bytes.len() {
+            break;
+        }
+        at = end;
+    }
+    at.min(bytes.len())
+}
+
+/// The latest timestamp read, us.
+fn last_timestamp(log: &Imported) -> u64 {
+    let last = |s: Option<u64>| s.unwrap_or(0);
+    last(log.gyro.last().map(|s| s.0))
+        .max(last(log.attitude.last().map(|s| s.0)))
+        .max(last(log.position.last().map(|s| s.0)))
 }
 
 /// The frame times (log clock, us): `frames` at `rate_hz` from `start_s` after the log's IMU

@@ -31,6 +31,32 @@ fn the_sample_log_reads_every_sample_in_order() {
 }
 
 #[test]
+fn a_log_cut_inside_a_message_reads_up_to_its_last_whole_message() {
+    let full = ulog::read(&data("ulog/sample_log_small.ulg")).unwrap();
+    assert_eq!(full.truncated_at_us, None);
+    let bytes = std::fs::read(data("ulog/sample_log_small.ulg")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    for keep in [bytes.len() / 3, bytes.len() * 2 / 3, bytes.len() - 1] {
+        let cut = dir.path().join("cut.ulg");
+        std::fs::write(&cut, &bytes[..keep]).unwrap();
+        let log = ulog::read(&cut).unwrap();
+        // A prefix of the whole log's samples, none decoded from the cut message.
+        let n = log.gyro.len();
+        assert!(n > 0 && n <= full.gyro.len(), "{keep}: {n}");
+        assert_eq!(log.gyro[..], full.gyro[..n], "{keep}");
+        assert_eq!(log.attitude[..], full.attitude[..log.attitude.len()]);
+        assert_eq!(log.position[..], full.position[..log.position.len()]);
+        let last = log.gyro[n - 1].0.max(log.attitude.last().unwrap().0);
+        assert!(log.truncated_at_us.is_some_and(|t| t >= last), "{keep}");
+    }
+    // Cut before any IMU sample: refused, saying so.
+    let cut = dir.path().join("early.ulg");
+    std::fs::write(&cut, &bytes[..40_000]).unwrap();
+    let e = ulog::read(&cut).unwrap_err();
+    assert!(e.to_string().contains("cut short"), "{e}");
+}
+
+#[test]
 fn frames_average_the_gyro_over_their_interval_and_slerp_the_attitude() {
     let log = sample();
     let times = ulog::frame_times(

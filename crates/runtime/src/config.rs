@@ -194,7 +194,9 @@ fn rate() -> f64 {
 pub struct ConfigError {
     /// The file.
     pub file: String,
-    /// The key, when one is at fault.
+    /// The line in the file, from 1, when known.
+    pub line: Option<usize>,
+    /// The key, dotted (`safety.max_speed_m_s`), when one is at fault.
     pub key: Option<String>,
     /// What is wrong.
     pub reason: String,
@@ -202,14 +204,43 @@ pub struct ConfigError {
 
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match &self.key {
-            Some(k) => write!(f, "{}: {k}: {}", self.file, self.reason),
-            None => write!(f, "{}: {}", self.file, self.reason),
+        f.write_str(&self.file)?;
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
         }
+        if let Some(k) = &self.key {
+            write!(f, ": {k}")?;
+        }
+        write!(f, ": {}", self.reason)
     }
 }
 
 impl std::error::Error for ConfigError {}
+
+/// Parse `text`; on error the dotted key at fault (a missing key named under its table), the
+/// line (from 1) where toml saw it, and the reason.
+fn parse(text: &str) -> Result<RuntimeConfig, (Option<String>, Option<usize>, String)> {
+    let line_of = |e: &toml::de::Error| {
+        e.span()
+            .map(|s| text.get(..s.start).map_or(0, |t| t.matches('\n').count()) + 1)
+    };
+    let de =
+        toml::Deserializer::parse(text).map_err(|e| (None, line_of(&e), e.message().into()))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let message = inner.message();
+        let key = match message
+            .strip_prefix("missing field `")
+            .and_then(|m| m.split('`').next())
+        {
+            Some(name) if path == "." || path.is_empty() => Some(name.to_owned()),
+            Some(name) => Some(format!("{path}.{name}")),
+            None => Some(path).filter(|p| p != "."),
+        };
+        (key, line_of(&inner), message.to_owned())
+    })
+}
 
 impl RuntimeConfig {
     /// Read and check a configuration file (a regular file of at most [`MAX_CONFIG_BYTES`]).
@@ -217,6 +248,7 @@ impl RuntimeConfig {
         let file = path.display().to_string();
         let text = ofio::input::read_text(path, MAX_CONFIG_BYTES).map_err(|e| ConfigError {
             file: file.clone(),
+            line: None,
             key: None,
             reason: e.to_string(),
         })?;
@@ -225,13 +257,15 @@ impl RuntimeConfig {
 
     /// Parse and check a configuration; `file` names it in errors.
     pub fn from_toml(text: &str, file: &str) -> Result<Self, ConfigError> {
-        let c: Self = toml::from_str(text).map_err(|e| ConfigError {
+        let c: Self = parse(text).map_err(|(key, line, reason)| ConfigError {
             file: file.into(),
-            key: None,
-            reason: e.message().to_owned(),
+            line,
+            key,
+            reason,
         })?;
         c.check().map_err(|(key, reason)| ConfigError {
             file: file.into(),
+            line: None,
             key: Some(key.into()),
             reason: reason.into(),
         })?;
@@ -354,5 +388,25 @@ mod tests {
         }
         let e = RuntimeConfig::from_toml(&format!("{MINIMAL}bogus = 1\n"), "rt.toml").err();
         assert!(e.is_some_and(|e| e.reason.contains("bogus")));
+    }
+
+    #[test]
+    fn parse_errors_name_the_line_and_the_key() {
+        let err = |text: &str| match RuntimeConfig::from_toml(text, "rt.toml") {
+            Ok(_) => unreachable!("accepted: {text}"),
+            Err(e) => e,
+        };
+        let e = err("");
+        assert_eq!(e.key.as_deref(), Some("link"), "{e}");
+        let e = err(&MINIMAL.replace("source", "sauce"));
+        assert!(e.to_string().contains("camera"), "{e}");
+        let e = err(&format!("{MINIMAL}[thrust]\nhover_normalized = \"half\"\n"));
+        assert_eq!(e.key.as_deref(), Some("thrust.hover_normalized"), "{e}");
+        assert_eq!(e.line, Some(MINIMAL.lines().count() + 2), "{e}");
+        let e = err(&format!("{MINIMAL}[thrust\n"));
+        assert_eq!(e.line, Some(MINIMAL.lines().count() + 1), "{e}");
+        assert!(e
+            .to_string()
+            .starts_with(&format!("rt.toml:{}: ", e.line.unwrap_or(0))));
     }
 }

@@ -109,10 +109,13 @@ impl fmt::Display for RecordedErrorKind {
 
 impl fmt::Display for RecordedError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        // A read error already names its file.
+        // A read or decode error already names its file.
         if let RecordedErrorKind::Read(e) | RecordedErrorKind::Image(ofio::ImageError::Input(e)) =
             &self.kind
         {
+            return e.fmt(f);
+        }
+        if let RecordedErrorKind::Image(e @ ofio::ImageError::Decode { .. }) = &self.kind {
             return e.fmt(f);
         }
         write!(f, "{}", self.path.display())?;

@@ -61,7 +61,7 @@ impl fmt::Display for ScenarioErrorKind {
             Self::UnknownKey => {
                 f.write_str("unknown key (see `cargo doc -p ofsim`, module scenario)")
             }
-            Self::MissingKey => f.write_str("missing"),
+            Self::MissingKey => f.write_str("missing: the scenario must set it"),
             Self::WrongType(e) => f.write_str(e),
             Self::Invalid(reason) => f.write_str(reason),
             Self::TooMany { limit } => write!(f, "at most {limit}"),

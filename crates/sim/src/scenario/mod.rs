@@ -299,7 +299,7 @@ impl Scenario {
                     return Err(blame(Some(key), ScenarioErrorKind::Derived { set_by }));
                 }
                 ControllerSpec::from_table(c).map_err(|e| {
-                    let key = format!("controller.{}", e.path);
+                    let key = full_key(&format!("controller.{}", e.path), &e.message);
                     blame(Some(key), classify(&e.message))
                 })?
             }
@@ -312,7 +312,8 @@ impl Scenario {
             serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
                 let path = e.path().to_string();
                 let message = e.into_inner().message().to_owned();
-                blame(Some(path).filter(|k| k != "."), classify(&message))
+                let key = full_key(&path, &message);
+                blame(Some(key).filter(|k| k != "."), classify(&message))
             })?;
         s.controller = controller;
         s.validate().map_err(|e| {
@@ -478,6 +479,19 @@ fn line_of_key(text: &str, key: &str) -> Option<usize> {
     None
 }
 
+/// The dotted key a deserialisation error at `path` is about: `path` itself, or for a missing
+/// key (serde names it in the message, the path is its table's) the key under its table.
+fn full_key(path: &str, message: &str) -> String {
+    let missing = message
+        .strip_prefix("missing field `")
+        .and_then(|m| m.split('`').next());
+    match missing {
+        Some(name) if path.is_empty() || path == "." => name.to_owned(),
+        Some(name) => format!("{}.{name}", path.trim_end_matches('.')),
+        None => path.to_owned(),
+    }
+}
+
 /// The kind of a deserialisation error, from serde's message.
 fn classify(message: &str) -> ScenarioErrorKind {
     if message.starts_with("unknown field") {
@@ -505,6 +519,20 @@ mod tests {
         assert_eq!(p.validity, ofcore::controller::Validity::OURS);
         assert_eq!(s.controller_every(), 10);
         assert_eq!(s.camera_every(), 40);
+    }
+
+    #[test]
+    fn a_missing_key_is_named_with_its_table() {
+        let e = Scenario::from_toml("", "x.toml", &[]).unwrap_err();
+        assert_eq!(e.kind, ScenarioErrorKind::MissingKey);
+        assert_eq!(e.key.as_deref(), Some("name"), "{e}");
+        let e = Scenario::from_toml("name = \"t\"\n[initial]\n", "x.toml", &[]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("initial.position_ned_m"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("x.toml: `initial.position_ned_m`: missing"),
+            "{e}"
+        );
     }
 
     #[test]
