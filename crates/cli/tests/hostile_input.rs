@@ -615,6 +615,29 @@ fn output_cases() -> Vec<Case> {
             }),
         ),
         (
+            "a fly into a folder ofuav did not write is refused, the folder kept",
+            Box::new(|d: &Path| {
+                let home = d.join("home");
+                std::fs::create_dir(&home).unwrap();
+                std::fs::write(home.join("thesis.tex"), "keep").unwrap();
+                let sc = scenario("tracking");
+                expect(
+                    "ofsim",
+                    &["fly", &sc, "--out", home.to_str().unwrap(), "--no-plots"],
+                    3,
+                    &["did not write"],
+                )?;
+                let kept = std::fs::read_to_string(home.join("thesis.tex")).unwrap() == "keep";
+                // Its own output, though, is replaced by the next run.
+                let out = d.join("run");
+                let fly = ["fly", &sc, "--out", out.to_str().unwrap(), "--no-plots"];
+                expect("ofsim", &fly, 0, &[])?;
+                expect("ofsim", &fly, 0, &[])?;
+                kept.then_some(())
+                    .ok_or_else(|| "the folder's file changed".into())
+            }),
+        ),
+        (
             "a merge into a FIFO is refused without blocking",
             Box::new(|d: &Path| {
                 let fifo = d.join("out.csv");

@@ -13,7 +13,9 @@
 //!
 //! Neither replaces what is not a regular file (for a file) or a folder (for a folder): a
 //! device, a FIFO, a socket or a symbolic link at the target is a clear error and stays as
-//! it is.
+//! it is. Nor does a folder replace a folder it did not write: every staged folder carries
+//! [`MARKER`], and an existing folder is replaced only when it has one or is empty (`--out ~`
+//! or `--out .` is refused, the folder kept as it is).
 
 use std::fmt;
 use std::fs::File;
@@ -102,6 +104,30 @@ fn describe(t: &std::fs::FileType) -> &'static str {
         "a socket"
     } else {
         "a regular file"
+    }
+}
+
+/// The file every folder [`StagedDir`] writes holds: the sign that the folder is an output,
+/// which the next writer to the same path may replace whole.
+pub const MARKER: &str = ".ofuav-output";
+
+/// What [`MARKER`] says to whoever opens it.
+const MARKER_TEXT: &str = "This folder is an ofuav output: the next run given this path \
+replaces it whole.\n";
+
+/// True when `dir` (a folder) may be replaced: it is empty, or it has [`MARKER`].
+fn replaceable_folder(dir: &Path) -> Result<bool, OutputError> {
+    if what_is_at(&dir.join(MARKER))?.is_some_and(|t| t.is_file()) {
+        return Ok(true);
+    }
+    Ok(std::fs::read_dir(dir).map_err(io(dir))?.next().is_none())
+}
+
+/// The error for a folder [`replaceable_folder`] refuses.
+fn not_ours(path: &Path) -> OutputError {
+    OutputError::NotReplaceable {
+        path: path.to_owned(),
+        found: "a folder ofuav did not write (it is not empty and has no .ofuav-output)",
     }
 }
 
@@ -230,6 +256,9 @@ impl StagedDir {
                     found: describe(&t),
                 });
             }
+            if !replaceable_folder(target)? {
+                return Err(not_ours(target));
+            }
         }
         let lock = OutputLock::acquire(target)?;
         let dir = parent_of(target);
@@ -241,6 +270,8 @@ impl StagedDir {
             .prefix(&prefix)
             .tempdir_in(dir)
             .map_err(io(dir))?;
+        let marker = staging.path().join(MARKER);
+        std::fs::write(&marker, MARKER_TEXT).map_err(io(&marker))?;
         Ok(Self {
             target: target.to_owned(),
             staging: Some(staging),
@@ -269,6 +300,10 @@ impl StagedDir {
         let staged = staging.keep();
         let dir = parent_of(&self.target).to_owned();
         let aside = match what_is_at(&self.target)? {
+            Some(t) if t.is_dir() && !replaceable_folder(&self.target)? => {
+                let _ = std::fs::remove_dir_all(&staged);
+                return Err(not_ours(&self.target));
+            }
             Some(t) if t.is_dir() => {
                 let name = file_name(&self.target)?;
                 let aside = tempfile::Builder::new()
@@ -411,6 +446,31 @@ mod tests {
             .filter(|n| n.starts_with('.') && !n.ends_with(".lock"))
             .collect();
         assert!(hidden.is_empty(), "{hidden:?}");
+        // A folder it did not write (not empty, no marker): refused, kept as it is, at the
+        // start and at the commit.
+        let mine = dir.path().join("mine");
+        std::fs::create_dir(&mine).unwrap();
+        std::fs::write(mine.join("thesis.tex"), b"x").unwrap();
+        let e = StagedDir::create(&mine).err();
+        assert!(
+            matches!(e, Some(OutputError::NotReplaceable { .. })),
+            "{e:?}"
+        );
+        let late = dir.path().join("late");
+        let s = StagedDir::create(&late).unwrap();
+        std::fs::create_dir(&late).unwrap();
+        std::fs::write(late.join("notes.txt"), b"y").unwrap();
+        assert!(matches!(
+            s.commit(),
+            Err(OutputError::NotReplaceable { .. })
+        ));
+        assert_eq!(std::fs::read(late.join("notes.txt")).unwrap(), b"y");
+        assert_eq!(std::fs::read(mine.join("thesis.tex")).unwrap(), b"x");
+        // An empty folder is replaced; the output carries the marker.
+        let empty = dir.path().join("empty");
+        std::fs::create_dir(&empty).unwrap();
+        StagedDir::create(&empty).unwrap().commit().unwrap();
+        assert!(empty.join(MARKER).is_file());
         // A file where a folder is written: refused.
         let f = dir.path().join("file");
         std::fs::write(&f, b"x").unwrap();
