@@ -28,21 +28,33 @@ pub enum InputError {
     },
 }
 
+impl InputError {
+    /// What is wrong, without the file's name (for an error that names the file itself).
+    pub fn reason(&self) -> String {
+        match self {
+            Self::Io { error, .. } => format!("cannot read: {error}"),
+            Self::NotARegularFile { .. } => {
+                "not a regular file (a folder, FIFO or device is not read)".to_owned()
+            }
+            Self::TooLarge { limit_bytes, .. } => {
+                format!("larger than the {limit_bytes}-byte limit for this kind of file")
+            }
+        }
+    }
+
+    /// The file.
+    pub fn path(&self) -> &std::path::Path {
+        match self {
+            Self::Io { path, .. }
+            | Self::NotARegularFile { path }
+            | Self::TooLarge { path, .. } => path,
+        }
+    }
+}
+
 impl fmt::Display for InputError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::Io { path, error } => write!(f, "{}: cannot read: {error}", path.display()),
-            Self::NotARegularFile { path } => write!(
-                f,
-                "{}: not a regular file (a folder, FIFO or device is not read)",
-                path.display()
-            ),
-            Self::TooLarge { path, limit_bytes } => write!(
-                f,
-                "{}: larger than the {limit_bytes}-byte limit for this kind of file",
-                path.display()
-            ),
-        }
+        write!(f, "{}: {}", self.path().display(), self.reason())
     }
 }
 

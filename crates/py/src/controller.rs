@@ -27,10 +27,26 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// ofcore's serde reads them, then validated: the error names the key.
 pub fn params_from_json(json: &str) -> PyResult<ControllerParams<CAPACITY>> {
     let mut de = serde_json::Deserializer::from_str(json);
-    let p: ControllerParams<CAPACITY> = serde_path_to_error::deserialize(&mut de)
-        .map_err(|e| errors::param(format!("{}: {}", e.path(), e.inner())))?;
+    let p: ControllerParams<CAPACITY> = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let (path, inner) = (e.path().to_string(), e.into_inner());
+        match non_finite_at(json, inner.line(), inner.column()) {
+            Some(token) => errors::param(format!("{path}: {token}: must be a finite number")),
+            None => errors::param(format!("{path}: {inner}")),
+        }
+    })?;
     p.validate().map_err(errors::param)?;
     Ok(p)
+}
+
+/// The non-finite number (Python's `json` writes `NaN`, `Infinity`, `-Infinity`, which serde
+/// refuses as "expected value") at `line`, `column` (from 1) of `json`, if that is what is
+/// there.
+fn non_finite_at(json: &str, line: usize, column: usize) -> Option<&'static str> {
+    let text = json.lines().nth(line.checked_sub(1)?)?;
+    let rest = text.get(column.checked_sub(1)?..)?;
+    ["NaN", "Infinity", "-Infinity"]
+        .into_iter()
+        .find(|t| rest.starts_with(t))
 }
 
 /// `ControllerParams` as JSON text: the paper's (`ControllerParams::paper()`) without an

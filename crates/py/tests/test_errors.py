@@ -1,6 +1,7 @@
 """Bad input is an exception carrying the Rust message, never a NaN or a crash."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -28,6 +29,12 @@ def test_a_missing_file_is_a_scenario_error():
         ofuav.load_scenario("no_such.toml")
 
 
+def test_a_missing_scenario_is_named_once():
+    with pytest.raises(ofuav.ScenarioError) as e:
+        ofuav.load_scenario(os.fspath("/nonexistent/x.toml"))
+    assert str(e.value).count("/nonexistent/x.toml") == 1, str(e.value)
+
+
 def test_an_estimator_on_a_scenario_without_frames_is_refused(root):
     with pytest.raises(ofuav.ScenarioError, match="estimator does not apply"):
         ofuav.fly(root / "data/scenarios/tracking.toml", estimator="lk")
@@ -38,8 +45,10 @@ def test_controller_params_are_validated_by_ofcore():
         ofuav.Controller({"k_p_m_s": -1.0})
     with pytest.raises(ofuav.ParamError, match="unknown field"):
         ofuav.Controller({"k_p": 1.0})
-    with pytest.raises(ofuav.ParamError):
+    with pytest.raises(ofuav.ParamError, match="k_p_m_s: NaN: must be a finite number"):
         ofuav.Controller({"k_p_m_s": math.nan})
+    with pytest.raises(ofuav.ParamError, match="hold.flow_s: -Infinity"):
+        ofuav.Controller({"hold": {"flow_s": -math.inf}})
     with pytest.raises(ofuav.ParamError, match="validity"):
         ofuav.controller_params({"validity": {"max_flow_1_s": "fast"}})
 

@@ -250,7 +250,7 @@ impl RuntimeConfig {
             file: file.clone(),
             line: None,
             key: None,
-            reason: e.to_string(),
+            reason: e.reason(),
         })?;
         Self::from_toml(&text, &file)
     }

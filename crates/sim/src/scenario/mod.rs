@@ -336,7 +336,7 @@ impl Scenario {
     pub fn load(path: &Path, overrides: &[Override]) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
         let text = ofio::input::read_text(path, MAX_SCENARIO_BYTES)
-            .map_err(|e| ScenarioError::at(&file, None, ScenarioErrorKind::Read(e.to_string())))?;
+            .map_err(|e| ScenarioError::at(&file, None, ScenarioErrorKind::Read(e.reason())))?;
         Self::from_toml(&text, &file, overrides)
     }
 
