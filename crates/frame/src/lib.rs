@@ -82,6 +82,8 @@ pub struct TargetReport {
     pub pixel: (f64, f64),
     /// Confidence, 0 to 1.
     pub confidence: f64,
+    /// Its scale: camera pixels a metre of the pad where it is seen (a height from it).
+    pub px_per_m: f64,
 }
 
 /// An obstacle found in a frame pair.

@@ -19,7 +19,7 @@
 
 // The version of this ABI: a caller compiled against another header must not call in.
 // Bumped on every change of a struct's layout or a function's signature.
-#define OF_ABI_VERSION 3
+#define OF_ABI_VERSION 4
 
 // Obstacle slots of the C controller.
 #define OF_MAX_OBSTACLES 16
@@ -230,6 +230,14 @@ typedef struct OfNoFlowFallback {
   float climb_m_s2;
   // How long the climb lasts, s; hover thrust after. Ours: 2.0 (arrests up to 2 m/s of descent).
   float climb_s;
+  // Below this height above the ground, m, measured ([`super::Measurements::height_m`], e.g.
+  // from the landing pad's apparent size, [`crate::marker_height`]; held for
+  // [`HoldTimes::target_s`] between frames), a lost flow is held for as long as the height
+  // is: the law flies on the last valid flow instead of climbing. The climb regains texture
+  // high up; in the last decimetres it throws the vehicle up, and the flow it comes back to
+  // reads the climb as a large flow and cuts the thrust (the hard touchdowns of the
+  // all-vision campaigns, README). 0 turns it off. Ours: 0.0 (off).
+  float hold_below_m;
 } OfNoFlowFallback;
 
 // What the controller does when the target is lost (after its hold time): it brakes to hover

@@ -91,6 +91,7 @@ pub mod flow_bias_observer;
 pub mod gain_design;
 pub mod inverse_distance_observer;
 pub mod low_pass;
+pub mod marker_height;
 pub mod obstacle_avoidance;
 pub mod obstacle_flow;
 pub mod spherical_flow;

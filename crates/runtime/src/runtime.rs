@@ -16,6 +16,7 @@ use mavlink::dialects::common::MavMessage;
 use mavlink::{MavConnection, MavHeader};
 use ofcore::affine_flow::AffineDisplacement;
 use ofcore::controller::{Controller, FlowSample, FrameImu, Measurements, Mode};
+use ofcore::marker_height::height_from_marker_scale;
 use ofcore::obstacle_avoidance::{ObstacleMeasurement, DEFAULT_OBSTACLE_CAPACITY as SLOTS};
 use ofcore::obstacle_flow::obstacle_from_region;
 use ofcore::{Attitude, Vec3};
@@ -37,6 +38,8 @@ pub const LINK_QUEUE: usize = 4096;
 struct Pending {
     flow: FlowSample,
     target_body: Option<Vec3>,
+    /// The height from the pad's apparent size and the frame's attitude, m.
+    height_m: Option<f32>,
     exposure_us: u64,
     arrival: Instant,
 }
@@ -451,10 +454,19 @@ impl Runtime {
         let target_body = report
             .target
             .map(|t| Vec3::new(t.pixel.0 as f32, t.pixel.1 as f32, f_px as f32).normalize());
+        let height_m =
+            report
+                .target
+                .zip(target_body)
+                .zip(interval)
+                .and_then(|((t, p), (_, imu))| {
+                    height_from_marker_scale(t.px_per_m as f32, f_px as f32, &p, &imu.attitude)
+                });
         self.report.frames += 1;
         self.pending = Some(Pending {
             flow,
             target_body,
+            height_m,
             exposure_us,
             arrival: f.arrival,
         });
@@ -531,6 +543,7 @@ impl Runtime {
         m.flow_age_s = age_s;
         m.target_bearing_body = p.target_body;
         m.target_age_s = age_s;
+        m.height_m = p.height_m;
         (m, Some(p.arrival))
     }
 

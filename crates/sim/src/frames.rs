@@ -305,6 +305,7 @@ impl<'a> Frames<'a> {
         Some(TargetSighting {
             bearing_body: bearing,
             pixel: t.pixel,
+            px_per_m: Some(t.px_per_m),
         })
     }
 

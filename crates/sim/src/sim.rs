@@ -380,16 +380,34 @@ impl<'a> Flight<'a> {
         self.meas.attitude = imu_now.map(|s| s.attitude);
         self.meas.omega_body_rad_s = imu_now.map(|s| f32v(&s.omega_body_rad_s));
         self.meas.flow = self.flow_measurement(t, imu_now);
-        self.meas.target_bearing_body = match self.target_q.pop_latest(t) {
+        let sighting = match self.target_q.pop_latest(t) {
             Some((exposure_s, Some(s))) => {
                 self.last_target_px = Some(s.pixel);
                 self.meas.target_age_s = (t - exposure_s) as f32;
-                Some(f32v(&s.bearing_body))
+                Some(s)
             }
             _ => None,
         };
+        self.meas.target_bearing_body = sighting.map(|s| f32v(&s.bearing_body));
         self.measure_obstacles();
-        self.meas.height_m = Some(self.state.height_m() as f32);
+        self.meas.height_m = if self.mode == Mode::ConstantFlow {
+            // The constant-flow mode's height sensor (the paper's vertical hold).
+            Some(self.state.height_m() as f32)
+        } else {
+            // The pad's, when it is seen in the frames.
+            sighting.and_then(|s| self.pad_height_m(&s, imu_now.as_ref()))
+        };
+    }
+
+    /// The height from the pad's apparent size, with the measured attitude
+    /// ([`ofcore::marker_height`]).
+    fn pad_height_m(&self, s: &TargetSighting, imu: Option<&ImuSample>) -> Option<f32> {
+        ofcore::marker_height::height_from_marker_scale(
+            s.px_per_m? as f32,
+            self.sc.camera.f_px as f32,
+            &f32v(&s.bearing_body),
+            &imu?.attitude,
+        )
     }
 
     /// The external pilot's step: the IMU and the true state out, its setpoint flown through

@@ -162,6 +162,7 @@ impl InLoop {
                 report.target = Some(TargetReport {
                     pixel: d.pixel,
                     confidence: d.confidence,
+                    px_per_m: d.px_per_m,
                 });
             }
             Err(e) => {

@@ -39,8 +39,8 @@ impl FlowStage {
         self.held.age_s()
     }
 
-    /// This step's sample (`age_s` old) in; the filtered flow in force (fresh or held) out,
-    /// NED, 1/s.
+    /// This step's sample (`age_s` old) in; the filtered flow in force (fresh, or held for
+    /// `hold_s`) out, NED, 1/s.
     #[allow(clippy::too_many_arguments)]
     pub fn update<const N: usize>(
         &mut self,
@@ -48,6 +48,7 @@ impl FlowStage {
         age_s: f32,
         imu: &ImuNow,
         dt_s: f32,
+        hold_s: f32,
         p: &ControllerParams<N>,
         delay: &mut DelayStage,
         status: &mut Status,
@@ -63,7 +64,7 @@ impl FlowStage {
             self.since_filtered_s = 0.0;
             self.filter.update(&w, dt)
         });
-        let (w, s) = self.held.step(w_filtered, dt_s, p.hold.flow_s);
+        let (w, s) = self.held.step(w_filtered, dt_s, hold_s);
         status.flow = s;
         w
     }
@@ -136,15 +137,42 @@ mod tests {
         let mut st = Status::default();
         let mut d = DelayStage::new(p.delay);
         assert_eq!(
-            f.update(&ned(0.0), 0.0, &imu(), 0.01, &p, &mut d, &mut st),
+            f.update(
+                &ned(0.0),
+                0.0,
+                &imu(),
+                0.01,
+                p.hold.flow_s,
+                &p,
+                &mut d,
+                &mut st
+            ),
             Some(Vec3::zeros())
         );
         for _ in 0..3 {
-            f.update(&FlowSample::Missing, 0.0, &imu(), 0.01, &p, &mut d, &mut st);
+            f.update(
+                &FlowSample::Missing,
+                0.0,
+                &imu(),
+                0.01,
+                p.hold.flow_s,
+                &p,
+                &mut d,
+                &mut st,
+            );
         }
         // THEN the next sample is filtered with dt = 0.04 s
         let w = f
-            .update(&ned(0.3), 0.0, &imu(), 0.01, &p, &mut d, &mut st)
+            .update(
+                &ned(0.3),
+                0.0,
+                &imu(),
+                0.01,
+                p.hold.flow_s,
+                &p,
+                &mut d,
+                &mut st,
+            )
             .unwrap();
         let gain = LowPass3::new(2.0).gain(0.04);
         assert!((w.x - 0.3 * gain).abs() < 1e-6, "{w:?}");
@@ -157,7 +185,16 @@ mod tests {
         let mut st = Status::default();
         let mut d = DelayStage::new(p.delay);
         assert_eq!(
-            f.update(&ned(11.0), 0.0, &imu(), 0.01, &p, &mut d, &mut st),
+            f.update(
+                &ned(11.0),
+                0.0,
+                &imu(),
+                0.01,
+                p.hold.flow_s,
+                &p,
+                &mut d,
+                &mut st
+            ),
             None
         );
         assert_eq!(st.rejected, 1);

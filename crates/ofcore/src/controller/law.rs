@@ -80,6 +80,16 @@ fn search_force<const N: usize>(p: &ControllerParams<N>, target_age_s: f32) -> V
     }
 }
 
+/// How long a lost flow is held, s: `hold.flow_s`, or, at a measured height `height_m` under
+/// `no_flow.hold_below_m`, for as long as that height is measured (the no-flow fallback does
+/// not climb in the last decimetres).
+pub(crate) fn flow_hold_s<const N: usize>(p: &ControllerParams<N>, height_m: Option<f32>) -> f32 {
+    match height_m {
+        Some(h) if h < p.no_flow.hold_below_m => f32::INFINITY,
+        _ => p.hold.flow_s,
+    }
+}
+
 /// Without flow: climb at `no_flow.climb_m_s2` for `no_flow.climb_s` after the hold time,
 /// then level hover.
 fn no_flow_force<const N: usize>(p: &ControllerParams<N>, flow_age_s: f32) -> Vec3 {

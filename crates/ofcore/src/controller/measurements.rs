@@ -68,7 +68,9 @@ pub struct Measurements<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     pub target_bearing_body: Option<Vec3>,
     /// Obstacle `i`'s bearing and flow, slot by slot.
     pub obstacles: [Option<ObstacleMeasurement>; N],
-    /// Height above ground, m (for the constant-flow vertical hold only).
+    /// Height above ground, m: the constant-flow mode's vertical hold flies on it, and below
+    /// `no_flow.hold_below_m` a lost flow is held instead of climbing (a height from the pad:
+    /// [`crate::marker_height`]).
     pub height_m: Option<f32>,
     /// Age of this step's flow sample, s: from its frames' exposure (the later frame's
     /// timestamp, on the IMU's clock) to this step. 0: taken now. With

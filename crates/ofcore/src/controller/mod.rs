@@ -107,6 +107,9 @@ pub struct Controller<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     obstacles: ObstacleAvoidance<N>,
     constant_flow: ConstantFlow,
     delay: DelayStage,
+    /// The last valid height, m, held for `hold.target_s` (the no-flow fallback's near-ground
+    /// hold: heights come at the camera's rate, from the pad).
+    height: hold::Held<f32>,
     /// The last step's thrust and flow (the delay stage's memory of it).
     prev: PreviousStep,
 }
@@ -135,6 +138,7 @@ impl<const N: usize> Controller<N> {
                 params.k_p_m_s,
             ),
             delay: DelayStage::new(params.delay),
+            height: hold::Held::empty(),
             prev: first_step(&params),
         })
     }
@@ -178,6 +182,7 @@ impl<const N: usize> Controller<N> {
         self.obstacles.reset();
         self.constant_flow.reset();
         self.delay.reset();
+        self.height = hold::Held::empty();
         self.prev = first_step(p);
     }
 
@@ -197,11 +202,17 @@ impl<const N: usize> Controller<N> {
             &mut status,
         );
         self.delay.begin(&self.prev, imu.attitude.as_ref(), dt, p);
+        let height_m = meas
+            .height_m
+            .filter(|h| *h > 0.0 && *h <= p.validity.max_height_m);
+        status.reject(meas.height_m.is_some() && height_m.is_none());
+        let (held_height_m, _) = self.height.step(height_m, dt, p.hold.target_s);
         let w = self.flow.update(
             &meas.flow,
             meas.flow_age_s,
             &imu,
             dt,
+            law::flow_hold_s(p, held_height_m),
             p,
             &mut self.delay,
             &mut status,
@@ -233,10 +244,6 @@ impl<const N: usize> Controller<N> {
             dt,
             &mut status,
         );
-        let height_m = meas
-            .height_m
-            .filter(|h| *h > 0.0 && *h <= p.validity.max_height_m);
-        status.reject(meas.height_m.is_some() && height_m.is_none());
         let inputs = LawInputs {
             has_attitude: imu.attitude.is_some(),
             w_ned_1_s: w,
@@ -383,6 +390,48 @@ mod tests {
             accepted |= !out.status.flow_gated && (filtered(&out).x - 3.0).abs() < 1e-6;
         }
         assert!(accepted, "the gate never re-opened");
+    }
+
+    #[test]
+    fn near_the_ground_a_lost_flow_is_held_while_the_height_is_measured() {
+        let mut p = ControllerParams::<2>::paper();
+        assert_eq!(p.no_flow.hold_below_m, 0.5);
+        let mut c = Controller::new(p).unwrap();
+        let mut m = good();
+        m.height_m = Some(0.3);
+        let before = c.update(&m, Mode::Tracking, 0.01);
+        m.flow = FlowSample::Missing;
+        // Heights every fourth step (a 25 Hz camera, a 100 Hz loop): held between them.
+        for k in 0..300 {
+            m.height_m = (k % 4 == 0).then_some(0.3);
+            let out = c.update(&m, Mode::Tracking, 0.01);
+            assert_eq!(out.status.flow, SignalStatus::Held, "step {k}");
+            assert_eq!(out.status.fallback, Fallback::None, "step {k}");
+            assert!((out.thrust_n - before.thrust_n).abs() < 1e-3, "step {k}");
+        }
+        // The height above the threshold, or no longer measured: the usual fallback.
+        for height_m in [Some(0.8), None] {
+            let mut c = Controller::new(p).unwrap();
+            let mut m = good();
+            m.height_m = Some(0.3);
+            c.update(&m, Mode::Tracking, 0.01);
+            m.flow = FlowSample::Missing;
+            m.height_m = height_m;
+            let mut out = c.update(&m, Mode::Tracking, 0.01);
+            for _ in 0..150 {
+                out = c.update(&m, Mode::Tracking, 0.01);
+            }
+            assert_eq!(out.status.fallback, Fallback::NoFlow, "{height_m:?}");
+        }
+        // Off: the height changes nothing.
+        p.no_flow.hold_below_m = 0.0;
+        let mut c = Controller::new(p).unwrap();
+        let mut m = good();
+        m.height_m = Some(0.3);
+        c.update(&m, Mode::Tracking, 0.01);
+        m.flow = FlowSample::Missing;
+        let out = c.update(&m, Mode::Tracking, 0.3);
+        assert_eq!(out.status.fallback, Fallback::NoFlow);
     }
 
     #[test]

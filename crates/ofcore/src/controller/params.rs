@@ -344,6 +344,15 @@ pub struct NoFlowFallback {
     pub climb_m_s2: f32,
     /// How long the climb lasts, s; hover thrust after. Ours: 2.0 (arrests up to 2 m/s of descent).
     pub climb_s: f32,
+    /// Below this height above the ground, m, measured ([`super::Measurements::height_m`], e.g.
+    /// from the landing pad's apparent size, [`crate::marker_height`]; held for
+    /// [`HoldTimes::target_s`] between frames), a lost flow is held for as long as the height
+    /// is: the law flies on the last valid flow instead of climbing. The climb regains texture
+    /// high up; in the last decimetres it throws the vehicle up, and the flow it comes back to
+    /// reads the climb as a large flow and cuts the thrust (the hard touchdowns of the
+    /// all-vision campaigns, README). 0 turns it off. Ours: 0.5 (those touchdowns lose the
+    /// flow with the camera 0.2-0.3 m up, the skids touching at 0.2 m).
+    pub hold_below_m: f32,
 }
 
 /// cbindgen:ignore
@@ -352,11 +361,12 @@ impl NoFlowFallback {
     pub const OURS: Self = Self {
         climb_m_s2: 1.0,
         climb_s: 2.0,
+        hold_below_m: 0.5,
     };
 
     fn is_valid(&self) -> bool {
         let nonneg = |x: f32| x >= 0.0 && x.is_finite();
-        nonneg(self.climb_m_s2) && nonneg(self.climb_s)
+        nonneg(self.climb_m_s2) && nonneg(self.climb_s) && nonneg(self.hold_below_m)
     }
 }
 

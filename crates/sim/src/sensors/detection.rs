@@ -34,6 +34,9 @@ pub struct TargetSighting {
     pub bearing_body: V3,
     /// Pixel from the principal point (the ideal pinhole's, through a lens).
     pub pixel: (f64, f64),
+    /// The pad's scale, camera pixels a metre, when it is seen in the frames (a height from
+    /// it: [`ofcore::marker_height`]); `None` from the true geometry.
+    pub px_per_m: Option<f64>,
 }
 
 impl Detector {
@@ -61,6 +64,7 @@ impl Detector {
         Some(TargetSighting {
             bearing_body: self.camera.bearing_of(u, v)?,
             pixel: self.camera.ideal_px(u, v)?,
+            px_per_m: None,
         })
     }
 
