@@ -118,6 +118,38 @@ fn with_the_target_from_the_frames_it_lands_on_the_pad() {
     // A pixel of the 640 px, 60 degree camera is 1.6e-3 rad.
     let p99 = v.target_error_p99_rad.unwrap();
     assert!(p99 < 3e-3, "bearing error p99 {p99} rad");
+    // The height the no-flow fallback holds on near the ground, from the pad's size.
+    let p99 = v.pad_height_error_p99_rel.unwrap();
+    assert!(p99 < 0.02, "pad height error p99 {p99}");
+}
+
+/// The class of the all-vision hard touchdowns (README): in the last decimetre the section
+/// sees a few cells of the smallest marker, the flow is refused past its hold, the no-flow
+/// fallback climbs, and the flow it comes back to reads the climb as a large one. Run 592 of
+/// the 1000-run campaign is one: without the near-ground hold it touches down above 0.5 m/s;
+/// with it (the pad's height under `no_flow.hold_below_m`) it lands softly.
+#[test]
+fn near_the_pad_a_lost_flow_is_held_and_the_touchdown_is_soft() {
+    use ofsim::campaign::{run_scenario, Profile};
+    let impact = |hold: &str| {
+        let base = load(
+            "vision_all_tracking",
+            &[("controller.no_flow.hold_below_m", hold)],
+        );
+        let sc = run_scenario(&base, Profile::Nominal, 0.0, 592).unwrap();
+        let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();
+        (s.exit, s.impact_speed_m_s.unwrap_or(f64::NAN))
+    };
+    let (exit, off) = impact("0");
+    assert!(
+        exit != ExitStatus::Landed && off > 0.5,
+        "{exit:?} at {off} m/s"
+    );
+    let (exit, on) = impact("0.5");
+    assert!(
+        exit == ExitStatus::Landed && on < 0.2,
+        "{exit:?} at {on} m/s"
+    );
 }
 
 /// The obstacle from the frames: the sphere found as the region whose flow departs from the

@@ -12,7 +12,9 @@
 use crate::camera::CameraParams;
 use crate::render::Renderer;
 use crate::scenario::{Scenario, CAPACITY};
-use crate::sensors::vision::{FrameReport, FrameRequest, FrameSource, FrameVision, Source};
+use crate::sensors::vision::{
+    FrameReport, FrameRequest, FrameSource, FrameVision, Source, TargetReport,
+};
 use crate::sensors::{FlowSensorMode, TargetSighting};
 use crate::vehicle::{VehicleState, V3};
 use nalgebra::UnitQuaternion;
@@ -52,6 +54,11 @@ pub struct VisionRow {
     pub target_error_rad: Option<f64>,
     /// Why the target was not found.
     pub target_miss: Option<String>,
+    /// The height from the pad's apparent size ([`ofcore::marker_height`], with the true
+    /// attitude), m, when found.
+    pub pad_height_m: Option<f64>,
+    /// Its error against the camera's true height, m.
+    pub pad_height_error_m: Option<f64>,
     /// Obstacles found.
     pub obstacles: Option<u32>,
     /// Of which within the disc of a true obstacle.
@@ -63,7 +70,7 @@ pub struct VisionRow {
 }
 
 /// The CSV columns of the vision log.
-pub const VISION_COLUMNS: [&str; 16] = [
+pub const VISION_COLUMNS: [&str; 18] = [
     "t_s",
     "flow_quality",
     "flow_tracked",
@@ -75,6 +82,8 @@ pub const VISION_COLUMNS: [&str; 16] = [
     "target_error_px",
     "target_error_rad",
     "target_miss",
+    "pad_height_m",
+    "pad_height_error_m",
     "obstacles",
     "true_obstacles",
     "nearest_obstacle_m",
@@ -100,6 +109,8 @@ impl VisionRow {
             o(&self.target_error_px),
             o(&self.target_error_rad),
             o(&self.target_miss),
+            o(&self.pad_height_m),
+            o(&self.pad_height_error_m),
             o(&self.obstacles),
             o(&self.true_obstacles),
             o(&self.nearest_obstacle_m),
@@ -124,6 +135,11 @@ pub struct VisionSummary {
     pub target_error_median_rad: Option<f64>,
     /// See [`VisionSummary::target_error_median_rad`].
     pub target_error_p99_rad: Option<f64>,
+    /// The height from the pad's apparent size against the true height: the median and 99th
+    /// percentile of `|h_pad / h - 1|` over the frames the pad was found in.
+    pub pad_height_error_median_rel: Option<f64>,
+    /// See [`VisionSummary::pad_height_error_median_rel`].
+    pub pad_height_error_p99_rel: Option<f64>,
     /// Obstacle detections (frames times obstacles), and of them outside every true
     /// obstacle's disc.
     pub obstacle_detections: u64,
@@ -148,6 +164,8 @@ pub(crate) struct Frames<'a> {
     pub(crate) obstacles: [Option<ObstacleMeasurement>; CAPACITY],
     pub(crate) summary: VisionSummary,
     target_errors: Vec<f64>,
+    /// `|h_pad / h - 1|` of each frame the pad was found in.
+    pad_height_errors: Vec<f64>,
     pub(crate) rows: Vec<VisionRow>,
 }
 
@@ -191,6 +209,7 @@ impl<'a> Frames<'a> {
             obstacles: [None; CAPACITY],
             summary: VisionSummary::default(),
             target_errors: Vec::new(),
+            pad_height_errors: Vec::new(),
             rows: Vec::new(),
         }
     }
@@ -294,6 +313,7 @@ impl<'a> Frames<'a> {
             row.target_error_rad = Some(err);
             self.target_errors.push(err);
         }
+        self.pad_height(&t, &bearing, state, row);
         if t.confidence < truth.min_target_confidence {
             row.target_miss = Some(format!(
                 "confidence {:.2} under {:.2}",
@@ -362,20 +382,56 @@ impl<'a> Frames<'a> {
         row.true_obstacles = Some(real);
     }
 
+    /// The height from the pad's scale, with the true attitude, against the true height.
+    fn pad_height(
+        &mut self,
+        t: &TargetReport,
+        bearing: &V3,
+        state: &VehicleState,
+        row: &mut VisionRow,
+    ) {
+        let q = state.q_body_to_ned.quaternion();
+        let Ok(att) = Attitude::from_wxyz([q.w as f32, q.i as f32, q.j as f32, q.k as f32]) else {
+            return;
+        };
+        let h = ofcore::marker_height::height_from_marker_scale(
+            t.px_per_m as f32,
+            self.camera.f_px as f32,
+            &bearing.cast::<f32>(),
+            &att,
+        );
+        let (Some(h), true_h) = (h.map(f64::from), state.height_m()) else {
+            return;
+        };
+        row.pad_height_m = Some(h);
+        row.pad_height_error_m = Some(h - true_h);
+        if true_h > 0.0 {
+            self.pad_height_errors.push((h / true_h - 1.0).abs());
+        }
+    }
+
     /// The summary's counts, with the target's error percentiles.
     pub(crate) fn finish(&mut self) -> VisionSummary {
-        let mut e = std::mem::take(&mut self.target_errors);
-        e.sort_by(f64::total_cmp);
-        let pct = |p: f64| {
-            (!e.is_empty()).then(|| {
-                let i = ((e.len() - 1) as f64 * p).round() as usize;
-                e.get(i).copied().unwrap_or(f64::NAN)
-            })
-        };
-        self.summary.target_error_median_rad = pct(0.5);
-        self.summary.target_error_p99_rad = pct(0.99);
+        let (median, p99) = percentiles(std::mem::take(&mut self.target_errors));
+        self.summary.target_error_median_rad = median;
+        self.summary.target_error_p99_rad = p99;
+        let (median, p99) = percentiles(std::mem::take(&mut self.pad_height_errors));
+        self.summary.pad_height_error_median_rel = median;
+        self.summary.pad_height_error_p99_rel = p99;
         self.summary.clone()
     }
+}
+
+/// The median and the 99th percentile of `e` (none when empty).
+fn percentiles(mut e: Vec<f64>) -> (Option<f64>, Option<f64>) {
+    e.sort_by(f64::total_cmp);
+    let pct = |p: f64| {
+        (!e.is_empty()).then(|| {
+            let i = ((e.len() - 1) as f64 * p).round() as usize;
+            e.get(i).copied().unwrap_or(f64::NAN)
+        })
+    };
+    (pct(0.5), pct(0.99))
 }
 
 /// The truth the frames are judged against.
