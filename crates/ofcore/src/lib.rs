@@ -38,6 +38,7 @@
 //! | [`target_tracking`] | the tracking force | (9) |
 //! | [`gain_design`] | `k_P`, `k_I'` from pole placement; `k_I = k_I' / <p, eta>` | (20)-(21) |
 //! | [`obstacle_avoidance`] | `gamma` integrators, the repulsion, the gain bound, Assumptions 2 and 4 | (10)-(19) |
+//! | [`marker_height`] | the height above the ground from a ground marker's apparent size and the attitude (ours) | — |
 //! | [`obstacle_flow`] | an obstacle's `p_o` and `w_o` from the affine displacement of its image region (eq (28) in a camera turned to it; ours) | (10)-(12), (28) |
 //! | [`constant_flow`] | the constant-flow mode with its vertical hold | (29) |
 //! | [`delay_prediction`] | a late flow sample and target bearing predicted to the present over the controller's own steps (ours) | (5), (9) |

@@ -36,7 +36,7 @@ impl Log {
             Ok(w)
         };
         let steps = open("steps.csv", "t_s,state,thrust_n,roll_sp_rad,pitch_sp_rad,yaw_sp_rad,wx_ned_1_s,wy_ned_1_s,wz_ned_1_s,fallback,rejected,kappa_1_m,sent_qw,sent_qx,sent_qy,sent_qz,sent_thrust,measurement_age_ms")?;
-        let frames = open("frames.csv", "t_s,exposure_us,arrival_to_measured_ms,views_ms,estimate_ms,detect_ms,flow_quality,flow_failure,target_u_px,target_v_px,target_confidence,target_miss,obstacles,obstacles_measured")?;
+        let frames = open("frames.csv", "t_s,exposure_us,arrival_to_measured_ms,views_ms,estimate_ms,detect_ms,flow_quality,flow_failure,target_u_px,target_v_px,target_confidence,target_miss,pad_height_m,obstacles,obstacles_measured")?;
         let mcap = McapLog::create(&staged.path().join("run.mcap"))?;
         Ok(Self {
             inner: Some((staged, steps, frames, mcap)),
@@ -89,7 +89,7 @@ impl Log {
             .replace([',', '\n'], ";");
         let _ = writeln!(
             w,
-            "{:.4},{},{:.3},{:.3},{:.3},{:.3},{},{failure},{},{},{},{miss},{},{}",
+            "{:.4},{},{:.3},{:.3},{:.3},{:.3},{},{failure},{},{},{},{miss},{},{},{}",
             r.t_s,
             r.exposure_us,
             r.arrival_to_measured_ms,
@@ -100,6 +100,7 @@ impl Log {
             opt(r.target_px.map(|p| p.0)),
             opt(r.target_px.map(|p| p.1)),
             opt(r.target_confidence),
+            opt(r.pad_height_m),
             r.obstacles,
             r.obstacles_measured,
         );
@@ -161,6 +162,7 @@ mod tests {
             target_px: Some((-12.5, 40.25)),
             target_confidence: Some(1.0),
             target_miss: None,
+            pad_height_m: Some(3.25),
             obstacles: 1,
             obstacles_measured: 1,
         });
@@ -189,7 +191,7 @@ mod tests {
         assert!(frames
             .lines()
             .nth(1)
-            .is_some_and(|l| l.ends_with(",-12.5,40.25,1,,1,1")));
+            .is_some_and(|l| l.ends_with(",-12.5,40.25,1,,3.25,1,1")));
         // The MCAP file: the same rows, and the attitude of the one setpoint sent
         let bytes = std::fs::read(dir.join("run.mcap")).unwrap_or_default();
         let mut seen = Vec::new();

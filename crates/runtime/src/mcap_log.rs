@@ -88,7 +88,8 @@ fn channels() -> [(&'static str, &'static str, Value); 8] {
         "flow_failure": { "type": ["string", "null"] },
         "target_px": { "type": ["object", "null"], "properties": { "u": num(), "v": num() } },
         "target_confidence": { "type": ["number", "null"] },
-        "target_miss": { "type": ["string", "null"] }, "obstacles": num(),
+        "target_miss": { "type": ["string", "null"] },
+        "pad_height_m": { "type": ["number", "null"] }, "obstacles": num(),
         "obstacles_measured": num() } });
     let quaternion = || {
         json!({ "title": "foxglove.Quaternion", "type": "object", "properties": {
@@ -157,7 +158,7 @@ pub fn frame_message(r: &FrameRow) -> Value {
         "flow_failure": r.flow_failure,
         "target_px": r.target_px.map(|(u, v)| json!({ "u": u, "v": v })),
         "target_confidence": r.target_confidence, "target_miss": r.target_miss,
-        "obstacles": r.obstacles, "obstacles_measured": r.obstacles_measured,
+        "pad_height_m": r.pad_height_m, "obstacles": r.obstacles, "obstacles_measured": r.obstacles_measured,
     })
 }
 

@@ -80,6 +80,9 @@ pub struct FrameRow {
     pub target_confidence: Option<f64>,
     /// Why the target was not found.
     pub target_miss: Option<String>,
+    /// The height from the pad's apparent size and the frame's attitude, m (what the
+    /// controller's near-ground hold reads).
+    pub pad_height_m: Option<f32>,
     /// Obstacles found in the frame (when sensed).
     pub obstacles: u32,
     /// Of them, measured into the controller's slots.

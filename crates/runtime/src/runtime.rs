@@ -482,6 +482,7 @@ impl Runtime {
             target_px: report.target.map(|t| t.pixel),
             target_confidence: report.target.map(|t| t.confidence),
             target_miss: report.target_miss.clone(),
+            pad_height_m: height_m,
             obstacles: report.obstacles.len() as u32,
             obstacles_measured: self.obstacles.iter().flatten().count() as u32,
         });

@@ -54,7 +54,7 @@
 //! |---|---|---|
 //! | attitude | last valid attitude | **level hover**: level setpoint at hover thrust, torque from rate damping only ([`Fallback::NoAttitude`]) |
 //! | body rates | last valid rates | rates taken as zero in eq (23); affine flow samples without their [`FrameImu`] refused (they cannot be derotated) |
-//! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`] |
+//! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`]. Below `no_flow.hold_below_m` of measured height ([`Measurements::height_m`], the pad's) the flow is held instead for as long as that height is: no climb in the last decimetres |
 //! | target | last NED direction `R p` | **brake to hover and climb to search**: `u = -m g e_z + m k_P (w - c e_z)` drives `v` to zero horizontally and the height up by `c = target_search.climb_flow_1_s` a second for `target_search.climb_s`, widening the view until the target is back, then `u = -m g e_z + m k_P w` ([`Fallback::NoTarget`], [`TargetSearch`]) |
 //! | obstacle `i` | `gamma_i` frozen, last NED direction repels | no repulsion from it |
 //! | height (constant flow) | — | flow damping holds the vertical speed at zero |
