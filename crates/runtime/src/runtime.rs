@@ -450,18 +450,8 @@ impl Runtime {
             ),
             None => [None; SLOTS],
         };
-        let f_px = self.cfg.camera.f_px;
-        let target_body = report
-            .target
-            .map(|t| Vec3::new(t.pixel.0 as f32, t.pixel.1 as f32, f_px as f32).normalize());
-        let height_m =
-            report
-                .target
-                .zip(target_body)
-                .zip(interval)
-                .and_then(|((t, p), (_, imu))| {
-                    height_from_marker_scale(t.px_per_m as f32, f_px as f32, &p, &imu.attitude)
-                });
+        let attitude = interval.map(|(_, imu)| imu.attitude);
+        let (target_body, height_m) = target_of(&report, self.cfg.camera.f_px, attitude.as_ref());
         self.report.frames += 1;
         self.pending = Some(Pending {
             flow,
@@ -694,4 +684,19 @@ fn spawn_receiver(conn: Conn, stop: Arc<AtomicBool>) -> Receiver<(MavHeader, Mav
         }
     });
     rx
+}
+
+/// The target's bearing (body frame, unit) in the frame of `report`, and the height from the
+/// pad's apparent size with the frame's `attitude` (ofcore's `marker_height`), m.
+fn target_of(
+    report: &FrameReport,
+    f_px: f64,
+    attitude: Option<&Attitude>,
+) -> (Option<Vec3>, Option<f32>) {
+    let Some(t) = report.target else {
+        return (None, None);
+    };
+    let p = Vec3::new(t.pixel.0 as f32, t.pixel.1 as f32, f_px as f32).normalize();
+    let h = attitude.and_then(|a| height_from_marker_scale(t.px_per_m as f32, f_px as f32, &p, a));
+    (Some(p), h)
 }
