@@ -78,7 +78,11 @@ fn params_from(f: &[f32], b: &[u8]) -> P {
         v.gate_reopen_after,
         v.max_identical_flow_samples,
     ) = (byte(), byte(), byte());
-    (p.no_flow.climb_m_s2, p.no_flow.climb_s, p.no_flow.hold_below_m) = (x(), x(), x());
+    (
+        p.no_flow.climb_m_s2,
+        p.no_flow.climb_s,
+        p.no_flow.hold_below_m,
+    ) = (x(), x(), x());
     let t = &mut p.target_search;
     (t.climb_flow_1_s, t.climb_s) = (x(), x());
     let o = &mut p.flow_bias;
