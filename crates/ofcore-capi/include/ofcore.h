@@ -236,7 +236,8 @@ typedef struct OfNoFlowFallback {
   // is: the law flies on the last valid flow instead of climbing. The climb regains texture
   // high up; in the last decimetres it throws the vehicle up, and the flow it comes back to
   // reads the climb as a large flow and cuts the thrust (the hard touchdowns of the
-  // all-vision campaigns, README). 0 turns it off. Ours: 0.0 (off).
+  // all-vision campaigns, README). 0 turns it off. Ours: 0.5 (those touchdowns lose the
+  // flow with the camera 0.2-0.3 m up, the skids touching at 0.2 m).
   float hold_below_m;
 } OfNoFlowFallback;
 
