@@ -43,10 +43,18 @@ pub fn params_from_json(json: &str) -> PyResult<ControllerParams<CAPACITY>> {
 /// there.
 fn non_finite_at(json: &str, line: usize, column: usize) -> Option<&'static str> {
     let text = json.lines().nth(line.checked_sub(1)?)?;
-    let rest = text.get(column.checked_sub(1)?..)?;
-    ["NaN", "Infinity", "-Infinity"]
-        .into_iter()
-        .find(|t| rest.starts_with(t))
+    let at = column.checked_sub(1)?;
+    let rest = text.get(at..)?;
+    // serde reads the sign of `-Infinity` as a number's and stops at the `I`.
+    let signed = text.get(..at).is_some_and(|before| before.ends_with('-'));
+    match () {
+        _ if rest.starts_with("NaN") => Some("NaN"),
+        _ if rest.starts_with("-Infinity") || (signed && rest.starts_with("Infinity")) => {
+            Some("-Infinity")
+        }
+        _ if rest.starts_with("Infinity") => Some("Infinity"),
+        _ => None,
+    }
 }
 
 /// `ControllerParams` as JSON text: the paper's (`ControllerParams::paper()`) without an
