@@ -129,6 +129,17 @@ mod tests {
         }
     }
 
+    /// One 0.01 s step with a fresh sample (age 0), the usual hold.
+    fn step(
+        f: &mut FlowStage,
+        sample: &FlowSample,
+        p: &ControllerParams<1>,
+        d: &mut DelayStage,
+        st: &mut Status,
+    ) -> Option<Vec3> {
+        f.update(sample, 0.0, &imu(), 0.01, p.hold.flow_s, p, d, st)
+    }
+
     #[test]
     fn the_filter_integrates_over_the_time_since_its_last_sample() {
         // GIVEN a 2 Hz filter and samples 0.04 s apart, with controller steps of 0.01 s between
@@ -137,43 +148,14 @@ mod tests {
         let mut st = Status::default();
         let mut d = DelayStage::new(p.delay);
         assert_eq!(
-            f.update(
-                &ned(0.0),
-                0.0,
-                &imu(),
-                0.01,
-                p.hold.flow_s,
-                &p,
-                &mut d,
-                &mut st
-            ),
+            step(&mut f, &ned(0.0), &p, &mut d, &mut st),
             Some(Vec3::zeros())
         );
         for _ in 0..3 {
-            f.update(
-                &FlowSample::Missing,
-                0.0,
-                &imu(),
-                0.01,
-                p.hold.flow_s,
-                &p,
-                &mut d,
-                &mut st,
-            );
+            step(&mut f, &FlowSample::Missing, &p, &mut d, &mut st);
         }
         // THEN the next sample is filtered with dt = 0.04 s
-        let w = f
-            .update(
-                &ned(0.3),
-                0.0,
-                &imu(),
-                0.01,
-                p.hold.flow_s,
-                &p,
-                &mut d,
-                &mut st,
-            )
-            .unwrap();
+        let w = step(&mut f, &ned(0.3), &p, &mut d, &mut st).unwrap();
         let gain = LowPass3::new(2.0).gain(0.04);
         assert!((w.x - 0.3 * gain).abs() < 1e-6, "{w:?}");
     }
@@ -184,19 +166,7 @@ mod tests {
         let mut f = FlowStage::new(p.flow_cutoff_hz);
         let mut st = Status::default();
         let mut d = DelayStage::new(p.delay);
-        assert_eq!(
-            f.update(
-                &ned(11.0),
-                0.0,
-                &imu(),
-                0.01,
-                p.hold.flow_s,
-                &p,
-                &mut d,
-                &mut st
-            ),
-            None
-        );
+        assert_eq!(step(&mut f, &ned(11.0), &p, &mut d, &mut st), None);
         assert_eq!(st.rejected, 1);
     }
 }
