@@ -1,7 +1,7 @@
 //! Simulator speed: RK4 steps per second of the rigid body on one core, the real-time factor of
 //! the noisy-flow tracking scenario (one core), and the runs per second of a 10 000-start
-//! field-of-view sweep on all cores; the frame renderer's time per 200 x 200 section (on all
-//! cores; `RAYON_NUM_THREADS=1` for one).
+//! field-of-view sweep on all cores; the frame renderer's time per 200 x 200 section and per
+//! whole 900 x 900 image over a descent (on all cores; `RAYON_NUM_THREADS=1` for one).
 //!
 //! `cargo bench -p ofsim --bench sim`
 
@@ -107,6 +107,27 @@ fn render(c: &mut Criterion) {
             })
         });
     }
+    g.finish();
+    // The whole 900 x 900 image over the same descent: the frame ofsitl streams each 40 ms of
+    // real time, rendered in its simulation thread.
+    let mut g = c.benchmark_group("render_900x900");
+    g.sample_size(20);
+    let mut r = Renderer::new(cam, tex.clone(), vec![], 2.0, 1).with_mode(RenderMode::Atlas);
+    let (w, h) = (cam.width_px, cam.height_px);
+    let whole = ofsim::render::View {
+        u0: -f64::from(w) / 2.0,
+        v0: -f64::from(h) / 2.0,
+        step: 1.0,
+        width: w,
+        height: h,
+    };
+    let mut k = 0;
+    g.bench_function("atlas/descent_noise_2", |b| {
+        b.iter(|| {
+            k = (k + 1) % descent.len();
+            black_box(r.render_view(&q, &descent[k], &whole))
+        })
+    });
     g.finish();
 }
 
