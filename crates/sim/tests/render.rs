@@ -285,6 +285,43 @@ fn an_atlas_frame_does_not_depend_on_the_frames_before() {
     assert!(r.atlas().tiles_rendered > 0);
 }
 
+/// A full cache drops the tiles used least recently: the frame being drawn keeps its own (no
+/// burst of tiles rendered again), the cache stays bounded, and a frame is still a function of
+/// its pose alone.
+#[test]
+fn a_full_atlas_keeps_the_tiles_used_last() {
+    let whole = View {
+        u0: -450.0,
+        v0: -450.0,
+        step: 1.0,
+        width: 900,
+        height: 900,
+    };
+    let mut r = atlas(3, vec![]);
+    // Whole images over ground 200 m apart: each needs tiles of its own, until the cache
+    // (2048 tiles) overflows.
+    let pose = |k: u32| V3::new(200.0 * f64::from(k), -50.0, -12.0);
+    let mut k = 0;
+    while r.atlas().tiles_rendered <= 2048 {
+        r.render_view(&level(), &pose(k), &whole).unwrap();
+        k += 1;
+    }
+    let last = pose(k - 1);
+    assert!(r.atlas().cached() <= 2048, "{}", r.atlas().cached());
+    let before = r.atlas().tiles_rendered;
+    let again = r.render_view(&level(), &last, &whole).unwrap();
+    assert_eq!(
+        r.atlas().tiles_rendered,
+        before,
+        "the last frame's tiles were dropped"
+    );
+    // Without noise (these renderers have none) the frame keys do not matter.
+    let fresh = atlas(3, vec![])
+        .render_view(&level(), &last, &whole)
+        .unwrap();
+    assert_eq!(again, fresh);
+}
+
 /// A binned view is the camera's pixels averaged 2 x 2: against the full-resolution view of the
 /// same window, binned by hand, within 6 gray levels on average.
 #[test]

@@ -7,7 +7,9 @@
 //! the exact path) is `2^lambda` m blends levels `floor(lambda)` and `floor(lambda) + 1`
 //! bilinearly: trilinear mip-mapping over the atlas. Tiles are rendered when first needed and
 //! kept; the ground moves little between frames, so a frame renders few (a descent renders a
-//! new level at each halving of the height).
+//! new level at each halving of the height). Past [`MAX_TILES`] the half used least recently
+//! is dropped, so that a full cache costs no burst of tiles rendered again (a whole 900 x 900
+//! frame needs about 340).
 //!
 //! Against the exact path the frame is slightly softer (the ground is filtered at the sample
 //! spacing, then interpolated) and costs two bilinear fetches a pixel instead of six trilinear
@@ -31,7 +33,8 @@ const STRIDE: usize = TILE as usize + 1;
 const LEVEL_MIN: i32 = -14;
 /// The coarsest level: 256 m.
 const LEVEL_MAX: i32 = 8;
-/// Tiles kept at most (17 KB each): past it the cache is emptied before the next row.
+/// Tiles kept at most (17 KB each): past it the half used least recently is dropped before
+/// the next row.
 const MAX_TILES: usize = 2048;
 /// Ground farther than this from the camera is drawn as the texture's mean (haze), m.
 const MAX_RANGE_M: f64 = 20_000.0;
@@ -41,14 +44,26 @@ const MAX_RANGE_M: f64 = 20_000.0;
 pub struct Atlas {
     index: HashMap<(i32, i64, i64), usize>,
     tiles: Vec<Box<[f32]>>,
+    /// Per tile, the row it was last looked up in ([`Atlas::rows`] then).
+    used: Vec<u64>,
+    /// Rows rendered: the cache's clock.
+    rows: u64,
     /// Tiles rendered since the atlas was made (for benchmarks and tests).
     pub tiles_rendered: u64,
 }
 
 impl Atlas {
+    /// Tiles cached now.
+    pub fn cached(&self) -> usize {
+        self.tiles.len()
+    }
+
     /// The index of tile `(tx, ty)` of `level`, rendered if it is not cached.
     fn tile(&mut self, scene: &Scene, level: i32, tx: i64, ty: i64) -> usize {
         if let Some(&i) = self.index.get(&(level, tx, ty)) {
+            if let Some(u) = self.used.get_mut(i) {
+                *u = self.rows;
+            }
             return i;
         }
         let s = pow2(level);
@@ -60,18 +75,43 @@ impl Atlas {
             })
             .collect();
         self.tiles.push(data);
+        self.used.push(self.rows);
         self.tiles_rendered += 1;
         let i = self.tiles.len() - 1;
         self.index.insert((level, tx, ty), i);
         i
     }
 
-    /// Empty the cache if it is full (only between rows: a row's indices stay valid).
-    fn trim(&mut self) {
-        if self.tiles.len() > MAX_TILES {
-            self.tiles.clear();
-            self.index.clear();
+    /// Start a row: past [`MAX_TILES`], keep the half used most recently (only between rows:
+    /// a row's indices stay valid within it).
+    fn next_row(&mut self) {
+        self.rows += 1;
+        if self.tiles.len() <= MAX_TILES {
+            return;
         }
+        let mut by_use: Vec<usize> = (0..self.tiles.len()).collect();
+        by_use.sort_unstable_by_key(|&i| std::cmp::Reverse(self.used.get(i).copied()));
+        let mut keep = vec![false; self.tiles.len()];
+        for &i in by_use.iter().take(MAX_TILES / 2) {
+            keep[i] = true;
+        }
+        let mut new_index = vec![usize::MAX; self.tiles.len()];
+        let (mut tiles, mut used) = (Vec::new(), Vec::new());
+        for (i, (t, u)) in self.tiles.drain(..).zip(self.used.drain(..)).enumerate() {
+            if keep[i] {
+                new_index[i] = tiles.len();
+                tiles.push(t);
+                used.push(u);
+            }
+        }
+        (self.tiles, self.used) = (tiles, used);
+        self.index.retain(|_, i| match new_index.get(*i) {
+            Some(&n) if n != usize::MAX => {
+                *i = n;
+                true
+            }
+            _ => false,
+        });
     }
 
     /// Level `slot.level` bilinear at ground `(x, y)` m.
@@ -161,7 +201,7 @@ impl AtlasPath<'_> {
         let w = self.view.width as usize;
         let mut img = GrayImage::new(self.view.width, self.view.height);
         for (row, out) in img.data.chunks_mut(w.max(1)).enumerate() {
-            atlas.trim();
+            atlas.next_row();
             let mut noise = FastNoise::new(noise_key, row as u64);
             self.render_row(atlas, r, pos, row, out, &mut noise);
         }
