@@ -20,6 +20,9 @@
 //!
 //! An estimate's error is the largest distance between where it and the truth put the
 //! section's four corners ([`corner_error_px`]); for `unrelated`, any estimate is wrong.
+//!
+//! [`suite_at`] makes the pairs at other levels: [`levels_beyond`] goes past the suite's (to
+//! 150 px, 180 deg, ...), for what an estimator should refuse rather than get wrong.
 
 use crate::prior::Prior;
 use crate::GrayImage;
@@ -227,6 +230,18 @@ pub fn suite(
     per_level: usize,
     seed: u64,
 ) -> Result<Vec<Case>, CorruptError> {
+    suite_at(source, other, side, per_level, seed, levels)
+}
+
+/// [`suite`] at other levels of each class: [`levels`] (the suite's) or [`levels_beyond`].
+pub fn suite_at(
+    source: &dyn Source,
+    other: &dyn Source,
+    side: u32,
+    per_level: usize,
+    seed: u64,
+    levels: fn(Class) -> &'static [f64],
+) -> Result<Vec<Case>, CorruptError> {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
     let mut cases = Vec::new();
     for class in Class::ALL {
@@ -239,7 +254,25 @@ pub fn suite(
     Ok(cases)
 }
 
-fn levels(class: Class) -> &'static [f64] {
+/// Levels past the suite's, each class: what an estimator should refuse, or flag with a low
+/// quality, rather than pass wrong (`cargo run --release -p ofvision --example beyond_suite`).
+/// [`min_source_side`] covers the suite's levels only: a [`FrameSource`] this small is read
+/// mirrored past its edges at these (a texture source has no edges).
+pub fn levels_beyond(class: Class) -> &'static [f64] {
+    match class {
+        Class::Shift => &[55.0, 60.0, 70.0, 80.0, 100.0, 150.0],
+        Class::Rotation => &[25.0, 30.0, 45.0, 90.0, 180.0],
+        Class::Scale => &[0.6, 0.7, 0.8, 1.25, 1.5],
+        Class::Brightness => &[0.4, 0.6, 1.5, 2.0],
+        Class::Blur => &[4.0, 6.0],
+        Class::Noise => &[30.0, 40.0, 60.0],
+        Class::Occlusion => &[0.75, 0.9],
+        Class::Unrelated => &[0.0],
+    }
+}
+
+/// The suite's levels, each class (the table of the module's doc).
+pub fn levels(class: Class) -> &'static [f64] {
     match class {
         Class::Shift => &SHIFTS_PX,
         Class::Rotation => &[2.0, 5.0, 10.0, 20.0],

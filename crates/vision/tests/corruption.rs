@@ -2,7 +2,8 @@
 //! handles, and that its quality warns when it does not.
 //!
 //! * Every estimator: no estimate more than 1 px off (at a corner of the section) carries a
-//!   quality above 50; unrelated frames are never accepted with a quality above 50.
+//!   quality above 50; unrelated frames are never accepted with a quality above 50. Past the
+//!   suite's levels (`levels_beyond`) the same, most pairs refused.
 //! * `lk` and `klt` (the default): motion up to 40 px a frame tracked with no pair refused and
 //!   the standard deviation of `b` at most 0.02 px; a 20 % brightness step biases `b` by at
 //!   most 0.05 px.
@@ -10,7 +11,9 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
 use ofsim::render::Texture;
-use ofvision::corrupt::{score, suite, summarise, Case, Class, Outcome, Source};
+use ofvision::corrupt::{
+    levels_beyond, score, suite, suite_at, summarise, Case, Class, Outcome, Source,
+};
 use ofvision::EstimatorKind;
 use std::sync::OnceLock;
 
@@ -50,6 +53,31 @@ fn no_estimate_more_than_a_pixel_off_carries_a_quality_above_50() {
                 );
             }
         }
+    }
+}
+
+/// Past the suite's levels (shifts to 150 px, rotations to 180 deg, 90 % occluded, ...):
+/// what an estimator gets wrong it refuses or flags, as within them.
+#[test]
+fn past_the_suite_no_estimate_more_than_a_pixel_off_carries_a_quality_above_50() {
+    let source = Ground(Texture::procedural(5), 7.0, 3.0);
+    let far = Ground(Texture::procedural(5), 27.0, -12.0);
+    let cases = suite_at(&source, &far, 200, 4, 2, levels_beyond).unwrap();
+    for kind in EstimatorKind::ALL {
+        let mut refused = 0;
+        for o in score(&cases, &mut || kind.build()).unwrap() {
+            match (&o.verdict, o.error_px) {
+                (Ok(q), Some(err)) => assert!(
+                    err <= 1.0 || *q <= 50,
+                    "{kind}: {} {}: {err:.2} px off at quality {q}",
+                    o.class.name(),
+                    o.level
+                ),
+                _ => refused += 1,
+            }
+        }
+        // Most of these pairs are past what any estimator can do.
+        assert!(refused * 2 > cases.len(), "{kind}: {refused} refused");
     }
 }
 

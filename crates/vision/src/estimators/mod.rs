@@ -164,6 +164,19 @@ impl Default for FeatureParams {
 /// `cargo run --release -p ofvision --example corruption` for the table) `lk` and `klt` track
 /// 50 px a frame with the std of b under 0.02 px to 45 px, `ecc` about 30 px, `harris-rigid`
 /// matches to 50 px at 0.1 px.
+///
+/// Past the suite (`cargo run --release -p ofvision --example beyond_suite`: shifts to 150 px,
+/// rotations to 180 deg, scales 0.6-1.5, exposure x0.4-2, blur to 6 px, noise to 60 gray levels,
+/// 90 % occluded) every estimator refuses or flags what it gets wrong: of 336 pairs, no
+/// estimate more than 1.4 px off is accepted, and none more than 1 px off above quality 15.
+/// **Repetitive ground is the limit**: on a checkerboard of sines of period 32 px (crop rows,
+/// tiled roofs, solar fields), a shift past half the period is measured as its alias nearest
+/// the prior, and every tracker and the dense fit accept it (`lk` and `klt` up to quality 131
+/// at 50 px off; `ecc` and `lk-ecc` 148; `harris-rigid` refuses it, its matches are ambiguous).
+/// No test on one pair can tell the alias from the motion; in the loop the gyro prior (the
+/// interval's rotation and the last translation) starts the tracks near the motion, and only
+/// a prior wrong by half a period aliases. A check for a self-similar section within the prior's uncertainty (its
+/// autocorrelation) is the mend; it is not built.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]

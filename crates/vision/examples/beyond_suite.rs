@@ -1,0 +1,103 @@
+//! Past the corruption suite: each estimator at the levels of [`levels_beyond`] (shifts to
+//! 150 px, rotations to 180 deg, scales 0.6-1.5, exposure x0.4-2, blur to 6 px, noise to 60 gray
+//! levels, 90 % occluded, unrelated sections of the same ground), then on a repetitive ground
+//! (a checkerboard of sines, period 24 or 32 px, with a little of the procedural ground in it)
+//! at the suite's own levels. For each estimator, the rows where an estimate more than 1 px
+//! off was accepted, with the highest quality such an estimate carried.
+//!
+//! `cargo run --release -p ofvision --example beyond_suite [PAIRS_PER_LEVEL]`
+
+use ofsim::render::Texture;
+use ofvision::corrupt::{levels, levels_beyond, score, suite_at, summarise, Class, Source};
+use ofvision::EstimatorKind;
+
+/// The procedural ground, 5 cm a pixel, around `(x0, y0)` m.
+struct Ground(Texture, f64, f64);
+
+impl Source for Ground {
+    fn at(&self, x: f64, y: f64) -> f64 {
+        let s = 0.05;
+        f64::from(self.0.sample(x * s + self.1, y * s + self.2, s)) * 255.0
+    }
+}
+
+/// `128 + 60 sin(2 pi x / period) sin(2 pi y / period)`, mixed with `share` of `ground`.
+struct Repetitive {
+    period_px: f64,
+    share: f64,
+    ground: Ground,
+}
+
+impl Source for Repetitive {
+    fn at(&self, x: f64, y: f64) -> f64 {
+        let w = std::f64::consts::TAU / self.period_px;
+        let pattern = 128.0 + 60.0 * (w * x).sin() * (w * y).sin();
+        (1.0 - self.share) * pattern + self.share * self.ground.at(x, y)
+    }
+}
+
+fn report(
+    title: &str,
+    source: &dyn Source,
+    other: &dyn Source,
+    per_level: usize,
+    at: fn(Class) -> &'static [f64],
+) -> Result<(), Box<dyn std::error::Error>> {
+    let cases = suite_at(source, other, 200, per_level, 1, at)?;
+    println!("## {title} ({} pairs)\n", cases.len());
+    for kind in EstimatorKind::ALL {
+        let rows = summarise(&score(&cases, &mut || kind.build())?);
+        let wrong: Vec<String> = rows
+            .iter()
+            .filter_map(|r| {
+                let q = r.worst_quality_over_1px?;
+                let e = r.worst_error_px.unwrap_or(f64::NAN);
+                Some(format!(
+                    "{} {}: quality {q} (worst error {e:.1} px)",
+                    r.class.name(),
+                    r.level
+                ))
+            })
+            .collect();
+        let refused: usize = rows.iter().map(|r| r.refused).sum();
+        println!(
+            "- {}: {refused} refused; estimates more than 1 px off: {}",
+            kind.name(),
+            if wrong.is_empty() {
+                "none".to_owned()
+            } else {
+                wrong.join("; ")
+            }
+        );
+    }
+    println!();
+    Ok(())
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let per_level = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(12);
+    ofvision::set_opencv_threads(1)?;
+    let ground = || Ground(Texture::procedural(5), 7.0, 3.0);
+    // Occluders and unrelated sections from the same ground, 25 m away.
+    let far = Ground(Texture::procedural(5), 27.0, -12.0);
+    report(
+        "past the suite's levels",
+        &ground(),
+        &far,
+        per_level,
+        levels_beyond,
+    )?;
+    for (period_px, share) in [(24.0, 0.1), (32.0, 0.02)] {
+        let source = Repetitive {
+            period_px,
+            share,
+            ground: ground(),
+        };
+        let title = format!("repetitive ground, period {period_px} px, {share} of texture");
+        report(&title, &source, &far, per_level, levels)?;
+    }
+    Ok(())
+}
