@@ -2,14 +2,16 @@
 //! 150 px, rotations to 180 deg, scales 0.6-1.5, exposure x0.4-2, blur to 6 px, noise to 60 gray
 //! levels, 90 % occluded, unrelated sections of the same ground), then on a repetitive ground
 //! (a checkerboard of sines, period 24 or 32 px, with a little of the procedural ground in it)
-//! at the suite's own levels. For each estimator, the rows where an estimate more than 1 px
+//! at the suite's own levels, without a prior and from one 3 px off the motion (a gyro prior's
+//! error). For each estimator, the pairs refused and the rows where an estimate more than 1 px
 //! off was accepted, with the highest quality such an estimate carried.
 //!
 //! `cargo run --release -p ofvision --example beyond_suite [PAIRS_PER_LEVEL]`
 
 use ofsim::render::Texture;
-use ofvision::corrupt::{levels, levels_beyond, score, suite_at, summarise, Class, Source};
+use ofvision::corrupt::{levels, levels_beyond, score_with, suite_at, summarise, Case, Source};
 use ofvision::EstimatorKind;
+use ofvision::Prior;
 
 /// The procedural ground, 5 cm a pixel, around `(x0, y0)` m.
 struct Ground(Texture, f64, f64);
@@ -36,17 +38,23 @@ impl Source for Repetitive {
     }
 }
 
+/// The truth moved 3 px (a gyro prior's error), none for unrelated pairs.
+fn prior_3px_off(c: &Case) -> Option<Prior> {
+    let t = c.truth?;
+    Some(Prior {
+        b_px: [t.b_px[0] + 2.1, t.b_px[1] - 2.1],
+        ..t
+    })
+}
+
 fn report(
     title: &str,
-    source: &dyn Source,
-    other: &dyn Source,
-    per_level: usize,
-    at: fn(Class) -> &'static [f64],
+    cases: &[Case],
+    prior: &dyn Fn(&Case) -> Option<Prior>,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let cases = suite_at(source, other, 200, per_level, 1, at)?;
     println!("## {title} ({} pairs)\n", cases.len());
     for kind in EstimatorKind::ALL {
-        let rows = summarise(&score(&cases, &mut || kind.build())?);
+        let rows = summarise(&score_with(cases, &mut || kind.build(), prior)?);
         let wrong: Vec<String> = rows
             .iter()
             .filter_map(|r| {
@@ -83,21 +91,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let ground = || Ground(Texture::procedural(5), 7.0, 3.0);
     // Occluders and unrelated sections from the same ground, 25 m away.
     let far = Ground(Texture::procedural(5), 27.0, -12.0);
-    report(
-        "past the suite's levels",
-        &ground(),
-        &far,
-        per_level,
-        levels_beyond,
-    )?;
+    let cases = suite_at(&ground(), &far, 200, per_level, 1, levels_beyond)?;
+    report("past the suite's levels", &cases, &|_| None)?;
     for (period_px, share) in [(24.0, 0.1), (32.0, 0.02)] {
         let source = Repetitive {
             period_px,
             share,
             ground: ground(),
         };
+        let cases = suite_at(&source, &far, 200, per_level, 1, levels)?;
         let title = format!("repetitive ground, period {period_px} px, {share} of texture");
-        report(&title, &source, &far, per_level, levels)?;
+        report(&title, &cases, &|_| None)?;
+        report(
+            &format!("{title}, a prior 3 px off"),
+            &cases,
+            &prior_3px_off,
+        )?;
     }
     Ok(())
 }

@@ -478,15 +478,30 @@ pub struct Outcome {
     pub verdict: Result<u8, String>,
 }
 
-/// Each case estimated by a fresh estimator from `make` (the pairs are not a stream).
+/// A maker of fresh estimators.
+pub type MakeEstimator<'a> =
+    dyn FnMut() -> Result<Box<dyn crate::AffineEstimator>, crate::EstimateError> + 'a;
+
+/// Each case estimated by a fresh estimator from `make` (the pairs are not a stream), without
+/// a prior.
 pub fn score(
     cases: &[Case],
-    make: &mut dyn FnMut() -> Result<Box<dyn crate::AffineEstimator>, crate::EstimateError>,
+    make: &mut MakeEstimator<'_>,
+) -> Result<Vec<Outcome>, crate::EstimateError> {
+    score_with(cases, make, &|_| None)
+}
+
+/// [`score`], each case started from the prior `prior` gives it (a gyro prior: the truth
+/// with an error).
+pub fn score_with(
+    cases: &[Case],
+    make: &mut MakeEstimator<'_>,
+    prior: &dyn Fn(&Case) -> Option<Prior>,
 ) -> Result<Vec<Outcome>, crate::EstimateError> {
     let mut out = Vec::with_capacity(cases.len());
     for c in cases {
         let mut est = make()?;
-        let r = est.estimate(&c.prev, &c.curr);
+        let r = est.estimate_with(&c.prev, &c.curr, prior(c).as_ref());
         let side = c.prev.width;
         out.push(match r {
             Err(e) => Outcome {

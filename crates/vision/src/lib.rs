@@ -30,6 +30,7 @@ pub mod photometric;
 pub mod pipeline;
 pub mod prior;
 pub mod recorded;
+pub mod repetition;
 pub mod target;
 
 pub use estimators::{EstimatorKind, EstimatorParameters};

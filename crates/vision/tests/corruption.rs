@@ -3,7 +3,8 @@
 //!
 //! * Every estimator: no estimate more than 1 px off (at a corner of the section) carries a
 //!   quality above 50; unrelated frames are never accepted with a quality above 50. Past the
-//!   suite's levels (`levels_beyond`) the same, most pairs refused.
+//!   suite's levels (`levels_beyond`) the same, most pairs refused. On repetitive ground, the
+//!   same: refused without a prior, measured from one.
 //! * `lk` and `klt` (the default): motion up to 40 px a frame tracked with no pair refused and
 //!   the standard deviation of `b` at most 0.02 px; a 20 % brightness step biases `b` by at
 //!   most 0.05 px.
@@ -12,9 +13,9 @@
 
 use ofsim::render::Texture;
 use ofvision::corrupt::{
-    levels_beyond, score, suite, suite_at, summarise, Case, Class, Outcome, Source,
+    levels_beyond, score, score_with, suite, suite_at, summarise, Case, Class, Outcome, Source,
 };
-use ofvision::EstimatorKind;
+use ofvision::{EstimatorKind, Prior};
 use std::sync::OnceLock;
 
 /// The procedural ground, 5 cm a pixel, around `(x0, y0)` m.
@@ -78,6 +79,70 @@ fn past_the_suite_no_estimate_more_than_a_pixel_off_carries_a_quality_above_50()
         }
         // Most of these pairs are past what any estimator can do.
         assert!(refused * 2 > cases.len(), "{kind}: {refused} refused");
+    }
+}
+
+/// `128 + 60 sin(2 pi x / 32) sin(2 pi y / 32)` with 2 % of the procedural ground: ground that
+/// repeats itself 22.6 px away (crop rows, tiled roofs).
+struct Repetitive(Ground);
+
+impl Source for Repetitive {
+    fn at(&self, x: f64, y: f64) -> f64 {
+        let w = std::f64::consts::TAU / 32.0;
+        0.98 * (128.0 + 60.0 * (w * x).sin() * (w * y).sin()) + 0.02 * self.0.at(x, y)
+    }
+}
+
+/// On repetitive ground a shift past half the period aliases: without a prior every estimator
+/// refuses (the motion is ambiguous within the 50 px it could be); from a prior 3 px off the
+/// motion (a gyro prior) `lk` and `klt` measure the shifts, to 50 px, right.
+#[test]
+fn repetitive_ground_is_refused_without_a_prior_and_measured_from_one() {
+    let source = Repetitive(Ground(Texture::procedural(5), 7.0, 3.0));
+    let far = Ground(Texture::procedural(5), 27.0, -12.0);
+    let cases = suite(&source, &far, 200, 3, 3).unwrap();
+    let off = |c: &Case| {
+        c.truth.map(|t| Prior {
+            b_px: [t.b_px[0] + 2.1, t.b_px[1] - 2.1],
+            ..t
+        })
+    };
+    let no_confident_error = |kind: EstimatorKind, outcomes: &[Outcome]| {
+        for o in outcomes {
+            if let (Ok(q), Some(err)) = (&o.verdict, o.error_px) {
+                assert!(err <= 1.0 || *q <= 50, "{kind}: {o:?}");
+            }
+        }
+    };
+    for kind in EstimatorKind::ALL {
+        let alone = score(&cases, &mut || kind.build()).unwrap();
+        no_confident_error(kind, &alone);
+        let accepted = alone.iter().filter(|o| o.verdict.is_ok()).count();
+        assert!(accepted * 20 <= cases.len(), "{kind}: {accepted} accepted");
+        // The trackers' and the dense fit's refusals name the repeat (harris-rigid's own
+        // matching already fails: its matches are ambiguous).
+        let named = alone.iter().any(|o| {
+            o.verdict
+                .as_ref()
+                .is_err_and(|e| e.contains("repeats itself"))
+        });
+        assert!(named || kind == EstimatorKind::HarrisRigid, "{kind}");
+    }
+    for kind in [EstimatorKind::Lk, EstimatorKind::Klt] {
+        let primed = score_with(&cases, &mut || kind.build(), &off).unwrap();
+        // The shifts, which alias without the prior (blurred and turned pairs of this smooth
+        // pattern are measured up to 1.8 px off at a corner, with qualities to 66: its A).
+        let shifts: Vec<Outcome> = primed
+            .into_iter()
+            .filter(|o| o.class == Class::Shift)
+            .collect();
+        no_confident_error(kind, &shifts);
+        let measured = shifts.iter().filter(|o| o.verdict.is_ok()).count();
+        assert!(
+            measured * 10 >= shifts.len() * 9,
+            "{kind}: {measured} of {}",
+            shifts.len()
+        );
     }
 }
 

@@ -21,6 +21,7 @@
 //! | at least 8 inliers, and at least `min_inlier_ratio` (0.5) of the tracks | [`EstimateError::TooFewInliers`] |
 //! | the fit's rms residual on its inliers at most `max_residual_px` (0.5 px; 1 px for `harris-rigid`) | [`EstimateError::Rejected`] |
 //! | the standard error it predicts at the section's corners at most `max_corner_sigma_px` (1/3 px; 0.4 px for `harris-rigid`) | [`EstimateError::Rejected`] |
+//! | the section does not repeat itself within the motion's uncertainty: the estimate's distance from the prior plus 8 px with one, plus 50 px without ([`crate::repetition`]; every estimator [`EstimatorKind::build`] makes) | [`EstimateError::Rejected`]: "the ground repeats itself 22.6 px away (correlation 1.00), within the motion's uncertainty (the estimate's 5.0 px from the identity plus 50 px): it may be an alias of the motion" |
 //!
 //! `ecc` and `lk-ecc`'s refinement are judged on tracks of their own (the private module `verify`): corners of
 //! `prev` tracked into `curr` from where the estimate puts them, forward and backward, and
@@ -35,11 +36,13 @@ mod ecc;
 mod fit;
 mod harris_rigid;
 mod pyr_lk;
+mod unambiguous;
 mod verify;
 
 pub use ecc::{Ecc, EccParams, LkEcc};
 pub use harris_rigid::HarrisRigid;
 pub use pyr_lk::{PyrLk, KLT_REDETECT_BELOW};
+pub use unambiguous::{Unambiguous, NO_PRIOR_UNCERTAINTY_PX, PRIOR_UNCERTAINTY_PX};
 
 use crate::lens::SectionLens;
 use crate::{AffineEstimator, EstimateError, GrayImage};
@@ -169,14 +172,15 @@ impl Default for FeatureParams {
 /// rotations to 180 deg, scales 0.6-1.5, exposure x0.4-2, blur to 6 px, noise to 60 gray levels,
 /// 90 % occluded) every estimator refuses or flags what it gets wrong: of 336 pairs, no
 /// estimate more than 1.4 px off is accepted, and none more than 1 px off above quality 15.
-/// **Repetitive ground is the limit**: on a checkerboard of sines of period 32 px (crop rows,
-/// tiled roofs, solar fields), a shift past half the period is measured as its alias nearest
-/// the prior, and every tracker and the dense fit accept it (`lk` and `klt` up to quality 131
-/// at 50 px off; `ecc` and `lk-ecc` 148; `harris-rigid` refuses it, its matches are ambiguous).
-/// No test on one pair can tell the alias from the motion; in the loop the gyro prior (the
-/// interval's rotation and the last translation) starts the tracks near the motion, and only
-/// a prior wrong by half a period aliases. A check for a self-similar section within the prior's uncertainty (its
-/// autocorrelation) is the mend; it is not built.
+/// On repetitive ground (crop rows, tiled roofs, solar fields: a checkerboard of sines of
+/// period 32 px in the example) a shift past half the period is measured as its alias nearest
+/// the prior, which no fit of one pair can tell from the motion: before the repetition test
+/// every tracker and the dense fit accepted such aliases (`lk` and `klt` up to quality 131 at
+/// 50 px off, `ecc` and `lk-ecc` 148; `harris-rigid` refuses them, its matches are ambiguous).
+/// With it, without a prior every such pair is refused ("the ground repeats itself 22.6 px
+/// away"); from a prior 3 px off the motion `lk` and `klt` measure 261 of the 324 pairs at
+/// period 32 px (283 at 24 px), none more than 1.8 px off (those over 1 px, blurred or turned
+/// pairs of this smooth pattern, at quality 66 at most in the example's and the tests' draws).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
@@ -215,15 +219,17 @@ impl EstimatorKind {
         }
     }
 
-    /// A new estimator of this kind with its default parameters.
+    /// A new estimator of this kind with its default parameters, its estimates passing the
+    /// repetition test ([`crate::repetition`]) last.
     pub fn build(&self) -> Result<Box<dyn AffineEstimator>, EstimateError> {
-        Ok(match self {
+        let inner: Box<dyn AffineEstimator> = match self {
             Self::HarrisRigid => Box::new(HarrisRigid::new()?),
             Self::Lk => Box::new(PyrLk::default()),
             Self::Klt => Box::new(PyrLk::klt(FeatureParams::default())),
             Self::Ecc => Box::new(Ecc::default()),
             Self::LkEcc => Box::new(LkEcc::default()),
-        })
+        };
+        Ok(Box::new(Unambiguous::new(inner)))
     }
 }
 

@@ -1,0 +1,90 @@
+//! The last test of the failure detector, for every estimator: an estimate on ground that
+//! repeats itself within the motion's uncertainty is refused ([`crate::repetition`]).
+//!
+//! The uncertainty is the prior's: with a gyro prior the motion is within
+//! [`PRIOR_UNCERTAINTY_PX`] of it; without one, anywhere the trackers search
+//! ([`NO_PRIOR_UNCERTAINTY_PX`]). The estimate lies `d` from the prior (the identity without
+//! one) at the section's farthest corner; a repeat within `d + U` makes it ambiguous.
+
+use super::EstimatorParameters;
+use crate::lens::SectionLens;
+use crate::prior::Prior;
+use crate::repetition::nearest_repeat;
+use crate::{AffineEstimator, Estimate, EstimateError, GrayImage};
+
+/// How far the motion may be from the gyro prior, px: the rotation the gyros measure over the
+/// interval and the last translation, off by a change of velocity between frames (a few
+/// pixels at 25 Hz near the ground), with margin.
+pub const PRIOR_UNCERTAINTY_PX: f64 = 8.0;
+/// How far the motion may be from the identity without a prior, px: the range the trackers
+/// search (four pyramid levels, 50 px).
+pub const NO_PRIOR_UNCERTAINTY_PX: f64 = 50.0;
+
+/// An estimator whose estimates pass the repetition test: every estimator
+/// [`super::EstimatorKind::build`] makes; wrap one of your own (or one with other parameters)
+/// with [`Unambiguous::new`].
+pub struct Unambiguous(Box<dyn AffineEstimator>);
+
+impl Unambiguous {
+    /// `inner`, its estimates passing the repetition test last.
+    pub fn new(inner: Box<dyn AffineEstimator>) -> Self {
+        Self(inner)
+    }
+}
+
+impl AffineEstimator for Unambiguous {
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+
+    fn parameters(&self) -> EstimatorParameters {
+        self.0.parameters()
+    }
+
+    fn estimate_with(
+        &mut self,
+        prev: &GrayImage,
+        curr: &GrayImage,
+        prior: Option<&Prior>,
+    ) -> Result<Estimate, EstimateError> {
+        let e = self.0.estimate_with(prev, curr, prior)?;
+        let from = prior.copied().unwrap_or(Prior::IDENTITY);
+        let d = departure_px(&e, &from, prev.width, prev.height);
+        let u = if prior.is_some() {
+            PRIOR_UNCERTAINTY_PX
+        } else {
+            NO_PRIOR_UNCERTAINTY_PX
+        };
+        match nearest_repeat(prev, d + u)? {
+            None => Ok(e),
+            Some(rep) => Err(EstimateError::Rejected(format!(
+                "the ground repeats itself {:.1} px away (correlation {:.2}), within the \
+                 motion's uncertainty (the estimate's {d:.1} px from the {} plus {u} px): it \
+                 may be an alias of the motion",
+                rep.distance_px(),
+                rep.ncc,
+                if prior.is_some() { "prior" } else { "identity" },
+            ))),
+        }
+    }
+
+    fn set_lens(&mut self, lens: Option<SectionLens>) {
+        self.0.set_lens(lens);
+    }
+}
+
+/// How far `e` moves the section's corners from where `from` does, px (the farthest).
+fn departure_px(e: &Estimate, from: &Prior, w: u32, h: u32) -> f64 {
+    let est = Prior {
+        a: e.a,
+        b_px: e.b_px,
+    };
+    let (hw, hh) = (f64::from(w) / 2.0, f64::from(h) / 2.0);
+    [(-hw, -hh), (hw, -hh), (-hw, hh), (hw, hh)]
+        .iter()
+        .map(|&(u, v)| {
+            let (a, b) = (est.apply(u, v), from.apply(u, v));
+            (a.0 - b.0).hypot(a.1 - b.1)
+        })
+        .fold(0.0, f64::max)
+}

@@ -1,0 +1,198 @@
+//! Repetitive ground: whether a section repeats itself within the motion's uncertainty, which
+//! no estimate of one pair can see past.
+//!
+//! On ground that repeats with a period vector `t` (crop rows, tiled roofs, solar fields), the
+//! motion `m` and its alias `m - t` fit a pair equally well; a tracker started from a prior `p`
+//! finds the one nearest `p`. The motion lies within the prior's uncertainty `U` of `p`, and the
+//! estimate `e` lies `d` from it, so an alias of `e` can be the motion only if `|t| <= d + U`.
+//! The check: the section's own normalised correlation (OpenCV's `TM_CCOEFF_NORMED` of its
+//! centre against itself) over offsets up to `d + U`; an offset `t` is a repeat when the
+//! correlation there is a local peak of at least [`MIN_PEAK_NCC`] that the correlation falls
+//! below [`MAX_DIP_NCC`] on the way to (so that it is not the main peak's own slope: smooth
+//! ground correlates with itself a few pixels away).
+//!
+//! The section is binned 2 x 2 for a search up to 24 px (a repeat of 4 px and more is seen),
+//! 4 x 4 beyond (8 px and more); the search reaches at most a third of the section's side (68 px
+//! on 200 x 200: the centre it correlates must keep a third of the section).
+
+use crate::photometric::{mean_std, MIN_STD_GRAY};
+use crate::{EstimateError, GrayImage};
+use opencv::core::{self, Mat, Rect, Size};
+use opencv::imgproc;
+use opencv::prelude::*;
+
+/// The correlation of a repeat at least.
+pub const MIN_PEAK_NCC: f32 = 0.8;
+/// Between the section's own peak and a repeat, the correlation falls below this.
+pub const MAX_DIP_NCC: f32 = 0.5;
+
+/// Where a section repeats itself: the offset (px, the section's coordinates) and the
+/// correlation there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Repeat {
+    /// The offset, px.
+    pub offset_px: (f64, f64),
+    /// Its normalised correlation.
+    pub ncc: f64,
+}
+
+impl Repeat {
+    /// The offset's length, px.
+    pub fn distance_px(&self) -> f64 {
+        self.offset_px.0.hypot(self.offset_px.1)
+    }
+}
+
+/// The nearest offset within `radius_px` at which `img` repeats itself (module doc), if any.
+/// A textureless frame, or a search too short or too long for the section, finds none.
+pub fn nearest_repeat(img: &GrayImage, radius_px: f64) -> Result<Option<Repeat>, EstimateError> {
+    let bin = if radius_px <= 24.0 { 2 } else { 4 };
+    let (w, h) = ((img.width / bin) as i32, (img.height / bin) as i32);
+    let r_max = (w.min(h) - w.min(h) / 3) / 2;
+    let r = ((radius_px.min(1e6) / f64::from(bin)).ceil() as i32).min(r_max);
+    let searchable = radius_px > 0.0 && r >= 2;
+    if !searchable || mean_std(img).1 < MIN_STD_GRAY {
+        return Ok(None);
+    }
+    let src = Mat::new_rows_cols_with_data(img.height as i32, img.width as i32, &img.data)?;
+    let mut small = Mat::default();
+    imgproc::resize(
+        &src,
+        &mut small,
+        Size::new(w, h),
+        0.0,
+        0.0,
+        imgproc::INTER_AREA,
+    )?;
+    let centre = Mat::roi(&small, Rect::new(r, r, w - 2 * r, h - 2 * r))?;
+    let mut ncc = Mat::default();
+    imgproc::match_template(
+        &small,
+        &centre,
+        &mut ncc,
+        imgproc::TM_CCOEFF_NORMED,
+        &core::no_array(),
+    )?;
+    let map = NccMap { m: &ncc, r };
+    Ok(map.nearest_peak().map(|(dx, dy, v)| Repeat {
+        offset_px: (f64::from(dx * bin as i32), f64::from(dy * bin as i32)),
+        ncc: f64::from(v),
+    }))
+}
+
+/// The correlation over offsets `-r..=r` a side (the offset `(0, 0)` at `(r, r)`).
+struct NccMap<'a> {
+    m: &'a Mat,
+    r: i32,
+}
+
+impl NccMap<'_> {
+    /// The correlation at offset `(dx, dy)`, or none outside the map or where it is not finite.
+    fn at(&self, dx: i32, dy: i32) -> Option<f32> {
+        let v = *self.m.at_2d::<f32>(dy + self.r, dx + self.r).ok()?;
+        v.is_finite().then_some(v)
+    }
+
+    /// The nearest repeat: `(dx, dy, correlation)`.
+    fn nearest_peak(&self) -> Option<(i32, i32, f32)> {
+        let r = self.r;
+        let mut best: Option<(i32, i32, f32)> = None;
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let Some(v) = self.at(dx, dy) else { continue };
+                let d2 = dx * dx + dy * dy;
+                let nearer = best.is_none_or(|(bx, by, _)| d2 < bx * bx + by * by);
+                if d2 > 0 && d2 <= r * r && v >= MIN_PEAK_NCC && nearer && self.is_repeat(dx, dy, v)
+                {
+                    best = Some((dx, dy, v));
+                }
+            }
+        }
+        best
+    }
+
+    /// `v` at `(dx, dy)` is a local peak, and the correlation dips below [`MAX_DIP_NCC`]
+    /// between it and the origin.
+    fn is_repeat(&self, dx: i32, dy: i32, v: f32) -> bool {
+        let peak = (-1..=1)
+            .flat_map(|j| (-1..=1).map(move |i| (i, j)))
+            .all(|(i, j)| self.at(dx + i, dy + j).is_none_or(|n| n <= v));
+        let steps = dx.abs().max(dy.abs());
+        let dip = (1..steps).any(|s| {
+            let f = f64::from(s) / f64::from(steps);
+            let (x, y) = (
+                (f * f64::from(dx)).round() as i32,
+                (f * f64::from(dy)).round() as i32,
+            );
+            self.at(x, y).is_some_and(|n| n < MAX_DIP_NCC)
+        });
+        peak && dip
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A checkerboard of sines of `period` px, `share` of a seeded random texture in it.
+    fn repetitive(period: f64, share: f64) -> GrayImage {
+        let w = std::f64::consts::TAU / period;
+        let mut s = 12345u64;
+        let mut noise = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 33) as f64 / f64::from(1u32 << 31) * 255.0
+        };
+        let data = (0..200 * 200)
+            .map(|k| {
+                let (x, y) = (f64::from(k % 200), f64::from(k / 200));
+                let p = 128.0 + 60.0 * (w * x).sin() * (w * y).sin();
+                ((1.0 - share) * p + share * noise()).round() as u8
+            })
+            .collect();
+        GrayImage {
+            width: 200,
+            height: 200,
+            data,
+        }
+    }
+
+    #[test]
+    fn a_repetitive_section_repeats_at_its_period() {
+        // sin x sin y repeats at (P/2, P/2): 16 px a side for P = 32.
+        let rep = nearest_repeat(&repetitive(32.0, 0.05), 40.0)
+            .unwrap()
+            .unwrap();
+        assert!(
+            (rep.distance_px() - 16.0 * 2f64.sqrt()).abs() < 4.1,
+            "{rep:?}"
+        );
+        assert!(rep.ncc > 0.8, "{rep:?}");
+        let rep = nearest_repeat(&repetitive(16.0, 0.05), 20.0)
+            .unwrap()
+            .unwrap();
+        assert!(
+            (rep.distance_px() - 8.0 * 2f64.sqrt()).abs() < 2.1,
+            "{rep:?}"
+        );
+        // Shorter than the period: none within the search.
+        assert_eq!(nearest_repeat(&repetitive(32.0, 0.05), 12.0).unwrap(), None);
+    }
+
+    #[test]
+    fn random_texture_and_flat_frames_do_not_repeat() {
+        let random = repetitive(32.0, 1.0);
+        assert_eq!(nearest_repeat(&random, 60.0).unwrap(), None);
+        assert_eq!(nearest_repeat(&random, 10.0).unwrap(), None);
+        let flat = GrayImage {
+            width: 200,
+            height: 200,
+            data: vec![90; 200 * 200],
+        };
+        assert_eq!(nearest_repeat(&flat, 40.0).unwrap(), None);
+        for radius in [0.0, -3.0, f64::NAN, f64::INFINITY] {
+            let _ = nearest_repeat(&random, radius).unwrap();
+        }
+    }
+}
