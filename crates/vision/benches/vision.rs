@@ -1,6 +1,7 @@
 //! Estimator speed: each estimator on the frames of `data/sequences/translation` in order (a
-//! stream, as a flight gives them; one core for OpenCV). Vision in the loop is timed by
-//! `cargo bench -p ofloop --bench loop`.
+//! stream, as a flight gives them; one core for OpenCV), and the repetition test alone at the
+//! searches the loop (a gyro prior: about 9 px) and a pair without a prior (about 55 px) make.
+//! Vision in the loop is timed by `cargo bench -p ofloop --bench loop`.
 //!
 //! `cargo bench -p ofvision --bench vision`
 
@@ -36,5 +37,18 @@ fn estimators(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, estimators);
+fn repetition(c: &mut Criterion) {
+    ofvision::set_opencv_threads(1).expect("opencv threads");
+    let mut seq = Sequence::open(&root().join("data/sequences/translation")).expect("sequence");
+    let frame = seq.section(0).expect("frame");
+    let mut g = c.benchmark_group("repetition");
+    for radius_px in [9.0, 55.0] {
+        g.bench_function(format!("radius_{radius_px}_px"), |b| {
+            b.iter(|| black_box(ofvision::repetition::nearest_repeat(&frame, radius_px)))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, estimators, repetition);
 criterion_main!(benches);
