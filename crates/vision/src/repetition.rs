@@ -6,7 +6,7 @@
 //! finds the one nearest `p`. The motion lies within the prior's uncertainty `U` of `p`, and the
 //! estimate `e` lies `d` from it, so an alias of `e` can be the motion only if `|t| <= d + U`.
 //! The check: the section's own normalised correlation (OpenCV's `TM_CCOEFF_NORMED` of its
-//! centre against itself) over offsets up to `d + U`; an offset `t` is a repeat when the
+//! centre, at most 80 px a side, against the section around it) over offsets up to `d + U`; an offset `t` is a repeat when the
 //! correlation there is a local peak of at least [`MIN_PEAK_NCC`] that the correlation falls
 //! below [`MAX_DIP_NCC`] on the way to (so that it is not the main peak's own slope: smooth
 //! ground correlates with itself a few pixels away).
@@ -15,7 +15,7 @@
 //! 4 x 4 beyond (8 px and more); the search reaches at most a third of the section's side (68 px
 //! on 200 x 200: the centre it correlates must keep a third of the section).
 
-use crate::photometric::{mean_std, MIN_STD_GRAY};
+use crate::photometric::MIN_STD_GRAY;
 use crate::{EstimateError, GrayImage};
 use opencv::core::{self, Mat, Rect, Size};
 use opencv::imgproc;
@@ -25,6 +25,10 @@ use opencv::prelude::*;
 pub const MIN_PEAK_NCC: f32 = 0.8;
 /// Between the section's own peak and a repeat, the correlation falls below this.
 pub const MAX_DIP_NCC: f32 = 0.5;
+
+/// The side of the centre's patch at most, binned px (80 px of the section at 2 x 2 binning,
+/// 160 at 4 x 4).
+const TEMPLATE_MAX: i32 = 40;
 
 /// Where a section repeats itself: the offset (px, the section's coordinates) and the
 /// correlation there.
@@ -51,7 +55,7 @@ pub fn nearest_repeat(img: &GrayImage, radius_px: f64) -> Result<Option<Repeat>,
     let r_max = (w.min(h) - w.min(h) / 3) / 2;
     let r = ((radius_px.min(1e6) / f64::from(bin)).ceil() as i32).min(r_max);
     let searchable = radius_px > 0.0 && r >= 2;
-    if !searchable || mean_std(img).1 < MIN_STD_GRAY {
+    if !searchable {
         return Ok(None);
     }
     let src = Mat::new_rows_cols_with_data(img.height as i32, img.width as i32, &img.data)?;
@@ -64,10 +68,20 @@ pub fn nearest_repeat(img: &GrayImage, radius_px: f64) -> Result<Option<Repeat>,
         0.0,
         imgproc::INTER_AREA,
     )?;
-    let centre = Mat::roi(&small, Rect::new(r, r, w - 2 * r, h - 2 * r))?;
+    let (mut mean, mut std) = (core::Scalar::default(), core::Scalar::default());
+    core::mean_std_dev(&small, &mut mean, &mut std, &core::no_array())?;
+    if std[0] < MIN_STD_GRAY {
+        return Ok(None);
+    }
+    // The centre's patch, at most TEMPLATE_MAX binned px a side, against the window that holds
+    // it at every offset (the cost grows with the window, not the section).
+    let (tw, th) = ((w - 2 * r).min(TEMPLATE_MAX), (h - 2 * r).min(TEMPLATE_MAX));
+    let (x0, y0) = ((w - tw) / 2, (h - th) / 2);
+    let centre = Mat::roi(&small, Rect::new(x0, y0, tw, th))?;
+    let window = Mat::roi(&small, Rect::new(x0 - r, y0 - r, tw + 2 * r, th + 2 * r))?;
     let mut ncc = Mat::default();
     imgproc::match_template(
-        &small,
+        &window,
         &centre,
         &mut ncc,
         imgproc::TM_CCOEFF_NORMED,
