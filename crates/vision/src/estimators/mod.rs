@@ -155,7 +155,9 @@ impl Default for FeatureParams {
 /// | ecc | 0.62e-3, 0.49e-3 | 0.009, 0.011 | 10.2 / 18.4 / 105 (3 refused) | 7.0 |
 /// | lk-ecc | 0.71e-3, 0.64e-3 | 0.023, 0.028 | 9.4 / 12.7 / 42 | 7.2 |
 ///
-/// All beat Table I's EVA row (0.0022-0.0038 on A, 2-3 px on b) on exact truth. `klt` is as
+/// (Measured before the repetition test, the failure detector's last, which adds about
+/// 0.06 ms a pair with the gyro prior and 0.09 ms without: `cargo bench -p ofvision --bench
+/// vision -- repetition`.) All beat Table I's EVA row (0.0022-0.0038 on A, 2-3 px on b) on exact truth. `klt` is as
 /// accurate as `lk` and three to four times faster on a stream (it tracked the last pair's
 /// inliers on 240 of the 261 pairs); the p99 is a pair that detects. The four pyramid levels
 /// that give 50 px of motion cost about twice the time of two without a prior; with one, two
