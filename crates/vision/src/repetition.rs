@@ -6,10 +6,10 @@
 //! finds the one nearest `p`. The motion lies within the prior's uncertainty `U` of `p`, and the
 //! estimate `e` lies `d` from it, so an alias of `e` can be the motion only if `|t| <= d + U`.
 //! The check: the section's own normalised correlation (OpenCV's `TM_CCOEFF_NORMED` of its
-//! centre, at most 80 px a side, against the section around it) over offsets up to `d + U`; an offset `t` is a repeat when the
-//! correlation there is a local peak of at least [`MIN_PEAK_NCC`] that the correlation falls
-//! below [`MAX_DIP_NCC`] on the way to (so that it is not the main peak's own slope: smooth
-//! ground correlates with itself a few pixels away).
+//! centre, at most 80 px a side, against the section around it) over offsets up to `d + U`; an
+//! offset `t` is a repeat when the correlation there is a local peak of at least
+//! [`MIN_PEAK_NCC`] that the correlation falls below [`MAX_DIP_NCC`] on the way to (so that it
+//! is not the main peak's own slope: smooth ground correlates with itself a few pixels away).
 //!
 //! The section is binned 2 x 2 for a search up to 24 px (a repeat of 4 px and more is seen),
 //! 4 x 4 beyond (8 px and more); the search reaches at most a third of the section's side (68 px
@@ -48,7 +48,8 @@ impl Repeat {
 }
 
 /// The nearest offset within `radius_px` at which `img` repeats itself (module doc), if any.
-/// A textureless frame, or a search too short or too long for the section, finds none.
+/// A textureless frame, or a search under two binned pixels (or not a positive number), finds
+/// none; a search longer than the section allows is cut to it.
 pub fn nearest_repeat(img: &GrayImage, radius_px: f64) -> Result<Option<Repeat>, EstimateError> {
     let bin = if radius_px <= 24.0 { 2 } else { 4 };
     let (w, h) = ((img.width / bin) as i32, (img.height / bin) as i32);

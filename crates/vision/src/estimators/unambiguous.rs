@@ -12,12 +12,13 @@ use crate::prior::Prior;
 use crate::repetition::nearest_repeat;
 use crate::{AffineEstimator, Estimate, EstimateError, GrayImage};
 
-/// How far the motion may be from the gyro prior, px: the rotation the gyros measure over the
-/// interval and the last translation, off by a change of velocity between frames (a few
-/// pixels at 25 Hz near the ground), with margin.
+/// How far the motion may be from the gyro prior, px. Ours: 8. The prior is the rotation the
+/// gyros measure over the interval and the last translation; it is off by the change of the
+/// translational flow between frames, `f dv dt / h` (300 px x 0.5 m/s x 0.04 s / 1 m = 6 px:
+/// a velocity change of 0.5 m/s in one frame interval, 1 m above the ground), with margin.
 pub const PRIOR_UNCERTAINTY_PX: f64 = 8.0;
-/// How far the motion may be from the identity without a prior, px: the range the trackers
-/// search (four pyramid levels, 50 px).
+/// How far the motion may be from the identity without a prior, px. Ours: 50, the range the
+/// trackers search (four pyramid levels: the corruption suite's shifts).
 pub const NO_PRIOR_UNCERTAINTY_PX: f64 = 50.0;
 
 /// An estimator whose estimates pass the repetition test: every estimator
