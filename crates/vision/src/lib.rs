@@ -6,7 +6,9 @@
 //!
 //! * [`AffineEstimator`]: two grayscale sections in, `A|b` (centred coordinates, image x along
 //!   body x, image y along body y) with a quality 0-255 and the counts behind it out, or a
-//!   clear [`EstimateError`]; implementations in [`estimators`] (OpenCV 4.6);
+//!   clear [`EstimateError`]; implementations in [`estimators`] (OpenCV 4.6), their failure
+//!   detector ending with [`repetition`] (ground that repeats itself within the motion's
+//!   uncertainty), and [`corrupt`], the corruption suite that measures them;
 //! * [`lens`]: estimates in a real camera (distortion undistorted at the tracks), and
 //!   [`calibration`]: OpenCV's and ROS's calibration files;
 //! * [`recorded`]: the recorded-frame format (`data/README.md`), reader and writer;
