@@ -36,13 +36,17 @@ impl View {
     /// The `side x side` pixels around the principal point at full resolution (the section the
     /// flow is estimated on).
     pub fn centred(side: u32) -> Self {
-        let half = f64::from(side) / 2.0;
+        Self::whole(side, side)
+    }
+
+    /// The whole `width x height` image at full resolution, centred on the principal point.
+    pub fn whole(width: u32, height: u32) -> Self {
         Self {
-            u0: -half,
-            v0: -half,
+            u0: -f64::from(width) / 2.0,
+            v0: -f64::from(height) / 2.0,
             step: 1.0,
-            width: side,
-            height: side,
+            width,
+            height,
         }
     }
 

@@ -113,14 +113,7 @@ fn render(c: &mut Criterion) {
     let mut g = c.benchmark_group("render_900x900");
     g.sample_size(20);
     let mut r = Renderer::new(cam, tex.clone(), vec![], 2.0, 1).with_mode(RenderMode::Atlas);
-    let (w, h) = (cam.width_px, cam.height_px);
-    let whole = ofsim::render::View {
-        u0: -f64::from(w) / 2.0,
-        v0: -f64::from(h) / 2.0,
-        step: 1.0,
-        width: w,
-        height: h,
-    };
+    let whole = ofsim::render::View::whole(cam.width_px, cam.height_px);
     let mut k = 0;
     g.bench_function("atlas/descent_noise_2", |b| {
         b.iter(|| {

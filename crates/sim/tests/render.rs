@@ -290,13 +290,7 @@ fn an_atlas_frame_does_not_depend_on_the_frames_before() {
 /// its pose alone.
 #[test]
 fn a_full_atlas_keeps_the_tiles_used_last() {
-    let whole = View {
-        u0: -450.0,
-        v0: -450.0,
-        step: 1.0,
-        width: 900,
-        height: 900,
-    };
+    let whole = View::whole(900, 900);
     let mut r = atlas(3, vec![]);
     // Whole images over ground 200 m apart: each needs tiles of its own, until the cache
     // (2048 tiles) overflows.

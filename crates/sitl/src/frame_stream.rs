@@ -87,14 +87,7 @@ impl FrameVision for FrameStreamer {
         if self.stop_at_s.is_some_and(|t| req.t_s >= t) {
             return FrameReport::default();
         }
-        let (w, h) = req.image_px;
-        let whole = View {
-            u0: -f64::from(w) / 2.0,
-            v0: -f64::from(h) / 2.0,
-            step: 1.0,
-            width: w,
-            height: h,
-        };
+        let whole = View::whole(req.image_px.0, req.image_px.1);
         let t0 = std::time::Instant::now();
         let drawn = source.view(&whole);
         let took = t0.elapsed().as_secs_f64();
