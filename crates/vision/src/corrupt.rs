@@ -452,14 +452,7 @@ fn occluded(img: &GrayImage, other: &GrayImage, share: f64, r: &mut ChaCha8Rng) 
 /// The largest distance between where `estimate` and `truth` put the four corners of a
 /// `side x side` section, px.
 pub fn corner_error_px(estimate: &Prior, truth: &Prior, side: u32) -> f64 {
-    let h = f64::from(side) / 2.0;
-    [(-h, -h), (h, -h), (-h, h), (h, h)]
-        .iter()
-        .map(|&(u, v)| {
-            let (a, b) = (estimate.apply(u, v), truth.apply(u, v));
-            ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt()
-        })
-        .fold(0.0, f64::max)
+    estimate.corner_distance_px(truth, side, side)
 }
 
 /// One estimate on one case.

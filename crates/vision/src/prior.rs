@@ -90,6 +90,19 @@ impl Prior {
         )
     }
 
+    /// The largest distance between where this map and `other` put the four corners of a
+    /// `width x height` section (centred coordinates), px.
+    pub fn corner_distance_px(&self, other: &Prior, width: u32, height: u32) -> f64 {
+        let (hw, hh) = (f64::from(width) / 2.0, f64::from(height) / 2.0);
+        [(-hw, -hh), (hw, -hh), (-hw, hh), (hw, hh)]
+            .iter()
+            .map(|&(u, v)| {
+                let (a, b) = (self.apply(u, v), other.apply(u, v));
+                ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt()
+            })
+            .fold(0.0, f64::max)
+    }
+
     /// The inverse map, if `A` is invertible.
     pub fn inverse(&self) -> Option<Self> {
         let det = self.a[0][0] * self.a[1][1] - self.a[0][1] * self.a[1][0];

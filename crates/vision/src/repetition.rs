@@ -59,7 +59,7 @@ pub fn nearest_repeat(img: &GrayImage, radius_px: f64) -> Result<Option<Repeat>,
     if !searchable {
         return Ok(None);
     }
-    let src = Mat::new_rows_cols_with_data(img.height as i32, img.width as i32, &img.data)?;
+    let src = crate::estimators::mat(img)?;
     let mut small = Mat::default();
     imgproc::resize(
         &src,

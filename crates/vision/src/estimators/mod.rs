@@ -52,7 +52,7 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::prior::Prior;
 
-fn mat(img: &GrayImage) -> Result<opencv::boxed_ref::BoxedRef<'_, Mat>, EstimateError> {
+pub(crate) fn mat(img: &GrayImage) -> Result<opencv::boxed_ref::BoxedRef<'_, Mat>, EstimateError> {
     Ok(Mat::new_rows_cols_with_data(
         img.height as i32,
         img.width as i32,

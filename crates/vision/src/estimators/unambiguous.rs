@@ -49,22 +49,23 @@ impl AffineEstimator for Unambiguous {
         prior: Option<&Prior>,
     ) -> Result<Estimate, EstimateError> {
         let e = self.0.estimate_with(prev, curr, prior)?;
-        let from = prior.copied().unwrap_or(Prior::IDENTITY);
-        let d = departure_px(&e, &from, prev.width, prev.height);
-        let u = if prior.is_some() {
-            PRIOR_UNCERTAINTY_PX
-        } else {
-            NO_PRIOR_UNCERTAINTY_PX
+        let (from, u, from_name) = match prior {
+            Some(p) => (*p, PRIOR_UNCERTAINTY_PX, "prior"),
+            None => (Prior::IDENTITY, NO_PRIOR_UNCERTAINTY_PX, "identity"),
         };
+        let estimate = Prior {
+            a: e.a,
+            b_px: e.b_px,
+        };
+        let d = estimate.corner_distance_px(&from, prev.width, prev.height);
         match nearest_repeat(prev, d + u)? {
             None => Ok(e),
             Some(rep) => Err(EstimateError::Rejected(format!(
                 "the ground repeats itself {:.1} px away (correlation {:.2}), within the \
-                 motion's uncertainty (the estimate's {d:.1} px from the {} plus {u} px): it \
-                 may be an alias of the motion",
+                 motion's uncertainty (the estimate's {d:.1} px from the {from_name} plus {u} \
+                 px): it may be an alias of the motion",
                 rep.distance_px(),
                 rep.ncc,
-                if prior.is_some() { "prior" } else { "identity" },
             ))),
         }
     }
@@ -72,20 +73,4 @@ impl AffineEstimator for Unambiguous {
     fn set_lens(&mut self, lens: Option<SectionLens>) {
         self.0.set_lens(lens);
     }
-}
-
-/// How far `e` moves the section's corners from where `from` does, px (the farthest).
-fn departure_px(e: &Estimate, from: &Prior, w: u32, h: u32) -> f64 {
-    let est = Prior {
-        a: e.a,
-        b_px: e.b_px,
-    };
-    let (hw, hh) = (f64::from(w) / 2.0, f64::from(h) / 2.0);
-    [(-hw, -hh), (hw, -hh), (-hw, hh), (hw, hh)]
-        .iter()
-        .map(|&(u, v)| {
-            let (a, b) = (est.apply(u, v), from.apply(u, v));
-            (a.0 - b.0).hypot(a.1 - b.1)
-        })
-        .fold(0.0, f64::max)
 }
