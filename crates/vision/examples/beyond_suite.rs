@@ -9,7 +9,9 @@
 //! `cargo run --release -p ofvision --example beyond_suite [PAIRS_PER_LEVEL]`
 
 use ofsim::render::Texture;
-use ofvision::corrupt::{levels, levels_beyond, score_with, suite_at, summarise, Case, Source};
+use ofvision::corrupt::{
+    levels, levels_beyond, prior_off, score_with, suite_at, summarise, Case, Repetitive, Source,
+};
 use ofvision::EstimatorKind;
 use ofvision::Prior;
 
@@ -21,30 +23,6 @@ impl Source for Ground {
         let s = 0.05;
         f64::from(self.0.sample(x * s + self.1, y * s + self.2, s)) * 255.0
     }
-}
-
-/// `128 + 60 sin(2 pi x / period) sin(2 pi y / period)`, mixed with `share` of `ground`.
-struct Repetitive {
-    period_px: f64,
-    share: f64,
-    ground: Ground,
-}
-
-impl Source for Repetitive {
-    fn at(&self, x: f64, y: f64) -> f64 {
-        let w = std::f64::consts::TAU / self.period_px;
-        let pattern = 128.0 + 60.0 * (w * x).sin() * (w * y).sin();
-        (1.0 - self.share) * pattern + self.share * self.ground.at(x, y)
-    }
-}
-
-/// The truth moved 3 px (a gyro prior's error), none for unrelated pairs.
-fn prior_3px_off(c: &Case) -> Option<Prior> {
-    let t = c.truth?;
-    Some(Prior {
-        b_px: [t.b_px[0] + 2.1, t.b_px[1] - 2.1],
-        ..t
-    })
 }
 
 fn report(
@@ -102,11 +80,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let cases = suite_at(&source, &far, 200, per_level, 1, levels)?;
         let title = format!("repetitive ground, period {period_px} px, {share} of texture");
         report(&title, &cases, &|_| None)?;
-        report(
-            &format!("{title}, a prior 3 px off"),
-            &cases,
-            &prior_3px_off,
-        )?;
+        // A prior 2.97 px off the motion (a gyro prior's error).
+        let off = |c: &Case| prior_off(c, 2.1, -2.1);
+        report(&format!("{title}, a prior 3 px off"), &cases, &off)?;
     }
     Ok(())
 }

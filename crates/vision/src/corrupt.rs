@@ -41,6 +41,27 @@ pub trait Source {
     fn at(&self, x: f64, y: f64) -> f64;
 }
 
+/// Repetitive ground over a source: `128 + 60 sin(2 pi x / period) sin(2 pi y / period)` gray
+/// levels (crop rows, tiled roofs: it repeats itself `period / sqrt(2)` px away along the
+/// diagonals), mixed with `share` of `ground`.
+#[derive(Debug, Clone)]
+pub struct Repetitive<S> {
+    /// The pattern's period, px.
+    pub period_px: f64,
+    /// The share of `ground` in the mix, 0-1.
+    pub share: f64,
+    /// The ground mixed in.
+    pub ground: S,
+}
+
+impl<S: Source> Source for Repetitive<S> {
+    fn at(&self, x: f64, y: f64) -> f64 {
+        let w = std::f64::consts::TAU / self.period_px;
+        let pattern = 128.0 + 60.0 * (w * x).sin() * (w * y).sin();
+        (1.0 - self.share) * pattern + self.share * self.ground.at(x, y)
+    }
+}
+
 /// A frame as a continuous source: bicubic (Catmull-Rom) between its pixels, its edges
 /// mirrored. Interpolation smooths a frame's finest detail a little and differs with the
 /// subpixel phase: estimates on a frame source carry a few hundredths of a pixel of it.
@@ -482,6 +503,16 @@ pub fn score(
     make: &mut MakeEstimator<'_>,
 ) -> Result<Vec<Outcome>, crate::EstimateError> {
     score_with(cases, make, &|_| None)
+}
+
+/// A prior for [`score_with`]: the case's truth with its `b` moved `(dx, dy)` px (a gyro
+/// prior's error); none for an unrelated pair.
+pub fn prior_off(case: &Case, dx_px: f64, dy_px: f64) -> Option<Prior> {
+    let t = case.truth?;
+    Some(Prior {
+        b_px: [t.b_px[0] + dx_px, t.b_px[1] + dy_px],
+        ..t
+    })
 }
 
 /// [`score`], each case started from the prior `prior` gives it (a gyro prior: the truth

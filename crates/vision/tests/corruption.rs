@@ -13,9 +13,10 @@
 
 use ofsim::render::Texture;
 use ofvision::corrupt::{
-    levels_beyond, score, score_with, suite, suite_at, summarise, Case, Class, Outcome, Source,
+    levels_beyond, prior_off, score, score_with, suite, suite_at, summarise, Case, Class, Outcome,
+    Repetitive, Source,
 };
-use ofvision::{EstimatorKind, Prior};
+use ofvision::EstimatorKind;
 use std::sync::OnceLock;
 
 /// The procedural ground, 5 cm a pixel, around `(x0, y0)` m.
@@ -82,31 +83,20 @@ fn past_the_suite_no_estimate_more_than_a_pixel_off_carries_a_quality_above_50()
     }
 }
 
-/// `128 + 60 sin(2 pi x / 32) sin(2 pi y / 32)` with 2 % of the procedural ground: ground that
-/// repeats itself 22.6 px away (crop rows, tiled roofs).
-struct Repetitive(Ground);
-
-impl Source for Repetitive {
-    fn at(&self, x: f64, y: f64) -> f64 {
-        let w = std::f64::consts::TAU / 32.0;
-        0.98 * (128.0 + 60.0 * (w * x).sin() * (w * y).sin()) + 0.02 * self.0.at(x, y)
-    }
-}
-
 /// On repetitive ground a shift past half the period aliases: without a prior every estimator
 /// refuses (the motion is ambiguous within the 50 px it could be); from a prior 3 px off the
 /// motion (a gyro prior) `lk` and `klt` measure the shifts, to 50 px, right.
 #[test]
 fn repetitive_ground_is_refused_without_a_prior_and_measured_from_one() {
-    let source = Repetitive(Ground(Texture::procedural(5), 7.0, 3.0));
+    // Repeats itself 22.6 px away.
+    let source = Repetitive {
+        period_px: 32.0,
+        share: 0.02,
+        ground: Ground(Texture::procedural(5), 7.0, 3.0),
+    };
     let far = Ground(Texture::procedural(5), 27.0, -12.0);
     let cases = suite(&source, &far, 200, 3, 3).unwrap();
-    let off = |c: &Case| {
-        c.truth.map(|t| Prior {
-            b_px: [t.b_px[0] + 2.1, t.b_px[1] - 2.1],
-            ..t
-        })
-    };
+    let off = |c: &Case| prior_off(c, 2.1, -2.1);
     let no_confident_error = |kind: EstimatorKind, outcomes: &[Outcome]| {
         for o in outcomes {
             if let (Ok(q), Some(err)) = (&o.verdict, o.error_px) {
