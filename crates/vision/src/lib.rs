@@ -209,6 +209,17 @@ pub fn set_opencv_threads(n: u32) -> Result<(), EstimateError> {
     Ok(())
 }
 
+/// `img` as an OpenCV matrix borrowing its pixels.
+pub(crate) fn mat(
+    img: &GrayImage,
+) -> Result<opencv::boxed_ref::BoxedRef<'_, opencv::core::Mat>, EstimateError> {
+    Ok(opencv::core::Mat::new_rows_cols_with_data(
+        img.height as i32,
+        img.width as i32,
+        &img.data,
+    )?)
+}
+
 /// Check a pair of frames before any OpenCV call.
 pub fn check_pair(prev: &GrayImage, curr: &GrayImage) -> Result<(), EstimateError> {
     for img in [prev, curr] {

@@ -59,7 +59,7 @@ pub fn nearest_repeat(img: &GrayImage, radius_px: f64) -> Result<Option<Repeat>,
     if !searchable {
         return Ok(None);
     }
-    let src = crate::estimators::mat(img)?;
+    let src = crate::mat(img)?;
     let mut small = Mat::default();
     imgproc::resize(
         &src,

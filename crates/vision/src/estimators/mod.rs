@@ -45,20 +45,13 @@ pub use pyr_lk::{PyrLk, KLT_REDETECT_BELOW};
 pub use unambiguous::{Unambiguous, NO_PRIOR_UNCERTAINTY_PX, PRIOR_UNCERTAINTY_PX};
 
 use crate::lens::SectionLens;
-use crate::{AffineEstimator, EstimateError, GrayImage};
+use crate::{AffineEstimator, EstimateError};
 use fit::affine_from as affine_from_mat;
-use opencv::core::Mat;
 use serde::{Deserialize, Serialize};
 
 pub use crate::prior::Prior;
 
-pub(crate) fn mat(img: &GrayImage) -> Result<opencv::boxed_ref::BoxedRef<'_, Mat>, EstimateError> {
-    Ok(Mat::new_rows_cols_with_data(
-        img.height as i32,
-        img.width as i32,
-        &img.data,
-    )?)
-}
+use crate::mat;
 
 /// An estimator's parameters, as the provenance of an output records them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
