@@ -19,7 +19,7 @@
 
 // The version of this ABI: a caller compiled against another header must not call in.
 // Bumped on every change of a struct's layout or a function's signature.
-#define OF_ABI_VERSION 4
+#define OF_ABI_VERSION 5
 
 // Obstacle slots of the C controller.
 #define OF_MAX_OBSTACLES 16
@@ -473,6 +473,9 @@ typedef struct OfOutput {
   uint8_t late_refused;
   // The delay compensation's estimate of `1/d`, 1/m.
   float kappa_1_m;
+  // Non-zero when the flow is held near the ground and its vertical component is the
+  // measured height's rate.
+  uint8_t flow_z_from_height;
 } OfOutput;
 
 // Success.

@@ -56,6 +56,9 @@ pub struct OfOutput {
     pub late_refused: u8,
     /// The delay compensation's estimate of `1/d`, 1/m.
     pub kappa_1_m: f32,
+    /// Non-zero when the flow is held near the ground and its vertical component is the
+    /// measured height's rate.
+    pub flow_z_from_height: u8,
 }
 
 fn saturation_bits(s: &Saturation) -> u8 {
@@ -96,6 +99,7 @@ impl From<&Output> for OfOutput {
             flow_bias_ned_1_s: s.flow_bias_ned_1_s.into(),
             late_refused: u8::from(s.late_refused),
             kappa_1_m: s.kappa_1_m,
+            flow_z_from_height: u8::from(s.flow_z_from_height),
         }
     }
 }

@@ -39,6 +39,7 @@
 //! | [`gain_design`] | `k_P`, `k_I'` from pole placement; `k_I = k_I' / <p, eta>` | (20)-(21) |
 //! | [`obstacle_avoidance`] | `gamma` integrators, the repulsion, the gain bound, Assumptions 2 and 4 | (10)-(19) |
 //! | [`marker_height`] | the height above the ground from a ground marker's apparent size and the attitude (ours) | — |
+//! | [`height_flow`] | the vertical flow from the measured height's rate, `w_z = d(ln h)/dt`, which flies a held flow near the ground (ours) | (5) |
 //! | [`obstacle_flow`] | an obstacle's `p_o` and `w_o` from the affine displacement of its image region (eq (28) in a camera turned to it; ours) | (10)-(12), (28) |
 //! | [`constant_flow`] | the constant-flow mode with its vertical hold | (29) |
 //! | [`delay_prediction`] | a late flow sample and target bearing predicted to the present over the controller's own steps (ours) | (5), (9) |
@@ -90,6 +91,7 @@ pub mod controller;
 pub mod delay_prediction;
 pub mod flow_bias_observer;
 pub mod gain_design;
+pub mod height_flow;
 pub mod inverse_distance_observer;
 pub mod low_pass;
 pub mod marker_height;

@@ -313,6 +313,8 @@ pub struct ControllerStatus {
     flow_gated: bool,
     /// The flow sensor repeats its samples bit for bit.
     flow_stuck: bool,
+    /// The flow is held near the ground, its vertical part from the measured height's rate.
+    flow_z_from_height: bool,
     /// Obstacle slots held this step.
     obstacles_held: u8,
     /// Obstacle slots lost this step.
@@ -371,6 +373,7 @@ impl ControllerStatus {
             rejected: s.rejected,
             flow_gated: s.flow_gated,
             flow_stuck: s.flow_stuck,
+            flow_z_from_height: s.flow_z_from_height,
             obstacles_held: s.obstacles_held,
             obstacles_lost: s.obstacles_lost,
             inside_influence_sphere: s.inside_influence_sphere,

@@ -3,7 +3,7 @@
 
 use super::measurements::Mode;
 use super::params::ControllerParams;
-use super::status::Fallback;
+use super::status::{Fallback, SignalStatus, Status};
 use crate::constant_flow::ConstantFlow;
 use crate::target_tracking::tracking_force_ned;
 use crate::{e_z, Vec3};
@@ -87,6 +87,31 @@ pub(crate) fn flow_hold_s<const N: usize>(p: &ControllerParams<N>, height_m: Opt
     match height_m {
         Some(h) if h < p.no_flow.hold_below_m => f32::INFINITY,
         _ => p.hold.flow_s,
+    }
+}
+
+/// The flow the law flies on near the ground: a flow held (`status.flow`) at a measured
+/// height `height_m` under `no_flow.hold_below_m` takes its vertical component from the
+/// height's rate `w_z_height` ([`crate::height_flow`]), bounded by `validity.max_flow_1_s`, and
+/// flags [`Status::flow_z_from_height`]. The last measured flow may read a descent the vehicle
+/// has since turned into a climb, or a climb into a fall (the hard touchdowns of the
+/// all-vision avoidance campaign, README); the height, measured every frame, says which.
+pub(crate) fn near_ground_flow<const N: usize>(
+    p: &ControllerParams<N>,
+    w_ned_1_s: Option<Vec3>,
+    height_m: Option<f32>,
+    w_z_height: Option<f32>,
+    status: &mut Status,
+) -> Option<Vec3> {
+    let near = matches!(height_m, Some(h) if h < p.no_flow.hold_below_m);
+    match (w_ned_1_s, w_z_height) {
+        (Some(mut w), Some(w_z)) if near && status.flow == SignalStatus::Held => {
+            let max = p.validity.max_flow_1_s;
+            w.z = w_z.clamp(-max, max);
+            status.flow_z_from_height = true;
+            Some(w)
+        }
+        _ => w_ned_1_s,
     }
 }
 

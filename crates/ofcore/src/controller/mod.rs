@@ -54,7 +54,7 @@
 //! |---|---|---|
 //! | attitude | last valid attitude | **level hover**: level setpoint at hover thrust, torque from rate damping only ([`Fallback::NoAttitude`]) |
 //! | body rates | last valid rates | rates taken as zero in eq (23); affine flow samples without their [`FrameImu`] refused (they cannot be derotated) |
-//! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`]. Below `no_flow.hold_below_m` of measured height ([`Measurements::height_m`], the pad's) the flow is held instead for as long as that height is: no climb in the last decimetres |
+//! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`]. Below `no_flow.hold_below_m` of measured height ([`Measurements::height_m`], the pad's) the flow is held instead for as long as that height is: no climb in the last decimetres; its vertical component then is the height's rate, `w_z = d(ln h)/dt` ([`crate::height_flow`], [`Status::flow_z_from_height`]), so that a held flow that read a climb does not fly a fall as one |
 //! | target | last NED direction `R p` | **brake to hover and climb to search**: `u = -m g e_z + m k_P (w - c e_z)` drives `v` to zero horizontally and the height up by `c = target_search.climb_flow_1_s` a second for `target_search.climb_s`, widening the view until the target is back, then `u = -m g e_z + m k_P w` ([`Fallback::NoTarget`], [`TargetSearch`]) |
 //! | obstacle `i` | `gamma_i` frozen, last NED direction repels | no repulsion from it |
 //! | height (constant flow) | — | flow damping holds the vertical speed at zero |
@@ -89,6 +89,7 @@ pub use status::{Fallback, Output, SignalStatus, Status};
 
 use crate::constant_flow::ConstantFlow;
 use crate::flow_bias_observer::FlowBiasObserver;
+use crate::height_flow::HeightFlow;
 use crate::obstacle_avoidance::{ObstacleAvoidance, DEFAULT_OBSTACLE_CAPACITY};
 use delay_stage::{DelayStage, PreviousStep};
 use flow_stage::FlowStage;
@@ -110,6 +111,9 @@ pub struct Controller<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     /// The last valid height, m, held for `hold.target_s` (the no-flow fallback's near-ground
     /// hold: heights come at the camera's rate, from the pad).
     height: hold::Held<f32>,
+    /// `w_z` from the fresh heights' rate ([`crate::height_flow`]): a flow held near the
+    /// ground flies on it.
+    height_flow: HeightFlow,
     /// The last step's thrust and flow (the delay stage's memory of it).
     prev: PreviousStep,
 }
@@ -139,6 +143,7 @@ impl<const N: usize> Controller<N> {
             ),
             delay: DelayStage::new(params.delay),
             height: hold::Held::empty(),
+            height_flow: HeightFlow::new(params.flow_cutoff_hz),
             prev: first_step(&params),
         })
     }
@@ -183,6 +188,7 @@ impl<const N: usize> Controller<N> {
         self.constant_flow.reset();
         self.delay.reset();
         self.height = hold::Held::empty();
+        self.height_flow.reset();
         self.prev = first_step(p);
     }
 
@@ -207,6 +213,7 @@ impl<const N: usize> Controller<N> {
             .filter(|h| *h > 0.0 && *h <= p.validity.max_height_m);
         status.reject(meas.height_m.is_some() && height_m.is_none());
         let (held_height_m, _) = self.height.step(height_m, dt, p.hold.target_s);
+        let w_z_height = self.height_flow.update(height_m, dt, p.hold.target_s);
         let w = self.flow.update(
             &meas.flow,
             meas.flow_age_s,
@@ -235,6 +242,7 @@ impl<const N: usize> Controller<N> {
             .update(w.as_ref(), target.fresh_dir_ned.as_ref(), dt);
         status.flow_bias_ned_1_s = bias;
         let w = w.map(|w| w - bias);
+        let w = law::near_ground_flow(p, w, held_height_m, w_z_height, &mut status);
         status.k_i_1_s = self.target.k_i_1_s();
         let repulsion = obstacle_stage::repulsion(
             &mut self.obstacles,
@@ -432,6 +440,76 @@ mod tests {
         m.flow = FlowSample::Missing;
         let out = c.update(&m, Mode::Tracking, 0.3);
         assert_eq!(out.status.fallback, Fallback::NoFlow);
+    }
+
+    /// Hover on a zero flow at 0.3 m, then the flow lost while the pad's heights (every fourth
+    /// 0.01 s step) change at `h_dot_m_s`; the outputs of the 30 steps after the loss.
+    fn held_near_the_ground(p: ControllerParams<2>, h_dot_m_s: f32) -> [Output; 30] {
+        let mut c = Controller::new(p).unwrap();
+        let mut m = good();
+        for k in 0..8 {
+            m.height_m = (k % 4 == 0).then_some(0.3);
+            c.update(&m, Mode::Tracking, 0.01);
+        }
+        m.flow = FlowSample::Missing;
+        core::array::from_fn(|k| {
+            m.height_m = (k % 4 == 0).then_some(0.3 + h_dot_m_s * (k + 1) as f32 * 0.01);
+            c.update(&m, Mode::Tracking, 0.01)
+        })
+    }
+
+    #[test]
+    fn a_flow_held_near_the_ground_takes_its_vertical_part_from_the_height() {
+        // GIVEN hover at 0.3 m on a zero flow, then the flow lost
+        let p = ControllerParams::<2>::paper();
+        let hover = held_near_the_ground(p, 0.0);
+        let falling = held_near_the_ground(p, -0.25);
+        let climbing = held_near_the_ground(p, 0.25);
+        // THEN a steady height keeps the held zero flow and the hover thrust
+        assert!(hover
+            .iter()
+            .all(|o| o.w_ned_1_s.norm() < 1e-6 && o.status.flow_z_from_height));
+        // AND a fall the height shows is flown as one: w_z negative (w = -v/d), towards
+        // h_dot / h (-1.1 1/s at the end: 0.25 m/s at 0.23 m) behind the flow's filter, and
+        // more thrust than hover; a climb the other way
+        let (f, c, h) = (&falling[29], &climbing[29], &hover[29]);
+        assert!(f.status.flow_z_from_height && f.status.flow == SignalStatus::Held);
+        assert!(
+            f.w_ned_1_s.z < -0.7 && f.w_ned_1_s.z > -1.1,
+            "{:?}",
+            f.w_ned_1_s
+        );
+        assert!(
+            c.w_ned_1_s.z > 0.5 && c.w_ned_1_s.z < 0.7,
+            "{:?}",
+            c.w_ned_1_s
+        );
+        let push_n = 0.5 * p.mass_kg * p.k_p_m_s * 0.5;
+        assert!(
+            f.thrust_n > h.thrust_n + push_n,
+            "{} {}",
+            f.thrust_n,
+            h.thrust_n
+        );
+        assert!(
+            c.thrust_n < h.thrust_n - push_n,
+            "{} {}",
+            c.thrust_n,
+            h.thrust_n
+        );
+        // AND the lateral components stay the held ones
+        assert_eq!(
+            (f.w_ned_1_s.x, f.w_ned_1_s.y),
+            (h.w_ned_1_s.x, h.w_ned_1_s.y)
+        );
+        // AND above hold_below_m, or with the hold off, the flow's vertical part is not
+        // replaced
+        for below in [0.2, 0.0] {
+            let mut p = p;
+            p.no_flow.hold_below_m = below;
+            let out = held_near_the_ground(p, -0.25);
+            assert!(out.iter().all(|o| !o.status.flow_z_from_height), "{below}");
+        }
     }
 
     #[test]

@@ -28,6 +28,7 @@ class ControllerStatus:
     rejected: int
     flow_gated: bool
     flow_stuck: bool
+    flow_z_from_height: bool
     obstacles_held: int
     obstacles_lost: int
     inside_influence_sphere: bool
