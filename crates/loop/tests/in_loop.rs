@@ -152,6 +152,25 @@ fn near_the_pad_a_lost_flow_is_held_and_the_touchdown_is_soft() {
     );
 }
 
+/// The class the near-ground hold made (README): the flow lost at 0.3 m, the last one read a
+/// climb, the thrust cut by it while the vehicle falls. Run 956 of the all-vision avoidance
+/// campaign touched down at 0.91 m/s with the held flow as it was; with its vertical part from
+/// the pad height's rate (`ofcore::height_flow`) it lands softly.
+#[test]
+fn a_flow_held_near_the_pad_flies_the_height_rate_and_the_touchdown_is_soft() {
+    use ofsim::campaign::{run_scenario, Profile};
+    let base = load("vision_avoidance_collision", &[]);
+    let sc = run_scenario(&base, Profile::Nominal, 0.0, 956).unwrap();
+    let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();
+    let impact = s.impact_speed_m_s.unwrap_or(f64::NAN);
+    assert!(
+        s.exit == ExitStatus::Landed && impact < 0.2,
+        "{:?} at {impact} m/s: {}",
+        s.exit,
+        s.exit_reason
+    );
+}
+
 /// The obstacle from the frames: the sphere found as the region whose flow departs from the
 /// ground's, its bearing and flow through eq (28). With the repulsion the vehicle lands clear
 /// of it; without, on the same start, it flies into it.
