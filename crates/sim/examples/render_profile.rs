@@ -1,11 +1,14 @@
-//! Render a descent of sections with a render path, for profiling.
+//! Render a descent of sections with a render path, for profiling; prints the time a frame and
+//! a hash of every frame's pixels, so that a change of the renderer that must not change a
+//! frame is checked by the hash (the same before and after, with one toolchain).
 //!
-//! `cargo run --release -p ofsim --example render_profile -- [atlas|exact] [FRAMES]`
+//! `cargo run --release -p ofsim --example render_profile -- [atlas|exact] [FRAMES] [NOISE]`
 
 use nalgebra::UnitQuaternion;
 use ofsim::camera::CameraParams;
 use ofsim::render::{RenderMode, Renderer, Texture};
 use ofsim::vehicle::V3;
+use std::hash::{Hash, Hasher};
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -25,14 +28,18 @@ fn main() {
     .with_mode(mode);
     let q = UnitQuaternion::from_euler_angles(0.05, -0.1, 0.3);
     let t = std::time::Instant::now();
+    let mut hash = std::collections::hash_map::DefaultHasher::new();
     for k in 0..n {
         let s = f64::from(k) / f64::from(n);
         let pos = V3::new(8.0 * s, 12.0 * s, -20.0 * 0.025f64.powf(s));
-        std::hint::black_box(r.render(&q, &pos));
+        std::hint::black_box(r.render(&q, &pos))
+            .data
+            .hash(&mut hash);
     }
     eprintln!(
-        "{mode:?}: {:?} a frame, {} tiles",
+        "{mode:?}: {:?} a frame, {} tiles, frames' hash {:016x}",
         t.elapsed() / n,
-        r.atlas().tiles_rendered
+        r.atlas().tiles_rendered,
+        hash.finish()
     );
 }

@@ -29,6 +29,8 @@ const TILE_BITS: u32 = 6;
 const TILE: i64 = 1 << TILE_BITS;
 /// A tile's row stride: [`TILE`] plus the first sample of the next tile.
 const STRIDE: usize = TILE as usize + 1;
+/// A tile's samples, row by row.
+type Tile = [f32; STRIDE * STRIDE];
 /// The finest level: `2^-14` m = 61 um (the section at 5 cm covers 0.17 mm a pixel).
 const LEVEL_MIN: i32 = -14;
 /// The coarsest level: 256 m.
@@ -43,7 +45,7 @@ const MAX_RANGE_M: f64 = 20_000.0;
 #[derive(Debug, Clone, Default)]
 pub struct Atlas {
     index: HashMap<(i32, i64, i64), usize>,
-    tiles: Vec<Box<[f32]>>,
+    tiles: Vec<Box<Tile>>,
     /// Per tile, the row it was last looked up in ([`Atlas::rows`] then).
     used: Vec<u64>,
     /// Rows rendered: the cache's clock.
@@ -67,13 +69,12 @@ impl Atlas {
             return i;
         }
         let s = pow2(level);
-        let data: Box<[f32]> = (0..STRIDE * STRIDE)
-            .map(|k| {
-                let (i, j) = ((k % STRIDE) as i64, (k / STRIDE) as i64);
-                let (x, y) = ((tx * TILE + i) as f64 * s, (ty * TILE + j) as f64 * s);
-                scene.ground(x, y, s)
-            })
-            .collect();
+        let mut data: Box<Tile> = Box::new([0.0; STRIDE * STRIDE]);
+        for (k, v) in data.iter_mut().enumerate() {
+            let (i, j) = ((k % STRIDE) as i64, (k / STRIDE) as i64);
+            let (x, y) = ((tx * TILE + i) as f64 * s, (ty * TILE + j) as f64 * s);
+            *v = scene.ground(x, y, s);
+        }
         self.tiles.push(data);
         self.used.push(self.rows);
         self.tiles_rendered += 1;
@@ -128,30 +129,38 @@ impl Atlas {
     /// ([`FRAC_BITS`] fractional bits), through `slot` (the tile it used last).
     #[inline(always)]
     fn bilinear_fixed(&mut self, scene: &Scene, slot: &mut Slot, gx: i64, gy: i64) -> f32 {
-        let (ix, iy) = (gx >> FRAC_BITS, gy >> FRAC_BITS);
-        // TILE is a power of two: the tile is a shift, the sample within it a mask (both
-        // floor for negative indices).
-        let (tx, ty) = (ix >> TILE_BITS, iy >> TILE_BITS);
-        if (tx, ty) != (slot.tx, slot.ty) || slot.idx == usize::MAX {
+        self.point(scene, slot, gx, gy);
+        match self.tiles.get(slot.idx) {
+            Some(t) => sample(t, gx, gy),
+            None => scene.texture.mean,
+        }
+    }
+
+    /// Point `slot` at the tile that holds `(gx, gy)` (fixed point), rendering it if needed.
+    #[inline(always)]
+    fn point(&mut self, scene: &Scene, slot: &mut Slot, gx: i64, gy: i64) {
+        if !slot.holds(gx, gy) || slot.idx == usize::MAX {
+            let (tx, ty) = (gx >> (FRAC_BITS + TILE_BITS), gy >> (FRAC_BITS + TILE_BITS));
             slot.idx = self.tile(scene, slot.level, tx, ty);
             (slot.tx, slot.ty) = (tx, ty);
         }
-        let (li, lj) = ((ix & (TILE - 1)) as usize, (iy & (TILE - 1)) as usize);
-        let q = lj * STRIDE + li;
-        let Some(t) = self
-            .tiles
-            .get(slot.idx)
-            .and_then(|t| t.get(q..q + STRIDE + 2))
-        else {
-            return scene.texture.mean;
-        };
-        let mask = (1i64 << FRAC_BITS) - 1;
-        let scale = 1.0 / (1i64 << FRAC_BITS) as f32;
-        let (fx, fy) = ((gx & mask) as f32 * scale, (gy & mask) as f32 * scale);
-        let top = t[0] + (t[1] - t[0]) * fx;
-        let bottom = t[STRIDE] + (t[STRIDE + 1] - t[STRIDE]) * fx;
-        top + (bottom - top) * fy
     }
+}
+
+/// Tile `t` bilinear at `(gx, gy)` (fixed point, [`FRAC_BITS`] fractional bits), a point it
+/// holds. The sample within the tile is a mask of the index (a floor for negative indices), so
+/// the four samples are always in the tile: no bounds check.
+#[inline(always)]
+fn sample(t: &Tile, gx: i64, gy: i64) -> f32 {
+    let (ix, iy) = (gx >> FRAC_BITS, gy >> FRAC_BITS);
+    let (li, lj) = ((ix & (TILE - 1)) as usize, (iy & (TILE - 1)) as usize);
+    let q = lj * STRIDE + li;
+    let mask = (1i64 << FRAC_BITS) - 1;
+    let scale = 1.0 / (1i64 << FRAC_BITS) as f32;
+    let (fx, fy) = ((gx & mask) as f32 * scale, (gy & mask) as f32 * scale);
+    let top = t[q] + (t[q + 1] - t[q]) * fx;
+    let bottom = t[q + STRIDE] + (t[q + STRIDE + 1] - t[q + STRIDE]) * fx;
+    top + (bottom - top) * fy
 }
 
 /// One atlas level as a chunk of pixels reads it: the level, and the tile it read last.
@@ -164,6 +173,14 @@ struct Slot {
 }
 
 impl Slot {
+    /// True when the slot's tile holds `(gx, gy)` (fixed point); a tile is a shift of the
+    /// sample index (a floor for negative indices).
+    #[inline(always)]
+    fn holds(&self, gx: i64, gy: i64) -> bool {
+        let shift = FRAC_BITS + TILE_BITS;
+        (gx >> shift, gy >> shift) == (self.tx, self.ty)
+    }
+
     fn new(level: i32) -> Self {
         Self {
             level,
@@ -254,20 +271,7 @@ impl AtlasPath<'_> {
             let quarter = ray(c0 + (m / 4) as f64);
             let open = self.open_ground(pos, &ends, &quarter, m, &slots.0);
             match open {
-                Some(mut q) => {
-                    for value in values.iter_mut() {
-                        let (gx, gy) = (to_fixed(q.x[0]), to_fixed(q.y[0]));
-                        let a0 = atlas.bilinear_fixed(self.scene, &mut slots.0, gx, gy);
-                        *value = if blend > 0.0 {
-                            let a1 =
-                                atlas.bilinear_fixed(self.scene, &mut slots.1, gx >> 1, gy >> 1);
-                            a0 + (a1 - a0) * blend
-                        } else {
-                            a0
-                        };
-                        q.advance();
-                    }
-                }
+                Some(q) => self.open_chunk(atlas, &mut slots, blend, q, values),
                 None => {
                     let step = r0 * (view.step / f);
                     let mut d = ends.0;
@@ -278,6 +282,55 @@ impl AtlasPath<'_> {
                 }
             }
             self.to_gray(values, out, noise);
+        }
+    }
+
+    /// The values of an open-ground chunk, its pixels' sample coordinates (in `slots.0`'s
+    /// level) stepped by `q`: read in runs that stay in one tile of each level read, the
+    /// tiles looked up once a run.
+    fn open_chunk(
+        &self,
+        atlas: &mut Atlas,
+        slots: &mut (Slot, Slot),
+        blend: f32,
+        mut q: Quadratic,
+        values: &mut [f32],
+    ) {
+        let mut k = 0;
+        while k < values.len() {
+            let (gx, gy) = (to_fixed(q.x[0]), to_fixed(q.y[0]));
+            atlas.point(self.scene, &mut slots.0, gx, gy);
+            if blend > 0.0 {
+                atlas.point(self.scene, &mut slots.1, gx >> 1, gy >> 1);
+            }
+            let tile = |s: &Slot| atlas.tiles.get(s.idx).map(|t| &**t);
+            let (Some(t0), t1) = (tile(&slots.0), tile(&slots.1)) else {
+                // Not reached: `point` leaves the slot on a cached tile.
+                values
+                    .iter_mut()
+                    .skip(k)
+                    .for_each(|v| *v = self.scene.texture.mean);
+                return;
+            };
+            let (s0, s1) = (&slots.0, &slots.1);
+            for value in values.iter_mut().skip(k) {
+                let (gx, gy) = (to_fixed(q.x[0]), to_fixed(q.y[0]));
+                if !s0.holds(gx, gy) {
+                    break;
+                }
+                let a0 = sample(t0, gx, gy);
+                *value = match t1 {
+                    Some(t1) if blend > 0.0 => {
+                        if !s1.holds(gx >> 1, gy >> 1) {
+                            break;
+                        }
+                        a0 + (sample(t1, gx >> 1, gy >> 1) - a0) * blend
+                    }
+                    _ => a0,
+                };
+                q.advance();
+                k += 1;
+            }
         }
     }
 
