@@ -120,9 +120,42 @@ pub fn read_text(path: &Path, limit_bytes: u64) -> Result<String, InputError> {
     })
 }
 
+/// The dotted key a deserialisation error is about, from its path (`serde_path_to_error`'s,
+/// dotted) and serde's message: for a missing key (serde names it in the message, and the path
+/// is its table's) the key under its table, else the path; `None` for the document's root.
+pub fn error_key(path: &str, message: &str) -> Option<String> {
+    let path = path.trim_end_matches('.');
+    let missing = message
+        .strip_prefix("missing field `")
+        .and_then(|m| m.split('`').next());
+    match missing {
+        Some(name) if path.is_empty() => Some(name.to_owned()),
+        Some(name) => Some(format!("{path}.{name}")),
+        None => Some(path.to_owned()).filter(|p| !p.is_empty()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_error_names_its_key_a_missing_one_under_its_table() {
+        let missing = "missing field `seed`";
+        assert_eq!(error_key("", missing).as_deref(), Some("seed"));
+        assert_eq!(error_key(".", missing).as_deref(), Some("seed"));
+        assert_eq!(error_key("flow", missing).as_deref(), Some("flow.seed"));
+        assert_eq!(
+            error_key("controller.", missing).as_deref(),
+            Some("controller.seed")
+        );
+        let wrong = "invalid type: string \"a\", expected f64";
+        assert_eq!(
+            error_key("flow.pixel_noise", wrong).as_deref(),
+            Some("flow.pixel_noise")
+        );
+        assert_eq!(error_key(".", wrong), None);
+    }
 
     #[test]
     fn only_regular_files_within_the_limit_are_read() {

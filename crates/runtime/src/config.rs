@@ -230,14 +230,7 @@ fn parse(text: &str) -> Result<RuntimeConfig, (Option<String>, Option<usize>, St
         let path = e.path().to_string();
         let inner = e.into_inner();
         let message = inner.message();
-        let key = match message
-            .strip_prefix("missing field `")
-            .and_then(|m| m.split('`').next())
-        {
-            Some(name) if path == "." || path.is_empty() => Some(name.to_owned()),
-            Some(name) => Some(format!("{path}.{name}")),
-            None => Some(path).filter(|p| p != "."),
-        };
+        let key = ofio::input::error_key(&path, message);
         (key, line_of(&inner), message.to_owned())
     })
 }

@@ -28,6 +28,7 @@ use ofcore::controller::ControllerParams;
 use ofcore::obstacle_avoidance::{
     check_influence_spheres, InfluenceSphere, MergePolicy, ObstacleParams,
 };
+use ofio::input::error_key;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -299,8 +300,8 @@ impl Scenario {
                     return Err(blame(Some(key), ScenarioErrorKind::Derived { set_by }));
                 }
                 ControllerSpec::from_table(c).map_err(|e| {
-                    let key = full_key(&format!("controller.{}", e.path), &e.message);
-                    blame(Some(key), classify(&e.message))
+                    let key = error_key(&format!("controller.{}", e.path), &e.message);
+                    blame(key, classify(&e.message))
                 })?
             }
             Some(_) => {
@@ -312,8 +313,7 @@ impl Scenario {
             serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
                 let path = e.path().to_string();
                 let message = e.into_inner().message().to_owned();
-                let key = full_key(&path, &message);
-                blame(Some(key).filter(|k| k != "."), classify(&message))
+                blame(error_key(&path, &message), classify(&message))
             })?;
         s.controller = controller;
         s.validate().map_err(|e| {
@@ -477,19 +477,6 @@ fn line_of_key(text: &str, key: &str) -> Option<usize> {
         }
     }
     None
-}
-
-/// The dotted key a deserialisation error at `path` is about: `path` itself, or for a missing
-/// key (serde names it in the message, the path is its table's) the key under its table.
-fn full_key(path: &str, message: &str) -> String {
-    let missing = message
-        .strip_prefix("missing field `")
-        .and_then(|m| m.split('`').next());
-    match missing {
-        Some(name) if path.is_empty() || path == "." => name.to_owned(),
-        Some(name) => format!("{}.{name}", path.trim_end_matches('.')),
-        None => path.to_owned(),
-    }
 }
 
 /// The kind of a deserialisation error, from serde's message.
