@@ -107,7 +107,7 @@ pub(crate) fn near_ground_flow<const N: usize>(
     match (w_ned_1_s, w_z_height) {
         (Some(mut w), Some(w_z)) if near && status.flow == SignalStatus::Held => {
             let max = p.validity.max_flow_1_s;
-            w.z = w_z.clamp(-max, max);
+            w.z = w_z.max(-max).min(max); // not `clamp`: it panics on a bad bound
             status.flow_z_from_height = true;
             Some(w)
         }
