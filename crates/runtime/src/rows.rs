@@ -23,6 +23,9 @@ pub struct StepRow {
     pub rejected: u8,
     /// `kappa^`, 1/m.
     pub kappa_1_m: f32,
+    /// The flow was held near the ground and its vertical part taken from the pad height's
+    /// rate (ofcore's `Status::flow_z_from_height`).
+    pub flow_z_from_height: bool,
     /// What was sent: quaternion and normalised thrust.
     pub sent: Option<Setpoint>,
     /// When this step took a frame's measurement: its age, ms (from the frame's exposure to
@@ -49,6 +52,7 @@ impl StepRow {
             fallback: o.status.fallback as u8,
             rejected: o.status.rejected,
             kappa_1_m: o.status.kappa_1_m,
+            flow_z_from_height: o.status.flow_z_from_height,
             sent,
             measurement_age_ms,
         }
