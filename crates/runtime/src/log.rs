@@ -187,7 +187,10 @@ mod tests {
         log.finish();
         let steps = std::fs::read_to_string(dir.join("steps.csv")).unwrap_or_default();
         assert_eq!(steps.lines().count(), 3, "{steps}");
-        assert!(steps.lines().nth(2).is_some_and(|l| l.ends_with(",12.500,0")));
+        assert!(steps
+            .lines()
+            .nth(2)
+            .is_some_and(|l| l.ends_with(",12.500,0")));
         let frames = std::fs::read_to_string(dir.join("frames.csv")).unwrap_or_default();
         assert!(frames
             .lines()

@@ -90,22 +90,36 @@ pub(crate) fn flow_hold_s<const N: usize>(p: &ControllerParams<N>, height_m: Opt
     }
 }
 
+/// The measured height as [`near_ground_flow`] reads it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct HeightNow {
+    /// The last valid height, m, while held (`hold.target_s`).
+    pub held_m: Option<f32>,
+    /// Time since it was measured, s.
+    pub age_s: f32,
+    /// `w_z` from the heights' rate ([`crate::height_flow`]), 1/s.
+    pub w_z_1_s: Option<f32>,
+}
+
 /// The flow the law flies on near the ground: a flow held (`status.flow`) at a measured
-/// height `height_m` under `no_flow.hold_below_m` takes its vertical component from the
-/// height's rate `w_z_height` ([`crate::height_flow`]), bounded by `validity.max_flow_1_s`, and
-/// flags [`Status::flow_z_from_height`]. The last measured flow may read a descent the vehicle
-/// has since turned into a climb, or a climb into a fall (the hard touchdowns of the
-/// all-vision avoidance campaign, README); the height, measured every frame, says which.
+/// height under `no_flow.hold_below_m`, and older than that height (`flow_age_s`: frames
+/// whose flow was refused while the pad was seen), takes its vertical component from the
+/// height's rate ([`crate::height_flow`]), bounded by `validity.max_flow_1_s`, and flags
+/// [`Status::flow_z_from_height`]. Between frames the flow and the height are as old, and the
+/// flow stands as measured. The last measured flow may read a descent the vehicle has since
+/// turned into a climb, or a climb into a fall (the hard touchdowns of the all-vision
+/// avoidance campaign, README); the height, measured every frame, says which.
 pub(crate) fn near_ground_flow<const N: usize>(
     p: &ControllerParams<N>,
     w_ned_1_s: Option<Vec3>,
-    height_m: Option<f32>,
-    w_z_height: Option<f32>,
+    flow_age_s: f32,
+    height: &HeightNow,
     status: &mut Status,
 ) -> Option<Vec3> {
-    let near = matches!(height_m, Some(h) if h < p.no_flow.hold_below_m);
-    match (w_ned_1_s, w_z_height) {
-        (Some(mut w), Some(w_z)) if near && status.flow == SignalStatus::Held => {
+    let near = matches!(height.held_m, Some(h) if h < p.no_flow.hold_below_m);
+    let newer = height.age_s < flow_age_s;
+    match (w_ned_1_s, height.w_z_1_s) {
+        (Some(mut w), Some(w_z)) if near && newer && status.flow == SignalStatus::Held => {
             let max = p.validity.max_flow_1_s;
             w.z = w_z.max(-max).min(max); // not `clamp`: it panics on a bad bound
             status.flow_z_from_height = true;

@@ -54,7 +54,7 @@
 //! |---|---|---|
 //! | attitude | last valid attitude | **level hover**: level setpoint at hover thrust, torque from rate damping only ([`Fallback::NoAttitude`]) |
 //! | body rates | last valid rates | rates taken as zero in eq (23); affine flow samples without their [`FrameImu`] refused (they cannot be derotated) |
-//! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`]. Below `no_flow.hold_below_m` of measured height ([`Measurements::height_m`], the pad's) the flow is held instead for as long as that height is: no climb in the last decimetres; its vertical component then is the height's rate, `w_z = d(ln h)/dt` ([`crate::height_flow`], [`Status::flow_z_from_height`]), so that a held flow that read a climb does not fly a fall as one |
+//! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`]. Below `no_flow.hold_below_m` of measured height ([`Measurements::height_m`], the pad's) the flow is held instead for as long as that height is: no climb in the last decimetres; a held flow older than the last height (a frame whose flow was refused while the pad was seen) takes its vertical component from the height's rate, `w_z = d(ln h)/dt` ([`crate::height_flow`], [`Status::flow_z_from_height`]), so that a held flow that read a climb does not fly a fall as one |
 //! | target | last NED direction `R p` | **brake to hover and climb to search**: `u = -m g e_z + m k_P (w - c e_z)` drives `v` to zero horizontally and the height up by `c = target_search.climb_flow_1_s` a second for `target_search.climb_s`, widening the view until the target is back, then `u = -m g e_z + m k_P w` ([`Fallback::NoTarget`], [`TargetSearch`]) |
 //! | obstacle `i` | `gamma_i` frozen, last NED direction repels | no repulsion from it |
 //! | height (constant flow) | — | flow damping holds the vertical speed at zero |
@@ -242,7 +242,12 @@ impl<const N: usize> Controller<N> {
             .update(w.as_ref(), target.fresh_dir_ned.as_ref(), dt);
         status.flow_bias_ned_1_s = bias;
         let w = w.map(|w| w - bias);
-        let w = law::near_ground_flow(p, w, held_height_m, w_z_height, &mut status);
+        let height = law::HeightNow {
+            held_m: held_height_m,
+            age_s: self.height.age_s(),
+            w_z_1_s: w_z_height,
+        };
+        let w = law::near_ground_flow(p, w, self.flow.age_s(), &height, &mut status);
         status.k_i_1_s = self.target.k_i_1_s();
         let repulsion = obstacle_stage::repulsion(
             &mut self.obstacles,
@@ -509,6 +514,33 @@ mod tests {
             p.no_flow.hold_below_m = below;
             let out = held_near_the_ground(p, -0.25);
             assert!(out.iter().all(|o| !o.status.flow_z_from_height), "{below}");
+        }
+    }
+
+    #[test]
+    fn between_frames_the_flow_held_near_the_ground_stands_as_measured() {
+        // GIVEN the flow and the pad's height from the same 25 Hz frames, a 100 Hz loop, the
+        // heights falling at 0.25 m/s and the flow reading it
+        let mut c = ctrl();
+        let mut m = good();
+        let flow = |h: f32| FlowSample::Ned {
+            w_ned_1_s: Vec3::new(0.0, 0.0, -0.25 / h),
+            quality: 255,
+        };
+        for k in 0..40 {
+            let h = 0.4 - 0.25 * k as f32 * 0.01;
+            let frame = k % 4 == 0;
+            m.height_m = frame.then_some(h);
+            m.flow = if frame { flow(h) } else { FlowSample::Missing };
+            let out = c.update(&m, Mode::Tracking, 0.01);
+            // THEN between frames the flow is held as measured, never replaced
+            let held = if frame {
+                SignalStatus::Fresh
+            } else {
+                SignalStatus::Held
+            };
+            assert_eq!(out.status.flow, held, "step {k}");
+            assert!(!out.status.flow_z_from_height, "step {k}");
         }
     }
 

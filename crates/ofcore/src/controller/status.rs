@@ -50,8 +50,8 @@ pub struct Status {
     pub flow_gated: bool,
     /// The flow sensor is stuck (repeats its samples bit for bit).
     pub flow_stuck: bool,
-    /// The flow is held near the ground and its vertical component is the measured height's
-    /// rate ([`crate::height_flow`], `no_flow.hold_below_m`).
+    /// The flow is held near the ground, older than the measured height, and its vertical
+    /// component is the height's rate ([`crate::height_flow`], `no_flow.hold_below_m`).
     pub flow_z_from_height: bool,
     /// Obstacle slots held this step.
     pub obstacles_held: u8,
