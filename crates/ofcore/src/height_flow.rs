@@ -17,9 +17,9 @@
 //! then low-passed like the flow (the filter of [`crate::low_pass`], the flow's cut-off) so
 //! that it stands beside the filtered flow with the same lag.
 //!
-//! The controller flies on it in place of a held flow's vertical component near the ground
-//! ([`crate::controller`]): a flow held there is the last one measured, and the vehicle may
-//! have turned from a descent to a climb or back since; the height says which.
+//! The controller flies on it in place of a held flow's vertical component near the ground: a
+//! flow held there is the last one measured, and the vehicle may have turned from a descent to
+//! a climb or back since; the height says which.
 
 use crate::low_pass::LowPass3;
 use crate::Vec3;

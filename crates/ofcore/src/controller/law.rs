@@ -1,6 +1,7 @@
 //! The law of the mode, or the fallback that replaces it when a signal is lost (the module
 //! doc's table of [`crate::controller`]).
 
+use super::height_stage::HeightNow;
 use super::measurements::Mode;
 use super::params::ControllerParams;
 use super::status::{Fallback, SignalStatus, Status};
@@ -88,17 +89,6 @@ pub(crate) fn flow_hold_s<const N: usize>(p: &ControllerParams<N>, height_m: Opt
         Some(h) if h < p.no_flow.hold_below_m => f32::INFINITY,
         _ => p.hold.flow_s,
     }
-}
-
-/// The measured height as [`near_ground_flow`] reads it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct HeightNow {
-    /// The last valid height, m, while held (`hold.target_s`).
-    pub held_m: Option<f32>,
-    /// Time since it was measured, s.
-    pub age_s: f32,
-    /// `w_z` from the heights' rate ([`crate::height_flow`]), 1/s.
-    pub w_z_1_s: Option<f32>,
 }
 
 /// The flow the law flies on near the ground: a flow held (`status.flow`) at a measured

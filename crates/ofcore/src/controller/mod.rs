@@ -29,6 +29,7 @@
 //! | time step | here | a `dt_s` outside `(0, max_dt_s]` integrates nothing ([`Status::bad_dt`]) |
 //! | IMU | `imu_stage` | attitude and rates, validated and held |
 //! | delay | `delay_stage` | the last step remembered (its thrust, attitude, flow) for [`crate::delay_prediction`]; `1/d` propagated |
+//! | height | `height_stage` | the measured height validated, held between frames, and its rate ([`crate::height_flow`]) |
 //! | flow | `flow_stage` (with `flow_derotation`, `flow_gates`, `delay_stage`) | eq (28) with the sample's own IMU, validity bounds, stuck sensor, the sample's age checked and the sample predicted to the present, innovation gate, the low-pass filter, the hold |
 //! | target | `target_stage` (with `delay_stage`) | `R p` with the attitude of its exposure, predicted to the present, held; the `k_I` latch |
 //! | bias | [`crate::flow_bias_observer`] | the flow less the bias estimate |
@@ -68,6 +69,7 @@ mod delay_stage;
 mod flow_derotation;
 mod flow_gates;
 mod flow_stage;
+mod height_stage;
 mod hold;
 mod imu_stage;
 mod law;
@@ -89,10 +91,10 @@ pub use status::{Fallback, Output, SignalStatus, Status};
 
 use crate::constant_flow::ConstantFlow;
 use crate::flow_bias_observer::FlowBiasObserver;
-use crate::height_flow::HeightFlow;
 use crate::obstacle_avoidance::{ObstacleAvoidance, DEFAULT_OBSTACLE_CAPACITY};
 use delay_stage::{DelayStage, PreviousStep};
 use flow_stage::FlowStage;
+use height_stage::HeightStage;
 use imu_stage::ImuStage;
 use law::LawInputs;
 use target_stage::TargetStage;
@@ -108,12 +110,9 @@ pub struct Controller<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     obstacles: ObstacleAvoidance<N>,
     constant_flow: ConstantFlow,
     delay: DelayStage,
-    /// The last valid height, m, held for `hold.target_s` (the no-flow fallback's near-ground
-    /// hold: heights come at the camera's rate, from the pad).
-    height: hold::Held<f32>,
-    /// `w_z` from the fresh heights' rate ([`crate::height_flow`]): a flow held near the
-    /// ground flies on it.
-    height_flow: HeightFlow,
+    /// The measured height, held between frames, and its rate (the no-flow fallback's
+    /// near-ground hold and the held flow's vertical part there).
+    height: HeightStage,
     /// The last step's thrust and flow (the delay stage's memory of it).
     prev: PreviousStep,
 }
@@ -142,8 +141,7 @@ impl<const N: usize> Controller<N> {
                 params.k_p_m_s,
             ),
             delay: DelayStage::new(params.delay),
-            height: hold::Held::empty(),
-            height_flow: HeightFlow::new(params.flow_cutoff_hz),
+            height: HeightStage::new(params.flow_cutoff_hz),
             prev: first_step(&params),
         })
     }
@@ -187,8 +185,7 @@ impl<const N: usize> Controller<N> {
         self.obstacles.reset();
         self.constant_flow.reset();
         self.delay.reset();
-        self.height = hold::Held::empty();
-        self.height_flow.reset();
+        self.height = HeightStage::new(p.flow_cutoff_hz);
         self.prev = first_step(p);
     }
 
@@ -208,18 +205,13 @@ impl<const N: usize> Controller<N> {
             &mut status,
         );
         self.delay.begin(&self.prev, imu.attitude.as_ref(), dt, p);
-        let height_m = meas
-            .height_m
-            .filter(|h| *h > 0.0 && *h <= p.validity.max_height_m);
-        status.reject(meas.height_m.is_some() && height_m.is_none());
-        let (held_height_m, _) = self.height.step(height_m, dt, p.hold.target_s);
-        let w_z_height = self.height_flow.update(height_m, dt, p.hold.target_s);
+        let height = self.height.update(meas.height_m, dt, p, &mut status);
         let w = self.flow.update(
             &meas.flow,
             meas.flow_age_s,
             &imu,
             dt,
-            law::flow_hold_s(p, held_height_m),
+            law::flow_hold_s(p, height.held_m),
             p,
             &mut self.delay,
             &mut status,
@@ -242,11 +234,6 @@ impl<const N: usize> Controller<N> {
             .update(w.as_ref(), target.fresh_dir_ned.as_ref(), dt);
         status.flow_bias_ned_1_s = bias;
         let w = w.map(|w| w - bias);
-        let height = law::HeightNow {
-            held_m: held_height_m,
-            age_s: self.height.age_s(),
-            w_z_1_s: w_z_height,
-        };
         let w = law::near_ground_flow(p, w, self.flow.age_s(), &height, &mut status);
         status.k_i_1_s = self.target.k_i_1_s();
         let repulsion = obstacle_stage::repulsion(
@@ -263,7 +250,7 @@ impl<const N: usize> Controller<N> {
             target_dir_ned: target.dir_ned,
             k_i_1_s: status.k_i_1_s,
             repulsion_ned_n: repulsion,
-            height_m,
+            height_m: height.fresh_m,
             flow_age_s: self.flow.age_s(),
             target_age_s: self.target.age_s(),
             k_p_scale: self.delay.k_p_scale(p.k_p_m_s),
