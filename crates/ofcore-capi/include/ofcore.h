@@ -401,7 +401,8 @@ typedef struct OfMeasurements {
   struct OfVec3 target_bearing_body;
   // Obstacle slots.
   struct OfObstacleMeasurement obstacles[OF_MAX_OBSTACLES];
-  // Non-zero when `height_m` is valid.
+  // Non-zero when `height_m` is valid: set it in the steps the height was measured in only
+  // (its rate flies a flow held near the ground), zero between.
   uint8_t has_height;
   // Height above ground, m.
   float height_m;

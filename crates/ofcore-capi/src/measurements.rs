@@ -61,7 +61,8 @@ pub struct OfMeasurements {
     pub target_bearing_body: OfVec3,
     /// Obstacle slots.
     pub obstacles: [OfObstacleMeasurement; OF_MAX_OBSTACLES],
-    /// Non-zero when `height_m` is valid.
+    /// Non-zero when `height_m` is valid: set it in the steps the height was measured in only
+    /// (its rate flies a flow held near the ground), zero between.
     pub has_height: u8,
     /// Height above ground, m.
     pub height_m: f32,

@@ -69,8 +69,10 @@ pub struct Measurements<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     /// Obstacle `i`'s bearing and flow, slot by slot.
     pub obstacles: [Option<ObstacleMeasurement>; N],
     /// Height above ground, m: the constant-flow mode's vertical hold flies on it, and below
-    /// `no_flow.hold_below_m` a lost flow is held instead of climbing (a height from the pad:
-    /// [`crate::marker_height`]).
+    /// `no_flow.hold_below_m` a lost flow is held instead of climbing, its vertical part from
+    /// the heights' rate ([`crate::height_flow`]) while it is older than the last height (a
+    /// height from the pad: [`crate::marker_height`]). Give it in the steps it was measured
+    /// in (`None` between), so that its rate is taken over the right interval.
     pub height_m: Option<f32>,
     /// Age of this step's flow sample, s: from its frames' exposure (the later frame's
     /// timestamp, on the IMU's clock) to this step. 0: taken now. With
