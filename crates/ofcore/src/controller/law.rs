@@ -85,10 +85,17 @@ fn search_force<const N: usize>(p: &ControllerParams<N>, target_age_s: f32) -> V
 /// `no_flow.hold_below_m`, for as long as that height is measured (the no-flow fallback does
 /// not climb in the last decimetres).
 pub(crate) fn flow_hold_s<const N: usize>(p: &ControllerParams<N>, height_m: Option<f32>) -> f32 {
-    match height_m {
-        Some(h) if h < p.no_flow.hold_below_m => f32::INFINITY,
-        _ => p.hold.flow_s,
+    if near_ground(p, height_m) {
+        f32::INFINITY
+    } else {
+        p.hold.flow_s
     }
+}
+
+/// True at a measured height `height_m` under `no_flow.hold_below_m`: where a lost flow is
+/// held for as long as the height is, and its vertical part may come from the height.
+fn near_ground<const N: usize>(p: &ControllerParams<N>, height_m: Option<f32>) -> bool {
+    matches!(height_m, Some(h) if h < p.no_flow.hold_below_m)
 }
 
 /// The flow the law flies on near the ground: a flow held (`status.flow`) at a measured
@@ -106,7 +113,7 @@ pub(crate) fn near_ground_flow<const N: usize>(
     height: &HeightNow,
     status: &mut Status,
 ) -> Option<Vec3> {
-    let near = matches!(height.held_m, Some(h) if h < p.no_flow.hold_below_m);
+    let near = near_ground(p, height.held_m);
     let newer = height.age_s < flow_age_s;
     match (w_ned_1_s, height.w_z_1_s) {
         (Some(mut w), Some(w_z)) if near && newer && status.flow == SignalStatus::Held => {
