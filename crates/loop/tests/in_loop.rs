@@ -171,6 +171,37 @@ fn a_flow_held_near_the_pad_flies_the_height_rate_and_the_touchdown_is_soft() {
     );
 }
 
+/// The innovation gate against a stale filtered flow: run 23 of the all-vision avoidance
+/// campaign loses most estimates in its last second at 0.25 m; the few good ones were refused
+/// against a filtered flow a second old while the vehicle drifted sideways, and it touched down
+/// at 0.52 m/s. With the gate comparing only with a filtered flow at most
+/// `validity.max_gate_reference_age_s` old, the first good estimate restarts the filter and it
+/// lands softly (0.07 m/s measured).
+#[test]
+fn a_stale_filtered_flow_does_not_gate_the_estimates_that_land_the_vehicle() {
+    use ofsim::campaign::{run_scenario, Profile};
+    let impact = |age: &str| {
+        let base = load(
+            "vision_avoidance_collision",
+            &[("controller.validity.max_gate_reference_age_s", age)],
+        );
+        let sc = run_scenario(&base, Profile::Nominal, 0.0, 23).unwrap();
+        let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();
+        (s.exit, s.impact_speed_m_s.unwrap_or(f64::NAN))
+    };
+    let (exit, on) = impact("0.25");
+    assert!(
+        exit == ExitStatus::Landed && on < 0.2,
+        "{exit:?} at {on} m/s"
+    );
+    // The gate as it was (any age a reference): the hard touchdown.
+    let (exit, off) = impact("1000");
+    assert!(
+        exit != ExitStatus::Landed && off > 0.5,
+        "{exit:?} at {off} m/s"
+    );
+}
+
 /// The obstacle from the frames: the sphere found as the region whose flow departs from the
 /// ground's, its bearing and flow through eq (28). With the repulsion the vehicle lands clear
 /// of it; without, on the same start, it flies into it.

@@ -19,7 +19,7 @@
 
 // The version of this ABI: a caller compiled against another header must not call in.
 // Bumped on every change of a struct's layout or a function's signature.
-#define OF_ABI_VERSION 5
+#define OF_ABI_VERSION 6
 
 // Obstacle slots of the C controller.
 #define OF_MAX_OBSTACLES 16
@@ -212,6 +212,14 @@ typedef struct OfValidity {
   // outlier, 1/s; infinite turns the gate off. Ours: 0.5 (about 5 sigma of Table I's EVA
   // noise carried to our camera; the true flow moves far less between frames).
   float max_flow_innovation_1_s;
+  // The innovation gate compares a sample with the filtered flow only while the filter's
+  // last sample is at most this old, s: an older filtered flow is no reference (the flow
+  // moves while no sample comes, and near the ground fast: at 0.25 m a lateral acceleration
+  // of 1 m/s^2 moves it 4 1/s in a second), and a sample beyond the gate then restarts the
+  // filter. Infinite: always compare. Ours: 0.25 (the flow's hold, six frames at 25 Hz;
+  // the all-vision avoidance campaign's one hard touchdown, run 23, was a landing whose
+  // sparse good estimates the gate refused against a filtered flow a second old).
+  float max_gate_reference_age_s;
   // Smallest accepted flow quality, 0-255 (PX4 convention). Ours: 1 (only quality 0 refused).
   uint8_t min_flow_quality;
   // After this many consecutive gated samples the gate re-opens (the filter restarts on the

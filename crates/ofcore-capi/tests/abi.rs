@@ -72,7 +72,7 @@ fn params_from(f: &[f32], b: &[u8]) -> P {
     (h.attitude_s, h.rates_s, h.flow_s, h.target_s, h.obstacle_s) = (x(), x(), x(), x(), x());
     let v = &mut p.validity;
     (v.max_flow_1_s, v.max_rate_rad_s, v.max_height_m, v.max_dt_s) = (x(), x(), x(), x());
-    v.max_flow_innovation_1_s = x();
+    (v.max_flow_innovation_1_s, v.max_gate_reference_age_s) = (x(), x());
     (
         v.min_flow_quality,
         v.gate_reopen_after,

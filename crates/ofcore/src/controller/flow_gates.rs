@@ -51,7 +51,10 @@ pub(crate) enum GateVerdict {
 }
 
 /// Refuses a sample farther than `max_innovation` from the filtered flow, unless more than
-/// `reopen_after` were refused in a row (then a real jump must not lock the flow out).
+/// `reopen_after` were refused in a row (then a real jump must not lock the flow out), or the
+/// filtered flow is older than the flow's hold (then it is no reference: the flow moved while
+/// no sample came, by more than a frame's motion near the ground, and the sample restarts the
+/// filter).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct InnovationGate {
     refused_in_a_row: u8,
@@ -64,15 +67,21 @@ impl InnovationGate {
         }
     }
 
+    /// `filtered` is the filtered flow, `stale` true when it is older than the flow's hold.
     pub fn check(
         &mut self,
         w: &Vec3,
         filtered: Option<Vec3>,
+        stale: bool,
         max_innovation_1_s: f32,
         reopen_after: u8,
     ) -> GateVerdict {
         match filtered {
             Some(f) if (w - f).norm() > max_innovation_1_s => {
+                if stale {
+                    self.refused_in_a_row = 0;
+                    return GateVerdict::Reopened;
+                }
                 self.refused_in_a_row = self.refused_in_a_row.saturating_add(1);
                 if self.refused_in_a_row > reopen_after {
                     self.refused_in_a_row = 0;
@@ -113,16 +122,31 @@ mod tests {
         let mut g = InnovationGate::new();
         let f = Some(Vec3::zeros());
         let far = Vec3::new(1.0, 0.0, 0.0);
-        assert_eq!(g.check(&far, None, 0.5, 2), GateVerdict::Pass);
+        assert_eq!(g.check(&far, None, false, 0.5, 2), GateVerdict::Pass);
         assert_eq!(
-            g.check(&Vec3::new(0.4, 0.0, 0.0), f, 0.5, 2),
+            g.check(&Vec3::new(0.4, 0.0, 0.0), f, false, 0.5, 2),
             GateVerdict::Pass
         );
-        assert_eq!(g.check(&far, f, 0.5, 2), GateVerdict::Refused);
-        assert_eq!(g.check(&far, f, 0.5, 2), GateVerdict::Refused);
-        assert_eq!(g.check(&far, f, 0.5, 2), GateVerdict::Reopened);
-        assert_eq!(g.check(&far, f, 0.5, 2), GateVerdict::Refused);
+        assert_eq!(g.check(&far, f, false, 0.5, 2), GateVerdict::Refused);
+        assert_eq!(g.check(&far, f, false, 0.5, 2), GateVerdict::Refused);
+        assert_eq!(g.check(&far, f, false, 0.5, 2), GateVerdict::Reopened);
+        assert_eq!(g.check(&far, f, false, 0.5, 2), GateVerdict::Refused);
         // Infinite: off.
-        assert_eq!(g.check(&far, f, f32::INFINITY, 2), GateVerdict::Pass);
+        assert_eq!(g.check(&far, f, false, f32::INFINITY, 2), GateVerdict::Pass);
+    }
+
+    #[test]
+    fn a_filtered_flow_older_than_its_hold_gates_nothing() {
+        let mut g = InnovationGate::new();
+        let f = Some(Vec3::zeros());
+        let far = Vec3::new(1.0, 0.0, 0.0);
+        // A stale reference: the far sample restarts the filter, and the count starts again.
+        assert_eq!(g.check(&far, f, false, 0.5, 2), GateVerdict::Refused);
+        assert_eq!(g.check(&far, f, true, 0.5, 2), GateVerdict::Reopened);
+        assert_eq!(g.check(&far, f, false, 0.5, 2), GateVerdict::Refused);
+        assert_eq!(g.check(&far, f, false, 0.5, 2), GateVerdict::Refused);
+        // A near one passes as it would with a fresh reference (the filter goes on).
+        let near = Vec3::new(0.4, 0.0, 0.0);
+        assert_eq!(g.check(&near, f, true, 0.5, 2), GateVerdict::Pass);
     }
 }

@@ -85,9 +85,12 @@ impl FlowStage {
         status.reject(stuck);
         let w_measured = w?;
         let w = delay.flow_now(w_measured, age_s, status)?;
+        // The filter's last sample is `since_filtered_s` old (this step's `dt` included).
+        let stale = self.since_filtered_s > v.max_gate_reference_age_s;
         let verdict = self.gate.check(
             &w,
             self.filter.value(),
+            stale,
             v.max_flow_innovation_1_s,
             v.gate_reopen_after,
         );
@@ -158,6 +161,29 @@ mod tests {
         let w = step(&mut f, &ned(0.3), &p, &mut d, &mut st).unwrap();
         let gain = LowPass3::new(2.0).gain(0.04);
         assert!((w.x - 0.3 * gain).abs() < 1e-6, "{w:?}");
+    }
+
+    #[test]
+    fn the_gate_compares_only_with_a_filtered_flow_younger_than_its_bound() {
+        // GIVEN a filtered flow of 0 and a sample 1 1/s away (twice the gate)
+        let p = ControllerParams::<1>::paper();
+        let after_gap = |gap_steps: usize| {
+            let mut f = FlowStage::new(p.flow_cutoff_hz);
+            let mut st = Status::default();
+            let mut d = DelayStage::new(p.delay);
+            step(&mut f, &ned(0.0), &p, &mut d, &mut st);
+            for _ in 0..gap_steps {
+                step(&mut f, &FlowSample::Missing, &p, &mut d, &mut st);
+            }
+            let w = step(&mut f, &ned(1.0), &p, &mut d, &mut st);
+            (w, st.flow_gated)
+        };
+        // THEN a few frames after the filter's last sample it is an outlier, refused (the held
+        // flow stands)
+        assert_eq!(after_gap(7), (Some(Vec3::zeros()), true));
+        // AND past `max_gate_reference_age_s` (0.25 s) it restarts the filter
+        let (w, gated) = after_gap(30);
+        assert_eq!((w, gated), (Some(Vec3::new(1.0, 0.0, 0.0)), false));
     }
 
     #[test]

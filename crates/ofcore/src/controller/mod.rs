@@ -44,7 +44,8 @@
 //! `validity.max_rate_rad_s`, a flow quality below `validity.min_flow_quality`, an affine sample
 //! that eq (28) refuses, a flow sample farther than `validity.max_flow_innovation_1_s` from the
 //! filtered flow (an outlier: [`Status::flow_gated`]; after `validity.gate_reopen_after` refusals in
-//! a row the filter restarts on the new sample), a flow sample repeated bit for bit
+//! a row, or when the filtered flow is older than `validity.max_gate_reference_age_s`, the
+//! filter restarts on the new sample), a flow sample repeated bit for bit
 //! `validity.max_identical_flow_samples` times (a stuck sensor: [`Status::flow_stuck`]), a flow
 //! sample or bearing whose age ([`Measurements::flow_age_s`], [`Measurements::target_age_s`]) is
 //! not a number in `[0, delay.max_age_s]`, reaches beyond the remembered steps, or is older than

@@ -179,6 +179,14 @@ pub struct Validity {
     /// outlier, 1/s; infinite turns the gate off. Ours: 0.5 (about 5 sigma of Table I's EVA
     /// noise carried to our camera; the true flow moves far less between frames).
     pub max_flow_innovation_1_s: f32,
+    /// The innovation gate compares a sample with the filtered flow only while the filter's
+    /// last sample is at most this old, s: an older filtered flow is no reference (the flow
+    /// moves while no sample comes, and near the ground fast: at 0.25 m a lateral acceleration
+    /// of 1 m/s^2 moves it 4 1/s in a second), and a sample beyond the gate then restarts the
+    /// filter. Infinite: always compare. Ours: 0.25 (the flow's hold, six frames at 25 Hz;
+    /// the all-vision avoidance campaign's one hard touchdown, run 23, was a landing whose
+    /// sparse good estimates the gate refused against a filtered flow a second old).
+    pub max_gate_reference_age_s: f32,
     /// Smallest accepted flow quality, 0-255 (PX4 convention). Ours: 1 (only quality 0 refused).
     pub min_flow_quality: u8,
     /// After this many consecutive gated samples the gate re-opens (the filter restarts on the
@@ -199,6 +207,7 @@ impl Validity {
         max_height_m: 1000.0,
         max_dt_s: 1.0,
         max_flow_innovation_1_s: 0.5,
+        max_gate_reference_age_s: 0.25,
         min_flow_quality: 1,
         gate_reopen_after: 4,
         max_identical_flow_samples: 8,
@@ -211,6 +220,7 @@ impl Validity {
             && pos(self.max_height_m)
             && pos(self.max_dt_s)
             && self.max_flow_innovation_1_s > 0.0
+            && self.max_gate_reference_age_s > 0.0
     }
 }
 
