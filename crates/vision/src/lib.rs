@@ -28,6 +28,7 @@ pub mod estimators;
 pub mod lens;
 mod lk;
 pub mod obstacles;
+pub mod outdoor;
 pub mod photometric;
 pub mod pipeline;
 pub mod prior;

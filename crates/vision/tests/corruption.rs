@@ -180,3 +180,51 @@ fn refusals_say_what_failed() {
         assert!(!why.contains("textureless"), "{why}");
     }
 }
+
+/// Outdoor corruptions beyond the suite's classes (`ofvision::outdoor`: motion blur, a tone
+/// curve, clipped exposure, JPEG, vignetting, dead pixels, low light, a cloud's shadow, several
+/// at once), without a prior and from one 3 px off: no estimate more than 1 px off carries a
+/// quality above 50, and `klt` measures every pair of all but the two longer motion blurs within
+/// 1 px.
+#[test]
+fn outdoor_corruptions_are_measured_or_flagged() {
+    use ofvision::outdoor::{outdoor, Outdoor};
+    use rand::SeedableRng;
+    let source = Ground(Texture::procedural(5), 7.0, 3.0);
+    let far = Ground(Texture::procedural(6), 300.0, -200.0);
+    let shifts = |class: Class| -> &'static [f64] {
+        match class {
+            Class::Shift => &[3.0, 20.0],
+            _ => &[],
+        }
+    };
+    let base = suite_at(&source, &far, 200, 3, 3, shifts).unwrap();
+    let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    for corruption in Outdoor::ALL {
+        let cases: Vec<Case> = base
+            .iter()
+            .map(|c| outdoor(c, corruption, &mut r).unwrap())
+            .collect();
+        let long_blur = matches!(corruption, Outdoor::MotionBlur(l) if l > 4);
+        for kind in EstimatorKind::ALL {
+            for off in [None, Some(3.0)] {
+                let prior = |c: &Case| off.and_then(|d| prior_off(c, d, 0.0));
+                for o in score_with(&cases, &mut || kind.build(), &prior).unwrap() {
+                    let name = corruption.name();
+                    match (&o.verdict, o.error_px) {
+                        (Ok(q), err) => {
+                            let err = err.unwrap_or(f64::INFINITY);
+                            assert!(err <= 1.0 || *q <= 50, "{kind} {name}: {err:.2} px at {q}");
+                            let measured = kind != EstimatorKind::Klt || long_blur || err <= 1.0;
+                            assert!(measured, "klt {name}: {err:.2} px");
+                        }
+                        (Err(e), _) => assert!(
+                            kind != EstimatorKind::Klt || long_blur,
+                            "klt refused {name}: {e}"
+                        ),
+                    }
+                }
+            }
+        }
+    }
+}
