@@ -142,3 +142,43 @@ fn the_tracker_keeps_the_pad_in_small_views_down_to_the_skids() {
     // Views binned up to about 3 x near the ground: a third of a view pixel is a camera pixel.
     assert!(worst < 1.5, "worst error {worst:.2} px");
 }
+
+/// The pad under the outdoor corruptions of `ofvision::outdoor` (motion blur, tone curves,
+/// clipped and dim exposure, JPEG, vignetting, dead pixels, low light, a cloud's shadow, several
+/// at once), from 20 m to 0.4 m: found in every frame but the longest blur's, its centre within
+/// 1 px of the truth.
+#[test]
+fn the_pad_is_found_through_outdoor_corruptions() {
+    use ofvision::corrupt::{Case, Class};
+    use ofvision::outdoor::{outdoor, Outdoor};
+    use rand::SeedableRng;
+    let det = PadDetector::new(PadSpec::nested_aruco()).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let view = full(1.0);
+    for (k, h) in [20.0, 2.0, 0.4].into_iter().enumerate() {
+        let q = UnitQuaternion::from_euler_angles(0.04, -0.03, 0.5 * k as f64);
+        let pos = V3::new(0.1 * h, -0.08 * h, -h);
+        let img = renderer(&[V3::zeros()], 2.0)
+            .render_view(&q, &pos, &view)
+            .unwrap();
+        let t = truth(&q, &pos);
+        for kind in Outdoor::ALL {
+            let case = Case {
+                class: Class::Shift,
+                level: 0.0,
+                prev: img.clone(),
+                curr: img.clone(),
+                truth: None,
+            };
+            let seen = outdoor(&case, kind, &mut rng).unwrap().curr;
+            let name = kind.name();
+            match det.detect(&seen, &view) {
+                Ok(d) => {
+                    let err = ((d.pixel.0 - t.0).powi(2) + (d.pixel.1 - t.1).powi(2)).sqrt();
+                    assert!(err < 1.0, "{h} m, {name}: {err:.2} px");
+                }
+                Err(e) => assert!(kind == Outdoor::MotionBlur(16), "{h} m, {name}: {e}"),
+            }
+        }
+    }
+}
