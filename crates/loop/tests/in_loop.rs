@@ -126,15 +126,21 @@ fn with_the_target_from_the_frames_it_lands_on_the_pad() {
 /// The class of the all-vision hard touchdowns (README): in the last decimetre the section
 /// sees a few cells of the smallest marker, the flow is refused past its hold, the no-flow
 /// fallback climbs, and the flow it comes back to reads the climb as a large one. Run 592 of
-/// the 1000-run campaign is one: without the near-ground hold it touches down above 0.5 m/s;
-/// with it (the pad's height under `no_flow.hold_below_m`) it lands softly.
+/// the 1000-run campaign is one: without the near-ground hold, and with the innovation gate
+/// comparing with a filtered flow of any age, it touches down above 0.5 m/s (0.535); with the
+/// hold (the pad's height under `no_flow.hold_below_m`) it lands softly (0.051). The gate's
+/// bound on its reference's age alone lands it at 0.317 m/s.
 #[test]
 fn near_the_pad_a_lost_flow_is_held_and_the_touchdown_is_soft() {
     use ofsim::campaign::{run_scenario, Profile};
     let impact = |hold: &str| {
+        let gate_age = if hold == "0" { "1000" } else { "0.25" };
         let base = load(
             "vision_all_tracking",
-            &[("controller.no_flow.hold_below_m", hold)],
+            &[
+                ("controller.no_flow.hold_below_m", hold),
+                ("controller.validity.max_gate_reference_age_s", gate_age),
+            ],
         );
         let sc = run_scenario(&base, Profile::Nominal, 0.0, 592).unwrap();
         let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();
