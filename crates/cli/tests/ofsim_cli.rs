@@ -111,3 +111,45 @@ fn bad_input_gets_a_clear_error() {
     );
     std::fs::remove_file(bad).ok();
 }
+
+/// A bound set to infinity (the innovation gate off) survives the JSON outputs: a sharded
+/// campaign's parts carry it as `"inf"` (JSON has no infinity; `null` would not read back) and
+/// merge, and the merged provenance says it.
+#[test]
+fn an_infinite_bound_survives_a_sharded_campaign() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenarios().join("noisy_tracking.toml");
+    let set = "controller.validity.max_flow_innovation_1_s=inf";
+    let mut parts = Vec::new();
+    for k in 0..2 {
+        let part = dir.path().join(format!("part-{k}.json"));
+        let shard = format!("{k}/2");
+        let (code, _, err) = ofsim(&[
+            "campaign",
+            sc.to_str().unwrap(),
+            "--runs",
+            "2",
+            "--quiet",
+            "--shard",
+            &shard,
+            "--set",
+            set,
+            "--out",
+            part.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        parts.push(part);
+    }
+    let merged = dir.path().join("campaign.json");
+    let (code, _, err) = ofsim(&[
+        "campaign-merge",
+        parts[0].to_str().unwrap(),
+        parts[1].to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&merged).unwrap()).unwrap();
+    let gate = &json["provenance"]["scenario"]["controller"]["validity"]["max_flow_innovation_1_s"];
+    assert_eq!(gate, "inf", "{gate}");
+}

@@ -70,6 +70,7 @@ pub struct AttitudeGains {
     pub k2_s: Vec3,
     /// Clip of the angle error per axis, rad (module doc). Ours: 0.1 rad (a slew rate of
     /// 0.75 rad/s with our `k2`); infinite reproduces the bare eq (23).
+    #[cfg_attr(feature = "serde", serde(with = "crate::serde_float"))]
     pub max_angle_error_rad: f32,
 }
 

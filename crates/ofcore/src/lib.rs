@@ -102,6 +102,8 @@ pub mod target_tracking;
 
 #[cfg(feature = "serde")]
 mod serde_array;
+#[cfg(feature = "serde")]
+mod serde_float;
 
 pub use attitude::Attitude;
 

@@ -178,6 +178,7 @@ pub struct Validity {
     /// Innovation gate: a flow sample farther than this from the filtered flow is refused as an
     /// outlier, 1/s; infinite turns the gate off. Ours: 0.5 (about 5 sigma of Table I's EVA
     /// noise carried to our camera; the true flow moves far less between frames).
+    #[cfg_attr(feature = "serde", serde(with = "crate::serde_float"))]
     pub max_flow_innovation_1_s: f32,
     /// The innovation gate compares a sample with the filtered flow only while the filter's
     /// last sample is at most this old, s: an older filtered flow is no reference (the flow
@@ -186,6 +187,7 @@ pub struct Validity {
     /// filter. Infinite: always compare. Ours: 0.25 (the flow's hold, six frames at 25 Hz;
     /// the all-vision avoidance campaign's one hard touchdown, run 23, was a landing whose
     /// sparse good estimates the gate refused against a filtered flow a second old).
+    #[cfg_attr(feature = "serde", serde(with = "crate::serde_float"))]
     pub max_gate_reference_age_s: f32,
     /// Smallest accepted flow quality, 0-255 (PX4 convention). Ours: 1 (only quality 0 refused).
     pub min_flow_quality: u8,

@@ -606,4 +606,30 @@ mod round_trip {
         assert_eq!(back, s);
         assert_eq!(back.controller.params.validity.max_flow_1_s, 8.0);
     }
+
+    /// A bound that is off (infinite) is written as `"inf"` in JSON (which has no infinity)
+    /// and in TOML, and reads back as infinity from either, or from TOML's own `inf`.
+    #[test]
+    fn an_infinite_bound_serialises_back_to_itself() {
+        let text = "name = \"t\"\n[initial]\nposition_ned_m = [4.0, 4.0, -20.0]\n[controller]\nmode = \"hover\"\n[controller.validity]\nmax_flow_innovation_1_s = inf\nmax_gate_reference_age_s = \"Infinity\"\n";
+        let s = Scenario::from_toml(text, "t.toml", &[]).unwrap();
+        let v = &s.controller.params.validity;
+        assert_eq!(v.max_flow_innovation_1_s, f32::INFINITY);
+        assert_eq!(v.max_gate_reference_age_s, f32::INFINITY);
+        let json = serde_json::to_string(&s).unwrap();
+        assert!(
+            json.contains("\"max_flow_innovation_1_s\":\"inf\""),
+            "{json}"
+        );
+        let back: Scenario = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, s);
+        let again = toml::to_string(&s).unwrap();
+        assert_eq!(Scenario::from_toml(&again, "again.toml", &[]).unwrap(), s);
+        // Any other string is refused, naming what is expected.
+        let bad = text.replace("\"Infinity\"", "\"huge\"");
+        let e = Scenario::from_toml(&bad, "t.toml", &[])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("\"inf\""), "{e}");
+    }
 }
