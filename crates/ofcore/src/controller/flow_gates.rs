@@ -52,9 +52,9 @@ pub(crate) enum GateVerdict {
 
 /// Refuses a sample farther than `max_innovation` from the filtered flow, unless more than
 /// `reopen_after` were refused in a row (then a real jump must not lock the flow out), or the
-/// filtered flow is older than the flow's hold (then it is no reference: the flow moved while
-/// no sample came, by more than a frame's motion near the ground, and the sample restarts the
-/// filter).
+/// filtered flow is stale, older than `validity.max_gate_reference_age_s` (then it is no
+/// reference: the flow moved while no sample came, by more than a frame's motion near the
+/// ground, and the sample restarts the filter).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct InnovationGate {
     refused_in_a_row: u8,
@@ -67,7 +67,7 @@ impl InnovationGate {
         }
     }
 
-    /// `filtered` is the filtered flow, `stale` true when it is older than the flow's hold.
+    /// `filtered` is the filtered flow, `stale` true when it is older than its bound.
     pub fn check(
         &mut self,
         w: &Vec3,
@@ -136,7 +136,7 @@ mod tests {
     }
 
     #[test]
-    fn a_filtered_flow_older_than_its_hold_gates_nothing() {
+    fn a_stale_filtered_flow_refuses_nothing_and_restarts_the_filter() {
         let mut g = InnovationGate::new();
         let f = Some(Vec3::zeros());
         let far = Vec3::new(1.0, 0.0, 0.0);
