@@ -400,11 +400,16 @@ fn section(source: &dyn Source, side: u32, map: &Prior) -> GrayImage {
 }
 
 fn scaled(img: &GrayImage, gain: f64) -> GrayImage {
+    toned(img, |v| v * gain)
+}
+
+/// `img` with each gray level `v` turned into `f(v)`, rounded and clipped to 0-255.
+pub(crate) fn toned(img: &GrayImage, f: impl Fn(f64) -> f64) -> GrayImage {
     GrayImage {
         data: img
             .data
             .iter()
-            .map(|&v| (f64::from(v) * gain).round().clamp(0.0, 255.0) as u8)
+            .map(|&v| f(f64::from(v)).round().clamp(0.0, 255.0) as u8)
             .collect(),
         ..img.clone()
     }
@@ -427,7 +432,8 @@ fn blurred(img: &GrayImage, sigma: f64) -> Result<GrayImage, CorruptError> {
     })
 }
 
-fn noisy(img: &GrayImage, sigma: f64, r: &mut ChaCha8Rng) -> GrayImage {
+/// `img` with Gaussian noise of `sigma` gray levels, rounded and clipped to 0-255.
+pub(crate) fn noisy(img: &GrayImage, sigma: f64, r: &mut ChaCha8Rng) -> GrayImage {
     GrayImage {
         data: img
             .data

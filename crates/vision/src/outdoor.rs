@@ -14,7 +14,7 @@
 //! | `cloud_shadow` | `curr` | a soft-edged band over 40 % of it darkened to half |
 //! | `together` | both | gamma 1.4 and a 2 px blur on `curr`, noise of 6 gray levels, JPEG 30 |
 
-use crate::corrupt::{Case, CorruptError};
+use crate::corrupt::{noisy, toned, Case, CorruptError};
 use crate::GrayImage;
 use opencv::core::{self, Mat, Point, Vector};
 use opencv::imgcodecs;
@@ -22,7 +22,6 @@ use opencv::imgproc;
 use opencv::prelude::*;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 
 /// An outdoor corruption (the module's table).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -115,31 +114,6 @@ pub fn outdoor(case: &Case, kind: Outdoor, r: &mut ChaCha8Rng) -> Result<Case, C
     })
 }
 
-fn toned(img: &GrayImage, f: impl Fn(f64) -> f64) -> GrayImage {
-    GrayImage {
-        data: img
-            .data
-            .iter()
-            .map(|&v| f(f64::from(v)).round().clamp(0.0, 255.0) as u8)
-            .collect(),
-        ..img.clone()
-    }
-}
-
-fn noisy(img: &GrayImage, sigma: f64, r: &mut ChaCha8Rng) -> GrayImage {
-    GrayImage {
-        data: img
-            .data
-            .iter()
-            .map(|&v| {
-                let n: f64 = StandardNormal.sample(r);
-                (f64::from(v) + sigma * n).round().clamp(0.0, 255.0) as u8
-            })
-            .collect(),
-        ..img.clone()
-    }
-}
-
 fn mat_of(img: &GrayImage) -> Result<Mat, CorruptError> {
     Ok(
         Mat::new_rows_cols_with_data(img.height as i32, img.width as i32, &img.data)?
@@ -205,17 +179,30 @@ fn jpeg(img: &GrayImage, quality: u8) -> Result<GrayImage, CorruptError> {
 }
 
 fn vignetted(img: &GrayImage) -> GrayImage {
-    let (w, h) = (img.width as usize, img.height as usize);
-    let (cx, cy) = ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
+    let (cx, cy) = centre(img);
     let corner2 = cx * cx + cy * cy;
+    shaded(img, |x, y| 1.0 - 0.5 * (x * x + y * y) / corner2)
+}
+
+/// The centre of `img`, px from its first pixel.
+fn centre(img: &GrayImage) -> (f64, f64) {
+    (
+        (f64::from(img.width) - 1.0) / 2.0,
+        (f64::from(img.height) - 1.0) / 2.0,
+    )
+}
+
+/// `img` with each pixel times `gain(x, y)`, `(x, y)` from its centre, rounded and clipped.
+fn shaded(img: &GrayImage, gain: impl Fn(f64, f64) -> f64) -> GrayImage {
+    let w = img.width as usize;
+    let (cx, cy) = centre(img);
     let data = img
         .data
         .iter()
         .enumerate()
         .map(|(k, &v)| {
-            let (x, y) = ((k % w) as f64 - cx, (k / w) as f64 - cy);
-            let gain = 1.0 - 0.5 * (x * x + y * y) / corner2;
-            (f64::from(v) * gain).round().clamp(0.0, 255.0) as u8
+            let (x, y) = ((k % w.max(1)) as f64 - cx, (k / w.max(1)) as f64 - cy);
+            (f64::from(v) * gain(x, y)).round().clamp(0.0, 255.0) as u8
         })
         .collect();
     GrayImage {
@@ -240,24 +227,12 @@ fn dead_pixels(prev: &GrayImage, curr: &GrayImage, r: &mut ChaCha8Rng) -> (GrayI
 /// Half the light over a band of 40 % of the image across direction `angle_deg`, its edge soft
 /// over 10 px.
 fn shadowed(img: &GrayImage, angle_deg: f64) -> GrayImage {
-    let (w, h) = (img.width as usize, img.height as usize);
     let (s, c) = angle_deg.to_radians().sin_cos();
-    let (cx, cy) = ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
+    let (cx, cy) = centre(img);
     let reach = (cx.abs() * c.abs() + cy.abs() * s.abs()).max(1.0);
     let edge = reach * (1.0 - 2.0 * 0.4);
-    let data = img
-        .data
-        .iter()
-        .enumerate()
-        .map(|(k, &v)| {
-            let (x, y) = ((k % w) as f64 - cx, (k / w) as f64 - cy);
-            let d = x * c + y * s - edge;
-            let shade = 1.0 - 0.5 * (0.5 + d / 10.0).clamp(0.0, 1.0);
-            (f64::from(v) * shade).round().clamp(0.0, 255.0) as u8
-        })
-        .collect();
-    GrayImage {
-        data,
-        ..img.clone()
-    }
+    shaded(img, |x, y| {
+        let d = x * c + y * s - edge;
+        1.0 - 0.5 * (0.5 + d / 10.0).clamp(0.0, 1.0)
+    })
 }
