@@ -22,7 +22,7 @@ use super::texture::{fast_log2, to_fixed, FRAC_BITS};
 use crate::vehicle::V3;
 use nalgebra::Matrix3;
 use ofio::{GrayImage, View};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 /// Samples a tile side.
 const TILE_BITS: u32 = 6;
@@ -44,7 +44,9 @@ const MAX_RANGE_M: f64 = 20_000.0;
 /// The cache of ground tiles.
 #[derive(Debug, Clone, Default)]
 pub struct Atlas {
-    index: HashMap<(i32, i64, i64), usize>,
+    /// Tile keys to indices into `tiles` (Fx hashing: every row looks its first tiles up,
+    /// and SipHash cost about 6 % of a frame's time).
+    index: FxHashMap<(i32, i64, i64), usize>,
     tiles: Vec<Box<Tile>>,
     /// Per tile, the row it was last looked up in ([`Atlas::rows`] then).
     used: Vec<u64>,
