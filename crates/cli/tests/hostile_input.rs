@@ -144,6 +144,26 @@ fn scenario_cases() -> Vec<Case> {
             "sim.dt_s",
         ),
         set_case(
+            "a thrust lag RK4 cannot integrate is refused (it diverged at once)",
+            "vehicle.thrust_time_constant_s=1e-300",
+            "vehicle.thrust_time_constant_s",
+        ),
+        set_case(
+            "a torque lag under half a step is refused, named as the torque's",
+            "vehicle.torque_time_constant_s=0.0003",
+            "vehicle.torque_time_constant_s",
+        ),
+        set_case(
+            "a negative torque lag is named as the torque's",
+            "vehicle.torque_time_constant_s=-1",
+            "vehicle.torque_time_constant_s",
+        ),
+        set_case(
+            "a start at 1e300 m/s is refused",
+            "initial.velocity_ned_m_s=[1e300, 0, 0]",
+            "initial.velocity_ned_m_s",
+        ),
+        set_case(
             "a tiny camera rate is refused",
             "camera.rate_hz=1e-300",
             "camera.rate_hz",

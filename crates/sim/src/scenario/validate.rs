@@ -10,6 +10,10 @@ use crate::world::SKID_HEIGHT_M;
 /// The shortest physics step, s (1 us: a 1 MHz integration, far finer than the rigid body needs).
 pub const MIN_DT_S: f64 = 1e-6;
 
+/// The shortest positive actuator lag, in physics steps: RK4's stability bound on a
+/// first-order lag is `dt / tau < 2.785`; half a step keeps a margin of 1.4.
+pub const MIN_LAG_STEPS: f64 = 0.5;
+
 /// The most physics steps of a run (1e8: 28 hours of flight at 1 kHz).
 pub const MAX_STEPS: f64 = 1e8;
 
@@ -22,6 +26,10 @@ pub const MAX_SWEEP_STARTS: usize = 10_000_000;
 
 /// The farthest a start may be from the origin, m (the loop's divergence limit).
 pub const MAX_START_DISTANCE_M: f64 = 1e4;
+
+/// The fastest start, m/s: the speed of sound, far beyond any VTOL (an RMAX cruises at 20 m/s);
+/// a start at 1e300 m/s flew as a run diverged at 0 s instead of being refused.
+pub const MAX_START_SPEED_M_S: f64 = 340.0;
 
 /// A failed check: the key (dotted) and what is wrong.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,6 +68,7 @@ impl Scenario {
         self.vehicle
             .validate()
             .map_err(|e| at(&format!("vehicle.{}", e.key()), K::Vehicle(e)))?;
+        self.validate_actuator_lags()?;
         self.camera
             .validate()
             .map_err(|e| at(&format!("camera.{}", e.key()), K::Camera(e)))?;
@@ -96,6 +105,13 @@ impl Scenario {
             return Err(at(
                 "initial.position_ned_m",
                 K::Invalid("the start must be within 1e4 m of the origin (the divergence limit)"),
+            ));
+        }
+        let speed = i.velocity_ned_m_s.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if speed >= MAX_START_SPEED_M_S {
+            return Err(at(
+                "initial.velocity_ned_m_s",
+                K::Invalid("the start's speed must be below 340 m/s (the speed of sound)"),
             ));
         }
         if -i.position_ned_m[2] <= SKID_HEIGHT_M {
@@ -155,6 +171,29 @@ impl Scenario {
                     &format!("obstacles[{k}]"),
                     K::Invalid(
                         "needs a finite position, 0 <= collision radius < influence radius, k_o >= 0",
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The actuators' lags are integrated with the rigid body by RK4 at `sim.dt_s`, which is
+    /// unstable for a lag shorter than `dt_s / 2.785` (0.3 ms at 1 kHz diverges at once): a
+    /// positive time constant must be at least [`MIN_LAG_STEPS`] steps; 0 is an instant
+    /// actuator.
+    fn validate_actuator_lags(&self) -> Result<(), Invalid> {
+        let v = &self.vehicle;
+        for (key, tau) in [
+            ("vehicle.thrust_time_constant_s", v.thrust_time_constant_s),
+            ("vehicle.torque_time_constant_s", v.torque_time_constant_s),
+        ] {
+            if tau > 0.0 && tau < MIN_LAG_STEPS * self.sim.dt_s {
+                return Err(at(
+                    key,
+                    K::Invalid(
+                        "a positive time constant must be at least half of sim.dt_s (RK4 \
+                         diverges below it): 0 makes the actuator instant, or shorten sim.dt_s",
                     ),
                 ));
             }

@@ -53,8 +53,10 @@ pub enum VehicleError {
     InertiaTriangle,
     /// `max_thrust_n` or a `max_torque_nm` is not a positive finite number.
     Limits,
-    /// A time constant is negative or not finite.
-    TimeConstant,
+    /// `thrust_time_constant_s` is negative or not finite.
+    ThrustTimeConstant,
+    /// `torque_time_constant_s` is negative or not finite.
+    TorqueTimeConstant,
     /// `drag_n_per_m2_s2` is negative or not finite.
     Drag,
 }
@@ -66,7 +68,8 @@ impl VehicleError {
             Self::Mass => "mass_kg",
             Self::Inertia | Self::InertiaTriangle => "inertia_kg_m2",
             Self::Limits => "max_thrust_n",
-            Self::TimeConstant => "thrust_time_constant_s",
+            Self::ThrustTimeConstant => "thrust_time_constant_s",
+            Self::TorqueTimeConstant => "torque_time_constant_s",
             Self::Drag => "drag_n_per_m2_s2",
         }
     }
@@ -79,7 +82,8 @@ impl fmt::Display for VehicleError {
             Self::Inertia => "inertia_kg_m2 must be positive and finite",
             Self::InertiaTriangle => "inertia_kg_m2 breaks the triangle inequality of a rigid body",
             Self::Limits => "max_thrust_n and max_torque_nm must be positive and finite",
-            Self::TimeConstant => "the time constants must be non-negative and finite",
+            Self::ThrustTimeConstant => "thrust_time_constant_s must be non-negative and finite",
+            Self::TorqueTimeConstant => "torque_time_constant_s must be non-negative and finite",
             Self::Drag => "drag_n_per_m2_s2 must be non-negative and finite",
         })
     }
@@ -105,8 +109,11 @@ impl VehicleParams {
         if !pos(self.max_thrust_n) || !self.max_torque_nm.iter().all(|t| pos(*t)) {
             return Err(VehicleError::Limits);
         }
-        if !nonneg(self.thrust_time_constant_s) || !nonneg(self.torque_time_constant_s) {
-            return Err(VehicleError::TimeConstant);
+        if !nonneg(self.thrust_time_constant_s) {
+            return Err(VehicleError::ThrustTimeConstant);
+        }
+        if !nonneg(self.torque_time_constant_s) {
+            return Err(VehicleError::TorqueTimeConstant);
         }
         if !nonneg(self.drag_n_per_m2_s2) {
             return Err(VehicleError::Drag);
