@@ -159,6 +159,11 @@ fn scenario_cases() -> Vec<Case> {
             "vehicle.torque_time_constant_s",
         ),
         set_case(
+            "a drag RK4 cannot integrate is refused",
+            "vehicle.drag_n_per_m2_s2=1e300",
+            "vehicle.drag_n_per_m2_s2",
+        ),
+        set_case(
             "a start at 1e300 m/s is refused",
             "initial.velocity_ned_m_s=[1e300, 0, 0]",
             "initial.velocity_ned_m_s",

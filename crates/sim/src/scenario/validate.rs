@@ -68,7 +68,7 @@ impl Scenario {
         self.vehicle
             .validate()
             .map_err(|e| at(&format!("vehicle.{}", e.key()), K::Vehicle(e)))?;
-        self.validate_actuator_lags()?;
+        self.validate_integrable()?;
         self.camera
             .validate()
             .map_err(|e| at(&format!("camera.{}", e.key()), K::Camera(e)))?;
@@ -181,8 +181,9 @@ impl Scenario {
     /// The actuators' lags are integrated with the rigid body by RK4 at `sim.dt_s`, which is
     /// unstable for a lag shorter than `dt_s / 2.785` (0.3 ms at 1 kHz diverges at once): a
     /// positive time constant must be at least [`MIN_LAG_STEPS`] steps; 0 is an instant
-    /// actuator.
-    fn validate_actuator_lags(&self) -> Result<(), Invalid> {
+    /// actuator. The quadratic drag likewise: its rate `2 k |v| / m` at the fastest start
+    /// ([`MAX_START_SPEED_M_S`]) at most `1 / MIN_LAG_STEPS` per step (1e300 diverged at once).
+    fn validate_integrable(&self) -> Result<(), Invalid> {
         let v = &self.vehicle;
         for (key, tau) in [
             ("vehicle.thrust_time_constant_s", v.thrust_time_constant_s),
@@ -197,6 +198,17 @@ impl Scenario {
                     ),
                 ));
             }
+        }
+        // The drag's rate, 2 k |v| / m at the fastest start, within the same bound.
+        let drag_rate = 2.0 * v.drag_n_per_m2_s2 * MAX_START_SPEED_M_S / v.mass_kg;
+        if drag_rate * self.sim.dt_s > 1.0 / MIN_LAG_STEPS {
+            return Err(at(
+                "vehicle.drag_n_per_m2_s2",
+                K::Invalid(
+                    "the drag must be integrable by RK4 at sim.dt_s up to 340 m/s: below \
+                     mass_kg / (340 m/s dt_s) (276 at 1 kHz for 94 kg; 0.37 is an RMAX's)",
+                ),
+            ));
         }
         Ok(())
     }
