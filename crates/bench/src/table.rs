@@ -207,6 +207,10 @@ impl Collect {
         };
         let dt64 = f64::from(dt);
         let d = -(p0[2] + p1[2]) / 2.0;
+        if !(d > 0.0) {
+            // At or under the ground: the pair has no true translational flow.
+            return Ok(());
+        }
         let w_true: [f64; 3] = std::array::from_fn(|k| -(p1[k] - p0[k]) / dt64 / d);
         if let Some(w) = w_est {
             for (k, v) in self.w.iter_mut().enumerate() {

@@ -355,3 +355,60 @@ fn the_binary_writes_pairs_and_goes_on_past_a_bad_folder() {
         "{pairs}"
     );
 }
+
+/// Set `column` of row `row` (1 = the first frame) of the folder's `frames.csv` to `value`.
+fn set_cell(dir: &Path, row: usize, column: &str, value: &str) {
+    let text = std::fs::read_to_string(dir.join("frames.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    let col = lines[0].split(',').position(|c| c == column).unwrap();
+    let mut cells: Vec<String> = lines[row].split(',').map(str::to_owned).collect();
+    cells[col] = value.to_owned();
+    lines[row] = cells.join(",");
+    std::fs::write(dir.join("frames.csv"), lines.join("\n")).unwrap();
+}
+
+/// The w* error statistics of the default estimator on the folder.
+fn w_errors(dir: &Path) -> Vec<ofbench::table::Stat> {
+    let mut seq = Sequence::open(dir).unwrap();
+    let mut c = Collect::default();
+    let mut est = EstimatorKind::default().build().unwrap();
+    c.run(est.as_mut(), &mut seq, false).unwrap();
+    let row = c.finish("klt", "w");
+    row.w_error
+        .iter()
+        .chain(row.w_error_model.iter())
+        .copied()
+        .collect()
+}
+
+/// Values out of their physical range are refused naming the row and the range (a true `b` of
+/// 1e300 px was accepted and made the table's std `inf`); a pair at the ground has no true
+/// flow rather than an infinite one.
+#[test]
+fn values_beyond_their_range_are_refused_and_a_pair_at_the_ground_has_no_true_flow() {
+    for (column, value, says) in [
+        ("bx_px", "1e300", "1e6 px"),
+        ("a12", "-2e3", "true A"),
+        ("q_rad_s", "1e4", "1e3 rad/s"),
+        ("z_ned_m", "-1e300", "1e7 m"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        copy_seq(dir.path());
+        set_cell(dir.path(), 15, column, value);
+        let err = Sequence::open(dir.path()).unwrap_err();
+        assert!(
+            err.row == Some(16) && err.to_string().contains(says),
+            "{column} = {value}: {err}"
+        );
+    }
+    let dir = tempfile::tempdir().unwrap();
+    copy_seq(dir.path());
+    let before = w_errors(dir.path());
+    // Frames 14 and 15 at the ground: the pair between them has a mean height of 0.
+    set_cell(dir.path(), 15, "z_ned_m", "0");
+    set_cell(dir.path(), 16, "z_ned_m", "0");
+    for (b, a) in before.iter().zip(w_errors(dir.path())) {
+        assert_eq!(a.n + 1, b.n, "{a:?} against {b:?}");
+        assert!(a.mean.is_some_and(f64::is_finite) && a.std.is_some_and(f64::is_finite));
+    }
+}

@@ -340,8 +340,45 @@ fn read_camera(dir: &Path) -> Result<Camera, RecordedError> {
     Ok(camera)
 }
 
-/// One row's checks (`i` its index): every value finite, the rates and the quaternion whole or
-/// absent, the quaternion of unit norm, frames consecutive, time increasing.
+/// The largest body rate a row may give, rad/s: far beyond any gyro's range (a 2000 deg/s
+/// MEMS gyro reads 35 rad/s).
+pub const MAX_RATE_RAD_S: f64 = 1e3;
+/// The largest term of a true `A` a row may give: a pair whose frames still overlap has terms
+/// near 1 (the ground's scale between two frames).
+pub const MAX_TRUE_A: f64 = 1e3;
+/// The largest true `b` a row may give, px: beyond any frame's side (16384 px).
+pub const MAX_TRUE_B_PX: f64 = 1e6;
+/// The farthest position a row may give, m, per axis.
+pub const MAX_POSITION_M: f64 = 1e7;
+
+/// A row's values within their physical ranges, so that no statistic of them overflows (a
+/// true `b` of 1e300 px made a std of `inf`).
+fn check_ranges(r: &FrameRow) -> Result<(), RecordedErrorKind> {
+    let within = |v: &[Option<f64>], max: f64| v.iter().flatten().all(|x| x.abs() <= max);
+    if !within(&[r.p_rad_s, r.q_rad_s, r.r_rad_s], MAX_RATE_RAD_S) {
+        return Err(RecordedErrorKind::Invalid(
+            "a body rate is beyond 1e3 rad/s (p_rad_s, q_rad_s, r_rad_s are rad/s)",
+        ));
+    }
+    if !within(&[r.a11, r.a12, r.a21, r.a22], MAX_TRUE_A) {
+        return Err(RecordedErrorKind::Invalid(
+            "a true A term is beyond 1e3 (a11..a22 map one frame to the next: near 1)",
+        ));
+    }
+    if !within(&[r.bx_px, r.by_px], MAX_TRUE_B_PX) {
+        return Err(RecordedErrorKind::Invalid("a true b is beyond 1e6 px"));
+    }
+    if !within(&[r.x_ned_m, r.y_ned_m, r.z_ned_m], MAX_POSITION_M) {
+        return Err(RecordedErrorKind::Invalid(
+            "a position is beyond 1e7 m (x_ned_m, y_ned_m, z_ned_m are m)",
+        ));
+    }
+    Ok(())
+}
+
+/// One row's checks (`i` its index): every value finite and in range ([`check_ranges`]), the
+/// rates and the quaternion whole or absent, the quaternion of unit norm, frames consecutive,
+/// time increasing.
 fn check_row(r: &FrameRow, i: usize, prev: Option<&FrameRow>) -> Result<(), RecordedErrorKind> {
     let optional = [
         r.p_rad_s, r.q_rad_s, r.r_rad_s, r.qw, r.qx, r.qy, r.qz, r.height_m, r.a11, r.a12, r.a21,
@@ -350,6 +387,7 @@ fn check_row(r: &FrameRow, i: usize, prev: Option<&FrameRow>) -> Result<(), Reco
     if !r.t_s.is_finite() || optional.iter().flatten().any(|x| !x.is_finite()) {
         return Err(RecordedErrorKind::Invalid("a value is not finite"));
     }
+    check_ranges(r)?;
     let rates = [r.p_rad_s, r.q_rad_s, r.r_rad_s];
     if r.rates().is_none() && rates.iter().any(Option::is_some) {
         return Err(RecordedErrorKind::Invalid(
