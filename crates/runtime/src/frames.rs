@@ -46,7 +46,7 @@ pub struct Slot {
     pub arrived: AtomicU64,
     /// Frames overwritten before the runtime took them.
     pub dropped: AtomicU64,
-    /// The source's last error, for the log.
+    /// The source's last error, until the runtime takes it ([`Slot::take_error`]).
     pub error: Mutex<Option<String>>,
 }
 
@@ -63,6 +63,11 @@ impl Slot {
     /// The newest frame, if one arrived since the last take.
     pub fn take(&self) -> Option<Frame> {
         self.frame.lock().ok().and_then(|mut g| g.take())
+    }
+
+    /// The source's error since the last take, if any.
+    pub fn take_error(&self) -> Option<String> {
+        self.error.lock().ok().and_then(|mut g| g.take())
     }
 
     fn fail(&self, e: String) {
@@ -114,31 +119,27 @@ impl std::str::FromStr for Source {
 /// Start the source's thread; it runs until `stop`.
 pub fn spawn(source: Source, capture_delay_s: f64, slot: Arc<Slot>, stop: Arc<AtomicBool>) {
     let delay = Duration::from_secs_f64(capture_delay_s);
-    std::thread::spawn(move || match source {
-        Source::Stream(addr) => stream(&addr, &slot, &stop),
-        Source::Folder(dir) => folder(&dir, &slot, &stop),
-        Source::Device(i) => capture(
-            opencv::videoio::VideoCapture::new(i, opencv::videoio::CAP_ANY),
-            delay,
-            &slot,
-            &stop,
-        ),
-        Source::File(p) => capture(
-            opencv::videoio::VideoCapture::from_file(&p, opencv::videoio::CAP_ANY),
-            delay,
-            &slot,
-            &stop,
-        ),
-        Source::Gst(p) => capture(
-            opencv::videoio::VideoCapture::from_file(&p, opencv::videoio::CAP_GSTREAMER),
-            delay,
-            &slot,
-            &stop,
-        ),
+    std::thread::spawn(move || {
+        use opencv::videoio::{VideoCapture, CAP_ANY, CAP_GSTREAMER};
+        let (what, cap) = match source {
+            Source::Stream(addr) => return stream(&addr, &slot, &stop),
+            Source::Folder(dir) => return folder(&dir, &slot, &stop),
+            Source::Device(i) => (format!("device {i}"), VideoCapture::new(i, CAP_ANY)),
+            Source::File(p) => (format!("file `{p}`"), VideoCapture::from_file(&p, CAP_ANY)),
+            Source::Gst(p) => (
+                format!("pipeline `{p}`"),
+                VideoCapture::from_file(&p, CAP_GSTREAMER),
+            ),
+        };
+        capture(&what, cap, delay, &slot, &stop);
     });
 }
 
 fn stream(addr: &str, slot: &Slot, stop: &AtomicBool) {
+    // An address that names no socket never connects: an error, not a wait for the stream.
+    if let Err(e) = std::net::ToSocketAddrs::to_socket_addrs(addr) {
+        return slot.fail(format!("stream `{addr}` is no HOST:PORT: {e}"));
+    }
     while !stop.load(Ordering::Relaxed) {
         let Ok(mut s) = TcpStream::connect(addr) else {
             std::thread::sleep(Duration::from_millis(50));
@@ -193,7 +194,9 @@ fn folder(dir: &std::path::Path, slot: &Slot, stop: &AtomicBool) {
     }
 }
 
+/// Frames from `cap` (`what` names it in errors) until `stop` or its end.
 fn capture(
+    what: &str,
     cap: opencv::Result<opencv::videoio::VideoCapture>,
     delay: Duration,
     slot: &Slot,
@@ -201,8 +204,8 @@ fn capture(
 ) {
     let mut cap = match cap {
         Ok(c) if c.is_opened().unwrap_or(false) => c,
-        Ok(_) => return slot.fail("the capture could not be opened".into()),
-        Err(e) => return slot.fail(e.to_string()),
+        Ok(_) => return slot.fail(format!("{what}: OpenCV could not open the capture")),
+        Err(e) => return slot.fail(format!("{what}: {e}")),
     };
     let mut m = opencv::core::Mat::default();
     while !stop.load(Ordering::Relaxed) {
@@ -217,8 +220,8 @@ fn capture(
                     });
                 }
             }
-            Ok(_) => return slot.fail("the capture ended".into()),
-            Err(e) => return slot.fail(e.to_string()),
+            Ok(_) => return slot.fail(format!("{what}: the capture ended")),
+            Err(e) => return slot.fail(format!("{what}: {e}")),
         }
     }
 }
@@ -263,5 +266,38 @@ mod tests {
         assert_eq!(slot.take().map(|f| f.exposure), Some(Stamp::Autopilot(2)));
         assert!(slot.take().is_none());
         assert_eq!(slot.dropped.load(Ordering::Relaxed), 1);
+    }
+
+    /// The error of a source started with `source`, waited for up to 5 s.
+    fn error_of(source: &str) -> Option<String> {
+        let (slot, stop) = (Arc::new(Slot::default()), Arc::new(AtomicBool::new(false)));
+        spawn(source.parse().ok()?, 0.0, slot.clone(), stop.clone());
+        let t0 = Instant::now();
+        let e = loop {
+            if let Some(e) = slot.take_error() {
+                break Some(e);
+            }
+            if t0.elapsed() > Duration::from_secs(5) {
+                break None;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        stop.store(true, Ordering::Relaxed);
+        e
+    }
+
+    #[test]
+    fn a_source_that_cannot_deliver_says_why() {
+        let folder = error_of("folder:/nonexistent/ofuav-frames").unwrap_or_default();
+        assert!(folder.contains("/nonexistent/ofuav-frames"), "{folder}");
+        let stream = error_of("stream:256.1.1.1:5600").unwrap_or_default();
+        assert!(stream.contains("256.1.1.1:5600"), "{stream}");
+        let file = error_of("file:/nonexistent/ofuav.mp4").unwrap_or_default();
+        assert!(file.contains("/nonexistent/ofuav.mp4"), "{file}");
+        // Taken once: the next look finds nothing new.
+        let slot = Slot::default();
+        slot.fail("x".into());
+        assert_eq!(slot.take_error().as_deref(), Some("x"));
+        assert_eq!(slot.take_error(), None);
     }
 }

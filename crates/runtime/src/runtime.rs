@@ -77,6 +77,9 @@ pub struct RunReport {
     pub land_requests: u64,
     /// Priming setpoints sent outside OFFBOARD (`safety.prime_offboard`).
     pub primes: u64,
+    /// The frame source's errors as they happened: time (s) and the error (a folder that
+    /// does not open, a device that fails, a broken stream); consecutive repeats kept once.
+    pub frame_source_errors: Vec<(f64, String)>,
 }
 
 impl RunReport {
@@ -105,7 +108,11 @@ impl RunReport {
             ms(0.99),
             self.land_requests,
             self.transitions
-        )
+        ) + &self
+            .frame_source_errors
+            .iter()
+            .map(|(t, e)| format!("; frame source failed at {t:.2} s: {e}"))
+            .collect::<String>()
     }
 }
 
@@ -236,6 +243,7 @@ impl Runtime {
         let mut next_heartbeat = Instant::now();
         while until.is_none_or(|u| self.start.elapsed() < u) && !self.stop.load(Ordering::Relaxed) {
             self.drain_link();
+            self.note_source_error();
             if let Some(f) = self.slot.take() {
                 self.measure(f);
                 // A new measurement goes out at once (a step of the time since the last),
@@ -262,9 +270,21 @@ impl Runtime {
             std::thread::sleep(Duration::from_micros(500));
         }
         self.stop.store(true, Ordering::Relaxed);
+        self.note_source_error();
         self.report.frames_dropped = self.slot.dropped.load(Ordering::Relaxed);
         self.log.finish();
         self.report
+    }
+
+    /// The frame source's error, if it failed since the last look, into the report.
+    fn note_source_error(&mut self) {
+        let Some(e) = self.slot.take_error() else {
+            return;
+        };
+        let errors = &mut self.report.frame_source_errors;
+        if errors.last().is_none_or(|(_, last)| *last != e) {
+            errors.push((self.start.elapsed().as_secs_f64(), e));
+        }
     }
 
     fn drain_link(&mut self) {

@@ -48,7 +48,12 @@ fn main() -> ExitCode {
         Ok(rt) => {
             let report = rt.run(until);
             println!("{}", report.summary());
-            ExitCode::SUCCESS
+            // A run whose frames never came flew nothing it was asked to.
+            if report.frames == 0 && !report.frame_source_errors.is_empty() {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            }
         }
         Err(e) => {
             eprintln!("ofrt: {e}");
