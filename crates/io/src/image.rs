@@ -11,6 +11,11 @@ pub const MAX_IMAGE_FILE_BYTES: u64 = 256 << 20;
 /// The largest side of an image, px (16384: beyond any camera frame this library benches).
 pub const MAX_IMAGE_SIDE_PX: u32 = 16_384;
 
+/// The range of a pinhole focal length, px: 1 px (a 90 deg field of view over 2 px) to 1e6 px
+/// (a 1 mrad field over 1000 px, beyond any lens of this field). Outside it a focal length is
+/// a unit error, and in f32 (ofcore's) 1e300 px is infinite.
+pub const FOCAL_LENGTH_RANGE_PX: std::ops::RangeInclusive<f64> = 1.0..=1e6;
+
 /// Which part of a camera's image an image holds, and at what scale: a crop (a region of
 /// interest) and a binning of the full frame.
 ///

@@ -21,6 +21,10 @@ use std::path::Path;
 /// The largest configuration file, bytes.
 pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
 
+/// The largest hover thrust, N (1e7: a 1000 t vehicle; the thrust goes to ofcore in f32, where
+/// 1e300 is infinite).
+pub const MAX_HOVER_THRUST_N: f64 = 1e7;
+
 /// The MAVLink link to the autopilot.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -268,8 +272,13 @@ impl RuntimeConfig {
     fn check(&self) -> Result<(), (&'static str, &'static str)> {
         let pos = |x: f64| x > 0.0 && x.is_finite();
         let s = &self.safety;
+        if !ofio::image::FOCAL_LENGTH_RANGE_PX.contains(&self.camera.f_px) {
+            return Err(("camera.f_px", "must be 1 to 1e6 px"));
+        }
+        if !(self.thrust.hover_thrust_n <= MAX_HOVER_THRUST_N) {
+            return Err(("thrust.hover_thrust_n", "must be at most 1e7 N"));
+        }
         let positive = [
-            (self.camera.f_px, "camera.f_px"),
             (self.thrust.hover_thrust_n, "thrust.hover_thrust_n"),
             (s.frame_timeout_s, "safety.frame_timeout_s"),
             (s.imu_timeout_s, "safety.imu_timeout_s"),
@@ -360,6 +369,10 @@ mod tests {
                 "thrust.hover_normalized",
             ),
             ("[safety]\nimu_timeout_s = nan\n", "safety.imu_timeout_s"),
+            (
+                "[thrust]\nhover_thrust_n = 1e300\n",
+                "thrust.hover_thrust_n",
+            ),
             ("[vision]\nestimator = \"magic\"\n", "vision.estimator"),
             (
                 "[vision]\nopencv_threads = 100000\n",
@@ -381,6 +394,12 @@ mod tests {
         }
         let e = RuntimeConfig::from_toml(&format!("{MINIMAL}bogus = 1\n"), "rt.toml").err();
         assert!(e.is_some_and(|e| e.reason.contains("bogus")));
+        // A focal length outside 1 to 1e6 px (1e300 is infinite in ofcore's f32).
+        for f in ["1e300", "1e-300", "0.5"] {
+            let text = MINIMAL.replace("f_px = 300.0", &format!("f_px = {f}"));
+            let e = RuntimeConfig::from_toml(&text, "rt.toml").err();
+            assert_eq!(e.and_then(|e| e.key), Some("camera.f_px".to_owned()), "{f}");
+        }
     }
 
     #[test]

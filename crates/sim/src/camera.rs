@@ -63,7 +63,7 @@ impl Default for CameraParams {
 /// What is wrong with a camera.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CameraError {
-    /// `f_px` is not a positive finite number.
+    /// `f_px` is outside [`ofio::image::FOCAL_LENGTH_RANGE_PX`] (1 to 1e6 px).
     FocalLength,
     /// A side is 0 or above [`MAX_IMAGE_SIDE_PX`].
     ImageSize,
@@ -91,7 +91,7 @@ impl CameraError {
 impl fmt::Display for CameraError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Self::FocalLength => f.write_str("f_px must be a positive finite number"),
+            Self::FocalLength => f.write_str("f_px must be 1 to 1e6 px"),
             Self::ImageSize => write!(f, "image sides must be 1 to {MAX_IMAGE_SIDE_PX} px"),
             Self::SectionSize => write!(
                 f,
@@ -176,7 +176,7 @@ impl CameraParams {
     /// Check the parameters.
     pub fn validate(&self) -> Result<(), CameraError> {
         let pos = |x: f64| x > 0.0 && x.is_finite();
-        if !pos(self.f_px) {
+        if !ofio::image::FOCAL_LENGTH_RANGE_PX.contains(&self.f_px) {
             return Err(CameraError::FocalLength);
         }
         let side = |s: u32| (1..=MAX_IMAGE_SIDE_PX).contains(&s);
@@ -223,6 +223,11 @@ mod tests {
                     f_px: f64::INFINITY,
                     ..ok
                 },
+                CameraError::FocalLength,
+            ),
+            (CameraParams { f_px: 1e300, ..ok }, CameraError::FocalLength),
+            (
+                CameraParams { f_px: 1e-300, ..ok },
                 CameraError::FocalLength,
             ),
             (CameraParams { width_px: 0, ..ok }, CameraError::ImageSize),

@@ -283,8 +283,9 @@ pub struct Sequence {
 /// 32 px or more inside the frame, a principal point inside the frame.
 fn check_camera(c: &Camera) -> Result<(), &'static str> {
     let side = |s: u32| (1..=ofio::image::MAX_IMAGE_SIDE_PX).contains(&s);
-    if !(c.f_px > 0.0 && c.f_px.is_finite() && side(c.width_px) && side(c.height_px)) {
-        return Err("f_px must be a positive finite number, width_px and height_px 1 to 16384");
+    let focal = ofio::image::FOCAL_LENGTH_RANGE_PX.contains(&c.f_px);
+    if !(focal && side(c.width_px) && side(c.height_px)) {
+        return Err("f_px must be 1 to 1e6 px, width_px and height_px 1 to 16384");
     }
     if c.section_px < 32 || c.section_px > c.width_px.min(c.height_px) {
         return Err("section_px must be at least 32 and fit in the frame");
