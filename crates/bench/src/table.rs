@@ -207,7 +207,7 @@ impl Collect {
         };
         let dt64 = f64::from(dt);
         let d = -(p0[2] + p1[2]) / 2.0;
-        if !(d > 0.0) {
+        if !d.is_finite() || d <= 0.0 {
             // At or under the ground: the pair has no true translational flow.
             return Ok(());
         }

@@ -275,7 +275,7 @@ impl RuntimeConfig {
         if !ofio::image::FOCAL_LENGTH_RANGE_PX.contains(&self.camera.f_px) {
             return Err(("camera.f_px", "must be 1 to 1e6 px"));
         }
-        if !(self.thrust.hover_thrust_n <= MAX_HOVER_THRUST_N) {
+        if self.thrust.hover_thrust_n > MAX_HOVER_THRUST_N {
             return Err(("thrust.hover_thrust_n", "must be at most 1e7 N"));
         }
         let positive = [
