@@ -8,6 +8,10 @@
 //! (the only figures that vary from run to run). It prints one SHA-256 per file and compares
 //! them with `xtask/guard.sha256`; `--bless` writes that file instead. A difference names each
 //! file that changed: explain it, or fix what changed it.
+//!
+//! The hashes hold for one kind of machine: `flow_bench.json` also depends on the CPU kernels
+//! OpenCV dispatches to (blessed on an AVX-512 machine, it differs on an AVX2 one with the same
+//! code, every other file the same). Compare a change with its parent on the same machine.
 
 use crate::{cargo, root, run};
 use sha2::{Digest, Sha256};
