@@ -564,7 +564,36 @@ fn output_cases() -> Vec<Case> {
     let noisy = scenario("noisy_tracking");
     let n2 = noisy.clone();
     let n3 = noisy.clone();
+    let n4 = noisy.clone();
     vec![
+        (
+            "a level out of its profile's range is blamed on the flags, not on --set",
+            Box::new(move |d: &Path| {
+                let out = d.join("c.json").display().to_string();
+                let o = expect(
+                    "ofsim",
+                    &[
+                        "campaign",
+                        &n4,
+                        "--profiles",
+                        "frame_drop",
+                        "--levels",
+                        "1e300",
+                        "--out",
+                        &out,
+                    ],
+                    2,
+                    &[
+                        "`--profiles frame_drop --level 1e300`",
+                        "rates must be in [0, 1)",
+                    ],
+                )?;
+                let err = String::from_utf8_lossy(&o.stderr);
+                (!err.contains("--set"))
+                    .then_some(())
+                    .ok_or_else(|| err.into_owned())
+            }),
+        ),
         (
             "a campaign to /dev/null leaves the device",
             Box::new(move |_: &Path| {

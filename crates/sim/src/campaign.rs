@@ -228,7 +228,7 @@ pub fn run_scenario(
     sc.imu.gyro_noise_rad_s = sc.imu.gyro_noise_rad_s.max(0.005);
     p.apply(&mut sc, level);
     sc.validate().map_err(|e| ScenarioError {
-        origin: crate::scenario::Origin::Override(format!("--profiles {p} --level {level}")),
+        origin: crate::scenario::Origin::Flags(format!("--profiles {p} --level {level:?}")),
         key: e.key,
         line: None,
         kind: e.kind,

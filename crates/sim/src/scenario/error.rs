@@ -14,6 +14,8 @@ pub enum Origin {
     File(String),
     /// A command-line override `KEY=VALUE` (`--set`).
     Override(String),
+    /// Other command-line flags that set the scenario (a campaign's `--profiles P --level L`).
+    Flags(String),
 }
 
 /// What is wrong.
@@ -104,7 +106,7 @@ impl ScenarioError {
     /// The file (or the override) it names.
     pub fn file(&self) -> &str {
         match &self.origin {
-            Origin::File(f) | Origin::Override(f) => f,
+            Origin::File(f) | Origin::Override(f) | Origin::Flags(f) => f,
         }
     }
 }
@@ -114,6 +116,7 @@ impl fmt::Display for ScenarioError {
         match &self.origin {
             Origin::File(file) => f.write_str(file)?,
             Origin::Override(o) => write!(f, "--set `{o}`")?,
+            Origin::Flags(o) => write!(f, "`{o}`")?,
         }
         if let Some(l) = self.line {
             write!(f, ":{l}")?;
