@@ -46,7 +46,8 @@ fn note_skipped(log: &Imported) {
     }
     if log.skipped > 0 {
         eprintln!(
-            "ofvision: {} samples left out (a non-finite value, or a timestamp that goes back)",
+            "ofvision: {} samples left out (a non-finite value, a rate beyond 1e3 rad/s or a \
+             position beyond 1e7 m, or a timestamp that goes back)",
             log.skipped
         );
     }
@@ -72,6 +73,7 @@ pub fn import(
     note_skipped(&imported);
     let at = ulog::frame_times(&imported, times).map_err(CliError::refused)?;
     let rows = ulog::frame_rows(&imported, &at);
+    ulog::check_rows(&rows).map_err(CliError::refused)?;
     let csv = ulog::to_csv(&rows).map_err(CliError::output)?;
     write_atomic(out, &csv)?;
     let no_rates = rows.iter().filter(|r| r.rates().is_none()).count();

@@ -15,11 +15,13 @@
 //!   more than [`MAX_GAP_S`] apart;
 //! * the position and `dist_bottom` are interpolated linearly, with the same rule.
 //!
-//! Samples with a non-finite value are left out and counted ([`Imported::skipped`]).
+//! Samples with a non-finite value, or a value beyond what `frames.csv` may hold (a rate beyond
+//! [`MAX_RATE_RAD_S`], a position beyond [`MAX_POSITION_M`]: a sensor's glitch), are left out
+//! and counted ([`Imported::skipped`]); a `dist_bottom` beyond it is taken as absent.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use ofio::input::{read_regular, InputError};
-use ofvision::recorded::FrameRow;
+use ofvision::recorded::{FrameRow, MAX_POSITION_M, MAX_RATE_RAD_S};
 use std::fmt;
 use std::io::Cursor;
 use std::path::Path;
@@ -80,7 +82,8 @@ pub struct Imported {
     pub attitude: Vec<Sample<4>>,
     /// `vehicle_local_position`: `x, y, z` NED (m) and `dist_bottom` (m, NaN when absent).
     pub position: Vec<Sample<4>>,
-    /// Samples left out for a non-finite value or a timestamp that goes back.
+    /// Samples left out for a non-finite value, a value beyond its range (module doc) or a
+    /// timestamp that goes back.
     pub skipped: usize,
     /// The log ends inside a message (a log cut short, as a power loss leaves it): read up to
     /// its last whole message, whose timestamp (us) this is.
@@ -122,6 +125,11 @@ fn finite<const N: usize>(values: &[f32]) -> Option<[f32; N]> {
     a.iter().all(|v| v.is_finite()).then_some(a)
 }
 
+/// `values` as an array of `N` numbers each within `max` of 0 (so finite), or none.
+fn within<const N: usize>(values: &[f32], max: f64) -> Option<[f32; N]> {
+    finite::<N>(values).filter(|a| a.iter().all(|v| f64::from(v.abs()) <= max))
+}
+
 /// Push `(t, v)` when it is finite and does not go back in time; count it otherwise.
 fn push<const N: usize>(to: &mut Vec<Sample<N>>, t: u64, v: Option<[f32; N]>, skipped: &mut usize) {
     match v {
@@ -142,21 +150,17 @@ pub fn read(path: &Path) -> Result<Imported, UlogError> {
     for m in stream {
         match m.map_err(|e| parse(&e))? {
             Logged::SensorCombined(s) => {
-                push(
-                    &mut out.gyro,
-                    s.timestamp,
-                    finite(&s.gyro_rad),
-                    &mut out.skipped,
-                );
+                let rates = within(&s.gyro_rad, MAX_RATE_RAD_S);
+                push(&mut out.gyro, s.timestamp, rates, &mut out.skipped);
             }
             Logged::VehicleAttitude(a) => {
                 let q = finite::<4>(&a.q).filter(|q| q.iter().map(|v| v * v).sum::<f32>() > 0.5);
                 push(&mut out.attitude, a.timestamp, q, &mut out.skipped);
             }
             Logged::VehicleLocalPosition(p) => {
-                let d = p.dist_bottom.filter(|d| d.is_finite()).unwrap_or(f32::NAN);
-                let v = [p.x, p.y, p.z].iter().all(|v| v.is_finite());
-                let v = v.then_some([p.x, p.y, p.z, d]);
+                let d = p.dist_bottom.map(|d| within::<1>(&[d], MAX_POSITION_M));
+                let d = d.flatten().map_or(f32::NAN, |[d]| d);
+                let v = within::<3>(&[p.x, p.y, p.z], MAX_POSITION_M).map(|[x, y, z]| [x, y, z, d]);
                 push(&mut out.position, p.timestamp, v, &mut out.skipped);
             }
         }
@@ -375,8 +379,19 @@ pub fn frame_rows(log: &Imported, times: &[u64]) -> Vec<FrameRow> {
         .collect()
 }
 
-/// The rows as `frames.csv`.
+/// Every row as the reader checks it ([`FrameRow::check`]): the first it would refuse, named
+/// by its frame (the import's own filters leave none for frame times that increase).
+pub fn check_rows(rows: &[FrameRow]) -> Result<(), String> {
+    for (k, r) in rows.iter().enumerate() {
+        r.check(k, k.checked_sub(1).and_then(|j| rows.get(j)))
+            .map_err(|e| format!("frame {k}: {e} (frames.csv would not read back)"))?;
+    }
+    Ok(())
+}
+
+/// The rows as `frames.csv`, checked first ([`check_rows`]).
 pub fn to_csv(rows: &[FrameRow]) -> Result<Vec<u8>, String> {
+    check_rows(rows)?;
     let mut w = csv::Writer::from_writer(Vec::new());
     for r in rows {
         w.serialize(r).map_err(|e| e.to_string())?;

@@ -187,3 +187,93 @@ fn a_replay_is_a_recorded_folder_the_estimators_bench_on() {
         prev = curr;
     }
 }
+
+/// A gyro sample beyond 1e3 rad/s (a glitch) is left out and counted like a non-finite one,
+/// so that the CSV the import writes reads back; the other samples are read as before.
+#[test]
+fn samples_beyond_their_range_are_left_out_and_counted() {
+    let path = data("ulog/sample_log_small.ulg");
+    let full = ulog::read(&path).unwrap();
+    let mut bytes = std::fs::read(&path).unwrap();
+    // The three f32 of one gyro sample, found in the file and its first set to 1e5 rad/s.
+    let k = full.gyro.len() / 2;
+    let pattern: Vec<u8> = full.gyro[k]
+        .1
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    let at = bytes
+        .windows(pattern.len())
+        .position(|w| w == pattern.as_slice())
+        .expect("the sample's bytes are in the log");
+    bytes[at..at + 4].copy_from_slice(&1e5f32.to_le_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let glitch = dir.path().join("glitch.ulg");
+    std::fs::write(&glitch, &bytes).unwrap();
+    let log = ulog::read(&glitch).unwrap();
+    assert_eq!(log.skipped, full.skipped + 1);
+    assert_eq!(log.gyro.len(), full.gyro.len() - 1);
+    assert!(!log.gyro.iter().any(|s| s.0 == full.gyro[k].0));
+    assert!(log.gyro.iter().all(|s| s.1.iter().all(|v| v.abs() <= 1e3)));
+    let times = FrameTimes::Rate {
+        rate_hz: 25.0,
+        start_s: 0.0,
+        frames: None,
+    };
+    let rows = ulog::frame_rows(&log, &ulog::frame_times(&log, &times).unwrap());
+    assert!(ulog::to_csv(&rows).is_ok());
+}
+
+/// What a writer would write and the reader refuse is refused when written, naming the frame:
+/// `to_csv` for the import, `SequenceWriter::push` (the recorder's and the replay's writer)
+/// before it writes the frame's image.
+#[test]
+fn a_row_the_reader_would_refuse_is_not_written() {
+    let log = sample();
+    let times = FrameTimes::Rate {
+        rate_hz: 25.0,
+        start_s: 0.0,
+        frames: Some(3),
+    };
+    let mut rows = ulog::frame_rows(&log, &ulog::frame_times(&log, &times).unwrap());
+    assert!(ulog::to_csv(&rows).is_ok());
+    rows[1].p_rad_s = Some(1e4);
+    let e = ulog::to_csv(&rows).unwrap_err();
+    assert!(
+        e.starts_with("frame 1: a body rate is beyond 1e3 rad/s"),
+        "{e}"
+    );
+    rows[1].p_rad_s = rows[0].p_rad_s;
+    rows[2].t_s = rows[1].t_s;
+    let e = ulog::check_rows(&rows).unwrap_err();
+    assert!(e.starts_with("frame 2: time does not increase"), "{e}");
+
+    use ofvision::recorded::{Camera, SequenceWriter};
+    let dir = tempfile::tempdir().unwrap();
+    let camera = Camera {
+        f_px: 200.0,
+        width_px: 8,
+        height_px: 8,
+        cx_px: None,
+        cy_px: None,
+        section_px: 8,
+        video: None,
+        lens: None,
+        calibration: None,
+    };
+    std::fs::create_dir(dir.path().join("frames")).unwrap();
+    let mut w = SequenceWriter::create(dir.path(), &camera).unwrap();
+    let img = ofsim::render::GrayImage::new(8, 8);
+    w.push(&img, rows[0]).unwrap();
+    let mut bad = rows[1];
+    bad.x_ned_m = Some(1e8);
+    let e = w.push(&img, bad).unwrap_err().to_string();
+    assert!(
+        e.ends_with(
+            "frames.csv: row 3: a position is beyond 1e7 m (x_ned_m, y_ned_m, z_ned_m are m)"
+        ),
+        "{e}"
+    );
+    assert!(dir.path().join("frames/000000.png").is_file());
+    assert!(!dir.path().join("frames/000001.png").exists());
+}

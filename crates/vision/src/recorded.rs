@@ -377,6 +377,17 @@ fn check_ranges(r: &FrameRow) -> Result<(), RecordedErrorKind> {
     Ok(())
 }
 
+impl FrameRow {
+    /// The reader's checks of this row as row `index` (from 0) after `prev`: every value finite
+    /// and within its range ([`MAX_RATE_RAD_S`], [`MAX_TRUE_A`], [`MAX_TRUE_B_PX`],
+    /// [`MAX_POSITION_M`]), the rates and the quaternion whole or absent, the quaternion of
+    /// unit norm, `frame` equal to `index`, time increasing. Writers check with it, so that
+    /// what they write reads back.
+    pub fn check(&self, index: usize, prev: Option<&FrameRow>) -> Result<(), RecordedErrorKind> {
+        check_row(self, index, prev)
+    }
+}
+
 /// One row's checks (`i` its index): every value finite and in range ([`check_ranges`]), the
 /// rates and the quaternion whole or absent, the quaternion of unit norm, frames consecutive,
 /// time increasing.
@@ -649,8 +660,17 @@ impl SequenceWriter {
     }
 
     /// Add a frame and its row (`row.frame` is set here).
+    ///
+    /// The row is checked as the reader checks it ([`FrameRow::check`]): a row the reader would
+    /// refuse (a value beyond its range, time that does not increase) is refused here, naming
+    /// its line of `frames.csv`, and nothing of that frame is written.
     pub fn push(&mut self, frame: &GrayImage, mut row: FrameRow) -> Result<(), RecordedError> {
-        row.frame = u32::try_from(self.rows.len()).unwrap_or(u32::MAX);
+        let index = self.rows.len();
+        row.frame = u32::try_from(index).unwrap_or(u32::MAX);
+        row.check(index, self.rows.last()).map_err(|k| {
+            // Line 1 is the header.
+            at_row(&self.dir.join("frames.csv"), index + 2, k)
+        })?;
         let p = self
             .dir
             .join("frames")
