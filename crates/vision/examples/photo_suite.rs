@@ -1,0 +1,123 @@
+//! The corruption suite and the levels past it on your own photos: sections of `SOURCE` (any
+//! image OpenCV reads, gray, scaled by `SCALE`), with `OTHER` for the occlusions and the
+//! unrelated frames. For each estimator, the pairs refused and the rows where an estimate more
+//! than 1 px off was accepted, with the highest quality such an estimate carried.
+//!
+//! A source must be at least [`ofvision::corrupt::min_source_side`] px a side (420 for the 200 px sections) after
+//! scaling; `OTHER` likewise. With `PHOTO_SUITE_DETAIL` set, each suite pair `klt` accepts
+//! above quality 50 more than 1 px off is printed with its numbers.
+//!
+//! `cargo run --release -p ofvision --example photo_suite -- SOURCE OTHER [SCALE] [PAIRS_PER_LEVEL]`
+
+use ofvision::corrupt::{
+    corner_error_px, levels, levels_beyond, score_with, suite_at, summarise, Case, FrameSource,
+};
+use ofvision::{EstimatorKind, GrayImage, Prior};
+use opencv::core::{Mat, Size};
+use opencv::prelude::*;
+use opencv::{imgcodecs, imgproc};
+
+fn load(path: &str, scale: f64) -> Result<GrayImage, Box<dyn std::error::Error>> {
+    let m = imgcodecs::imread(path, imgcodecs::IMREAD_GRAYSCALE)?;
+    if m.empty() {
+        return Err(format!("{path}: OpenCV cannot read it").into());
+    }
+    let mut small = Mat::default();
+    let size = Size::new(
+        (f64::from(m.cols()) * scale).round() as i32,
+        (f64::from(m.rows()) * scale).round() as i32,
+    );
+    imgproc::resize(&m, &mut small, size, 0.0, 0.0, imgproc::INTER_AREA)?;
+    Ok(GrayImage {
+        width: small.cols() as u32,
+        height: small.rows() as u32,
+        data: small.data_bytes()?.to_vec(),
+    })
+}
+
+fn report(title: &str, cases: &[Case]) -> Result<(), Box<dyn std::error::Error>> {
+    println!("## {title} ({} pairs)\n", cases.len());
+    for kind in EstimatorKind::ALL {
+        let rows = summarise(&score_with(cases, &mut || kind.build(), &|_| None)?);
+        let wrong: Vec<String> = rows
+            .iter()
+            .filter_map(|r| {
+                let q = r.worst_quality_over_1px?;
+                let e = r.worst_error_px.unwrap_or(f64::NAN);
+                Some(format!(
+                    "{} {}: quality {q} (worst {e:.1} px)",
+                    r.class.name(),
+                    r.level
+                ))
+            })
+            .collect();
+        let refused: usize = rows.iter().map(|r| r.refused).sum();
+        println!(
+            "- {}: {refused} refused; more than 1 px off: {}",
+            kind.name(),
+            if wrong.is_empty() {
+                "none".to_owned()
+            } else {
+                wrong.join("; ")
+            }
+        );
+    }
+    println!();
+    Ok(())
+}
+
+/// Each suite pair `klt` accepts above quality 50 more than 1 px off: its numbers against
+/// the truth.
+fn detail(cases: &[Case]) -> Result<(), Box<dyn std::error::Error>> {
+    for (i, c) in cases.iter().enumerate() {
+        let mut est = EstimatorKind::Klt.build()?;
+        let (Ok(e), Some(t)) = (est.estimate_with(&c.prev, &c.curr, None), c.truth) else {
+            continue;
+        };
+        let p = Prior {
+            a: e.a,
+            b_px: e.b_px,
+        };
+        let err = corner_error_px(&p, &t, 200);
+        if err > 1.0 && e.quality > 50 {
+            println!(
+                "pair {i}, {} {}: {err:.2} px off at quality {} ({} tracked, {} inliers, \
+                 residual {:.3} px, corner sigma {:.3} px); A {:?} b {:?} against A {:?} b {:?}",
+                c.class.name(),
+                c.level,
+                e.quality,
+                e.tracked,
+                e.inliers,
+                e.residual_px,
+                e.corner_sigma_px,
+                e.a,
+                e.b_px,
+                t.a,
+                t.b_px
+            );
+        }
+    }
+    Ok(())
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let (Some(src), Some(other)) = (args.first(), args.get(1)) else {
+        return Err("usage: photo_suite SOURCE OTHER [SCALE] [PAIRS_PER_LEVEL]".into());
+    };
+    let scale: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1.0);
+    let per_level: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(8);
+    ofvision::set_opencv_threads(1)?;
+    let source = FrameSource::new(load(src, scale)?, 200).map_err(|e| format!("{src}: {e}"))?;
+    let other = FrameSource::new(load(other, 1.0)?, 200).map_err(|e| format!("{other}: {e}"))?;
+    let cases = suite_at(&source, &other, 200, per_level, 1, levels)?;
+    if std::env::var_os("PHOTO_SUITE_DETAIL").is_some() {
+        detail(&cases)?;
+    }
+    report("suite", &cases)?;
+    report(
+        "beyond",
+        &suite_at(&source, &other, 200, per_level, 2, levels_beyond)?,
+    )?;
+    Ok(())
+}
