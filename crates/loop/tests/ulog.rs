@@ -1,6 +1,6 @@
 //! PX4 ULog import and replay on the real logs of `data/ulog` (the check against pyulog, an
 //! independent reader, is `cargo xtask python`, run by the test command).
-#![allow(clippy::unwrap_used, clippy::indexing_slicing)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
 
 use ofloop::ulog::{self, FrameTimes, Imported, Replay, UlogError};
 use ofsim::scenario::Scenario;
