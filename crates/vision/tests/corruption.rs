@@ -228,3 +228,49 @@ fn outdoor_corruptions_are_measured_or_flagged() {
         }
     }
 }
+
+/// Streaks radiating from a point beyond the section (a flower in macro, furrows converging
+/// on a horizon), with a little round texture along them: every window is an edge of nearly
+/// one orientation.
+struct Streaks;
+
+impl Source for Streaks {
+    fn at(&self, x: f64, y: f64) -> f64 {
+        let (dx, dy) = (x + 420.0, y + 300.0);
+        let theta = dy.atan2(dx);
+        let r = (dx * dx + dy * dy).sqrt();
+        128.0 + 70.0 * (30.0 * theta).sin() * (0.95 + 0.05 * (r / 9.0).sin())
+    }
+}
+
+/// On streaks of one orientation the tracks slide along them the same way under a scale or a
+/// turn, which the fit's residual does not see: the quality counts the aperture and the check
+/// that undoes the deformation, so that no estimate more than 1 px off carries a quality above
+/// 50 there either.
+#[test]
+fn on_streaks_no_estimate_more_than_a_pixel_off_carries_a_quality_above_50() {
+    let other = Ground(Texture::procedural(6), 300.0, -200.0);
+    let cases: Vec<Case> = suite(&Streaks, &other, 200, 6, 3)
+        .unwrap()
+        .into_iter()
+        .filter(|c| matches!(c.class, Class::Scale | Class::Rotation | Class::Shift))
+        .collect();
+    let mut worst_quality = 0u8;
+    for kind in [EstimatorKind::Lk, EstimatorKind::Klt] {
+        for o in score(&cases, &mut || kind.build()).unwrap() {
+            if let (Ok(q), Some(err)) = (&o.verdict, o.error_px) {
+                if err > 1.0 {
+                    worst_quality = worst_quality.max(*q);
+                }
+                assert!(
+                    err <= 1.0 || *q <= 50,
+                    "{kind}: {} {}: {err:.2} px off at quality {q}",
+                    o.class.name(),
+                    o.level
+                );
+            }
+        }
+    }
+    // Without the aperture and the check: 1.06 px off at quality 61 (lk, a 0.5 px shift).
+    eprintln!("the highest quality over 1 px off: {worst_quality}");
+}

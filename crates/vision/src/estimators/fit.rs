@@ -149,7 +149,7 @@ pub(super) fn judge(s: &FitStats, p: &FeatureParams) -> Result<u8, EstimateError
 /// Quality 1-255 of an accepted estimate: the share of the tracks that fit, their number (full
 /// marks from 50) and the precision they predict at the corners (0 at
 /// `max_corner_sigma_px`).
-fn quality(s: &FitStats, p: &FeatureParams) -> u8 {
+pub(super) fn quality(s: &FitStats, p: &FeatureParams) -> u8 {
     let ratio = f64::from(s.inliers) / f64::from(s.tracked.max(1));
     let count = (f64::from(s.inliers) / 50.0).min(1.0);
     let precise = (1.0 - s.corner_sigma_px / p.max_corner_sigma_px).clamp(0.0, 1.0);

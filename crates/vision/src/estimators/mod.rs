@@ -31,7 +31,16 @@
 //! The quality of an accepted estimate is `255 x inlier ratio x min(1, inliers / 50) x
 //! (1 - corner sigma / max_corner_sigma)`, at least 1: the share of the tracks that share the
 //! motion, their number, and the precision they predict where the estimate is least sure.
+//! For `lk` and `klt` (and `lk-ecc`'s LK) the corner sigma in the quality is the worst of three
+//! predictions: the fit's (each track's error round), the aperture-aware one (each track's
+//! error shaped by its window's structure tensor: on streaks a track slides along them; the
+//! private module `aperture`) and, when `A` moves the section's corners by more than 5 px, the
+//! gap of a check that undoes the estimate and tracks again (module `deformation`). They lower
+//! the quality only: the estimate and the refusals are the fit's. On a macro photo of streaks
+//! they brought 10 % scales 1.05-1.28 px off from quality 74-94 to 11-37.
 
+mod aperture;
+mod deformation;
 mod ecc;
 mod fit;
 mod harris_rigid;
@@ -166,7 +175,8 @@ impl Default for FeatureParams {
 /// Past the suite (`cargo run --release -p ofvision --example beyond_suite`: shifts to 150 px,
 /// rotations to 180 deg, scales 0.6-1.5, exposure x0.4-2, blur to 6 px, noise to 60 gray levels,
 /// 90 % occluded) every estimator refuses or flags what it gets wrong: of 336 pairs, no
-/// estimate more than 1.4 px off is accepted, and none more than 1 px off above quality 15.
+/// estimate more than 1.4 px off is accepted, and none more than 1 px off above quality 10
+/// (15 before the quality counted the aperture, below).
 /// On repetitive ground (crop rows, tiled roofs, solar fields: a checkerboard of sines of
 /// period 32 px in the example) a shift past half the period is measured as its alias nearest
 /// the prior, which no fit of one pair can tell from the motion: before the repetition test
@@ -175,7 +185,8 @@ impl Default for FeatureParams {
 /// With it, without a prior every such pair is refused ("the ground repeats itself 22.6 px
 /// away"); from a prior 3 px off the motion `lk` and `klt` measure 261 of the 324 pairs at
 /// period 32 px (283 at 24 px), none more than 1.8 px off (those over 1 px, blurred or turned
-/// pairs of this smooth pattern, at quality 66 at most in the example's and the tests' draws).
+/// pairs of this smooth pattern, at quality 1 in the example's draws; 66 at most before the
+/// quality counted the aperture).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]

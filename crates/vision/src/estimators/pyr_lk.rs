@@ -1,6 +1,6 @@
 //! `lk` and `klt`: pyramidal Lucas-Kanade with a forward-backward check and a 6-dof robust fit.
 
-use super::fit::{corners, fit, judge, FitStats};
+use super::fit::{corners, fit, judge, quality, FitStats};
 use super::{mat, EstimatorParameters, FeatureParams};
 use crate::lens::SectionLens;
 use crate::photometric::normalise;
@@ -130,7 +130,8 @@ impl PyrLk {
         let fitted = self
             .features(&p0, reuse)
             .and_then(|f| self.track(&p0.pyramid, &p1.pyramid, f, prior, size))
-            .and_then(|(src, dst, n)| self.fit_judged(&src, &dst, n, size));
+            .and_then(|(src, dst, n)| self.fit_judged(&src, &dst, n, size))
+            .map(|(e, kept)| (self.evidence_judged((&p0, &p1), e, &kept, size), kept));
         let (result, tracks) = match fitted {
             Ok((e, kept)) => (Ok(Estimate { reused_tracks, ..e }), kept),
             Err(e) => (Err(e), Vector::new()),
@@ -187,6 +188,48 @@ impl PyrLk {
             },
             kept,
         ))
+    }
+
+    /// `e` with its quality from the worst of three predictions of its error at the section's
+    /// corners: the fit's corner sigma, the aperture-aware one ([`super::aperture`]) and, when
+    /// `A` deforms the section, the gap of the check that undoes it ([`super::deformation`]).
+    /// The estimate and whether it is refused are the fit's: only the quality moves. Through a
+    /// lens, as fitted.
+    fn evidence_judged(
+        &self,
+        (p0, p1): (&Prepared, &Prepared),
+        e: Estimate,
+        kept: &Vector<Point2f>,
+        size: (u32, u32),
+    ) -> Estimate {
+        use super::deformation::{deformation_px, gap_px, MIN_DEFORMATION_PX};
+        if self.lens.is_some() {
+            return e;
+        }
+        let residual = e.residual_px / std::f64::consts::SQRT_2;
+        let window = self.params.lk_window_px;
+        let aperture = super::aperture::corner_sigma_px(&p1.image, &e, kept, window, residual)
+            .unwrap_or(f64::INFINITY);
+        let gap = if deformation_px(&e, size) > MIN_DEFORMATION_PX {
+            gap_px(&p0.image, &p1.image, &e, kept, &self.params).unwrap_or(f64::INFINITY)
+        } else {
+            0.0
+        };
+        let sigma = aperture.max(gap);
+        if sigma.is_nan() || sigma <= e.corner_sigma_px {
+            return e;
+        }
+        let stats = FitStats {
+            features: e.features,
+            tracked: e.tracked,
+            inliers: e.inliers,
+            residual_px: e.residual_px,
+            corner_sigma_px: sigma,
+        };
+        Estimate {
+            quality: quality(&stats, &self.params),
+            ..e
+        }
     }
 
     /// Forward-backward checked tracks of `p0` from `prev` to `curr` (started where `prior`
