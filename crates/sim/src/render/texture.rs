@@ -12,7 +12,10 @@ pub struct TextureError;
 
 impl std::fmt::Display for TextureError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("a texture must be at least 8 x 8 px with a positive finite scale")
+        f.write_str(
+            "a texture must be at least 8 x 8 px, with as many pixels as its sides say, and a \
+             positive finite scale",
+        )
     }
 }
 
@@ -48,16 +51,18 @@ pub(super) struct DetailLayer {
 
 impl Texture {
     /// From an image tiled over the ground, `meters_per_texel` on the ground per pixel. The side
-    /// is cropped to a power of two; a side under 8 px or a scale that is not a positive finite
-    /// number is refused.
+    /// is cropped to a power of two; a side under 8 px, pixels that are not `width x height`
+    /// (the fields are public) or a scale that is not a positive finite number is refused.
     pub fn from_image(img: &GrayImage, meters_per_texel: f64) -> Result<Self, TextureError> {
         let side = img.width.min(img.height);
-        if side < 8 || !(meters_per_texel > 0.0 && meters_per_texel.is_finite()) {
+        let whole = img.data.len() as u64 == u64::from(img.width) * u64::from(img.height);
+        if side < 8 || !whole || !(meters_per_texel > 0.0 && meters_per_texel.is_finite()) {
             return Err(TextureError);
         }
         let n = 1usize << (31 - side.leading_zeros());
+        let at = |k: usize| img.data.get((k / n) * img.width as usize + k % n);
         let base: Vec<f32> = (0..n * n)
-            .map(|k| f32::from(img.data[(k / n) * img.width as usize + k % n]) / 255.0)
+            .map(|k| f32::from(at(k).copied().unwrap_or(0)) / 255.0)
             .collect();
         Ok(Self::with_mips(n, base, meters_per_texel))
     }
@@ -272,6 +277,35 @@ fn smooth(t: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// An image tiles the ground at its scale, cropped to a power of two; a small, inconsistent
+    /// or unscaled one is refused.
+    #[test]
+    fn an_image_is_a_texture_or_refused() {
+        let img = GrayImage {
+            width: 20,
+            height: 17,
+            data: (0..20 * 17).map(|k| (k % 20 * 12) as u8).collect(),
+        };
+        let t = Texture::from_image(&img, 0.1).unwrap();
+        assert_eq!(t.levels[0].0, 16);
+        // Texel (3, 2) is 36 gray levels; its centre is at 3.5 texels, 0.35 m.
+        assert!((t.sample(0.35, 0.25, 1e-3) - 36.0 / 255.0).abs() < 1e-3);
+        // It tiles: 16 texels on.
+        assert_eq!(t.sample(0.35, 0.25, 1e-3), t.sample(0.35 + 1.6, 0.25, 1e-3));
+        let short = GrayImage {
+            data: vec![0; 10],
+            ..img.clone()
+        };
+        let tiny = GrayImage {
+            width: 7,
+            height: 7,
+            data: vec![0; 49],
+        };
+        for (im, s) in [(&short, 0.1), (&tiny, 0.1), (&img, 0.0), (&img, f64::NAN)] {
+            assert!(Texture::from_image(im, s).is_err());
+        }
+    }
 
     #[test]
     fn procedural_lattice_steps_are_floor_and_fract() {
