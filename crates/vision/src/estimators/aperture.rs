@@ -92,15 +92,9 @@ pub(super) fn corner_sigma_px(
         return None;
     }
     let cov = info.try_inverse()?;
-    let corners = [
-        (0.0, 0.0),
-        (f64::from(w) - 1.0, 0.0),
-        (0.0, f64::from(h) - 1.0),
-    ];
-    let far = (f64::from(w) - 1.0, f64::from(h) - 1.0);
-    let worst = corners
+    let (wf, hf) = (f64::from(w) - 1.0, f64::from(h) - 1.0);
+    let worst = [(0.0, 0.0), (wf, 0.0), (0.0, hf), (wf, hf)]
         .iter()
-        .chain(std::iter::once(&far))
         .map(|&(x, y)| {
             let j = jacobian(x - c.0, y - c.1);
             (j * cov * j.transpose()).symmetric_eigenvalues().max()
