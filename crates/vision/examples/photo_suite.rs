@@ -5,7 +5,10 @@
 //!
 //! A source must be at least [`ofvision::corrupt::min_source_side`] px a side (420 for the 200 px sections) after
 //! scaling; `OTHER` likewise. With `PHOTO_SUITE_DETAIL` set, each suite pair `klt` accepts
-//! above quality 50 more than 1 px off is printed with its numbers.
+//! above quality 50 more than 1 px off is printed with its numbers; with `PHOTO_SUITE_TABLE`,
+//! each estimator's table of the suite (as the `corruption` example prints it). A photo is a
+//! source through bicubic interpolation: its `b` carries a few hundredths of a pixel of that
+//! ([`FrameSource`]).
 //!
 //! `cargo run --release -p ofvision --example photo_suite -- SOURCE OTHER [SCALE] [PAIRS_PER_LEVEL]`
 
@@ -113,6 +116,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let cases = suite_at(&source, &other, 200, per_level, 1, levels)?;
     if std::env::var_os("PHOTO_SUITE_DETAIL").is_some() {
         detail(&cases)?;
+    }
+    if std::env::var_os("PHOTO_SUITE_TABLE").is_some() {
+        for kind in EstimatorKind::ALL {
+            let rows = summarise(&score_with(&cases, &mut || kind.build(), &|_| None)?);
+            println!("{}", ofvision::corrupt::markdown(kind.name(), &rows));
+        }
     }
     report("suite", &cases)?;
     report(
