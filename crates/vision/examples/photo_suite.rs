@@ -108,8 +108,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (Some(src), Some(other)) = (args.first(), args.get(1)) else {
         return Err("usage: photo_suite SOURCE OTHER [SCALE] [PAIRS_PER_LEVEL]".into());
     };
-    let scale: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1.0);
-    let per_level: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(8);
+    let scale: f64 = match args.get(2) {
+        None => 1.0,
+        Some(s) => s
+            .parse()
+            .ok()
+            .filter(|v: &f64| *v > 0.0 && *v <= 4.0)
+            .ok_or_else(|| format!("SCALE `{s}` is not a number over 0 and at most 4"))?,
+    };
+    let per_level: usize = match args.get(3) {
+        None => 8,
+        Some(s) => s
+            .parse()
+            .ok()
+            .filter(|n| (1..=1000).contains(n))
+            .ok_or_else(|| format!("PAIRS_PER_LEVEL `{s}` is not a whole number 1 to 1000"))?,
+    };
     ofvision::set_opencv_threads(1)?;
     let source = FrameSource::new(load(src, scale)?, 200).map_err(|e| format!("{src}: {e}"))?;
     let other = FrameSource::new(load(other, 1.0)?, 200).map_err(|e| format!("{other}: {e}"))?;
