@@ -57,6 +57,26 @@ pub(crate) fn track(
     Ok(st)
 }
 
+/// The tracks `from[i] -> to[i]` whose forward pass (status `st`) and backward pass (status
+/// `st_b`, landing at `back[i]`) both succeeded and whose backward track returns within
+/// `max_fb_px` of where it started: the forward-backward check, as `(src, dst)`.
+pub(crate) fn forward_backward_survivors(
+    (from, to, back): (&Vector<Point2f>, &Vector<Point2f>, &Vector<Point2f>),
+    (st, st_b): (&Vector<u8>, &Vector<u8>),
+    max_fb_px: f32,
+) -> opencv::Result<(Vector<Point2f>, Vector<Point2f>)> {
+    let (mut src, mut dst) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
+    for i in 0..from.len() {
+        let (a, b, c) = (from.get(i)?, to.get(i)?, back.get(i)?);
+        let fb = ((a.x - c.x).powi(2) + (a.y - c.y).powi(2)).sqrt();
+        if st.get(i)? == 1 && st_b.get(i)? == 1 && fb <= max_fb_px {
+            src.push(a);
+            dst.push(b);
+        }
+    }
+    Ok((src, dst))
+}
+
 /// The pyramid of `m` for windows of `window_px` and `levels` levels (with derivatives, its
 /// own copy: it outlives the caller's frame).
 pub(crate) fn pyramid(

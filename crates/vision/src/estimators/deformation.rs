@@ -117,16 +117,9 @@ fn tracks(
     let st = crate::lk::track(from, to, pts, &mut fwd, &pass)?;
     let mut back = pts.clone();
     let st_b = crate::lk::track(to, from, &fwd, &mut back, &pass)?;
-    let (mut src, mut dst) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
-    for i in 0..pts.len() {
-        let (a, b, c) = (pts.get(i)?, fwd.get(i)?, back.get(i)?);
-        let fb = ((a.x - c.x).powi(2) + (a.y - c.y).powi(2)).sqrt();
-        if st.get(i)? == 1 && st_b.get(i)? == 1 && fb <= p.max_fb_error_px {
-            src.push(a);
-            dst.push(b);
-        }
-    }
-    Ok((src, dst))
+    let tracks = (pts, &fwd, &back);
+    let survivors = crate::lk::forward_backward_survivors(tracks, (&st, &st_b), p.max_fb_error_px);
+    Ok(survivors?)
 }
 
 #[cfg(test)]

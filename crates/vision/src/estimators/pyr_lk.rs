@@ -264,15 +264,11 @@ impl PyrLk {
         };
         let back_initial = initial && !back.is_empty();
         let status_b = self.lk(pyr1, pyr0, &p1, &mut back, back_initial)?;
-        let (mut src, mut dst) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
-        for i in 0..p0.len() {
-            let (a, b, c) = (p0.get(i)?, p1.get(i)?, back.get(i)?);
-            let fb = ((a.x - c.x).powi(2) + (a.y - c.y).powi(2)).sqrt();
-            if status.get(i)? == 1 && status_b.get(i)? == 1 && fb <= p.max_fb_error_px {
-                src.push(a);
-                dst.push(b);
-            }
-        }
+        let (src, dst) = crate::lk::forward_backward_survivors(
+            (&p0, &p1, &back),
+            (&status, &status_b),
+            p.max_fb_error_px,
+        )?;
         Ok((src, dst, n))
     }
 

@@ -101,16 +101,9 @@ fn checking_tracks(
         |inv| crate::lk::moved_about(&p1, &inv, c, lens),
     );
     let st_b = lk(m1, m0, &p1, &mut back)?;
-    let (mut src, mut dst) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
-    for i in 0..p0.len() {
-        let (a, b, bb) = (p0.get(i)?, p1.get(i)?, back.get(i)?);
-        let fb = ((a.x - bb.x).powi(2) + (a.y - bb.y).powi(2)).sqrt();
-        if st.get(i)? == 1 && st_b.get(i)? == 1 && fb <= p.max_fb_error_px {
-            src.push(a);
-            dst.push(b);
-        }
-    }
-    Ok((src, dst))
+    let tracks = (p0, &p1, &back);
+    let survivors = crate::lk::forward_backward_survivors(tracks, (&st, &st_b), p.max_fb_error_px);
+    Ok(survivors?)
 }
 
 /// How far, rms over its tracks, the estimate may always be from the checking tracks' own fit,
