@@ -10,7 +10,8 @@
 
 use ofsim::render::Texture;
 use ofvision::corrupt::{
-    levels, levels_beyond, prior_off, score_with, suite_at, summarise, Case, Repetitive, Source,
+    levels, levels_beyond, prior_off, score_with, suite_at, summarise, verdict_line, Case,
+    Repetitive, Source,
 };
 use ofvision::EstimatorKind;
 use ofvision::Prior;
@@ -33,28 +34,7 @@ fn report(
     println!("## {title} ({} pairs)\n", cases.len());
     for kind in EstimatorKind::ALL {
         let rows = summarise(&score_with(cases, &mut || kind.build(), prior)?);
-        let wrong: Vec<String> = rows
-            .iter()
-            .filter_map(|r| {
-                let q = r.worst_quality_over_1px?;
-                let e = r.worst_error_px.unwrap_or(f64::NAN);
-                Some(format!(
-                    "{} {}: quality {q} (worst error {e:.1} px)",
-                    r.class.name(),
-                    r.level
-                ))
-            })
-            .collect();
-        let refused: usize = rows.iter().map(|r| r.refused).sum();
-        println!(
-            "- {}: {refused} refused; estimates more than 1 px off: {}",
-            kind.name(),
-            if wrong.is_empty() {
-                "none".to_owned()
-            } else {
-                wrong.join("; ")
-            }
-        );
+        println!("{}", verdict_line(kind.name(), &rows));
     }
     println!();
     Ok(())

@@ -13,7 +13,8 @@
 //! `cargo run --release -p ofvision --example photo_suite -- SOURCE OTHER [SCALE] [PAIRS_PER_LEVEL]`
 
 use ofvision::corrupt::{
-    corner_error_px, levels, levels_beyond, score_with, suite_at, summarise, Case, FrameSource,
+    corner_error_px, levels, levels_beyond, score_with, suite_at, summarise, verdict_line, Case,
+    FrameSource,
 };
 use ofvision::{EstimatorKind, GrayImage, Prior};
 use opencv::core::{Mat, Size};
@@ -42,28 +43,7 @@ fn report(title: &str, cases: &[Case]) -> Result<(), Box<dyn std::error::Error>>
     println!("## {title} ({} pairs)\n", cases.len());
     for kind in EstimatorKind::ALL {
         let rows = summarise(&score_with(cases, &mut || kind.build(), &|_| None)?);
-        let wrong: Vec<String> = rows
-            .iter()
-            .filter_map(|r| {
-                let q = r.worst_quality_over_1px?;
-                let e = r.worst_error_px.unwrap_or(f64::NAN);
-                Some(format!(
-                    "{} {}: quality {q} (worst {e:.1} px)",
-                    r.class.name(),
-                    r.level
-                ))
-            })
-            .collect();
-        let refused: usize = rows.iter().map(|r| r.refused).sum();
-        println!(
-            "- {}: {refused} refused; more than 1 px off: {}",
-            kind.name(),
-            if wrong.is_empty() {
-                "none".to_owned()
-            } else {
-                wrong.join("; ")
-            }
-        );
+        println!("{}", verdict_line(kind.name(), &rows));
     }
     println!();
     Ok(())

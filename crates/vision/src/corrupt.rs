@@ -640,6 +640,31 @@ pub fn summarise(outcomes: &[Outcome]) -> Vec<LevelSummary> {
     rows
 }
 
+/// One line for an estimator's outcomes: the pairs it refused, and each class and level where
+/// it accepted an estimate more than 1 px off, with the highest quality such an estimate
+/// carried and the worst error (the report of the `beyond_suite` and `photo_suite` examples).
+pub fn verdict_line(estimator: &str, rows: &[LevelSummary]) -> String {
+    let wrong: Vec<String> = rows
+        .iter()
+        .filter_map(|r| {
+            let q = r.worst_quality_over_1px?;
+            let e = r.worst_error_px.unwrap_or(f64::NAN);
+            Some(format!(
+                "{} {}: quality {q} (worst error {e:.1} px)",
+                r.class.name(),
+                r.level
+            ))
+        })
+        .collect();
+    let refused: usize = rows.iter().map(|r| r.refused).sum();
+    let wrong = if wrong.is_empty() {
+        "none".to_owned()
+    } else {
+        wrong.join("; ")
+    };
+    format!("- {estimator}: {refused} refused; estimates more than 1 px off: {wrong}")
+}
+
 /// The summaries as a markdown table.
 pub fn markdown(estimator: &str, rows: &[LevelSummary]) -> String {
     let opt = |x: Option<f64>, d: usize| x.map_or("-".to_string(), |v| format!("{v:.d$}"));
