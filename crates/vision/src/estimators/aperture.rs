@@ -121,17 +121,7 @@ mod tests {
     }
 
     fn estimate() -> Estimate {
-        Estimate {
-            a: [[1.0, 0.0], [0.0, 1.0]],
-            b_px: [0.0, 0.0],
-            quality: 0,
-            features: 0,
-            tracked: 0,
-            inliers: 0,
-            residual_px: 0.0,
-            corner_sigma_px: 0.0,
-            reused_tracks: false,
-        }
+        super::super::bare_estimate(&crate::prior::Prior::IDENTITY)
     }
 
     fn grid() -> Vector<Point2f> {

@@ -152,19 +152,7 @@ mod tests {
         }
     }
 
-    fn estimate(m: &Prior) -> Estimate {
-        Estimate {
-            a: m.a,
-            b_px: m.b_px,
-            quality: 0,
-            features: 0,
-            tracked: 0,
-            inliers: 0,
-            residual_px: 0.0,
-            corner_sigma_px: 0.0,
-            reused_tracks: false,
-        }
-    }
+    use super::super::bare_estimate as estimate;
 
     /// Under a 10 % scale the check finds no gap for the true motion, and the error of one
     /// turned by 0.01 rad (1.0-1.4 px at the corners).

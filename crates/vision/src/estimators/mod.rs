@@ -272,3 +272,20 @@ impl std::str::FromStr for EstimatorKind {
             .ok_or_else(|| UnknownEstimator(s.to_owned()))
     }
 }
+
+/// An estimate of `m` with nothing behind it (no counts, no residual): for the tests of the
+/// quality's terms.
+#[cfg(test)]
+fn bare_estimate(m: &Prior) -> crate::Estimate {
+    crate::Estimate {
+        a: m.a,
+        b_px: m.b_px,
+        quality: 0,
+        features: 0,
+        tracked: 0,
+        inliers: 0,
+        residual_px: 0.0,
+        corner_sigma_px: 0.0,
+        reused_tracks: false,
+    }
+}
