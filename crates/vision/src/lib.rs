@@ -29,6 +29,7 @@ pub mod lens;
 mod lk;
 pub mod obstacles;
 pub mod outdoor;
+pub mod param_range;
 pub mod photometric;
 pub mod pipeline;
 pub mod prior;
@@ -135,6 +136,9 @@ pub enum EstimateError {
     FitFailed(String),
     /// OpenCV reported an error.
     OpenCv(String),
+    /// An estimator's parameter is outside its range ([`estimators::FeatureParams::check`],
+    /// [`estimators::EccParams::check`]): refused before any OpenCV call.
+    BadParameter(param_range::BadParameter),
 }
 
 impl fmt::Display for EstimateError {
@@ -166,11 +170,18 @@ impl fmt::Display for EstimateError {
             Self::Rejected(s) => write!(f, "estimate refused: {s}"),
             Self::FitFailed(s) => write!(f, "fit failed: {s}"),
             Self::OpenCv(s) => write!(f, "OpenCV: {s}"),
+            Self::BadParameter(p) => p.fmt(f),
         }
     }
 }
 
 impl std::error::Error for EstimateError {}
+
+impl From<param_range::BadParameter> for EstimateError {
+    fn from(e: param_range::BadParameter) -> Self {
+        Self::BadParameter(e)
+    }
+}
 
 impl From<opencv::Error> for EstimateError {
     fn from(e: opencv::Error) -> Self {

@@ -32,6 +32,7 @@
 //! is absent, as in the paper's assumptions.
 
 use crate::lens::ImageLens;
+use crate::param_range::{positive_limit, require, within, BadParameter};
 use crate::photometric::normalise;
 use crate::prior::Prior;
 use crate::GrayImage;
@@ -91,6 +92,49 @@ impl Default for ObstacleParams {
     }
 }
 
+impl ObstacleParams {
+    /// `Ok` when every field is in its range ([`crate::param_range`]); the first that is not,
+    /// otherwise. [`ObstacleDetector::update`] checks it before any OpenCV call.
+    pub fn check(&self) -> Result<(), BadParameter> {
+        let (t, b, f) = (self.max_tracks, self.baseline_frames, self.min_features);
+        require((1..=10_000).contains(&t), "max_tracks", t, "1 to 10000")?;
+        require(
+            (1..=1000).contains(&b),
+            "baseline_frames",
+            b,
+            "1 to 1000 frames",
+        )?;
+        require((1..=10_000).contains(&f), "min_features", f, "1 to 10000")?;
+        let d = self.min_distance_px;
+        require(within(d, 0.0, 1024.0), "min_distance_px", d, "0 to 1024 px")?;
+        for (x, name) in [
+            (self.residual_px, "residual_px"),
+            (self.cluster_px, "cluster_px"),
+        ] {
+            require(positive_limit(x), name, x, "positive (inf: no limit)")?;
+        }
+        let fb = f64::from(self.max_fb_error_px);
+        require(
+            positive_limit(fb),
+            "max_fb_error_px",
+            fb,
+            "positive (inf: no limit)",
+        )?;
+        require(
+            (3..=255).contains(&self.lk_window_px),
+            "lk_window_px",
+            self.lk_window_px,
+            "3 to 255 px (OpenCV's Lucas-Kanade needs more than 2)",
+        )?;
+        require(
+            (0..=10).contains(&self.lk_levels),
+            "lk_levels",
+            self.lk_levels,
+            "0 to 10",
+        )
+    }
+}
+
 /// An obstacle's region in the last frame pair.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObstacleDetection {
@@ -115,6 +159,8 @@ pub enum ObstacleError {
     BadView(String),
     /// OpenCV failed.
     OpenCv(String),
+    /// A parameter is outside its range ([`ObstacleParams::check`]).
+    BadParameter(BadParameter),
 }
 
 impl fmt::Display for ObstacleError {
@@ -122,6 +168,7 @@ impl fmt::Display for ObstacleError {
         match self {
             Self::BadView(s) => write!(f, "bad view: {s}"),
             Self::OpenCv(s) => write!(f, "OpenCV: {s}"),
+            Self::BadParameter(p) => p.fmt(f),
         }
     }
 }
@@ -211,6 +258,7 @@ impl ObstacleDetector {
         view: &View,
         prior: Option<&Prior>,
     ) -> Result<Vec<ObstacleDetection>, ObstacleError> {
+        self.params.check().map_err(ObstacleError::BadParameter)?;
         let n = image.width as usize * image.height as usize;
         if n == 0
             || image.data.len() != n

@@ -38,6 +38,7 @@
 //! image; cropping and binning it to the plan costs nothing next to detecting on all of it.
 
 use crate::lens::ImageLens;
+use crate::param_range::{require, BadParameter};
 use crate::GrayImage;
 use ofio::View;
 use opencv::core::{self, Mat, Point2f, Vector};
@@ -82,6 +83,31 @@ impl PadSpec {
         }
     }
 
+    /// `Ok` for 1 to 50 markers of distinct ids of DICT_4X4_50 (0 to 49), each side positive
+    /// and at most 1000 m; the first that is not, otherwise. [`PadDetector::new`] checks it.
+    pub fn check(&self) -> Result<(), BadParameter> {
+        let n = self.markers.len();
+        require((1..=50).contains(&n), "markers", n, "1 to 50 markers")?;
+        for (i, m) in self.markers.iter().enumerate() {
+            require(
+                (0..50).contains(&m.id),
+                "markers.id",
+                m.id,
+                "0 to 49 (DICT_4X4_50)",
+            )?;
+            let twice = self.markers.iter().skip(i + 1).any(|o| o.id == m.id);
+            require(!twice, "markers.id", m.id, "distinct: each id once")?;
+            let s = m.side_m;
+            require(
+                s > 0.0 && s <= 1000.0,
+                "markers.side_m",
+                s,
+                "above 0 and at most 1000 m",
+            )?;
+        }
+        Ok(())
+    }
+
     fn side_of(&self, id: i32) -> Option<f64> {
         self.markers.iter().find(|m| m.id == id).map(|m| m.side_m)
     }
@@ -120,6 +146,8 @@ pub enum TargetMiss {
     BadView(String),
     /// OpenCV failed.
     OpenCv(String),
+    /// The pad's spec is outside its range ([`PadSpec::check`]).
+    BadParameter(BadParameter),
 }
 
 impl fmt::Display for TargetMiss {
@@ -135,6 +163,7 @@ impl fmt::Display for TargetMiss {
             Self::Ambiguous(s) => write!(f, "ambiguous pad: {s}"),
             Self::BadView(s) => write!(f, "bad view: {s}"),
             Self::OpenCv(s) => write!(f, "OpenCV: {s}"),
+            Self::BadParameter(p) => p.fmt(f),
         }
     }
 }
@@ -168,6 +197,7 @@ pub struct PadDetector {
 impl PadDetector {
     /// A detector of `spec`'s markers.
     pub fn new(spec: PadSpec) -> Result<Self, TargetMiss> {
+        spec.check().map_err(TargetMiss::BadParameter)?;
         let dictionary = opencv::aruco::get_predefined_dictionary(
             opencv::aruco::PREDEFINED_DICTIONARY_NAME::DICT_4X4_50,
         )?;

@@ -12,6 +12,7 @@ fn by_name(name: &str) -> Result<Box<dyn AffineEstimator>, String> {
         .map_err(|e: ofvision::estimators::UnknownEstimator| e.to_string())?;
     kind.build().map_err(|e| e.to_string())
 }
+use ofvision::estimators::{Ecc, EccParams, FeatureParams, HarrisRigid, LkEcc, PyrLk};
 use ofvision::{AffineEstimator, EstimateError, GrayImage};
 
 const S: u32 = 200;
@@ -286,4 +287,99 @@ fn klt_recovers_after_a_bad_frame_in_the_stream() {
     // And the stream goes on reusing tracks from there.
     let next = klt.estimate(&frames[4], &frames[5]).unwrap();
     assert!(next.reused_tracks);
+}
+
+/// Each estimator, built over the feature parameters `p` (ECC's own as given).
+fn with_params(p: FeatureParams, e: EccParams) -> Vec<Box<dyn AffineEstimator>> {
+    let mut harris = HarrisRigid::new().unwrap();
+    harris.params = p;
+    vec![
+        Box::new(harris),
+        Box::new(PyrLk::new(p)),
+        Box::new(PyrLk::klt(p)),
+        Box::new(Ecc {
+            params: e,
+            check: p,
+            lens: None,
+        }),
+        Box::new(LkEcc {
+            lk: PyrLk::new(p),
+            params: e,
+        }),
+    ]
+}
+
+/// Parameters out of their ranges are refused by name before OpenCV sees them. Before the
+/// checks an infinite `min_distance_px` crashed the process in `goodFeaturesToTrack`, an
+/// infinite ECC pre-filter exhausted the memory, `lk_max_iterations = 0` gave the identity at
+/// quality 255 for this 6 px shift, and a NaN `max_residual_px` accepted every fit.
+#[test]
+fn parameters_out_of_range_are_refused_by_name() {
+    let (prev, curr) = pair(rot(0.0, 1.0), [6.0, -4.0]);
+    type Set = fn(&mut FeatureParams);
+    let bad: [(&str, Set); 14] = [
+        ("min_distance_px", |p| p.min_distance_px = f64::INFINITY),
+        ("lk_max_iterations", |p| p.lk_max_iterations = 0),
+        ("max_residual_px", |p| p.max_residual_px = f64::NAN),
+        ("max_corner_sigma_px", |p| p.max_corner_sigma_px = f64::NAN),
+        ("quality_level", |p| p.quality_level = 0.0),
+        ("lk_window_px", |p| p.lk_window_px = 2),
+        ("lk_levels", |p| p.lk_levels = 1_000_000_000),
+        ("max_corners", |p| p.max_corners = 5),
+        ("min_inliers", |p| p.min_inliers = 2),
+        ("max_fb_error_px", |p| p.max_fb_error_px = f32::NAN),
+        ("ransac_threshold_px", |p| p.ransac_threshold_px = f64::NAN),
+        ("min_inlier_ratio", |p| p.min_inlier_ratio = 1.5),
+        ("lk_levels_with_prior", |p| p.lk_levels_with_prior = 5),
+        ("lk_epsilon_px", |p| p.lk_epsilon_px = f64::NAN),
+    ];
+    for (name, set) in bad {
+        let mut p = FeatureParams::default();
+        set(&mut p);
+        for mut est in with_params(p, EccParams::default()) {
+            match est.estimate(&prev, &curr) {
+                Err(EstimateError::BadParameter(b)) => assert_eq!(b.name, name, "{}", est.name()),
+                other => panic!("{} with bad {name}: {other:?}", est.name()),
+            }
+        }
+    }
+    type SetEcc = fn(&mut EccParams);
+    let bad_ecc: [(&str, SetEcc); 5] = [
+        ("ecc.gauss_filter_px", |e| e.gauss_filter_px = i32::MAX),
+        ("ecc.gauss_filter_px", |e| e.gauss_filter_px = 4),
+        ("ecc.max_iterations", |e| e.max_iterations = 0),
+        ("ecc.epsilon", |e| e.epsilon = f64::NAN),
+        ("ecc.min_std_gray", |e| e.min_std_gray = -1.0),
+    ];
+    for (name, set) in bad_ecc {
+        let mut e = EccParams::default();
+        set(&mut e);
+        for mut est in with_params(FeatureParams::default(), e).into_iter().skip(3) {
+            match est.estimate(&prev, &curr) {
+                Err(EstimateError::BadParameter(b)) => assert_eq!(b.name, name, "{}", est.name()),
+                other => panic!("{} with bad {name}: {other:?}", est.name()),
+            }
+        }
+    }
+}
+
+/// The ranges' edges estimate: no limits (infinite thresholds), one iteration, no pyramid.
+#[test]
+fn parameters_at_the_edges_of_their_ranges_estimate() {
+    let (prev, curr) = pair(rot(0.0, 1.0), [1.5, -1.0]);
+    let p = FeatureParams {
+        max_residual_px: f64::INFINITY,
+        max_corner_sigma_px: f64::INFINITY,
+        max_fb_error_px: f32::INFINITY,
+        lk_levels: 0,
+        lk_levels_with_prior: 0,
+        min_distance_px: 0.0,
+        lk_epsilon_px: 0.0,
+        ..FeatureParams::default()
+    };
+    for mut est in with_params(p, EccParams::default()).into_iter().skip(1) {
+        let e = est.estimate(&prev, &curr).unwrap();
+        let (_, eb) = errors(&e, &rot(0.0, 1.0), &[1.5, -1.0]);
+        assert!(eb < 0.1, "{}: b off by {eb}", est.name());
+    }
 }

@@ -7,7 +7,7 @@ use nalgebra::UnitQuaternion;
 use ofsim::camera::CameraParams;
 use ofsim::render::{RenderMode, Renderer, Sphere, Texture, View};
 use ofsim::vehicle::V3;
-use ofvision::obstacles::{ObstacleDetector, ObstacleParams};
+use ofvision::obstacles::{ObstacleDetector, ObstacleError, ObstacleParams};
 
 const DT: f64 = 0.04;
 
@@ -122,4 +122,43 @@ fn ground_alone_gives_no_obstacle_while_the_camera_turns() {
     let frames = fly(None, true);
     let false_ones: usize = frames.iter().map(|(_, d)| d.len()).sum();
     assert_eq!(false_ones, 0);
+}
+
+/// Parameters out of their ranges are refused by name before OpenCV sees them (an infinite
+/// corner distance crashed `goodFeaturesToTrack`), and the detector is left as it was.
+#[test]
+fn parameters_out_of_range_are_refused_by_name() {
+    let mut r = Renderer::new(
+        CameraParams::default(),
+        Texture::procedural(2),
+        vec![],
+        2.0,
+        2,
+    )
+    .with_mode(RenderMode::Atlas);
+    let q = UnitQuaternion::identity();
+    let img = r
+        .render_view(&q, &V3::new(0.0, 0.0, -10.0), &view())
+        .unwrap();
+    type Set = fn(&mut ObstacleParams);
+    let bad: [(&str, Set); 7] = [
+        ("min_distance_px", |p| p.min_distance_px = f64::INFINITY),
+        ("max_tracks", |p| p.max_tracks = 0),
+        ("baseline_frames", |p| p.baseline_frames = 0),
+        ("residual_px", |p| p.residual_px = f64::NAN),
+        ("lk_window_px", |p| p.lk_window_px = 1),
+        ("lk_levels", |p| p.lk_levels = -1),
+        ("max_fb_error_px", |p| p.max_fb_error_px = -1.0),
+    ];
+    for (name, set) in bad {
+        let mut p = ObstacleParams::default();
+        set(&mut p);
+        let mut det = ObstacleDetector::new(p);
+        match det.update(&img, &view(), None) {
+            Err(ObstacleError::BadParameter(b)) => assert_eq!(b.name, name),
+            other => panic!("bad {name}: {other:?}"),
+        }
+    }
+    let mut det = ObstacleDetector::new(ObstacleParams::default());
+    assert!(det.update(&img, &view(), None).unwrap().is_empty());
 }

@@ -6,7 +6,7 @@ use nalgebra::UnitQuaternion;
 use ofsim::camera::CameraParams;
 use ofsim::render::{LandingPad, PadKind, RenderMode, Renderer, Texture, View};
 use ofsim::vehicle::V3;
-use ofvision::target::{ImageFrame, PadDetector, PadSpec, PadTracker, TargetMiss};
+use ofvision::target::{ImageFrame, PadDetector, PadMarker, PadSpec, PadTracker, TargetMiss};
 
 fn renderer(pads: &[V3], noise: f64) -> Renderer {
     let cam = CameraParams::default();
@@ -102,6 +102,30 @@ fn ground_without_a_pad_gives_no_target_and_two_pads_are_ambiguous() {
         det.detect(&bad, &view),
         Err(TargetMiss::BadView(_))
     ));
+}
+
+/// A pad spec out of its ranges is refused by name: no marker, an id twice or outside
+/// DICT_4X4_50, a side that is not positive (its pixels per metre would be infinite).
+#[test]
+fn a_pad_spec_out_of_range_is_refused_by_name() {
+    let marker = |id, side_m| PadMarker { id, side_m };
+    let specs = [
+        (vec![], "markers"),
+        (vec![marker(16, 4.0), marker(16, 0.5)], "markers.id"),
+        (vec![marker(50, 4.0)], "markers.id"),
+        (vec![marker(-1, 4.0)], "markers.id"),
+        (vec![marker(16, 0.0)], "markers.side_m"),
+        (vec![marker(16, f64::NAN)], "markers.side_m"),
+        (vec![marker(16, f64::INFINITY)], "markers.side_m"),
+    ];
+    for (markers, name) in specs {
+        match PadDetector::new(PadSpec { markers }) {
+            Err(TargetMiss::BadParameter(b)) => assert_eq!(b.name, name),
+            Err(e) => panic!("{name}: {e}"),
+            Ok(_) => panic!("{name}: accepted"),
+        }
+    }
+    PadSpec::nested_aruco().check().unwrap();
 }
 
 /// The tracker's views: the whole image until it finds the pad, then a window of at most

@@ -11,7 +11,8 @@ use opencv::core::{self, Mat, TermCriteria};
 use opencv::prelude::*;
 use opencv::video;
 
-/// Parameters of the dense ECC alignment.
+/// Parameters of the dense ECC alignment; each estimate checks them against their ranges first
+/// ([`EccParams::check`]).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct EccParams {
     /// Most iterations. Default 60 (from the identity), 20 (from LK).
@@ -193,6 +194,8 @@ impl AffineEstimator for Ecc {
         curr: &GrayImage,
         prior: Option<&Prior>,
     ) -> Result<Estimate, EstimateError> {
+        self.params.check()?;
+        self.check.check()?;
         let e = ecc(prev, curr, &self.params, prior, self.lens.as_ref())?;
         verified(prev, curr, e, &self.check, self.lens.as_ref())
     }
@@ -243,6 +246,7 @@ impl AffineEstimator for LkEcc {
         curr: &GrayImage,
         prior: Option<&Prior>,
     ) -> Result<Estimate, EstimateError> {
+        self.params.check()?;
         let first = self.lk.estimate_with(prev, curr, prior)?;
         let from = Prior {
             a: first.a,

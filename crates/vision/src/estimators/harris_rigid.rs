@@ -72,6 +72,7 @@ impl AffineEstimator for HarrisRigid {
         curr: &GrayImage,
         _prior: Option<&Prior>,
     ) -> Result<Estimate, EstimateError> {
+        self.params.check()?;
         check_pair(prev, curr)?;
         let (m0, m1) = (mat(prev)?, mat(curr)?);
         let mut kps = [

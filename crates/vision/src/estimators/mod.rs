@@ -11,8 +11,10 @@
 //!
 //! ## The failure detector
 //!
-//! Every estimate passes the same tests before it is returned; the first that fails is the
-//! error, with its numbers:
+//! Every estimator first checks its parameters against their ranges ([`FeatureParams::check`],
+//! [`EccParams::check`]: [`EstimateError::BadParameter`] names the one outside, before any OpenCV
+//! call). Every estimate then passes the same tests before it is returned; the first that fails
+//! is the error, with its numbers:
 //!
 //! | test | error |
 //! |---|---|
@@ -45,6 +47,7 @@ mod ecc;
 mod fit;
 mod harris_rigid;
 mod pyr_lk;
+pub mod ranges;
 mod unambiguous;
 mod verify;
 
@@ -79,7 +82,7 @@ pub struct EstimatorParameters {
 }
 
 /// Parameters of the feature-based estimators and of the failure detector, with documented
-/// defaults.
+/// defaults; each estimate checks them against their ranges first ([`FeatureParams::check`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FeatureParams {
     /// Most corners kept. Default 60 (flow-bench: more buys no accuracy on 200 x 200).

@@ -328,6 +328,7 @@ impl AffineEstimator for PyrLk {
         curr: &GrayImage,
         prior: Option<&Prior>,
     ) -> Result<Estimate, EstimateError> {
+        self.params.check()?;
         check_pair(prev, curr)?;
         let last = self.last.take();
         let (result, keep) = self.estimate_keeping(prev, curr, prior, last);
