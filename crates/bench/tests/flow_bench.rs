@@ -241,6 +241,60 @@ fn the_binary_prints_table_i() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent"));
 }
 
+/// `--param` tunes the estimators that have the parameter (the JSON's provenance records it)
+/// and refuses an unknown name, a value out of range or a fraction for a count, naming it,
+/// before any folder is benched.
+#[test]
+fn the_binary_tunes_parameters_and_refuses_bad_ones_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("bench.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_flow-bench"))
+        .arg(data().join("translation"))
+        .args(["--estimators", "klt,lk-ecc", "--param", "max_corners=90"])
+        .args(["--param", "ecc.max_iterations=7", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let est = &doc["provenance"]["estimators"];
+    assert_eq!(est[0]["name"], "klt");
+    assert_eq!(est[0]["features"]["max_corners"], 90);
+    assert_eq!(est[0]["ecc"], serde_json::Value::Null);
+    assert_eq!(est[1]["features"]["max_corners"], 90);
+    assert_eq!(est[1]["ecc"]["max_iterations"], 7);
+    for (arg, says) in [
+        ("max_corner=90", "unknown estimator parameter `max_corner`"),
+        (
+            "min_distance_px=inf",
+            "parameter `min_distance_px` = inf: must be 0 to 1024 px",
+        ),
+        (
+            "lk_window_px=9.5",
+            "parameter `lk_window_px` = 9.5: must be a whole number",
+        ),
+        (
+            "ecc.gauss_filter_px=4",
+            "ecc: parameter `ecc.gauss_filter_px` = 4",
+        ),
+        ("max_corners", "expected NAME=VALUE"),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_flow-bench"))
+            .arg(data().join("translation"))
+            .args(["--param", arg])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{arg}: {err}");
+        assert!(err.contains(says), "{arg}: {err}");
+        assert!(out.stdout.is_empty(), "{arg}: benched anyway");
+    }
+}
+
 /// Keep only the columns `keep` of a sequence's frames.csv.
 fn keep_columns(dir: &Path, keep: &[&str]) {
     let text = std::fs::read_to_string(dir.join("frames.csv")).unwrap();

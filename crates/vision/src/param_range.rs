@@ -1,6 +1,6 @@
 //! A parameter outside its range: the error every parameter check of the crate gives
-//! ([`crate::estimators::FeatureParams::check`], [`crate::estimators::EccParams::check`],
-//! [`crate::obstacles::ObstacleParams::check`], [`crate::target::PadSpec::check`]).
+//! (`FeatureParams::check` and `EccParams::check` of the estimators, `ObstacleParams::check`,
+//! `PadSpec::check`). A leaf: the modules it serves import it.
 //!
 //! The parameter structs have public fields, so a caller can set anything, and outside their
 //! ranges OpenCV crashes the process (a `min_distance_px` of infinity: a segmentation fault in

@@ -14,11 +14,13 @@
 //! ```text
 //! flow-bench data/sequences/descent data/sequences/translation data/sequences/rotation
 //! flow-bench --estimators lk,ecc --json bench.json --pairs pairs.csv my_flight/
+//! flow-bench --estimators klt --param max_corners=120 --param lk_window_px=15 my_flight/
 //! ```
 
 use clap::Parser;
 use ofbench::consistency::consistency;
 use ofbench::table::{markdown, Collect};
+use ofvision::estimators::Tuning;
 use ofvision::recorded::Sequence;
 use ofvision::{EstimatorKind, EstimatorParameters};
 use serde::Serialize;
@@ -64,6 +66,11 @@ struct Cli {
     /// Threads for OpenCV's parallel loops (0: all cores). The default measures one core.
     #[arg(long, default_value_t = 1)]
     threads: u32,
+    /// An estimator parameter over the defaults, NAME=VALUE, repeatable: `max_corners=120`,
+    /// `lk_window_px=15`, `ecc.epsilon=1e-6`, `redetect_below=20` (klt). Each estimator takes
+    /// those that name its parameters; the JSON's provenance records every estimator's.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    params: Vec<String>,
 }
 
 fn main() -> ExitCode {
@@ -101,6 +108,11 @@ fn run() -> Result<usize, String> {
     {
         ofio::output::check_file_target(p).map_err(|e| format!("{}: {e}", p.display()))?;
     }
+    let tuning = cli
+        .params
+        .iter()
+        .try_fold(Tuning::new(), |t, a| t.with(a))
+        .map_err(|e| format!("--param {e}"))?;
     ofvision::set_opencv_threads(cli.threads).map_err(|e| e.to_string())?;
     let mut rows = Vec::new();
     let mut pairs = Vec::new();
@@ -124,9 +136,16 @@ fn run() -> Result<usize, String> {
             }
         })
         .collect();
+    // Every estimator built (its parameters checked) before any is benched.
+    let built = kinds
+        .iter()
+        .map(|k| {
+            k.build_tuned(&tuning)
+                .map_err(|e| format!("{}: {e}", k.name()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let mut estimators = Vec::new();
-    for kind in &kinds {
-        let mut est = kind.build().map_err(|e| e.to_string())?;
+    for (kind, mut est) in kinds.iter().zip(built) {
         estimators.push(est.parameters());
         let mut all = Collect::default();
         for path in good.iter().copied() {

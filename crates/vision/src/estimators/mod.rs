@@ -48,12 +48,14 @@ mod fit;
 mod harris_rigid;
 mod pyr_lk;
 pub mod ranges;
+pub mod tuning;
 mod unambiguous;
 mod verify;
 
 pub use ecc::{Ecc, EccParams, LkEcc};
 pub use harris_rigid::HarrisRigid;
 pub use pyr_lk::{PyrLk, KLT_REDETECT_BELOW};
+pub use tuning::{Tuning, UnknownParameter};
 pub use unambiguous::{Unambiguous, NO_PRIOR_UNCERTAINTY_PX, PRIOR_UNCERTAINTY_PX};
 
 use crate::lens::SectionLens;
@@ -231,12 +233,40 @@ impl EstimatorKind {
     /// A new estimator of this kind with its default parameters, its estimates passing the
     /// repetition test ([`crate::repetition`]) last.
     pub fn build(&self) -> Result<Box<dyn AffineEstimator>, EstimateError> {
+        self.build_tuned(&Tuning::new())
+    }
+
+    /// [`EstimatorKind::build`] with `tuning`'s assignments over its defaults (those that name
+    /// its parameters; [`tuning`]), checked against their ranges.
+    pub fn build_tuned(&self, tuning: &Tuning) -> Result<Box<dyn AffineEstimator>, EstimateError> {
+        let features = |p: FeatureParams| tuning.features(p);
         let inner: Box<dyn AffineEstimator> = match self {
-            Self::HarrisRigid => Box::new(HarrisRigid::new()?),
-            Self::Lk => Box::new(PyrLk::default()),
-            Self::Klt => Box::new(PyrLk::klt(FeatureParams::default())),
-            Self::Ecc => Box::new(Ecc::default()),
-            Self::LkEcc => Box::new(LkEcc::default()),
+            Self::HarrisRigid => {
+                let mut h = HarrisRigid::new()?;
+                h.params = features(h.params)?;
+                Box::new(h)
+            }
+            Self::Lk => Box::new(PyrLk::new(features(FeatureParams::default())?)),
+            Self::Klt => {
+                let mut k = PyrLk::klt(features(FeatureParams::default())?);
+                k.redetect_below = tuning.redetect_below(k.redetect_below)?;
+                Box::new(k)
+            }
+            Self::Ecc => {
+                let e = Ecc::default();
+                Box::new(Ecc {
+                    params: tuning.ecc(e.params)?,
+                    check: features(e.check)?,
+                    lens: None,
+                })
+            }
+            Self::LkEcc => {
+                let d = LkEcc::default();
+                Box::new(LkEcc {
+                    lk: PyrLk::new(features(d.lk.params)?),
+                    params: tuning.ecc(d.params)?,
+                })
+            }
         };
         Ok(Box::new(Unambiguous::new(inner)))
     }
