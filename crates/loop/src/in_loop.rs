@@ -8,6 +8,7 @@ use ofsim::metrics::Summary;
 use ofsim::scenario::{Origin, Override, Scenario, ScenarioError, ScenarioErrorKind};
 use ofsim::sensors::FlowSensorMode;
 use ofsim::sim::{run_with_vision, LogRow};
+use ofvision::estimators::Tuning;
 use ofvision::lens::SectionLens;
 use ofvision::{AffineEstimator, EstimateError, EstimatorKind};
 use std::fmt;
@@ -53,20 +54,61 @@ pub fn estimator_of(sc: &Scenario) -> Result<EstimatorKind, ScenarioError> {
             ),
         ));
     }
+    let kind = match &sc.flow {
+        FlowSensorMode::Vision {
+            estimator: Some(name),
+            ..
+        } => name
+            .parse()
+            .map_err(|e: ofvision::estimators::UnknownEstimator| {
+                error(
+                    "flow.estimator",
+                    ScenarioErrorKind::WrongType(e.to_string()),
+                )
+            })?,
+        _ => EstimatorKind::default(),
+    };
+    kind.build_tuned(&tuning_of(sc)?).map_err(|e| match e {
+        EstimateError::BadParameter(p) => error(
+            &format!("flow.estimator_params.{}", p.name),
+            ScenarioErrorKind::OutOfRange(format!("must be {} (is {})", p.allowed, p.value)),
+        ),
+        e => error(
+            "flow.estimator",
+            ScenarioErrorKind::WrongType(e.to_string()),
+        ),
+    })?;
+    Ok(kind)
+}
+
+/// The estimator parameters a scenario sets (`flow.estimator_params`), or the error that names
+/// one ofvision's estimators do not have.
+pub fn tuning_of(sc: &Scenario) -> Result<Tuning, ScenarioError> {
     let FlowSensorMode::Vision {
-        estimator: Some(name),
-        ..
+        estimator_params, ..
     } = &sc.flow
     else {
-        return Ok(EstimatorKind::default());
+        return Ok(Tuning::new());
     };
-    name.parse()
-        .map_err(|e: ofvision::estimators::UnknownEstimator| {
-            error(
-                "flow.estimator",
-                ScenarioErrorKind::WrongType(e.to_string()),
-            )
+    estimator_params
+        .iter()
+        .try_fold(Tuning::new(), |t, (name, v)| t.set(name, *v))
+        .map_err(|e| ScenarioError {
+            origin: Origin::File(sc.name.clone()),
+            key: Some(format!("flow.estimator_params.{}", e.0)),
+            line: None,
+            kind: ScenarioErrorKind::WrongType(e.to_string()),
         })
+}
+
+/// A `kind` estimator with the scenario's parameters (`flow.estimator_params`) over its
+/// defaults.
+pub fn build_estimator(
+    sc: &Scenario,
+    kind: EstimatorKind,
+) -> Result<Box<dyn AffineEstimator>, LoopError> {
+    let tuning = tuning_of(sc).map_err(LoopError::Scenario)?;
+    kind.build_tuned(&tuning).map_err(LoopError::Estimator)
 }
 
 /// Load a scenario file for vision in the loop: it must measure something from frames, and its
@@ -90,7 +132,7 @@ pub fn fly(
 ) -> Result<(Summary, InLoop), LoopError> {
     let named = estimator_of(sc).map_err(LoopError::Scenario)?;
     let kind = estimator.unwrap_or(named);
-    let layer = InLoop::new(kind.build().map_err(LoopError::Estimator)?);
+    let layer = InLoop::new(build_estimator(sc, kind)?);
     fly_with(sc, layer, log, vision_log)
 }
 

@@ -12,4 +12,6 @@ pub mod in_loop;
 pub mod record;
 pub mod ulog;
 
-pub use in_loop::{estimator_of, fly, fly_with, load, provenance, InLoop, LoopError};
+pub use in_loop::{
+    build_estimator, estimator_of, fly, fly_with, load, provenance, tuning_of, InLoop, LoopError,
+};

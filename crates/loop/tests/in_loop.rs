@@ -93,6 +93,41 @@ fn a_misspelt_estimator_is_refused_at_load() {
     assert_eq!(e.key.as_deref(), Some("flow.mode"));
 }
 
+/// `flow.estimator_params` tunes the estimator a scenario flies (its parameters recorded in
+/// the provenance), and a name no estimator has or a value out of its range is refused at load
+/// with its key.
+#[test]
+fn estimator_params_tune_the_flight_and_bad_ones_are_refused_at_load() {
+    let p =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/vision_tracking.toml");
+    let set = |k: &str, v: &str| ofloop::load(&p, &overrides(&[(k, v)]));
+    let sc = set("flow.estimator_params.max_corners", "80").unwrap();
+    let (s, est) = ofloop::fly(&sc, None, None, None).unwrap();
+    assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
+    let params = est.estimator.parameters();
+    assert_eq!((params.name, params.features.max_corners), ("klt", 80));
+    let recorded = ofloop::provenance(&sc, est.estimator.as_ref());
+    let json = serde_json::to_value(&recorded).unwrap();
+    assert_eq!(json["estimator"]["features"]["max_corners"], 80, "{json}");
+    let e = set("flow.estimator_params.max_corner", "80").unwrap_err();
+    assert_eq!(
+        e.key.as_deref(),
+        Some("flow.estimator_params.max_corner"),
+        "{e}"
+    );
+    let e = set("flow.estimator_params.min_distance_px", "inf").unwrap_err();
+    assert_eq!(
+        e.key.as_deref(),
+        Some("flow.estimator_params.min_distance_px")
+    );
+    assert!(
+        e.to_string().ends_with("must be 0 to 1024 px (is inf)"),
+        "{e}"
+    );
+    let e = set("flow.estimator_params.lk_levels", "2.5").unwrap_err();
+    assert!(e.to_string().contains("a whole number"), "{e}");
+}
+
 fn load(name: &str, pairs: &[(&str, &str)]) -> Scenario {
     let p =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../data/scenarios/{name}.toml"));

@@ -327,6 +327,6 @@ fn campaign_provenance(sc: &Sc) -> Result<Provenance, String> {
         return Ok(Provenance::of(sc));
     }
     let kind = ofloop::estimator_of(sc).map_err(|e| e.to_string())?;
-    let built = kind.build().map_err(|e| e.to_string())?;
+    let built = ofloop::build_estimator(sc, kind).map_err(|e| e.to_string())?;
     Ok(ofloop::provenance(sc, built.as_ref()))
 }

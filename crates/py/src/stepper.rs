@@ -82,7 +82,8 @@ fn fly(sc: ofsim::scenario::Scenario, mut pilot: ChannelPilot) {
 /// The scenario's vision layer, as `ofloop::fly` builds it.
 fn layer(sc: &ofsim::scenario::Scenario) -> Result<ofvision::pipeline::InLoop, String> {
     let kind = ofloop::estimator_of(sc).map_err(|e| e.to_string())?;
-    let mut layer = ofloop::InLoop::new(kind.build().map_err(|e| e.to_string())?);
+    let mut layer =
+        ofloop::InLoop::new(ofloop::build_estimator(sc, kind).map_err(|e| e.to_string())?);
     layer
         .estimator
         .set_lens(ofloop::in_loop::section_lens(&sc.camera));

@@ -51,8 +51,11 @@ fn image_array<'py>(py: Python<'py>, img: GrayImage) -> PyResult<Bound<'py, PyAr
     Ok(a.into_pyarray(py))
 }
 
-/// One of ofvision's estimators. `Estimator(name="klt")`; `klt` keeps its tracks from one
-/// pair to the next, so feed it consecutive frames.
+/// One of ofvision's estimators. `Estimator(name="klt", params={"max_corners": 120})`; `klt`
+/// keeps its tracks from one pair to the next, so feed it consecutive frames. `params` sets
+/// parameters over the estimator's defaults, in the dict's order (the names `flow-bench
+/// --param` takes: ofvision's `estimators::tuning`); an unknown name or a value out of its
+/// range is a `ValueError` naming it.
 #[pyclass(module = "ofuav._ofuav", unsendable)]
 pub struct Estimator {
     inner: Box<dyn AffineEstimator>,
@@ -61,17 +64,25 @@ pub struct Estimator {
 #[pymethods]
 impl Estimator {
     #[new]
-    #[pyo3(signature = (name=None))]
-    fn new(name: Option<&str>) -> PyResult<Self> {
+    #[pyo3(signature = (name=None, params=None))]
+    fn new(name: Option<&str>, params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let kind = match name {
             Some(n) => n
                 .parse::<EstimatorKind>()
                 .map_err(|e| PyValueError::new_err(e.to_string()))?,
             None => EstimatorKind::default(),
         };
-        let inner = kind
-            .build()
-            .map_err(|e| EstimateError::new_err(e.to_string()))?;
+        let mut tuning = ofvision::estimators::Tuning::new();
+        for (k, v) in params.into_iter().flat_map(|d| d.iter()) {
+            let (k, v): (String, f64) = (k.extract()?, v.extract()?);
+            tuning = tuning
+                .set(&k, v)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        }
+        let inner = kind.build_tuned(&tuning).map_err(|e| match e {
+            ofvision::EstimateError::BadParameter(p) => PyValueError::new_err(p.to_string()),
+            e => EstimateError::new_err(e.to_string()),
+        })?;
         Ok(Self { inner })
     }
 

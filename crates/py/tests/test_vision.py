@@ -2,6 +2,8 @@
 frames: a plain GFTT + pyramidal LK + estimateAffine2D chain (what a vision engineer would
 write with cv2) and ours agree with each other and with the recorded ground truth."""
 
+import json
+
 import cv2
 import numpy as np
 import pytest
@@ -64,3 +66,18 @@ def test_estimator_names_and_parameters():
     assert names[0] == "klt" and set(names) == {"harris-rigid", "lk", "klt", "ecc", "lk-ecc"}
     for n in names:
         assert ofuav.Estimator(n).name == n
+
+
+def test_estimator_params_tune_and_are_checked():
+    est = ofuav.Estimator("lk-ecc", params={"max_corners": 90, "ecc.max_iterations": 7})
+    p = json.loads(est.parameters_json())
+    assert p["features"]["max_corners"] == 90 and p["ecc"]["max_iterations"] == 7
+    # Those that name no parameter of the estimator are left: lk has no ECC.
+    p = json.loads(ofuav.Estimator("lk", params={"ecc.epsilon": 1e-6}).parameters_json())
+    assert p["ecc"] is None
+    with pytest.raises(ValueError, match="unknown estimator parameter `max_corner`"):
+        ofuav.Estimator("klt", params={"max_corner": 90})
+    with pytest.raises(ValueError, match="`min_distance_px` = inf: must be 0 to 1024 px"):
+        ofuav.Estimator("klt", params={"min_distance_px": float("inf")})
+    with pytest.raises(ValueError, match="`lk_max_iterations` = 0"):
+        ofuav.Estimator("klt", params={"lk_max_iterations": 0})

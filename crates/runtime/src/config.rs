@@ -153,6 +153,10 @@ pub struct Vision {
     /// measured latency's (README): on a companion computer the other cores serve the camera,
     /// the link and the logs.
     pub opencv_threads: u32,
+    /// Parameters over the estimator's defaults, by ofvision's names (`[vision.estimator_params]`
+    /// `max_corners = 120`, as `flow-bench --param` and a scenario's `flow.estimator_params`).
+    /// Ours: none.
+    pub estimator_params: std::collections::BTreeMap<String, f64>,
 }
 
 impl Default for Vision {
@@ -160,7 +164,36 @@ impl Default for Vision {
         Self {
             estimator: "klt".into(),
             opencv_threads: 1,
+            estimator_params: std::collections::BTreeMap::new(),
         }
+    }
+}
+
+impl Vision {
+    /// The estimator, built with its parameters; the key and the reason when a name is not an
+    /// estimator or a parameter, or a value is out of its range.
+    pub fn build(&self) -> Result<Box<dyn ofvision::AffineEstimator>, (String, String)> {
+        let kind: ofvision::EstimatorKind =
+            self.estimator
+                .parse()
+                .map_err(|e: ofvision::estimators::UnknownEstimator| {
+                    ("vision.estimator".to_owned(), e.to_string())
+                })?;
+        let key = |name: &str| format!("vision.estimator_params.{name}");
+        let tuning = self
+            .estimator_params
+            .iter()
+            .try_fold(ofvision::estimators::Tuning::new(), |t, (k, v)| {
+                t.set(k, *v)
+            })
+            .map_err(|e| (key(&e.0), e.to_string()))?;
+        kind.build_tuned(&tuning).map_err(|e| match e {
+            ofvision::EstimateError::BadParameter(p) => (
+                key(p.name),
+                format!("must be {} (is {})", p.allowed, p.value),
+            ),
+            e => ("vision.estimator".to_owned(), e.to_string()),
+        })
     }
 }
 
@@ -265,6 +298,12 @@ impl RuntimeConfig {
             line: None,
             key: Some(key.into()),
             reason: reason.into(),
+        })?;
+        c.vision.build().map_err(|(key, reason)| ConfigError {
+            file: file.into(),
+            line: None,
+            key: Some(key),
+            reason,
         })?;
         Ok(c)
     }
@@ -374,6 +413,14 @@ mod tests {
                 "thrust.hover_thrust_n",
             ),
             ("[vision]\nestimator = \"magic\"\n", "vision.estimator"),
+            (
+                "[vision.estimator_params]\nmax_corner = 9\n",
+                "vision.estimator_params.max_corner",
+            ),
+            (
+                "[vision.estimator_params]\nlk_window_px = 1\n",
+                "vision.estimator_params.lk_window_px",
+            ),
             (
                 "[vision]\nopencv_threads = 100000\n",
                 "vision.opencv_threads",

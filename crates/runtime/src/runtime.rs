@@ -153,12 +153,10 @@ impl Runtime {
                 .map_err(|e| StartError(format!("link {}: {e}", cfg.link.url)))?,
         );
         let source: frames::Source = cfg.camera.source.parse().map_err(StartError)?;
-        let kind: ofvision::EstimatorKind = cfg
+        let estimator = cfg
             .vision
-            .estimator
-            .parse()
-            .map_err(|e: ofvision::estimators::UnknownEstimator| StartError(e.to_string()))?;
-        let estimator = kind.build().map_err(|e| StartError(e.to_string()))?;
+            .build()
+            .map_err(|(key, reason)| StartError(format!("{key}: {reason}")))?;
         ofvision::set_opencv_threads(cfg.vision.opencv_threads)
             .map_err(|e| StartError(format!("vision.opencv_threads: {e}")))?;
         let ctrl = Controller::new(cfg.controller).map_err(|e| StartError(e.to_string()))?;

@@ -279,7 +279,8 @@ fn fly(
             Some(k) => k,
             None => ofloop::estimator_of(sc).map_err(|e| CliError::refused(e.to_string()))?,
         };
-        let mut layer = ofloop::InLoop::new(kind.build().map_err(CliError::refused)?);
+        let mut layer =
+            ofloop::InLoop::new(ofloop::build_estimator(sc, kind).map_err(CliError::refused)?);
         if mcap {
             layer = layer.keeping_frames();
         }
@@ -368,7 +369,7 @@ fn run_campaign(
         Some(k) => k,
         None => ofloop::estimator_of(&sc).map_err(|e| CliError::refused(e.to_string()))?,
     };
-    let built = kind.build().map_err(CliError::refused)?;
+    let built = ofloop::build_estimator(&sc, kind).map_err(CliError::refused)?;
     let provenance = ofloop::provenance(&sc, built.as_ref());
     ofcli::campaigns::write(&result, args.out.as_deref(), &provenance)?;
     Ok(Outcome::Success)

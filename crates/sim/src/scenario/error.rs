@@ -33,6 +33,9 @@ pub enum ScenarioErrorKind {
     WrongType(String),
     /// A value out of its range, or inconsistent with another.
     Invalid(&'static str),
+    /// A value out of its range as a layer above the simulator checks it (an estimator's
+    /// parameter, `flow.estimator_params`), with its value and range.
+    OutOfRange(String),
     /// A count above what is allowed.
     TooMany {
         /// The largest allowed.
@@ -66,6 +69,7 @@ impl fmt::Display for ScenarioErrorKind {
             Self::MissingKey => f.write_str("missing: the scenario must set it"),
             Self::WrongType(e) => f.write_str(e),
             Self::Invalid(reason) => f.write_str(reason),
+            Self::OutOfRange(e) => f.write_str(e),
             Self::TooMany { limit } => write!(f, "at most {limit}"),
             Self::Derived { set_by } => {
                 write!(f, "set from `{set_by}`, not in [controller]")

@@ -91,6 +91,12 @@ pub enum FlowSensorMode {
         /// it does not know.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         estimator: Option<String>,
+        /// Parameters over the estimator's defaults, by the names `ofvision`'s
+        /// `estimators::tuning` gives them (`[flow.estimator_params]` `max_corners = 120`,
+        /// `"ecc.epsilon" = 1e-6`); absent: none. Resolved and checked by `ofloop`, as the
+        /// estimator is.
+        #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+        estimator_params: std::collections::BTreeMap<String, f64>,
         /// Sensor noise of the rendered frames, gray levels (0-255), 1 sigma. Ours: 2.
         #[serde(default = "default_pixel_noise")]
         pixel_noise: f64,
