@@ -290,6 +290,33 @@ fn scenario_cases() -> Vec<Case> {
             }),
         ),
         (
+            "an estimator parameter out of its range is named with its range before a frame",
+            Box::new(|d: &Path| {
+                let out = d.join("o").display().to_string();
+                let sc = scenario("vision_tracking");
+                expect(
+                    "ofvision",
+                    &[
+                        "fly",
+                        &sc,
+                        "--out",
+                        &out,
+                        "--set",
+                        "flow.estimator_params.min_distance_px=inf",
+                    ],
+                    2,
+                    &[
+                        "flow.estimator_params.min_distance_px",
+                        "must be 0 to 1024 px",
+                    ],
+                )?;
+                if d.join("o").exists() {
+                    return Err("an output was written".into());
+                }
+                Ok(())
+            }),
+        ),
+        (
             "seventeen obstacles are refused: ofcore's capacity",
             Box::new(|d: &Path| {
                 let mut text = MIN.to_owned();
