@@ -417,3 +417,37 @@ fn the_atlas_draws_spheres_where_the_exact_path_does() {
         ma.len()
     );
 }
+
+/// A camera the library was handed unchecked (`Renderer::new` takes any `CameraParams`;
+/// `CameraParams::check` is the scenario's): a section of 0 px renders an empty frame in both
+/// paths (the exact path panicked, chunking its rows by 0), a NaN focal length or pose a frame
+/// of the right size.
+#[test]
+fn an_unchecked_camera_or_pose_renders_without_a_panic() {
+    let cams = [
+        CameraParams {
+            section_px: 0,
+            ..CameraParams::default()
+        },
+        CameraParams {
+            f_px: f64::NAN,
+            ..CameraParams::default()
+        },
+    ];
+    let poses = [
+        V3::new(0.0, 0.0, -10.0),
+        V3::new(f64::NAN, 0.0, f64::INFINITY),
+    ];
+    for mode in [RenderMode::Atlas, RenderMode::Exact] {
+        for cam in cams {
+            for pos in poses {
+                let mut r =
+                    Renderer::new(cam, Texture::procedural(1), vec![], 2.0, 1).with_mode(mode);
+                let img = r.render(&level(), &pos);
+                let side = cam.section_px;
+                assert_eq!((img.width, img.height), (side, side), "{mode:?}");
+                assert_eq!(img.data.len(), (side * side) as usize, "{mode:?}");
+            }
+        }
+    }
+}

@@ -41,7 +41,7 @@ impl ExactPath<'_> {
         // Bands of rows in parallel, each with the pixel corners above and below its rows (a
         // band's last corner row is the next band's first: computed twice, the same).
         img.data
-            .par_chunks_mut(w * BAND)
+            .par_chunks_mut((w * BAND).max(1))
             .enumerate()
             .for_each(|(band, out)| {
                 let row0 = band * BAND;
