@@ -252,6 +252,35 @@ fn broken_assumptions_are_refused_with_a_clear_error() {
     assert_eq!(merged.influence_spheres().unwrap().len(), 1);
 }
 
+/// A scenario built or changed in code skips `Scenario::load`'s checks; flying it checks them
+/// again and refuses it with the key: a `sim.dt_s` of 0 looped for ever, a NaN start flew to
+/// "target left the view", a camera at 0 Hz to a timeout.
+#[test]
+fn a_scenario_changed_in_code_is_checked_when_flown() {
+    let base = scenario("tracking", &[]);
+    let mut cases: Vec<(Scenario, &str)> = Vec::new();
+    let mut sc = base.clone();
+    sc.sim.dt_s = 0.0;
+    cases.push((sc, "sim.dt_s"));
+    let mut sc = base.clone();
+    sc.initial.position_ned_m[0] = f64::NAN;
+    cases.push((sc, "initial.position_ned_m"));
+    let mut sc = base.clone();
+    sc.camera.rate_hz = 0.0;
+    cases.push((sc, "camera.rate_hz"));
+    for (sc, key) in cases {
+        let (s, log) = fly(&sc);
+        assert!(log.is_empty(), "{key}: flown");
+        assert!(
+            s.exit_reason
+                .starts_with(&format!("refused: invalid scenario: `{key}`")),
+            "{key}: {}",
+            s.exit_reason
+        );
+    }
+    assert_landed(&fly(&base).0);
+}
+
 #[test]
 fn without_attitude_lag_the_translational_path_is_the_point_mass_closed_loop() {
     // GIVEN the sim with the attitude following its setpoint at once, controller and camera

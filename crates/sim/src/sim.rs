@@ -180,6 +180,12 @@ impl<'a> Flight<'a> {
     /// The run's state at `t = 0`; the error says why the scenario cannot fly (its checks
     /// passed, so this is a bug).
     fn new(sc: &'a Scenario, vision: Option<&'a mut dyn FrameVision>) -> Result<Self, String> {
+        // A scenario built in code has not been through `Scenario::load`'s checks: a `dt_s`
+        // of 0 looped for ever, a NaN start flew.
+        sc.validate().map_err(|e| match e.key {
+            Some(key) => format!("invalid scenario: `{key}`: {}", e.kind),
+            None => format!("invalid scenario: {}", e.kind),
+        })?;
         let g = sc.sim.gravity_m_s2;
         let params = sc.controller_params().map_err(|e| e.to_string())?;
         let ctrl = Controller::<CAPACITY>::new(params).map_err(|e| e.to_string())?;
