@@ -206,11 +206,14 @@ pub enum CorruptError {
     },
     /// OpenCV failed.
     OpenCv(String),
+    /// A section side or a count out of its range ([`suite_at`]).
+    BadParameter(crate::param_range::BadParameter),
 }
 
 impl fmt::Display for CorruptError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            Self::BadParameter(p) => p.fmt(f),
             Self::SourceTooSmall { size, needed } => write!(
                 f,
                 "a {} x {} px frame is too small for the corruption suite ({needed} px a side needed)",
@@ -243,7 +246,8 @@ pub fn min_source_side(side: u32) -> u32 {
 
 /// The suite's pairs of `side x side` sections from `source`, with `other` for the occlusions
 /// and the unrelated frames; `per_level` pairs for each level of each class, every draw from
-/// `seed`.
+/// `seed`. A side outside 32-1024 px or more than [`MAX_PER_LEVEL`] pairs a level is refused
+/// before anything is drawn.
 pub fn suite(
     source: &dyn Source,
     other: &dyn Source,
@@ -254,6 +258,9 @@ pub fn suite(
     suite_at(source, other, side, per_level, seed, levels)
 }
 
+/// The most pairs a level of a class.
+pub const MAX_PER_LEVEL: usize = 10_000;
+
 /// [`suite`] at other levels of each class: [`levels`] (the suite's) or [`levels_beyond`].
 pub fn suite_at(
     source: &dyn Source,
@@ -263,6 +270,17 @@ pub fn suite_at(
     seed: u64,
     levels: fn(Class) -> &'static [f64],
 ) -> Result<Vec<Case>, CorruptError> {
+    use crate::param_range::require;
+    let sides = "32 (the estimators' smallest frame) to 1024 px";
+    require((32..=1024).contains(&side), "side", side, sides)
+        .map_err(CorruptError::BadParameter)?;
+    require(
+        (1..=MAX_PER_LEVEL).contains(&per_level),
+        "per_level",
+        per_level,
+        "1 to 10000",
+    )
+    .map_err(CorruptError::BadParameter)?;
     let mut r = ChaCha8Rng::seed_from_u64(seed);
     let mut cases = Vec::new();
     for class in Class::ALL {

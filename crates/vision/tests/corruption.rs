@@ -274,3 +274,24 @@ fn on_streaks_no_estimate_more_than_a_pixel_off_carries_a_quality_above_50() {
     // Without the aperture and the check: 1.06 px off at quality 61 (lk, a 0.5 px shift).
     eprintln!("the highest quality over 1 px off: {worst_quality}");
 }
+
+/// A section side or a count the suite cannot draw is refused before anything is drawn (a side
+/// of 100 000 px is 10 GB a section; under 32 px no estimator reads it).
+#[test]
+fn a_side_or_count_out_of_range_is_refused_by_name() {
+    use ofvision::corrupt::CorruptError;
+    let source = Ground(Texture::procedural(5), 7.0, 3.0);
+    for (side, per_level, name) in [
+        (0, 1, "side"),
+        (31, 1, "side"),
+        (100_000, 1, "side"),
+        (200, 0, "per_level"),
+        (200, 1_000_000, "per_level"),
+    ] {
+        match suite(&source, &source, side, per_level, 1) {
+            Err(CorruptError::BadParameter(p)) => assert_eq!(p.name, name),
+            Err(e) => panic!("{side} {per_level}: {e}"),
+            Ok(c) => panic!("{side} {per_level}: {} pairs drawn", c.len()),
+        }
+    }
+}
