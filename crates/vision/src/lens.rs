@@ -143,6 +143,37 @@ pub struct SectionLens {
 }
 
 impl SectionLens {
+    /// `Ok` when its numbers can map a point: positive finite focal lengths (the lens's and
+    /// the ideal one), a finite principal point, origin and distortion; the first that is not,
+    /// otherwise. (Whether the model folds over is [`ofio::Lens::validate`]'s, over the whole
+    /// image, when the camera is read.) The estimators check it on every estimate: through a
+    /// NaN or a zero focal length every track was dropped and the error blamed the tracking.
+    pub fn check(&self) -> Result<(), crate::param_range::BadParameter> {
+        use crate::param_range::require;
+        let l = &self.lens;
+        let pos = |x: f64| x > 0.0 && x.is_finite();
+        require(pos(l.fx_px), "lens.fx_px", l.fx_px, "positive and finite")?;
+        require(pos(l.fy_px), "lens.fy_px", l.fy_px, "positive and finite")?;
+        let f = self.f_ideal_px;
+        require(pos(f), "lens.f_ideal_px", f, "positive and finite")?;
+        let finite = [l.cx_px, l.cy_px, self.origin_px.0, self.origin_px.1];
+        let bad = finite.iter().find(|x| !x.is_finite());
+        require(
+            bad.is_none(),
+            "lens.principal_point_and_origin",
+            bad.copied().unwrap_or(0.0),
+            "finite",
+        )?;
+        let c = l.distortion.coefficients();
+        let bad = c.iter().find(|x| !x.is_finite());
+        require(
+            bad.is_none(),
+            "lens.distortion",
+            bad.copied().unwrap_or(0.0),
+            "finite",
+        )
+    }
+
     /// The section's centre in its own OpenCV coordinates.
     fn centre(&self) -> (f64, f64) {
         (

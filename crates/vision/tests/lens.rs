@@ -311,3 +311,71 @@ fn estimates_through_a_distorted_lens_are_the_pinholes() {
         );
     }
 }
+
+/// A lens whose numbers cannot map a point is refused by name on every estimate (through a
+/// NaN or a zero focal length every track was dropped and the error said "0 of 0 tracks
+/// survived the forward-backward check"); one that maps none of the tracks (a distortion that
+/// folds over everywhere) says that.
+#[test]
+fn a_lens_that_cannot_map_is_refused_by_name() {
+    let p1 = texture(420, 7);
+    let pinhole = Lens::pinhole(300.0, 250, 250);
+    let d1 = distort(&p1, &pinhole, 300.0, (250, 250));
+    let s1 = section(&d1, 25, 25, 200);
+    let sl = |lens: Lens, f_ideal_px: f64| SectionLens {
+        lens,
+        origin_px: (25.0, 25.0),
+        section_px: (200, 200),
+        f_ideal_px,
+    };
+    let folded = Lens {
+        distortion: Distortion::Radtan {
+            k1: 1e30,
+            k2: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+            k3: 0.0,
+        },
+        ..pinhole
+    };
+    let cases = [
+        (
+            sl(
+                Lens {
+                    fx_px: f64::NAN,
+                    ..pinhole
+                },
+                300.0,
+            ),
+            "`lens.fx_px`",
+        ),
+        (sl(pinhole, 0.0), "`lens.f_ideal_px`"),
+        (
+            sl(
+                Lens {
+                    cx_px: f64::INFINITY,
+                    ..pinhole
+                },
+                300.0,
+            ),
+            "`lens.principal_point_and_origin`",
+        ),
+        (
+            sl(folded, 300.0),
+            "tracks lie where the lens can be undistorted",
+        ),
+    ];
+    for (lens, says) in cases {
+        for kind in [
+            EstimatorKind::HarrisRigid,
+            EstimatorKind::Lk,
+            EstimatorKind::Klt,
+            EstimatorKind::LkEcc,
+        ] {
+            let mut e = kind.build().unwrap();
+            e.set_lens(Some(lens));
+            let err = e.estimate(&s1, &s1).unwrap_err().to_string();
+            assert!(err.contains(says), "{kind}: {err}");
+        }
+    }
+}

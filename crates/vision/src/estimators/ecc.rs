@@ -196,6 +196,7 @@ impl AffineEstimator for Ecc {
     ) -> Result<Estimate, EstimateError> {
         self.params.check()?;
         self.check.check()?;
+        self.lens.as_ref().map_or(Ok(()), SectionLens::check)?;
         let e = ecc(prev, curr, &self.params, prior, self.lens.as_ref())?;
         verified(prev, curr, e, &self.check, self.lens.as_ref())
     }

@@ -194,6 +194,13 @@ pub(super) fn fit(
         None => fit_tracks(src, dst, dst, p, partial, size),
         Some(l) => {
             let (s, d, original) = undistorted(src, dst, l);
+            let (kept, of) = (s.len() as u32, src.len() as u32);
+            if kept < p.min_inliers && of >= p.min_inliers {
+                return Err(EstimateError::Rejected(format!(
+                    "only {kept} of {of} tracks lie where the lens can be undistorted (is it \
+                     this camera's?)"
+                )));
+            }
             fit_tracks(&s, &d, &original, p, partial, size)
         }
     }

@@ -73,6 +73,7 @@ impl AffineEstimator for HarrisRigid {
         _prior: Option<&Prior>,
     ) -> Result<Estimate, EstimateError> {
         self.params.check()?;
+        self.lens.as_ref().map_or(Ok(()), SectionLens::check)?;
         check_pair(prev, curr)?;
         let (m0, m1) = (mat(prev)?, mat(curr)?);
         let mut kps = [

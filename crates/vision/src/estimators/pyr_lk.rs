@@ -329,6 +329,7 @@ impl AffineEstimator for PyrLk {
         prior: Option<&Prior>,
     ) -> Result<Estimate, EstimateError> {
         self.params.check()?;
+        self.lens.as_ref().map_or(Ok(()), SectionLens::check)?;
         check_pair(prev, curr)?;
         let last = self.last.take();
         let (result, keep) = self.estimate_keeping(prev, curr, prior, last);
