@@ -37,7 +37,8 @@ impl std::error::Error for LoopError {}
 
 /// The estimator a scenario names (`flow.estimator`; absent: ofvision's default), or the
 /// error that names the key: a scenario that measures nothing from frames, an estimator
-/// ofvision does not have. A scenario whose flow is not from the frames (but its target or
+/// ofvision does not have, a parameter of `flow.estimator_params` it does not have or out of
+/// its range (the estimator is built with them to check). A scenario whose flow is not from the frames (but its target or
 /// obstacles are) gets the default, unused for the flow.
 pub fn estimator_of(sc: &Scenario) -> Result<EstimatorKind, ScenarioError> {
     let error = |key: &str, kind| ScenarioError {

@@ -155,7 +155,7 @@ fn whole<T: TryFrom<i64>>(name: &'static str, v: f64) -> Result<T, BadParameter>
         .ok_or(BadParameter {
             name,
             value: v.to_string(),
-            allowed: "a whole number",
+            allowed: "a whole number of at most 2e9 (not negative for a count)",
         })
 }
 
@@ -206,7 +206,7 @@ mod tests {
         let t = Tuning::new().set("max_corners", 12.5).unwrap();
         assert_eq!(
             t.features(FeatureParams::default()).unwrap_err().allowed,
-            "a whole number"
+            "a whole number of at most 2e9 (not negative for a count)"
         );
         let t = Tuning::new().set("lk_window_px", 1.0).unwrap();
         assert_eq!(
