@@ -45,11 +45,26 @@ pub(crate) fn require(
     if ok {
         Ok(())
     } else {
-        Err(BadParameter {
-            name,
-            value: value.to_string(),
-            allowed,
-        })
+        Err(bad(name, value, allowed))
+    }
+}
+
+/// The parameter `name` with `value` outside `allowed`.
+pub(crate) fn bad(
+    name: &'static str,
+    value: impl fmt::Display,
+    allowed: &'static str,
+) -> BadParameter {
+    // A float's `Display` writes every digit: 1e300 as 301 of them.
+    let value = value.to_string();
+    let value = match value.parse::<f64>() {
+        Ok(x) if x != 0.0 && x.is_finite() && !(1e-6..1e16).contains(&x.abs()) => format!("{x:e}"),
+        _ => value,
+    };
+    BadParameter {
+        name,
+        value,
+        allowed,
     }
 }
 
@@ -61,4 +76,23 @@ pub(crate) fn positive_limit(x: f64) -> bool {
 /// Finite and within `[lo, hi]`.
 pub(crate) fn within(x: f64, lo: f64, hi: f64) -> bool {
     x.is_finite() && (lo..=hi).contains(&x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn huge_and_tiny_values_are_written_short() {
+        let shown = |v: f64| require(false, "x", v, "").unwrap_err().value;
+        assert_eq!(shown(1e300), "1e300");
+        assert_eq!(shown(-2.5e-9), "-2.5e-9");
+        assert_eq!(shown(9.5), "9.5");
+        assert_eq!(shown(f64::INFINITY), "inf");
+        assert_eq!(shown(f64::NAN), "NaN");
+        assert_eq!(
+            require(false, "n", 3_000_000_000u64, "").unwrap_err().value,
+            "3000000000"
+        );
+    }
 }

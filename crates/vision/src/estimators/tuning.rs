@@ -10,7 +10,7 @@
 //! ([`FeatureParams::check`]) before the estimator is built.
 
 use super::{EccParams, FeatureParams};
-use crate::param_range::{require, BadParameter};
+use crate::param_range::{bad, require, BadParameter};
 use std::fmt;
 
 /// A name that is no estimator parameter.
@@ -150,13 +150,13 @@ impl Tuning {
 /// `v` as a whole number of `T` (an integer field).
 fn whole<T: TryFrom<i64>>(name: &'static str, v: f64) -> Result<T, BadParameter> {
     let as_int = (v.fract() == 0.0 && v.abs() <= 2e9).then_some(v as i64);
-    as_int
-        .and_then(|i| T::try_from(i).ok())
-        .ok_or(BadParameter {
+    as_int.and_then(|i| T::try_from(i).ok()).ok_or_else(|| {
+        bad(
             name,
-            value: v.to_string(),
-            allowed: "a whole number of at most 2e9 (not negative for a count)",
-        })
+            v,
+            "a whole number of at most 2e9 (not negative for a count)",
+        )
+    })
 }
 
 /// Field `name` of `p` to `v`.
