@@ -8,7 +8,9 @@
 //!   body x, image y along body y) with a quality 0-255 and the counts behind it out, or a
 //!   clear [`EstimateError`]; implementations in [`estimators`] (OpenCV 4.6), their failure
 //!   detector ending with [`repetition`] (ground that repeats itself within the motion's
-//!   uncertainty), and [`corrupt`], the corruption suite that measures them;
+//!   uncertainty), and [`corrupt`], the corruption suite that measures them; their
+//!   parameters set by name ([`estimators::tuning`]) and checked against their ranges before
+//!   OpenCV sees them ([`param_range`]);
 //! * [`lens`]: estimates in a real camera (distortion undistorted at the tracks), and
 //!   [`calibration`]: OpenCV's and ROS's calibration files;
 //! * [`recorded`]: the recorded-frame format (`data/README.md`), reader and writer;
