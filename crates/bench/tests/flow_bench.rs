@@ -251,7 +251,7 @@ fn the_binary_tunes_parameters_and_refuses_bad_ones_by_name() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_flow-bench"))
         .arg(data().join("translation"))
         .args(["--estimators", "klt,lk-ecc", "--param", "max_corners=90"])
-        .args(["--param", "ecc.max_iterations=7", "--json"])
+        .args(["--param", "ecc_max_iterations=7", "--json"])
         .arg(&json)
         .output()
         .unwrap();
@@ -278,8 +278,8 @@ fn the_binary_tunes_parameters_and_refuses_bad_ones_by_name() {
             "parameter `lk_window_px` = 9.5: must be a whole number",
         ),
         (
-            "ecc.gauss_filter_px=4",
-            "ecc: parameter `ecc.gauss_filter_px` = 4",
+            "ecc_gauss_filter_px=4",
+            "ecc: parameter `ecc_gauss_filter_px` = 4",
         ),
         ("max_corners", "expected NAME=VALUE"),
     ] {

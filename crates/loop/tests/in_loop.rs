@@ -109,6 +109,18 @@ fn estimator_params_tune_the_flight_and_bad_ones_are_refused_at_load() {
     let recorded = ofloop::provenance(&sc, est.estimator.as_ref());
     let json = serde_json::to_value(&recorded).unwrap();
     assert_eq!(json["estimator"]["features"]["max_corners"], 80, "{json}");
+    // ECC's names are plain keys too (`ecc_`, not `ecc.`: `--set` splits at dots).
+    let sc = ofloop::load(
+        &p,
+        &overrides(&[
+            ("flow.estimator", "lk-ecc"),
+            ("flow.estimator_params.ecc_max_iterations", "7"),
+        ]),
+    )
+    .unwrap();
+    let kind = ofloop::estimator_of(&sc).unwrap();
+    let built = ofloop::build_estimator(&sc, kind).unwrap();
+    assert_eq!(built.parameters().ecc.map(|e| e.max_iterations), Some(7));
     let e = set("flow.estimator_params.max_corner", "80").unwrap_err();
     assert_eq!(
         e.key.as_deref(),

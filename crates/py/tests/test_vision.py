@@ -69,11 +69,11 @@ def test_estimator_names_and_parameters():
 
 
 def test_estimator_params_tune_and_are_checked():
-    est = ofuav.Estimator("lk-ecc", params={"max_corners": 90, "ecc.max_iterations": 7})
+    est = ofuav.Estimator("lk-ecc", params={"max_corners": 90, "ecc_max_iterations": 7})
     p = json.loads(est.parameters_json())
     assert p["features"]["max_corners"] == 90 and p["ecc"]["max_iterations"] == 7
     # Those that name no parameter of the estimator are left: lk has no ECC.
-    p = json.loads(ofuav.Estimator("lk", params={"ecc.epsilon": 1e-6}).parameters_json())
+    p = json.loads(ofuav.Estimator("lk", params={"ecc_epsilon": 1e-6}).parameters_json())
     assert p["ecc"] is None
     with pytest.raises(ValueError, match="unknown estimator parameter `max_corner`"):
         ofuav.Estimator("klt", params={"max_corner": 90})

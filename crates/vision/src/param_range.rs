@@ -15,7 +15,7 @@ use std::fmt;
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct BadParameter {
     /// The parameter's field name (with a prefix where fields of two structs meet, as
-    /// `ecc.epsilon`).
+    /// `ecc_epsilon`).
     pub name: &'static str,
     /// Its value.
     pub value: String,

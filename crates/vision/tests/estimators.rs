@@ -345,11 +345,11 @@ fn parameters_out_of_range_are_refused_by_name() {
     }
     type SetEcc = fn(&mut EccParams);
     let bad_ecc: [(&str, SetEcc); 5] = [
-        ("ecc.gauss_filter_px", |e| e.gauss_filter_px = i32::MAX),
-        ("ecc.gauss_filter_px", |e| e.gauss_filter_px = 4),
-        ("ecc.max_iterations", |e| e.max_iterations = 0),
-        ("ecc.epsilon", |e| e.epsilon = f64::NAN),
-        ("ecc.min_std_gray", |e| e.min_std_gray = -1.0),
+        ("ecc_gauss_filter_px", |e| e.gauss_filter_px = i32::MAX),
+        ("ecc_gauss_filter_px", |e| e.gauss_filter_px = 4),
+        ("ecc_max_iterations", |e| e.max_iterations = 0),
+        ("ecc_epsilon", |e| e.epsilon = f64::NAN),
+        ("ecc_min_std_gray", |e| e.min_std_gray = -1.0),
     ];
     for (name, set) in bad_ecc {
         let mut e = EccParams::default();

@@ -67,7 +67,7 @@ struct Cli {
     #[arg(long, default_value_t = 1)]
     threads: u32,
     /// An estimator parameter over the defaults, NAME=VALUE, repeatable: `max_corners=120`,
-    /// `lk_window_px=15`, `ecc.epsilon=1e-6`, `redetect_below=20` (klt). Each estimator takes
+    /// `lk_window_px=15`, `ecc_epsilon=1e-6`, `redetect_below=20` (klt). Each estimator takes
     /// those that name its parameters; the JSON's provenance records every estimator's.
     #[arg(long = "param", value_name = "NAME=VALUE")]
     params: Vec<String>,

@@ -93,7 +93,7 @@ pub enum FlowSensorMode {
         estimator: Option<String>,
         /// Parameters over the estimator's defaults, by the names `ofvision`'s
         /// `estimators::tuning` gives them (`[flow.estimator_params]` `max_corners = 120`,
-        /// `"ecc.epsilon" = 1e-6`); absent: none. Resolved and checked by `ofloop`, as the
+        /// `ecc_epsilon = 1e-6`); absent: none. Resolved and checked by `ofloop`, as the
         /// estimator is.
         #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
         estimator_params: std::collections::BTreeMap<String, f64>,

@@ -123,30 +123,30 @@ impl FeatureParams {
 
 impl EccParams {
     /// `Ok` when every field is in its range ([`crate::param_range`]); the first that is not,
-    /// otherwise. Its names carry the prefix `ecc.`.
+    /// otherwise. Its names carry the prefix `ecc_`.
     pub fn check(&self) -> Result<(), BadParameter> {
         require(
             (1..=MAX_ITERATIONS).contains(&self.max_iterations),
-            "ecc.max_iterations",
+            "ecc_max_iterations",
             self.max_iterations,
             "1 to 10000",
         )?;
         require(
             within(self.epsilon, 0.0, 1.0),
-            "ecc.epsilon",
+            "ecc_epsilon",
             self.epsilon,
             "0 to 1",
         )?;
         let g = self.gauss_filter_px;
         require(
             (1..=MAX_GAUSS_FILTER_PX).contains(&g) && g % 2 == 1,
-            "ecc.gauss_filter_px",
+            "ecc_gauss_filter_px",
             g,
             "odd, 1 to 31 px",
         )?;
         require(
             within(self.min_std_gray, 0.0, 255.0),
-            "ecc.min_std_gray",
+            "ecc_min_std_gray",
             self.min_std_gray,
             "0 to 255 gray levels",
         )
@@ -183,7 +183,7 @@ mod tests {
             gauss_filter_px: 4,
             ..EccParams::default()
         };
-        assert_eq!(e.check().unwrap_err().name, "ecc.gauss_filter_px");
+        assert_eq!(e.check().unwrap_err().name, "ecc_gauss_filter_px");
     }
 
     #[test]

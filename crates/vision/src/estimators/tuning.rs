@@ -1,10 +1,11 @@
 //! Parameters set by name over an estimator's defaults, as a user types them on a command line
-//! or in a configuration (`max_corners=120`, `lk_window_px=15`, `ecc.epsilon=1e-6`): for
+//! or in a configuration (`max_corners=120`, `lk_window_px=15`, `ecc_epsilon=1e-6`): for
 //! tuning an estimator on one's own frames (`flow-bench --param`) without writing Rust.
 //!
-//! The names are [`FeatureParams`]' fields, [`EccParams`]' fields after `ecc.`, and
-//! `redetect_below` ([`super::PyrLk::redetect_below`], `klt`'s). Each estimator takes the
-//! assignments that name one of its parameters and leaves the others (`ecc.epsilon` tunes `ecc`
+//! The names are [`FeatureParams`]' fields, [`EccParams`]' fields after `ecc_` (an underscore,
+//! not a dot: plain keys in TOML and `--set`), and `redetect_below`
+//! ([`super::PyrLk::redetect_below`], `klt`'s). Each estimator takes the
+//! assignments that name one of its parameters and leaves the others (`ecc_epsilon` tunes `ecc`
 //! and `lk-ecc`, not `lk`), over its own defaults (`harris-rigid`'s RANSAC threshold is 2 px,
 //! the others' 1 px), in the order given; the result is checked against the ranges
 //! ([`FeatureParams::check`]) before the estimator is built.
@@ -50,10 +51,10 @@ const FEATURES: [&str; 14] = [
 
 /// [`EccParams`]' fields, prefixed.
 const ECC: [&str; 4] = [
-    "ecc.max_iterations",
-    "ecc.epsilon",
-    "ecc.gauss_filter_px",
-    "ecc.min_std_gray",
+    "ecc_max_iterations",
+    "ecc_epsilon",
+    "ecc_gauss_filter_px",
+    "ecc_min_std_gray",
 ];
 
 /// `klt`'s track reuse.
@@ -106,13 +107,13 @@ impl Tuning {
         Ok(p)
     }
 
-    /// `p` with the `ecc.` assignments, checked.
+    /// `p` with the `ecc_` assignments, checked.
     pub fn ecc(&self, mut p: EccParams) -> Result<EccParams, BadParameter> {
         for &(name, v) in self.0.iter().filter(|(n, _)| ECC.contains(n)) {
             match name {
-                "ecc.max_iterations" => p.max_iterations = whole(name, v)?,
-                "ecc.epsilon" => p.epsilon = v,
-                "ecc.gauss_filter_px" => p.gauss_filter_px = whole(name, v)?,
+                "ecc_max_iterations" => p.max_iterations = whole(name, v)?,
+                "ecc_epsilon" => p.epsilon = v,
+                "ecc_gauss_filter_px" => p.gauss_filter_px = whole(name, v)?,
                 _ => p.min_std_gray = v,
             }
         }
@@ -213,10 +214,10 @@ mod tests {
             t.features(FeatureParams::default()).unwrap_err().name,
             "lk_window_px"
         );
-        let t = Tuning::new().with("ecc.gauss_filter_px=1e300").unwrap();
+        let t = Tuning::new().with("ecc_gauss_filter_px=1e300").unwrap();
         assert_eq!(
             t.ecc(EccParams::default()).unwrap_err().name,
-            "ecc.gauss_filter_px"
+            "ecc_gauss_filter_px"
         );
         let t = Tuning::new().with("redetect_below=-3").unwrap();
         assert!(t.redetect_below(40).is_err());
