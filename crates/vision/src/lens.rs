@@ -151,27 +151,22 @@ impl SectionLens {
     pub fn check(&self) -> Result<(), crate::param_range::BadParameter> {
         use crate::param_range::require;
         let l = &self.lens;
-        let pos = |x: f64| x > 0.0 && x.is_finite();
-        require(pos(l.fx_px), "lens.fx_px", l.fx_px, "positive and finite")?;
-        require(pos(l.fy_px), "lens.fy_px", l.fy_px, "positive and finite")?;
-        let f = self.f_ideal_px;
-        require(pos(f), "lens.f_ideal_px", f, "positive and finite")?;
-        let finite = [l.cx_px, l.cy_px, self.origin_px.0, self.origin_px.1];
-        let bad = finite.iter().find(|x| !x.is_finite());
-        require(
-            bad.is_none(),
-            "lens.principal_point_and_origin",
-            bad.copied().unwrap_or(0.0),
-            "finite",
-        )?;
-        let c = l.distortion.coefficients();
-        let bad = c.iter().find(|x| !x.is_finite());
-        require(
-            bad.is_none(),
-            "lens.distortion",
-            bad.copied().unwrap_or(0.0),
-            "finite",
-        )
+        let focal = [
+            ("lens.fx_px", l.fx_px),
+            ("lens.fy_px", l.fy_px),
+            ("lens.f_ideal_px", self.f_ideal_px),
+        ];
+        for (name, f) in focal {
+            require(f > 0.0 && f.is_finite(), name, f, "positive and finite")?;
+        }
+        let place = [l.cx_px, l.cy_px, self.origin_px.0, self.origin_px.1];
+        let places = place.map(|x| ("lens.principal_point_and_origin", x));
+        let coefficients = l.distortion.coefficients().into_iter();
+        let coefficients = coefficients.map(|x| ("lens.distortion", x));
+        for (name, x) in places.into_iter().chain(coefficients) {
+            require(x.is_finite(), name, x, "finite")?;
+        }
+        Ok(())
     }
 
     /// The section's centre in its own OpenCV coordinates.

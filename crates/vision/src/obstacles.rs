@@ -32,7 +32,7 @@
 //! is absent, as in the paper's assumptions.
 
 use crate::lens::ImageLens;
-use crate::param_range::{positive_limit, require, within, BadParameter};
+use crate::param_range::{positive_limit, require, tracker, BadParameter};
 use crate::photometric::normalise;
 use crate::prior::Prior;
 use crate::GrayImage;
@@ -105,32 +105,17 @@ impl ObstacleParams {
             "1 to 1000 frames",
         )?;
         require((1..=10_000).contains(&f), "min_features", f, "1 to 10000")?;
-        let d = self.min_distance_px;
-        require(within(d, 0.0, 1024.0), "min_distance_px", d, "0 to 1024 px")?;
         for (x, name) in [
             (self.residual_px, "residual_px"),
             (self.cluster_px, "cluster_px"),
         ] {
             require(positive_limit(x), name, x, "positive (inf: no limit)")?;
         }
-        let fb = f64::from(self.max_fb_error_px);
-        require(
-            positive_limit(fb),
-            "max_fb_error_px",
-            fb,
-            "positive (inf: no limit)",
-        )?;
-        require(
-            (3..=255).contains(&self.lk_window_px),
-            "lk_window_px",
+        tracker(
+            self.min_distance_px,
             self.lk_window_px,
-            "3 to 255 px (OpenCV's Lucas-Kanade needs more than 2)",
-        )?;
-        require(
-            (0..=10).contains(&self.lk_levels),
-            "lk_levels",
             self.lk_levels,
-            "0 to 10",
+            self.max_fb_error_px,
         )
     }
 }

@@ -68,6 +68,50 @@ pub(crate) fn bad(
     }
 }
 
+/// The largest Lucas-Kanade window side, px.
+pub const MAX_LK_WINDOW_PX: i32 = 255;
+/// The most pyramid levels above the base (a 1024 px section halves to 1 px in 10).
+pub const MAX_LK_LEVELS: i32 = 10;
+/// The largest distance or threshold in pixels (the largest section's side).
+pub const MAX_DISTANCE_PX: f64 = 1024.0;
+
+/// The parameters every corner tracker of the crate shares (the feature estimators' and the
+/// obstacle detector's: OpenCV's corners, then pyramidal Lucas-Kanade forward and backward),
+/// under the same names and ranges.
+pub(crate) fn tracker(
+    min_distance_px: f64,
+    lk_window_px: i32,
+    lk_levels: i32,
+    max_fb_error_px: f32,
+) -> Result<(), BadParameter> {
+    let d = min_distance_px;
+    require(
+        within(d, 0.0, MAX_DISTANCE_PX),
+        "min_distance_px",
+        d,
+        "0 to 1024 px",
+    )?;
+    require(
+        (3..=MAX_LK_WINDOW_PX).contains(&lk_window_px),
+        "lk_window_px",
+        lk_window_px,
+        "3 to 255 px (OpenCV's Lucas-Kanade needs more than 2)",
+    )?;
+    require(
+        (0..=MAX_LK_LEVELS).contains(&lk_levels),
+        "lk_levels",
+        lk_levels,
+        "0 to 10",
+    )?;
+    let fb = f64::from(max_fb_error_px);
+    require(
+        positive_limit(fb),
+        "max_fb_error_px",
+        max_fb_error_px,
+        "positive (inf: no limit)",
+    )
+}
+
 /// Positive, or infinite (no limit), but not NaN.
 pub(crate) fn positive_limit(x: f64) -> bool {
     x > 0.0

@@ -2,18 +2,13 @@
 //! checked): every estimator checks its own on every call, before any OpenCV call.
 
 use super::{EccParams, FeatureParams};
-use crate::param_range::{positive_limit, require, within, BadParameter};
+use crate::param_range::{positive_limit, require, tracker, within, BadParameter};
+pub use crate::param_range::{MAX_DISTANCE_PX, MAX_LK_LEVELS, MAX_LK_WINDOW_PX};
 
 /// The most corners, tracks or inliers asked for.
 pub const MAX_FEATURES: u32 = 10_000;
-/// The largest Lucas-Kanade window side, px.
-pub const MAX_LK_WINDOW_PX: i32 = 255;
-/// The most pyramid levels above the base (a 1024 px section halves to 1 px in 10).
-pub const MAX_LK_LEVELS: i32 = 10;
 /// The most iterations of Lucas-Kanade (per level) or ECC.
 pub const MAX_ITERATIONS: i32 = 10_000;
-/// The largest distance or threshold in pixels (the largest section's side).
-pub const MAX_DISTANCE_PX: f64 = 1024.0;
 /// The largest ECC pre-filter, px.
 pub const MAX_GAUSS_FILTER_PX: i32 = 31;
 
@@ -45,12 +40,6 @@ impl FeatureParams {
             "quality_level",
             self.quality_level,
             "between 0 and 1, both excluded (OpenCV's qualityLevel)",
-        )?;
-        require(
-            within(self.min_distance_px, 0.0, MAX_DISTANCE_PX),
-            "min_distance_px",
-            self.min_distance_px,
-            "0 to 1024 px",
         )
     }
 
@@ -82,29 +71,17 @@ impl FeatureParams {
     }
 
     fn check_lk(&self) -> Result<(), BadParameter> {
-        require(
-            (3..=MAX_LK_WINDOW_PX).contains(&self.lk_window_px),
-            "lk_window_px",
+        tracker(
+            self.min_distance_px,
             self.lk_window_px,
-            "3 to 255 px (OpenCV's Lucas-Kanade needs more than 2)",
-        )?;
-        require(
-            (0..=MAX_LK_LEVELS).contains(&self.lk_levels),
-            "lk_levels",
             self.lk_levels,
-            "0 to 10",
+            self.max_fb_error_px,
         )?;
         require(
             (0..=self.lk_levels).contains(&self.lk_levels_with_prior),
             "lk_levels_with_prior",
             self.lk_levels_with_prior,
             "0 to lk_levels",
-        )?;
-        require(
-            positive_limit(f64::from(self.max_fb_error_px)),
-            "max_fb_error_px",
-            self.max_fb_error_px,
-            "positive (inf: no limit)",
         )?;
         require(
             (1..=MAX_ITERATIONS).contains(&self.lk_max_iterations),

@@ -132,9 +132,7 @@ impl Tuning {
             }
         }
     }
-}
 
-impl Tuning {
     /// With the assignment `NAME=VALUE` (a number; `inf` for no limit) after the others.
     pub fn with(self, assignment: &str) -> Result<Self, String> {
         let (name, value) = assignment
