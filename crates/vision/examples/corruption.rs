@@ -1,9 +1,11 @@
 //! The corruption suite on the procedural ground, each estimator, as markdown.
 //!
-//! `cargo run --release -p ofvision --example corruption [PAIRS_PER_LEVEL]`
+//! `cargo run --release -p ofvision --example corruption [PAIRS_PER_LEVEL] [NAME=VALUE ...]`
+//! (each `NAME=VALUE` an estimator parameter, as `flow-bench --param` sets it)
 
 use ofsim::render::Texture;
 use ofvision::corrupt::{markdown, score, suite, summarise, Source};
+use ofvision::estimators::Tuning;
 use ofvision::EstimatorKind;
 
 /// The procedural ground, 5 cm a pixel, around `(x0, y0)` m.
@@ -17,16 +19,18 @@ impl Source for Ground {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let per_level = std::env::args()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(8);
+    let (assignments, args): (Vec<String>, Vec<String>) =
+        std::env::args().skip(1).partition(|a| a.contains('='));
+    let tuning = assignments
+        .iter()
+        .try_fold(Tuning::new(), |t, a| t.with(a))?;
+    let per_level = args.first().and_then(|s| s.parse().ok()).unwrap_or(8);
     let source = Ground(Texture::procedural(5), 7.0, 3.0);
     let other = Ground(Texture::procedural(6), 300.0, -200.0);
     let cases = suite(&source, &other, 200, per_level, 1)?;
     ofvision::set_opencv_threads(1)?;
     for kind in EstimatorKind::ALL {
-        let outcomes = score(&cases, &mut || kind.build())?;
+        let outcomes = score(&cases, &mut || kind.build_tuned(&tuning))?;
         println!("{}", markdown(kind.name(), &summarise(&outcomes)));
     }
     Ok(())

@@ -4,10 +4,12 @@
 //! 3 px off the motion. For each estimator: the pairs refused, the worst error of an accepted
 //! estimate, and the highest quality an estimate more than 1 px off carried.
 //!
-//! `cargo run --release -p ofvision --example outdoor_suite [PAIRS_PER_LEVEL]`
+//! `cargo run --release -p ofvision --example outdoor_suite [PAIRS_PER_LEVEL] [NAME=VALUE ...]`
+//! (each `NAME=VALUE` an estimator parameter, as `flow-bench --param` sets it)
 
 use ofsim::render::Texture;
 use ofvision::corrupt::{prior_off, score_with, suite_at, Class, Source};
+use ofvision::estimators::Tuning;
 use ofvision::outdoor::{outdoor, Outdoor};
 use ofvision::EstimatorKind;
 use rand::SeedableRng;
@@ -31,10 +33,12 @@ fn shifts(class: Class) -> &'static [f64] {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let per_level = std::env::args()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(8);
+    let (assignments, args): (Vec<String>, Vec<String>) =
+        std::env::args().skip(1).partition(|a| a.contains('='));
+    let tuning = assignments
+        .iter()
+        .try_fold(Tuning::new(), |t, a| t.with(a))?;
+    let per_level = args.first().and_then(|s| s.parse().ok()).unwrap_or(8);
     ofvision::set_opencv_threads(1)?;
     let ground = Ground(Texture::procedural(5), 7.0, 3.0);
     let far = Ground(Texture::procedural(6), 300.0, -200.0);
@@ -50,7 +54,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for est in EstimatorKind::ALL {
             for (label, off) in [("none", None), ("3 px off", Some(3.0))] {
                 let prior = |c: &_| off.and_then(|d| prior_off(c, d, 0.0));
-                let out = score_with(&cases, &mut || est.build(), &prior)?;
+                let out = score_with(&cases, &mut || est.build_tuned(&tuning), &prior)?;
                 let refused = out.iter().filter(|o| o.verdict.is_err()).count();
                 let worst = out.iter().filter_map(|o| o.error_px).fold(0.0f64, f64::max);
                 let bad_q = out

@@ -10,12 +10,16 @@
 //! source through bicubic interpolation: its `b` carries a few hundredths of a pixel of that
 //! ([`FrameSource`]).
 //!
-//! `cargo run --release -p ofvision --example photo_suite -- SOURCE OTHER [SCALE] [PAIRS_PER_LEVEL]`
+//! `cargo run --release -p ofvision --example photo_suite -- SOURCE OTHER [SCALE] [PAIRS_PER_LEVEL] [NAME=VALUE ...]`
+//!
+//! Each `NAME=VALUE` sets an estimator parameter for every estimator that has it, as
+//! `flow-bench --param` does (`rematch_gap_gray=2`, `max_corners=120`).
 
 use ofvision::corrupt::{
     corner_error_px, levels, levels_beyond, score_with, suite_at, summarise, verdict_line, Case,
     FrameSource,
 };
+use ofvision::estimators::Tuning;
 use ofvision::{EstimatorKind, GrayImage, Prior};
 use opencv::core::{Mat, Size};
 use opencv::prelude::*;
@@ -39,10 +43,14 @@ fn load(path: &str, scale: f64) -> Result<GrayImage, Box<dyn std::error::Error>>
     })
 }
 
-fn report(title: &str, cases: &[Case]) -> Result<(), Box<dyn std::error::Error>> {
+fn report(title: &str, cases: &[Case], tuning: &Tuning) -> Result<(), Box<dyn std::error::Error>> {
     println!("## {title} ({} pairs)\n", cases.len());
     for kind in EstimatorKind::ALL {
-        let rows = summarise(&score_with(cases, &mut || kind.build(), &|_| None)?);
+        let rows = summarise(&score_with(
+            cases,
+            &mut || kind.build_tuned(tuning),
+            &|_| None,
+        )?);
         println!("{}", verdict_line(kind.name(), &rows));
     }
     println!();
@@ -51,9 +59,9 @@ fn report(title: &str, cases: &[Case]) -> Result<(), Box<dyn std::error::Error>>
 
 /// Each suite pair `klt` accepts above quality 50 more than 1 px off: its numbers against
 /// the truth.
-fn detail(cases: &[Case]) -> Result<(), Box<dyn std::error::Error>> {
+fn detail(cases: &[Case], tuning: &Tuning) -> Result<(), Box<dyn std::error::Error>> {
     for (i, c) in cases.iter().enumerate() {
-        let mut est = EstimatorKind::Klt.build()?;
+        let mut est = EstimatorKind::Klt.build_tuned(tuning)?;
         let (Ok(e), Some(t)) = (est.estimate_with(&c.prev, &c.curr, None), c.truth) else {
             continue;
         };
@@ -84,9 +92,15 @@ fn detail(cases: &[Case]) -> Result<(), Box<dyn std::error::Error>> {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let (assignments, args): (Vec<String>, Vec<String>) =
+        std::env::args().skip(1).partition(|a| a.contains('='));
+    let tuning = assignments
+        .iter()
+        .try_fold(Tuning::new(), |t, a| t.with(a))?;
     let (Some(src), Some(other)) = (args.first(), args.get(1)) else {
-        return Err("usage: photo_suite SOURCE OTHER [SCALE] [PAIRS_PER_LEVEL]".into());
+        return Err(
+            "usage: photo_suite SOURCE OTHER [SCALE] [PAIRS_PER_LEVEL] [NAME=VALUE ...]".into(),
+        );
     };
     let scale: f64 = match args.get(2) {
         None => 1.0,
@@ -109,18 +123,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let other = FrameSource::new(load(other, 1.0)?, 200).map_err(|e| format!("{other}: {e}"))?;
     let cases = suite_at(&source, &other, 200, per_level, 1, levels)?;
     if std::env::var_os("PHOTO_SUITE_DETAIL").is_some() {
-        detail(&cases)?;
+        detail(&cases, &tuning)?;
     }
     if std::env::var_os("PHOTO_SUITE_TABLE").is_some() {
         for kind in EstimatorKind::ALL {
-            let rows = summarise(&score_with(&cases, &mut || kind.build(), &|_| None)?);
+            let make = &mut || kind.build_tuned(&tuning);
+            let rows = summarise(&score_with(&cases, make, &|_| None)?);
             println!("{}", ofvision::corrupt::markdown(kind.name(), &rows));
         }
     }
-    report("suite", &cases)?;
-    report(
-        "beyond",
-        &suite_at(&source, &other, 200, per_level, 2, levels_beyond)?,
-    )?;
+    report("suite", &cases, &tuning)?;
+    let beyond = suite_at(&source, &other, 200, per_level, 2, levels_beyond)?;
+    report("beyond", &beyond, &tuning)?;
     Ok(())
 }

@@ -31,6 +31,7 @@ pub mod lens;
 mod lk;
 pub mod obstacles;
 pub mod outdoor;
+pub mod pair_gain;
 pub mod param_range;
 pub mod photometric;
 pub mod pipeline;

@@ -6,6 +6,10 @@
 //! by a gain and an offset map to the same frame (but for clipping and rounding). A frame whose
 //! standard deviation is under [`MIN_STD_GRAY`] has no texture to normalise and is left as it
 //! is (the estimators then find too few corners on it).
+//!
+//! Each frame's own mean and contrast move with its content: when the motion brings other
+//! ground into view, the same ground gets other gray levels in the two normalised frames.
+//! The module `pair_gain` measures that and carries one frame onto the other's gray levels.
 
 use crate::GrayImage;
 
@@ -13,8 +17,8 @@ use crate::GrayImage;
 pub const MIN_STD_GRAY: f64 = 2.0;
 
 /// The mean and the standard deviation a normalised frame has, gray levels.
-const TARGET_MEAN: f64 = 128.0;
-const TARGET_STD: f64 = 48.0;
+pub(crate) const TARGET_MEAN: f64 = 128.0;
+pub(crate) const TARGET_STD: f64 = 48.0;
 
 /// The frame's mean and standard deviation, gray levels.
 pub fn mean_std(img: &GrayImage) -> (f64, f64) {
@@ -36,12 +40,19 @@ pub fn normalise(img: &GrayImage) -> GrayImage {
         return img.clone();
     }
     let gain = TARGET_STD / std;
+    mapped(img, |v| TARGET_MEAN + gain * (v - mean))
+}
+
+/// `img` through the map `gain v + offset_gray` of its gray levels `v`, rounded and clamped to
+/// 0-255.
+pub fn normalise_with(img: &GrayImage, gain: f64, offset_gray: f64) -> GrayImage {
+    mapped(img, |v| offset_gray + gain * v)
+}
+
+/// `img` through `map` of its gray levels, rounded and clamped to 0-255.
+fn mapped(img: &GrayImage, map: impl Fn(f64) -> f64) -> GrayImage {
     let lut: Vec<u8> = (0..256)
-        .map(|v| {
-            (TARGET_MEAN + gain * (f64::from(v) - mean))
-                .round()
-                .clamp(0.0, 255.0) as u8
-        })
+        .map(|v| map(f64::from(v)).round().clamp(0.0, 255.0) as u8)
         .collect();
     GrayImage {
         width: img.width,

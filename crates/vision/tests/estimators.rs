@@ -317,7 +317,7 @@ fn with_params(p: FeatureParams, e: EccParams) -> Vec<Box<dyn AffineEstimator>> 
 fn parameters_out_of_range_are_refused_by_name() {
     let (prev, curr) = pair(rot(0.0, 1.0), [6.0, -4.0]);
     type Set = fn(&mut FeatureParams);
-    let bad: [(&str, Set); 14] = [
+    let bad: [(&str, Set); 16] = [
         ("min_distance_px", |p| p.min_distance_px = f64::INFINITY),
         ("lk_max_iterations", |p| p.lk_max_iterations = 0),
         ("max_residual_px", |p| p.max_residual_px = f64::NAN),
@@ -332,6 +332,8 @@ fn parameters_out_of_range_are_refused_by_name() {
         ("min_inlier_ratio", |p| p.min_inlier_ratio = 1.5),
         ("lk_levels_with_prior", |p| p.lk_levels_with_prior = 5),
         ("lk_epsilon_px", |p| p.lk_epsilon_px = f64::NAN),
+        ("rematch_gap_gray", |p| p.rematch_gap_gray = f64::NAN),
+        ("rematch_gap_gray", |p| p.rematch_gap_gray = -1.0),
     ];
     for (name, set) in bad {
         let mut p = FeatureParams::default();
@@ -382,4 +384,56 @@ fn parameters_at_the_edges_of_their_ranges_estimate() {
         let (_, eb) = errors(&e, &rot(0.0, 1.0), &[1.5, -1.0]);
         assert!(eb < 0.1, "{}: b off by {eb}", est.name());
     }
+}
+
+/// A section of ground that turns into a bright, faint expanse ("sky", a roof, a field in sun)
+/// past a line, moved by `b` (px): `curr(p + b) = prev(p)`.
+fn skyline(b: [f64; 2]) -> GrayImage {
+    let tex = Texture::procedural(3);
+    let scale = 0.02;
+    let c = (f64::from(S) - 1.0) / 2.0;
+    let mut img = GrayImage::new(S, S);
+    for (k, px) in img.data.iter_mut().enumerate() {
+        let (u, v) = (
+            (k % S as usize) as f64 - c - b[0],
+            (k / S as usize) as f64 - c - b[1],
+        );
+        let t = f64::from(tex.sample(u * scale + 7.0, v * scale + 3.0, scale));
+        // A smooth edge 8 px wide at v = -30: a step would not move by a fraction of a pixel.
+        let w = ((-30.0 - v) / 8.0 + 0.5).clamp(0.0, 1.0);
+        let w = w * w * (3.0 - 2.0 * w);
+        let value = t + w * (0.8 + 0.1 * t - t);
+        *px = (value * 255.0).round().clamp(0.0, 255.0) as u8;
+    }
+    img
+}
+
+/// When the motion brings other ground into view, each frame's own normalisation gives the same
+/// ground other gray levels, which biases Lucas-Kanade; `rematch_gap_gray` carries the second
+/// frame onto the first's gray levels and tracks again.
+#[test]
+fn a_change_of_the_views_content_is_tracked_at_matched_gray_levels() {
+    let identity = rot(0.0, 1.0);
+    let mut worst = [0.0f64; 2];
+    for (k, b) in [[2.0, 24.3], [-1.5, 20.6], [0.7, -22.2], [3.1, -18.4]]
+        .iter()
+        .enumerate()
+    {
+        let (prev, curr) = (skyline([0.0, 0.0]), skyline(*b));
+        for (i, gap) in [f64::INFINITY, 2.0].into_iter().enumerate() {
+            let p = FeatureParams {
+                rematch_gap_gray: gap,
+                ..FeatureParams::default()
+            };
+            let e = PyrLk::klt(p)
+                .estimate(&prev, &curr)
+                .unwrap_or_else(|e| panic!("{k}: {e}"));
+            let (_, db) = errors(&e, &identity, b);
+            worst[i] = worst[i].max(db);
+        }
+    }
+    // Measured: 0.084 px with the frames' own normalisations, 0.019 matched.
+    let [own, matched] = worst;
+    assert!(matched < 0.03, "{worst:?}");
+    assert!(own > 2.0 * matched, "{worst:?}");
 }

@@ -4,7 +4,7 @@
 //! | name | method | fit |
 //! |---|---|---|
 //! | `harris-rigid` | the paper's OpenCV chain: Harris corners in both frames, ORB descriptors at them, cross-checked Hamming matching | `estimateAffinePartial2D` (4 dof, the successor of `estimateRigidTransform`), RANSAC |
-//! | `lk` | gain and bias normalised frames ([`crate::photometric`]), Shi-Tomasi corners, pyramidal Lucas-Kanade forward and backward from the prior, forward-backward check | `estimateAffine2D` (6 dof), RANSAC, Levenberg-Marquardt refinement |
+//! | `lk` | gain and bias normalised frames ([`crate::photometric`]), Shi-Tomasi corners, pyramidal Lucas-Kanade forward and backward from the prior, forward-backward check; with [`FeatureParams::rematch_gap_gray`] set, tracked again on `curr` carried onto `prev`'s gray levels when the view's content changed ([`crate::pair_gain`]) | `estimateAffine2D` (6 dof), RANSAC, Levenberg-Marquardt refinement |
 //! | `ecc` | dense: `findTransformECC`, affine motion, from the prior or the identity | maximises the correlation over every pixel |
 //! | `klt` | `lk` on a stream: the last pair's inliers are tracked on, corners detected only when fewer than 40 remain | as `lk` |
 //! | `lk-ecc` | `lk`, then `ecc` started from it; ECC's result kept only if it passes the check, LK's otherwise | dense |
@@ -126,6 +126,22 @@ pub struct FeatureParams {
     /// costs 6 % more time and changes no figure of Table I in its third digit; the robust fit
     /// averages the tracks).
     pub lk_epsilon_px: f64,
+    /// `lk`, `klt` and `lk-ecc`'s tracks: the gap between the gray levels the two frames'
+    /// own normalisations give the ground both show, above which `curr` is carried onto
+    /// `prev`'s gray levels and the tracks are tracked again, gray levels
+    /// ([`crate::pair_gain`]: the view's content changed, and per-frame normalisation gives
+    /// the same ground other gray levels, which biases Lucas-Kanade). Default infinity
+    /// (never: the estimates every guarded flight and campaign were flown with). On real
+    /// photos moved 10-30 px, 2 lowered `klt`'s `b` std up to fivefold (README, Vision); 0
+    /// tracks every pair twice.
+    #[serde(skip_serializing_if = "is_never")]
+    pub rematch_gap_gray: f64,
+}
+
+/// True for a threshold that is never crossed (an infinite one: left out of provenance, so
+/// that the default reads as it did before the parameter).
+fn is_never(v: &f64) -> bool {
+    *v == f64::INFINITY
 }
 
 impl Default for FeatureParams {
@@ -145,6 +161,7 @@ impl Default for FeatureParams {
             max_fb_error_px: 0.3,
             lk_max_iterations: 10,
             lk_epsilon_px: 0.03,
+            rematch_gap_gray: f64::INFINITY,
         }
     }
 }

@@ -3,6 +3,7 @@
 use super::fit::{corners, fit, judge, quality, FitStats};
 use super::{mat, EstimatorParameters, FeatureParams};
 use crate::lens::SectionLens;
+use crate::pair_gain::PairGain;
 use crate::photometric::normalise;
 use crate::prior::Prior;
 use crate::{check_pair, AffineEstimator, Estimate, EstimateError, GrayImage};
@@ -40,6 +41,9 @@ pub struct PyrLk {
 /// `klt`'s [`PyrLk::redetect_below`]: two thirds of the default 60 corners (flow-bench: the
 /// accuracy of `lk` on `data/sequences` at a sixth of its detections).
 pub const KLT_REDETECT_BELOW: u32 = 40;
+
+/// Checked tracks: `(src, dst, features)`, the features' count before the checks.
+type Tracks = (Vector<Point2f>, Vector<Point2f>, u32);
 
 /// What [`PyrLk`] keeps of the last `curr` frame.
 #[derive(Debug)]
@@ -127,11 +131,7 @@ impl PyrLk {
         });
         let reused_tracks = reuse.is_some();
         let size = (prev.width, prev.height);
-        let fitted = self
-            .features(&p0, reuse)
-            .and_then(|f| self.track(&p0.pyramid, &p1.pyramid, f, prior, size))
-            .and_then(|(src, dst, n)| self.fit_judged(&src, &dst, n, size))
-            .map(|(e, kept)| (self.evidence_judged((&p0, &p1), e, &kept, size), kept));
+        let fitted = self.measure((&p0, &p1, curr), reuse, prior, size);
         let (result, tracks) = match fitted {
             Ok((e, kept)) => (Ok(Estimate { reused_tracks, ..e }), kept),
             Err(e) => (Err(e), Vector::new()),
@@ -143,6 +143,66 @@ impl PyrLk {
             tracks,
         };
         (result, Some(keep))
+    }
+
+    /// The estimate of the prepared pair (`curr` as given beside its preparation) and its
+    /// inliers in `curr`: features tracked, tracked again if the pair's gray levels need it
+    /// ([`PyrLk::rematched`]), fitted and judged.
+    fn measure(
+        &self,
+        (p0, p1, curr): (&Prepared, &Prepared, &GrayImage),
+        reuse: Option<Vector<Point2f>>,
+        prior: Option<&Prior>,
+        size: (u32, u32),
+    ) -> Result<(Estimate, Vector<Point2f>), EstimateError> {
+        let f = self.features(p0, reuse)?;
+        let tracks = self.track(&p0.pyramid, &p1.pyramid, f, prior, size)?;
+        let ((src, dst, n), again) = self.rematched(p0, curr, tracks)?;
+        let p1 = again.as_ref().unwrap_or(p1);
+        let (e, kept) = self.fit_judged(&src, &dst, n, size)?;
+        Ok((self.evidence_judged((p0, p1), e, &kept, size), kept))
+    }
+
+    /// The tracks `(src, dst, features)` again, when the two frames' own normalisations give
+    /// the ground both show gray levels more than [`FeatureParams::rematch_gap_gray`] apart
+    /// ([`crate::pair_gain`]: the view's content changed): `curr` carried onto `prev`'s gray
+    /// levels by the gain and offset measured where the tracks' affine map overlays the
+    /// frames, and the survivors tracked on it from where they landed (with the prior's
+    /// levels), forward and backward, checked again. With the pair's preparation so carried;
+    /// the tracks as they are (and none) otherwise.
+    fn rematched(
+        &self,
+        p0: &Prepared,
+        curr: &GrayImage,
+        (src, dst, n): Tracks,
+    ) -> Result<(Tracks, Option<Prepared>), EstimateError> {
+        let threshold = self.params.rematch_gap_gray;
+        if threshold == f64::INFINITY {
+            return Ok(((src, dst, n), None));
+        }
+        let pairs: Vec<_> = src
+            .iter()
+            .zip(dst.iter())
+            .map(|(a, b)| ((a.x, a.y), (b.x, b.y)))
+            .collect();
+        let gain = PairGain::over_overlap(&p0.image, curr, &pairs);
+        let Some(gain) = gain.filter(|g| g.gap_gray > threshold) else {
+            return Ok(((src, dst, n), None));
+        };
+        let image = gain.apply(curr);
+        let p = &self.params;
+        let pyramid = crate::lk::pyramid(&mat(&image)?, p.lk_window_px, p.lk_levels)?;
+        let p1 = Prepared { image, pyramid };
+        let mut fwd = dst;
+        let status = self.lk(&p0.pyramid, &p1.pyramid, &src, &mut fwd, true)?;
+        let mut back = src.clone();
+        let status_b = self.lk(&p1.pyramid, &p0.pyramid, &fwd, &mut back, true)?;
+        let (src, dst) = crate::lk::forward_backward_survivors(
+            (&src, &fwd, &back),
+            (&status, &status_b),
+            p.max_fb_error_px,
+        )?;
+        Ok(((src, dst, n), Some(p1)))
     }
 
     /// The features to track: the last pair's inliers if given, else corners of `prev`.

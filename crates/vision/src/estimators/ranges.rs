@@ -67,6 +67,12 @@ impl FeatureParams {
             "ransac_threshold_px",
             self.ransac_threshold_px,
             "above 0 and at most 1024 px",
+        )?;
+        require(
+            self.rematch_gap_gray >= 0.0,
+            "rematch_gap_gray",
+            self.rematch_gap_gray,
+            "0 (every pair) or more gray levels (inf: never)",
         )
     }
 

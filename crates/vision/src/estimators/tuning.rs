@@ -32,7 +32,7 @@ impl fmt::Display for UnknownParameter {
 impl std::error::Error for UnknownParameter {}
 
 /// [`FeatureParams`]' fields.
-const FEATURES: [&str; 14] = [
+const FEATURES: [&str; 15] = [
     "max_corners",
     "quality_level",
     "min_distance_px",
@@ -47,6 +47,7 @@ const FEATURES: [&str; 14] = [
     "max_fb_error_px",
     "lk_max_iterations",
     "lk_epsilon_px",
+    "rematch_gap_gray",
 ];
 
 /// [`EccParams`]' fields, prefixed.
@@ -174,7 +175,8 @@ fn set_feature(p: &mut FeatureParams, name: &'static str, v: f64) -> Result<(), 
         "lk_levels_with_prior" => p.lk_levels_with_prior = whole(name, v)?,
         "max_fb_error_px" => p.max_fb_error_px = v as f32,
         "lk_max_iterations" => p.lk_max_iterations = whole(name, v)?,
-        _ => p.lk_epsilon_px = v,
+        "lk_epsilon_px" => p.lk_epsilon_px = v,
+        _ => p.rematch_gap_gray = v,
     }
     Ok(())
 }
