@@ -19,7 +19,11 @@
 //! `gain = std_1 / std_2`, `offset = mean_1 - gain mean_2` (moment matching, symmetric in the
 //! two frames, unlike a regression, which noise would bias), and its gap from the second
 //! frame's own normalisation: the rms over the samples of the difference of the two maps, in
-//! gray levels. Gray levels either normalisation clips are left out. (The moments of the
+//! gray levels. Gray levels either normalisation clips are left out, and the map is fitted
+//! again ([`TRIM_ROUNDS`] times) without the samples more than [`TRIM_MADS`] robust standard
+//! deviations off the last fit: pixels that do not follow the ground's map (a sphere, a car) made it worse than none
+//! in `vision_avoidance` (the raw flow's rms error 0.043 against 0.031 1/s; trimmed, 0.031).
+//! (The moments of the
 //! tracked windows alone, tried first, are biased by the interpolation at the tracks'
 //! sub-pixel ends: 1.8-2.8 gray levels of gap between frames 0.5 px apart.)
 
@@ -62,7 +66,7 @@ impl PairGain {
         // Gray levels the normalisations clip carry no gain.
         let unclipped = |v: f64| (1.0..=254.0).contains(&v);
         let (w, h) = (prev_n.width as usize, prev_n.height as usize);
-        let mut m = Moments::default();
+        let mut samples = Vec::new();
         for row in (0..h).step_by(GRID_STEP_PX) {
             for col in (0..w).step_by(GRID_STEP_PX) {
                 let (x, y) = map.apply(col as f64, row as f64);
@@ -71,11 +75,11 @@ impl PairGain {
                     continue;
                 };
                 if unclipped(a) && unclipped(own(b)) {
-                    m.add(b, a);
+                    samples.push((b, a));
                 }
             }
         }
-        m.pair_gain((mean, std))
+        trimmed(&samples, (mean, std))
     }
 
     /// `curr` carried onto the first frame's normalised gray levels.
@@ -83,6 +87,38 @@ impl PairGain {
         normalise_with(curr, self.gain, self.offset_gray)
     }
 }
+
+/// The map from `samples` (`(x, y)`: the second frame's gray level, the first's), fitted
+/// [`TRIM_ROUNDS`] times more to the samples within [`TRIM_MADS`] robust standard deviations of
+/// the last fit: pixels that do not follow the ground's map (a sphere, a car, a track's error)
+/// left out (one round leaves half the bias of a mid-gray square over a ninth of the frame).
+fn trimmed(samples: &[(f64, f64)], frame: (f64, f64)) -> Option<PairGain> {
+    let moments = |keep: &dyn Fn(f64, f64) -> bool| {
+        let mut m = Moments::default();
+        samples
+            .iter()
+            .filter(|(x, y)| keep(*x, *y))
+            .for_each(|&(x, y)| m.add(x, y));
+        m
+    };
+    let mut fit = moments(&|_, _| true).pair_gain(frame)?;
+    for _ in 0..TRIM_ROUNDS {
+        let residual = |x: f64, y: f64| (y - (fit.gain * x + fit.offset_gray)).abs();
+        let mut r: Vec<f64> = samples.iter().map(|&(x, y)| residual(x, y)).collect();
+        let mid = r.len() / 2;
+        let (_, mad, _) = r.select_nth_unstable_by(mid, f64::total_cmp);
+        let bound = TRIM_MADS * 1.4826 * mad.max(0.5);
+        fit = moments(&|x, y| residual(x, y) <= bound).pair_gain(frame)?;
+    }
+    Some(fit)
+}
+
+/// Rounds of trimming: each fits the map again to the samples the last one left.
+pub const TRIM_ROUNDS: usize = 4;
+
+/// Robust standard deviations (1.4826 median absolute deviations) a sample may lie off the
+/// first map and count in the second.
+pub const TRIM_MADS: f64 = 3.0;
 
 /// An affine map of pixel coordinates: `(x, y) -> (x_x x + x_y y + x_1, ...)`.
 #[derive(Debug, Clone, Copy)]
@@ -250,6 +286,29 @@ mod tests {
             gap(&prev_n, &carried, 30)
         );
         assert!(gap(&prev_n, &own, 30) > 5.0, "{}", gap(&prev_n, &own, 30));
+    }
+
+    #[test]
+    fn pixels_off_the_grounds_map_are_trimmed() {
+        // A bright square (a sphere, a car) over a ninth of the second frame: its pixels pair
+        // with ground in the first that they do not show.
+        let prev = frame(120, 0.0, 1e9, 0.0);
+        let mut curr = frame(120, 0.0, 1e9, 0.0);
+        for k in 0..curr.data.len() {
+            if (k % 120) < 40 && (k / 120) < 40 {
+                curr.data[k] = 140;
+            }
+        }
+        let prev_n = normalise(&prev);
+        let m = PairGain::over_overlap(&prev_n, &curr, &tracks(0.0)).unwrap();
+        let carried = m.apply(&curr);
+        let ground = |k: &usize| (k % 120) >= 40 || (k / 120) >= 40;
+        let d: Vec<f64> = (0..curr.data.len())
+            .filter(ground)
+            .map(|k| (f64::from(prev_n.data[k]) - f64::from(carried.data[k])).abs())
+            .collect();
+        let gap = d.iter().sum::<f64>() / d.len() as f64;
+        assert!(gap < 1.0, "{gap} {m:?}");
     }
 
     #[test]
