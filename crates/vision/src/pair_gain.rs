@@ -39,8 +39,12 @@ const MIN_SAMPLES: f64 = 200.0;
 /// Tracks the least-squares map needs at least.
 const MIN_TRACKS: usize = 3;
 
-/// The grid of the first frame's pixels sampled, px.
+/// The grid of the first frame's pixels sampled, px, at least (a 200 x 200 section: 2500
+/// samples).
 const GRID_STEP_PX: usize = 4;
+
+/// Samples at most: larger frames are sampled on a coarser grid.
+const MAX_SAMPLES: usize = 40_000;
 
 /// The map from the second frame's raw gray levels onto the first's normalised ones.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,8 +71,9 @@ impl PairGain {
         let unclipped = |v: f64| (1.0..=254.0).contains(&v);
         let (w, h) = (prev_n.width as usize, prev_n.height as usize);
         let mut samples = Vec::new();
-        for row in (0..h).step_by(GRID_STEP_PX) {
-            for col in (0..w).step_by(GRID_STEP_PX) {
+        let step = GRID_STEP_PX.max((w * h / MAX_SAMPLES).isqrt() + 1);
+        for row in (0..h).step_by(step) {
+            for col in (0..w).step_by(step) {
                 let (x, y) = map.apply(col as f64, row as f64);
                 let (Some(a), Some(b)) = (pixel(prev_n, col as f64, row as f64), pixel(curr, x, y))
                 else {
@@ -286,6 +291,22 @@ mod tests {
             gap(&prev_n, &carried, 30)
         );
         assert!(gap(&prev_n, &own, 30) > 5.0, "{}", gap(&prev_n, &own, 30));
+    }
+
+    #[test]
+    fn a_large_frame_is_sampled_on_a_coarser_grid() {
+        // 1500 x 1500 px: a 4 px grid would be 140 000 samples; the same map from 40 000.
+        let (prev, curr) = (
+            frame(1500, 0.0, 700.0, 90.0),
+            frame(1500, 30.0, 700.0, 90.0),
+        );
+        let prev_n = normalise(&prev);
+        let t: Vec<Track> = [(200.0, 600.0), (1200.0, 500.0), (900.0, 1300.0)]
+            .iter()
+            .map(|&(x, y)| ((x, y), (x, y - 30.0)))
+            .collect();
+        let m = PairGain::over_overlap(&prev_n, &curr, &t).unwrap();
+        assert!(gap(&prev_n, &m.apply(&curr), 30) < 1.0, "{m:?}");
     }
 
     #[test]
