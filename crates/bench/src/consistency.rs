@@ -52,9 +52,10 @@ pub struct Consistency {
 /// The pairs grouped by sequence and estimator, each frame's result at hand.
 type Grouped<'a> = BTreeMap<&'a str, BTreeMap<&'a str, BTreeMap<u32, &'a Pair>>>;
 
+/// The pairs grouped, those not estimated (a frame unreadable: no time) left out.
 fn grouped(pairs: &[Pair]) -> Grouped<'_> {
     let mut g: Grouped<'_> = BTreeMap::new();
-    for p in pairs {
+    for p in pairs.iter().filter(|p| p.ms.is_some()) {
         g.entry(p.sequence.as_str())
             .or_default()
             .entry(p.estimator.as_str())

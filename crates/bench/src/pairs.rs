@@ -17,8 +17,9 @@ pub struct Pair {
     pub frame: u32,
     /// Its time, s.
     pub t_s: f64,
-    /// The estimate's time, ms.
-    pub ms: f64,
+    /// The estimate's time, ms (none when a frame of the pair could not be read: nothing was
+    /// estimated, and the failure says which frame).
+    pub ms: Option<f64>,
     /// `A_xx` of eq (24).
     pub a11: Option<f64>,
     /// `A_xy`.
@@ -74,7 +75,7 @@ impl Pair {
             sequence: sequence.into(),
             frame,
             t_s,
-            ms,
+            ms: Some(ms),
             a11: a(0, 0),
             a12: a(0, 1),
             a21: a(1, 0),
@@ -94,6 +95,20 @@ impl Pair {
             w_z_1_s: None,
             truth_bx_px: None,
             truth_by_px: None,
+        }
+    }
+
+    /// A pair that was not estimated because one of its frames could not be read: `why`.
+    pub fn unread(estimator: &str, sequence: &str, (frame, t_s): (u32, f64), why: String) -> Self {
+        Self {
+            ms: None,
+            failure: Some(why),
+            ..Self::new(
+                estimator,
+                sequence,
+                (frame, t_s, 0.0),
+                &Err(EstimateError::BadFrame(String::new())),
+            )
         }
     }
 

@@ -6,8 +6,9 @@ use ofcore::affine_flow::{flow_from_affine, AffineDisplacement, AffineFlowParams
 use ofcore::{Attitude, Mat2, Vec2, Vec3};
 use ofvision::prior::GyroPredictor;
 use ofvision::recorded::{FrameRow, RecordedError, RecordedErrorKind, Sequence};
-use ofvision::{AffineEstimator, Estimate};
+use ofvision::{AffineEstimator, Estimate, GrayImage};
 use serde::Serialize;
+use std::collections::BTreeMap;
 
 /// Mean and standard deviation of `n` samples; both absent (`null` in JSON, "n/a" in the
 /// tables) when there are none: a sequence without truth has no error, not an error of 0.
@@ -71,6 +72,8 @@ pub struct Row {
     pub pairs: usize,
     /// Failed estimates.
     pub failures: usize,
+    /// Pairs not estimated because a frame of theirs could not be read (not in `pairs`).
+    pub unreadable: usize,
     /// Estimates on the last pair's tracks instead of new corners (`klt`).
     pub reused_tracks: usize,
 }
@@ -84,6 +87,8 @@ pub struct Collect {
     ms: Vec<f64>,
     pairs: usize,
     failures: usize,
+    unreadable: usize,
+    unreadable_frames: BTreeMap<usize, String>,
     reused_tracks: usize,
     pair_log: Vec<Pair>,
 }
@@ -114,7 +119,10 @@ impl Collect {
     /// mean of its two frames' rates and the last pair's translation,
     /// [`ofvision::prior::GyroPredictor`]) when `gyro_prior` and the recording has rates.
     /// Every pair's result is kept ([`Collect::pairs`]); errors are collected where the
-    /// recording has truth, `w*` where it has rates and attitude.
+    /// recording has truth, `w*` where it has rates and attitude. A frame whose own file cannot
+    /// be read (missing, undecodable, of the wrong size) leaves the pairs beside it unestimated
+    /// (counted in [`Row::unreadable`], each pair's failure saying why) and the rest is
+    /// benched; an error of the folder's is returned.
     pub fn run(
         &mut self,
         est: &mut dyn AffineEstimator,
@@ -125,12 +133,23 @@ impl Collect {
             || seq.dir.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
         );
-        let mut prev = seq.section(0)?;
+        let mut prev = self.read(seq, 0)?;
         let mut predictor = GyroPredictor::default();
         for i in 1..seq.rows.len() {
-            let curr = seq.section(i)?;
+            let curr = self.read(seq, i)?;
             let (Some(&r0), Some(&r1)) = (seq.rows.get(i - 1), seq.rows.get(i)) else {
                 break;
+            };
+            let (Some(p), Some(c)) = (&prev, &curr) else {
+                predictor.observe(None);
+                self.unreadable += 1;
+                let bad = if prev.is_none() { i - 1 } else { i };
+                let why = self.unreadable_frames.get(&bad).map_or("", String::as_str);
+                let why = format!("frame {bad} could not be read: {why}");
+                self.pair_log
+                    .push(Pair::unread(est.name(), &name, (r1.frame, r1.t_s), why));
+                prev = curr;
+                continue;
             };
             let prior = match (gyro_prior, r0.rates(), r1.rates()) {
                 (true, Some(w0), Some(w1)) => {
@@ -140,7 +159,7 @@ impl Collect {
                 _ => None,
             };
             let t0 = std::time::Instant::now();
-            let out = est.estimate_with(&prev, &curr, prior.as_ref());
+            let out = est.estimate_with(p, c, prior.as_ref());
             let ms = t0.elapsed().as_secs_f64() * 1e3;
             predictor.observe(out.as_ref().ok());
             let mut pair = Pair::new(est.name(), &name, (r1.frame, r1.t_s, ms), &out);
@@ -158,6 +177,19 @@ impl Collect {
             prev = curr;
         }
         Ok(())
+    }
+
+    /// Frame `i`'s section, or none when the frame's own file cannot be read (kept in
+    /// [`Collect::unreadable_frames`]); an error of the folder's is returned.
+    fn read(&mut self, seq: &mut Sequence, i: usize) -> Result<Option<GrayImage>, RecordedError> {
+        match seq.section(i) {
+            Ok(s) => Ok(Some(s)),
+            Err(e) if e.is_frame_local() => {
+                self.unreadable_frames.insert(i, e.to_string());
+                Ok(None)
+            }
+            Err(e) => Err(e),
+        }
     }
 
     /// One estimate's `w*` (rates and attitude recorded) and errors (truth recorded).
@@ -230,6 +262,12 @@ impl Collect {
         &self.pair_log
     }
 
+    /// The frames that could not be read, each with its error (the pairs beside them are not
+    /// estimated and counted in [`Row::unreadable`]).
+    pub fn unreadable_frames(&self) -> &BTreeMap<usize, String> {
+        &self.unreadable_frames
+    }
+
     /// Whether any pair had recorded truth.
     pub fn has_truth(&self) -> bool {
         self.terms.iter().any(|t| !t.is_empty())
@@ -255,6 +293,7 @@ impl Collect {
             ms_p99: pct(0.99),
             pairs: self.pairs,
             failures: self.failures,
+            unreadable: self.unreadable,
             reused_tracks: self.reused_tracks,
         }
     }
@@ -272,7 +311,17 @@ impl Collect {
         self.ms.extend(&o.ms);
         self.pairs += o.pairs;
         self.failures += o.failures;
+        self.unreadable += o.unreadable;
         self.reused_tracks += o.reused_tracks;
+    }
+}
+
+/// The failed cell's note of the pairs not estimated, when there are any.
+fn unread(n: usize) -> String {
+    if n == 0 {
+        String::new()
+    } else {
+        format!(" (+{n} unreadable)")
     }
 }
 
@@ -296,7 +345,7 @@ pub fn markdown(rows: &[Row]) -> String {
             format!("{a} / {b} / {c}")
         };
         s += &format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {}/{} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {}/{}{} | {} |\n",
             r.estimator,
             r.sequence,
             t[0],
@@ -312,6 +361,7 @@ pub fn markdown(rows: &[Row]) -> String {
             r.ms_p99,
             r.failures,
             r.pairs,
+            unread(r.unreadable),
             r.reused_tracks
         );
     }

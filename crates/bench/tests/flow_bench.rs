@@ -410,6 +410,78 @@ fn the_binary_writes_pairs_and_goes_on_past_a_bad_folder() {
     );
 }
 
+/// A recording with damaged frames (a truncated PNG, one of the wrong size, the first one
+/// empty): the pairs beside each are not estimated and say why, every other pair is benched as
+/// in the whole folder, and the exit status says the input was read in part.
+#[test]
+fn unreadable_frames_leave_their_pairs_out_and_the_rest_is_benched() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, damaged) = (dir.path().join("whole"), dir.path().join("damaged"));
+    copy_seq(&whole);
+    copy_seq(&damaged);
+    let frame = |i: usize| damaged.join(format!("frames/{i:06}.png"));
+    let png = std::fs::read(frame(7)).unwrap();
+    std::fs::write(frame(7), &png[..png.len() / 2]).unwrap();
+    ofvision::GrayImage::new(64, 64)
+        .save_png(&frame(12))
+        .unwrap();
+    std::fs::write(frame(0), b"").unwrap();
+    let bench = |d: &Path, json: &Path, csv: &Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_flow-bench"))
+            .arg(d)
+            .args(["--estimators", "lk", "--json"])
+            .arg(json)
+            .arg("--pairs")
+            .arg(csv)
+            .output()
+            .unwrap()
+    };
+    let out = |name: &str| dir.path().join(name);
+    let full = bench(&whole, &out("w.json"), &out("w.csv"));
+    assert_eq!(full.status.code(), Some(0));
+    let part = bench(&damaged, &out("d.json"), &out("d.csv"));
+    assert_eq!(part.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&part.stderr);
+    for f in ["000000.png", "000007.png", "000012.png"] {
+        assert!(err.contains(f), "{err}");
+    }
+    assert!(err.contains("3 frame(s) could not be read"), "{err}");
+    assert!(err.contains("the 5 pair(s) beside them"), "{err}");
+    let stdout = String::from_utf8_lossy(&part.stdout);
+    assert!(stdout.contains("(+5 unreadable)"), "{stdout}");
+    let rows = |name: &str| {
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out(name)).unwrap()).unwrap();
+        v["rows"][0].clone()
+    };
+    let (w, d) = (rows("w.json"), rows("d.json"));
+    assert_eq!(
+        (w["pairs"].as_u64(), w["unreadable"].as_u64()),
+        (Some(29), Some(0))
+    );
+    assert_eq!(
+        (d["pairs"].as_u64(), d["unreadable"].as_u64()),
+        (Some(24), Some(5))
+    );
+    // Every pair's row: the five not estimated say which frame, the others are the whole
+    // folder's own (lk estimates each pair afresh).
+    let lines = |name: &str| -> Vec<String> {
+        let t = std::fs::read_to_string(out(name)).unwrap();
+        t.lines().map(str::to_owned).collect()
+    };
+    let (w, d) = (lines("w.csv"), lines("d.csv"));
+    assert_eq!((w.len(), d.len()), (30, 30));
+    let unread: Vec<usize> = (1..30)
+        .filter(|&k| d[k].contains("could not be read"))
+        .collect();
+    assert_eq!(unread, [1, 7, 8, 12, 13]);
+    assert!(d[8].contains("frame 7 could not be read") && d[13].contains("frame 12"));
+    let estimate = |l: &str| l.split(',').skip(5).take(6).collect::<Vec<_>>().join(",");
+    for k in (1..30).filter(|k| !unread.contains(k)) {
+        assert_eq!(estimate(&w[k]), estimate(&d[k]), "pair {k}");
+    }
+}
+
 /// Set `column` of row `row` (1 = the first frame) of the folder's `frames.csv` to `value`.
 fn set_cell(dir: &Path, row: usize, column: &str, value: &str) {
     let text = std::fs::read_to_string(dir.join("frames.csv")).unwrap();

@@ -4,13 +4,14 @@
 //! * `stream:HOST:PORT`: the frame stream of [`offrame::wire`] (ofsitl's), stamped on the
 //!   autopilot's clock; the thread reconnects when the stream ends.
 //! * `folder:PATH`: a recorded-frame folder (`data/README.md`), played at its own times (a
-//!   dry run), stamped on our clock.
+//!   dry run), stamped on our clock; a frame that cannot be read is reported and skipped.
 //! * `device:N`, `file:PATH`, `gst:PIPELINE`: OpenCV's VideoCapture (a V4L2 device, a video
 //!   file, a GStreamer pipeline such as `udpsrc port=5600 ! application/x-rtp ! rtph264depay !
 //!   avdec_h264 ! videoconvert ! appsink` for PX4's simulation cameras), stamped on our clock
 //!   at arrival less `camera.capture_delay_s`.
 
 use ofio::GrayImage;
+use ofvision::recorded::RecordedErrorKind;
 use opencv::prelude::*;
 use std::net::TcpStream;
 use std::path::PathBuf;
@@ -188,6 +189,11 @@ fn folder(dir: &std::path::Path, slot: &Slot, stop: &AtomicBool) {
                     arrival: now,
                     image,
                 });
+            }
+            // A frame of its own that cannot be read is a frame lost, as a camera loses one;
+            // a video that ends, or a folder that fails, ends the source.
+            Err(e) if e.is_frame_local() && !matches!(e.kind, RecordedErrorKind::Video(_)) => {
+                slot.fail(e.to_string());
             }
             Err(e) => return slot.fail(e.to_string()),
         }

@@ -46,3 +46,28 @@ fn a_frame_source_that_fails_is_reported_and_the_run_exits_1() {
     assert_eq!(code, Some(0), "{summary}");
     assert!(!summary.contains("failed"), "{summary}");
 }
+
+/// A recorded folder with truncated frames plays on past each, as a camera that loses a frame:
+/// each is reported (the second one reached only because the folder went on after the first).
+#[test]
+fn a_frame_that_cannot_be_read_is_reported_and_the_folder_plays_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let sequence = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/sequences/descent");
+    std::fs::create_dir(dir.path().join("frames")).unwrap();
+    for f in ["camera.toml", "frames.csv"] {
+        std::fs::copy(sequence.join(f), dir.path().join(f)).unwrap();
+    }
+    for i in 0..30 {
+        let f = format!("frames/{i:06}.png");
+        let bytes = std::fs::read(sequence.join(&f)).unwrap();
+        let keep = if i == 2 || i == 6 { 500 } else { bytes.len() };
+        std::fs::write(dir.path().join(&f), &bytes[..keep]).unwrap();
+    }
+    // 0.5 s of a 25 Hz folder: frames 0 to about 12.
+    let (code, summary) = run(&format!("folder:{}", dir.path().display()));
+    assert_eq!(code, Some(1), "{summary}");
+    assert!(
+        summary.contains("000002.png") && summary.contains("000006.png"),
+        "{summary}"
+    );
+}

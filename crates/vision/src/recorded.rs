@@ -128,6 +128,20 @@ impl fmt::Display for RecordedError {
 
 impl std::error::Error for RecordedError {}
 
+impl RecordedError {
+    /// Whether an error of [`Sequence::section`] is its frame's own (an image missing,
+    /// undecodable or of the wrong size, a video frame that cannot be read), so that the frames
+    /// around it can still be read; otherwise it is the folder's (its section, say).
+    pub fn is_frame_local(&self) -> bool {
+        matches!(
+            self.kind,
+            RecordedErrorKind::Image(_)
+                | RecordedErrorKind::FrameSize { .. }
+                | RecordedErrorKind::Video(_)
+        )
+    }
+}
+
 fn e(path: &Path, kind: RecordedErrorKind) -> RecordedError {
     RecordedError {
         path: path.to_owned(),

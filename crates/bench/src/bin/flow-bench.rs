@@ -8,8 +8,9 @@
 //! where it has rates and attitude. `--pairs` and `--pairs-json` write every pair's result
 //! (A|b, quality, counts, residual, ms, failure reason, `w*`); `--consistency` (implied when a
 //! folder has no truth) prints the estimators against each other and each fit against its own
-//! tracks. A folder that cannot be read is reported and the others are benched; the exit
-//! status is then 2.
+//! tracks. A folder that cannot be read is reported and the others are benched; a frame that
+//! cannot be read (missing, undecodable, of the wrong size) is reported, the pairs beside it
+//! are not estimated and the rest of its folder is benched; the exit status is then 2.
 //!
 //! ```text
 //! flow-bench data/sequences/descent data/sequences/translation data/sequences/rotation
@@ -77,7 +78,9 @@ fn main() -> ExitCode {
     match run() {
         Ok(0) => ExitCode::SUCCESS,
         Ok(bad) => {
-            eprintln!("flow-bench: {bad} folder(s) refused (above); the others are benched");
+            eprintln!(
+                "flow-bench: {bad} folder(s) refused or read in part (above); the rest is benched"
+            );
             ExitCode::from(2)
         }
         Err(e) => {
@@ -160,6 +163,9 @@ fn run() -> Result<usize, String> {
                 bad.insert(path.clone());
                 continue;
             }
+            if note_unreadable(kind.name(), path, &c) {
+                bad.insert(path.clone());
+            }
             let label = path.file_name().map_or_else(
                 || path.display().to_string(),
                 |n| n.to_string_lossy().into_owned(),
@@ -195,6 +201,33 @@ fn run() -> Result<usize, String> {
         })?;
     }
     Ok(bad.len())
+}
+
+/// The most unreadable frames named, per estimator and folder.
+const NAMED_UNREADABLE: usize = 5;
+
+/// Say which frames of `path` could not be read and that their pairs were not estimated;
+/// whether there were any.
+fn note_unreadable(estimator: &str, path: &std::path::Path, c: &Collect) -> bool {
+    let frames = c.unreadable_frames();
+    for why in frames.values().take(NAMED_UNREADABLE) {
+        eprintln!("flow-bench: {estimator}: {why}");
+    }
+    if !frames.is_empty() {
+        eprintln!(
+            "flow-bench: {estimator}: {}: {} frame(s) could not be read{}; the {} pair(s) beside \
+             them were not estimated, the others are benched",
+            path.display(),
+            frames.len(),
+            if frames.len() > NAMED_UNREADABLE {
+                " (the first named above)"
+            } else {
+                " (above)"
+            },
+            c.finish(estimator, "").unreadable,
+        );
+    }
+    !frames.is_empty()
 }
 
 /// What made flow-bench's JSON.
