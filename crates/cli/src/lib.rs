@@ -13,6 +13,7 @@ pub mod args;
 pub mod calibration;
 pub mod campaigns;
 pub mod exit;
+pub mod layout;
 pub mod mcap_out;
 pub mod plot;
 pub mod progress;

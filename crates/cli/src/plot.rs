@@ -5,6 +5,7 @@
 //! Text is drawn with DejaVu Sans (Debian's `fonts-dejavu-core`, which `cargo xtask setup`
 //! installs); `OFSIM_FONT` names another TrueType file.
 
+use crate::layout;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -37,7 +38,7 @@ pub fn init_fonts() -> Result<(), String> {
 }
 
 /// How a line is drawn: solid, or dashed (so that a curve that coincides with another stays
-/// visible under it).
+/// visible under it), or dotted and thin (a reference level).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Dash {
     /// A solid line.
@@ -45,12 +46,14 @@ pub enum Dash {
     Solid,
     /// A dashed line.
     Dashed,
+    /// A thin dotted line.
+    Dotted,
 }
 
 /// One line of a panel.
 #[derive(Debug, Clone)]
 pub struct Series {
-    /// Legend.
+    /// Legend (none when empty: a line the figure's title explains).
     pub name: String,
     /// Abscissae.
     pub xs: Vec<f64>,
@@ -78,6 +81,14 @@ impl Series {
     pub fn dashed(self) -> Self {
         Self {
             dash: Dash::Dashed,
+            ..self
+        }
+    }
+
+    /// The same line, thin and dotted.
+    pub fn dotted(self) -> Self {
+        Self {
+            dash: Dash::Dotted,
             ..self
         }
     }
@@ -197,38 +208,151 @@ fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
         .map_err(e)
 }
 
-/// The corner of the plot `(x0..x1, y0..y1)` with the fewest of `points` (a third of the
-/// width and height from it): where the legend covers the least data.
-fn emptiest_corner(
-    points: impl Iterator<Item = (f64, f64)>,
-    (x0, x1): (f64, f64),
-    (y0, y1): (f64, f64),
-) -> SeriesLabelPosition {
-    let (wx, wy) = ((x1 - x0) / 3.0, (y1 - y0) / 3.0);
-    let mut count = [0usize; 4];
-    for (x, y) in points.filter(|(x, y)| x.is_finite() && y.is_finite()) {
-        let left = x < x0 + wx;
-        let right = x > x1 - wx;
-        let bottom = y < y0 + wy;
-        let top = y > y1 - wy;
-        for (k, hit) in [top && right, top && left, bottom && right, bottom && left]
-            .into_iter()
-            .enumerate()
-        {
-            if let (true, Some(c)) = (hit, count.get_mut(k)) {
-                *c += 1;
+/// Pixels of the chart's margin, label areas and fonts (`draw_panel`), and of the legend's
+/// rows and its labels' characters (DejaVu Sans at 14 px; generous, so that a legend fits the
+/// box it is given).
+const MARGIN_PX: f64 = 8.0;
+const Y_LABEL_AREA_PX: f64 = 64.0;
+const X_LABEL_AREA_PX: f64 = 36.0;
+const LEGEND_ROW_PX: f64 = 19.0;
+const LEGEND_CHAR_PX: f64 = 7.3;
+const LEGEND_PAD_PX: f64 = 40.0;
+const LEGEND_MARGIN_PX: f64 = 12.0;
+const MARKER_CHAR_PX: f64 = 6.6;
+const MARKER_ROW_PX: f64 = 15.0;
+
+/// How a panel is laid out in data coordinates: the plot's range, where its legend goes and
+/// where each marker's label sits.
+struct Layout {
+    /// The legend's corner inside the plot, or none: beside it, in a column this wide (px).
+    corner: Result<layout::Corner, u32>,
+    label_at: Vec<(f64, f64)>,
+}
+
+/// The layout of `panel` over `x` and `y` (the data's ranges) in an area of `area_px`: the
+/// markers' labels in rows under the top where they would overlap; the legend in the first
+/// corner where it covers no line, band edge, marker or label, else (or when `beside` says
+/// so) in a column beside the plot (which narrows it), at least `beside` px wide.
+fn layout_of(
+    panel: &Panel,
+    x: (f64, f64),
+    y: (f64, f64),
+    area_px: (u32, u32),
+    beside: Option<u32>,
+) -> Layout {
+    let (size_px, entries) = legend_size_px(panel);
+    let plot_px = |legend_w: f64| {
+        (
+            (f64::from(area_px.0) - 2.0 * MARGIN_PX - Y_LABEL_AREA_PX - legend_w).max(1.0),
+            (f64::from(area_px.1) - 2.0 * MARGIN_PX - X_LABEL_AREA_PX).max(1.0),
+        )
+    };
+    let inside = plot_px(0.0);
+    let per_px = ((x.1 - x.0) / inside.0, (y.1 - y.0) / inside.1);
+    let (label_at, mut lines) = markers_placed(panel, y, per_px);
+    for s in &panel.series {
+        lines.push(s.xs.iter().copied().zip(s.ys.iter().copied()).collect());
+    }
+    for b in &panel.bands {
+        for edge in [&b.lo, &b.hi] {
+            lines.push(b.xs.iter().copied().zip(edge.iter().copied()).collect());
+        }
+    }
+    let plot = layout::Rect {
+        x0: x.0,
+        x1: x.1,
+        y0: y.0,
+        y1: y.1,
+    };
+    let size = (size_px.0 * per_px.0, size_px.1 * per_px.1);
+    let margin = (LEGEND_MARGIN_PX * per_px.0, LEGEND_MARGIN_PX * per_px.1);
+    let corner = match beside {
+        Some(_) => None,
+        None => layout::free_corner(&lines, &plot, size, margin),
+    };
+    match corner {
+        Some(c) => Layout {
+            corner: Ok(c),
+            label_at,
+        },
+        None if entries == 0 && beside.is_none() => Layout {
+            corner: Ok(layout::Corner::UpperRight),
+            label_at,
+        },
+        None => {
+            let beside = (size_px.0 + LEGEND_MARGIN_PX).max(f64::from(beside.unwrap_or(0)));
+            let narrower = plot_px(beside);
+            let per_px = ((x.1 - x.0) / narrower.0, per_px.1);
+            Layout {
+                corner: Err(beside as u32),
+                label_at: markers_placed(panel, y, per_px).0,
             }
         }
     }
-    let corners = [
-        SeriesLabelPosition::UpperRight,
-        SeriesLabelPosition::UpperLeft,
-        SeriesLabelPosition::LowerRight,
-        SeriesLabelPosition::LowerLeft,
-    ];
-    let best = (0..4).min_by_key(|k| count.get(*k).copied().unwrap_or(usize::MAX));
-    best.and_then(|k| corners.get(k).cloned())
-        .unwrap_or(SeriesLabelPosition::UpperRight)
+}
+
+/// The legend's size (px) and its entries.
+fn legend_size_px(panel: &Panel) -> ((f64, f64), usize) {
+    let named = panel.series.iter().filter(|s| !s.name.is_empty());
+    let entries = named.clone().count() + panel.bands.len();
+    let chars = named
+        .map(|s| s.name.chars().count())
+        .chain(panel.bands.iter().map(|b| b.name.chars().count()))
+        .max()
+        .unwrap_or(0);
+    let size = (
+        LEGEND_PAD_PX + chars as f64 * LEGEND_CHAR_PX,
+        10.0 + entries as f64 * LEGEND_ROW_PX,
+    );
+    (size, entries)
+}
+
+/// Each marker's label's place (in rows under the top where labels would overlap), and the
+/// lines a legend must not cover: the markers and their labels' boxes.
+fn markers_placed(
+    panel: &Panel,
+    y: (f64, f64),
+    per_px: (f64, f64),
+) -> (Vec<(f64, f64)>, Vec<Vec<layout::Point>>) {
+    let widths: Vec<(f64, f64)> = panel
+        .markers
+        .iter()
+        .map(|m| {
+            (
+                m.x,
+                (m.label.chars().count() as f64 * MARKER_CHAR_PX + 4.0) * per_px.0,
+            )
+        })
+        .collect();
+    let rows = layout::label_rows(&widths);
+    let top = y.1 - (y.1 - y.0) * 0.02;
+    let at: Vec<(f64, f64)> = widths
+        .iter()
+        .zip(&rows)
+        .map(|((mx, _), r)| (*mx, top - *r as f64 * MARKER_ROW_PX * per_px.1))
+        .collect();
+    let mut lines = Vec::new();
+    for ((lx, ly), (_, w)) in at.iter().zip(&widths) {
+        lines.push(vec![(*lx, y.0), (*lx, y.1)]);
+        let below = ly - MARKER_ROW_PX * per_px.1;
+        lines.push(vec![
+            (*lx, *ly),
+            (lx + w, below),
+            (*lx, below),
+            (lx + w, *ly),
+        ]);
+    }
+    (at, lines)
+}
+
+/// plotters' name of a corner.
+fn position(c: layout::Corner) -> SeriesLabelPosition {
+    match c {
+        layout::Corner::UpperRight => SeriesLabelPosition::UpperRight,
+        layout::Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+        layout::Corner::LowerRight => SeriesLabelPosition::LowerRight,
+        layout::Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
+    }
 }
 
 fn e<T: std::fmt::Debug>(x: T) -> String {
@@ -243,13 +367,30 @@ fn draw_panels<DB: DrawingBackend>(
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(title, ("sans-serif", 22)).map_err(e)?;
     let areas = root.split_evenly((panels.len().max(1), 1));
-    for (area, panel) in areas.iter().zip(panels) {
-        draw_panel(area, panel)?;
+    let layouts = |beside: Option<u32>| -> Vec<Layout> {
+        areas
+            .iter()
+            .zip(panels)
+            .map(|(a, p)| {
+                let (x, y) = panel_bounds(p);
+                layout_of(p, x, y, a.dim_in_pixel(), beside)
+            })
+            .collect()
+    };
+    // One panel's legend beside its plot puts every panel's beside, so that the time axes
+    // line up.
+    let mut lay = layouts(None);
+    if let Some(w) = lay.iter().filter_map(|l| l.corner.err()).max() {
+        lay = layouts(Some(w));
+    }
+    for ((area, panel), l) in areas.iter().zip(panels).zip(&lay) {
+        draw_panel(area, panel, l)?;
     }
     root.present().map_err(e)
 }
 
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) -> DrawResult {
+/// The ranges of a panel's data, x and y.
+fn panel_bounds(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     let xs = panel
         .series
         .iter()
@@ -265,12 +406,22 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) 
                 .iter()
                 .flat_map(|b| b.lo.iter().chain(&b.hi).copied()),
         );
-    let (x0, x1) = bounds(xs);
-    let (y0, y1) = bounds(ys);
-    let mut chart = ChartBuilder::on(area)
-        .margin(8)
-        .x_label_area_size(36)
-        .y_label_area_size(64)
+    (bounds(xs), bounds(ys))
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    lay: &Layout,
+) -> DrawResult {
+    let ((x0, x1), (y0, y1)) = panel_bounds(panel);
+    let w_px = area.dim_in_pixel().0;
+    let beside = lay.corner.err().unwrap_or(0);
+    let (plot_area, legend_area) = area.split_horizontally(w_px.saturating_sub(beside));
+    let mut chart = ChartBuilder::on(&plot_area)
+        .margin(MARGIN_PX as u32)
+        .x_label_area_size(X_LABEL_AREA_PX as u32)
+        .y_label_area_size(Y_LABEL_AREA_PX as u32)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(e)?;
     chart
@@ -281,25 +432,9 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) 
         .draw()
         .map_err(e)?;
     for b in &panel.bands {
-        let color = b.color;
-        let upper = b.xs.iter().zip(&b.hi).map(|(x, y)| (*x, *y));
-        let lower = b.xs.iter().zip(&b.lo).rev().map(|(x, y)| (*x, *y));
-        let outline: Vec<(f64, f64)> = upper
-            .chain(lower)
-            .filter(|(x, y)| x.is_finite() && y.is_finite())
-            .collect();
-        chart
-            .draw_series(std::iter::once(Polygon::new(
-                outline,
-                color.mix(0.25).filled(),
-            )))
-            .map_err(e)?
-            .label(b.name.as_str())
-            .legend(move |(x, y)| {
-                Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.mix(0.25).filled())
-            });
+        draw_band(&mut chart, b)?;
     }
-    for m in &panel.markers {
+    for (m, at) in panel.markers.iter().zip(&lay.label_at) {
         let color = m.color;
         chart
             .draw_series(DashedLineSeries::new(
@@ -312,7 +447,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) 
         chart
             .draw_series(std::iter::once(Text::new(
                 m.label.clone(),
-                (m.x, y1 - (y1 - y0) * 0.02),
+                *at,
                 ("sans-serif", 12).into_font().color(&color),
             )))
             .map_err(e)?;
@@ -320,11 +455,70 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) 
     for s in &panel.series {
         draw_series(&mut chart, s)?;
     }
-    let points = panel
-        .series
-        .iter()
-        .flat_map(|s| s.xs.iter().copied().zip(s.ys.iter().copied()));
-    legend(&mut chart, emptiest_corner(points, (x0, x1), (y0, y1)))
+    match lay.corner {
+        Ok(corner) => legend(&mut chart, position(corner)),
+        Err(_) => legend_beside(&legend_area, panel),
+    }
+}
+
+/// The legend of `panel` in its own column `area`, its entries in the order plotters draws
+/// them (bands, then lines).
+fn legend_beside<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) -> DrawResult {
+    let (size, _) = legend_size_px(panel);
+    let (x0, y0) = (4, MARGIN_PX as i32);
+    let box_w = size.0 as i32;
+    area.draw(&Rectangle::new(
+        [(x0, y0), (x0 + box_w, y0 + size.1 as i32)],
+        BLACK.stroke_width(1),
+    ))
+    .map_err(e)?;
+    let row = |k: usize| y0 + 5 + (k as f64 * LEGEND_ROW_PX) as i32 + LEGEND_ROW_PX as i32 / 2;
+    let font = ("sans-serif", 14).into_font();
+    let text = |name: &str, y: i32| Text::new(name.to_owned(), (x0 + 30, y - 8), font.clone());
+    for (k, b) in panel.bands.iter().enumerate() {
+        let y = row(k);
+        let fill = b.color.mix(0.25).filled();
+        area.draw(&Rectangle::new([(x0 + 6, y - 5), (x0 + 24, y + 5)], fill))
+            .map_err(e)?;
+        area.draw(&text(&b.name, y)).map_err(e)?;
+    }
+    let named = panel.series.iter().filter(|s| !s.name.is_empty());
+    for (k, s) in named.enumerate() {
+        let y = row(panel.bands.len() + k);
+        area.draw(&glyph::<DB>(s.dash, s.color, (x0 + 6, y)).into_dyn())
+            .map_err(e)?;
+        area.draw(&text(&s.name, y)).map_err(e)?;
+    }
+    Ok(())
+}
+
+/// A band, translucent under the lines.
+fn draw_band<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    b: &Band,
+) -> DrawResult {
+    let color = b.color;
+    let upper = b.xs.iter().zip(&b.hi).map(|(x, y)| (*x, *y));
+    let lower = b.xs.iter().zip(&b.lo).rev().map(|(x, y)| (*x, *y));
+    let outline: Vec<(f64, f64)> = upper
+        .chain(lower)
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    chart
+        .draw_series(std::iter::once(Polygon::new(
+            outline,
+            color.mix(0.25).filled(),
+        )))
+        .map_err(e)?
+        .label(b.name.as_str())
+        .legend(move |(x, y)| {
+            Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.mix(0.25).filled())
+        });
+    Ok(())
 }
 
 fn draw_series<'a, DB: DrawingBackend + 'a>(
@@ -348,14 +542,33 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(
         Dash::Dashed => chart
             .draw_series(DashedLineSeries::new(pts, 8, 5, color.stroke_width(2)))
             .map_err(e)?,
+        Dash::Dotted => chart
+            .draw_series(DashedLineSeries::new(pts, 2, 4, color.stroke_width(1)))
+            .map_err(e)?,
     };
+    if s.name.is_empty() {
+        return Ok(());
+    }
     let dash = s.dash;
     anno.label(s.name.as_str())
-        .legend(move |(x, y)| match dash {
-            Dash::Solid => PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)),
-            Dash::Dashed => PathElement::new(vec![(x, y), (x + 7, y)], color.stroke_width(2)),
-        });
+        .legend(move |at| glyph(dash, color, at));
     Ok(())
+}
+
+/// A legend's picture of a line drawn `dash` in `color`, at `at`: three segments (joined for
+/// a solid line, two dashes, three dots).
+fn glyph<'a, DB: DrawingBackend + 'a>(
+    dash: Dash,
+    color: RGBColor,
+    at: (i32, i32),
+) -> impl IntoDynElement<'a, DB, (i32, i32)> {
+    let (segs, w): ([(i32, i32); 3], u32) = match dash {
+        Dash::Solid => ([(0, 6), (6, 12), (12, 18)], 2),
+        Dash::Dashed => ([(0, 7), (11, 18), (11, 18)], 2),
+        Dash::Dotted => ([(0, 2), (6, 8), (12, 14)], 1),
+    };
+    let seg = |(a, b): (i32, i32)| PathElement::new(vec![(a, 0), (b, 0)], color.stroke_width(w));
+    EmptyElement::at(at) + seg(segs[0]) + seg(segs[1]) + seg(segs[2])
 }
 
 /// Write `stem.png` and `stem.svg` by drawing with `f` on both backends.
@@ -530,10 +743,13 @@ fn draw_3d<DB: DrawingBackend>(
             Dash::Dashed => chart
                 .draw_series(DashedLineSeries::new(pts, 8, 5, color.stroke_width(2)))
                 .map_err(e)?,
+            Dash::Dotted => chart
+                .draw_series(DashedLineSeries::new(pts, 2, 4, color.stroke_width(1)))
+                .map_err(e)?,
         };
-        anno.label(path.name.as_str()).legend(move |(x, y)| {
-            PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-        });
+        let dash = path.dash;
+        anno.label(path.name.as_str())
+            .legend(move |at| glyph(dash, color, at));
     }
     for sph in &scene.spheres {
         draw_sphere(&mut chart, sph)?;
@@ -652,4 +868,71 @@ fn draw_domain<DB: DrawingBackend>(
         .legend(|(x, y)| Circle::new((x + 8, y), 3, XYZ[0].filled()));
     legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     root.present().map_err(e)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::indexing_slicing)]
+mod tests {
+    use super::*;
+
+    fn line(name: &str, xs: Vec<f64>, ys: Vec<f64>) -> Series {
+        Series::line(name, xs, ys, GREY)
+    }
+
+    /// A panel whose lines leave no corner free (references across the whole width at the
+    /// top and the bottom, as a distance panel's) has its legend beside the plot; one whose
+    /// data leaves the top free has it there, where it meets none of them; labels of close
+    /// markers are stacked.
+    #[test]
+    fn a_legend_goes_where_it_covers_no_line_and_close_labels_are_stacked() {
+        let xs: Vec<f64> = (0..=100).map(f64::from).collect();
+        let curve = line(
+            "curve",
+            xs.clone(),
+            xs.iter().map(|x| x / 20.0 + 2.0).collect(),
+        );
+        let mut full = Panel::new("y", "t", vec![curve.clone()]);
+        for y in [0.5, 9.5] {
+            full.series
+                .push(line("reference", vec![0.0, 100.0], vec![y; 2]).dotted());
+        }
+        full.markers = [10.0, 12.0]
+            .map(|x| Marker {
+                x,
+                label: "enters B_o 1".into(),
+                color: GREY,
+            })
+            .to_vec();
+        let (x, y) = panel_bounds(&full);
+        let lay = layout_of(&full, x, y, (1000, 300), None);
+        assert!(lay.corner.is_err(), "{:?}", lay.corner);
+        assert!(lay.label_at[0].1 > lay.label_at[1].1);
+        let low = Panel::new("y", "t", vec![line("low", xs.clone(), vec![0.0; 101])]);
+        let tall = Panel::new(
+            "y",
+            "t",
+            vec![line("tall", vec![0.0, 100.0], vec![0.0, 40.0])],
+        );
+        for p in [low, tall] {
+            let (x, y) = panel_bounds(&p);
+            let lay = layout_of(&p, x, y, (1000, 300), None);
+            let corner = lay.corner.unwrap();
+            let plot = layout::Rect {
+                x0: x.0,
+                x1: x.1,
+                y0: y.0,
+                y1: y.1,
+            };
+            let per_px = ((x.1 - x.0) / 912.0, (y.1 - y.0) / 240.0);
+            let (size, _) = legend_size_px(&p);
+            let r = corner.rect(&plot, (size.0 * per_px.0, size.1 * per_px.1), (0.0, 0.0));
+            let pts: Vec<layout::Point> = p.series[0]
+                .xs
+                .iter()
+                .copied()
+                .zip(p.series[0].ys.iter().copied())
+                .collect();
+            assert!(!r.meets_line(&pts), "{corner:?}");
+        }
+    }
 }

@@ -2,7 +2,7 @@
 //! again without it (the tracking law alone, same start, same seed), so that the report can say
 //! whether the repulsion prevented anything.
 
-use super::panels::{distance_panel, position_velocity_panels};
+use super::panels::{distance_panel, position_velocity_panels_both};
 use super::{fmt_opt, Check, Verdict};
 use crate::exit::CliError;
 use crate::plot::{self, Dash, Path3d, Scene3d, Sphere3d, GREY, XYZ};
@@ -112,7 +112,7 @@ fn figures(
     with: &[LogRow],
     without: &[LogRow],
 ) -> Result<(), CliError> {
-    let mut panels = position_velocity_panels(with);
+    let mut panels = position_velocity_panels_both(with, without);
     panels.push(distance_panel(with, without, &sc.obstacles));
     plot::panels(
         &out.join(format!("fig5_{stem}")),

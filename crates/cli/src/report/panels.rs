@@ -1,6 +1,6 @@
 //! The time-series panels the figures share.
 
-use crate::plot::{Marker, Panel, Series, GREY, XYZ};
+use crate::plot::{Band, Marker, Panel, Series, XYZ};
 use ofsim::log::LogRow;
 use ofsim::world::Obstacle;
 
@@ -33,6 +33,20 @@ pub fn xyz_panel(
     )
 }
 
+/// Position and velocity panels of `with`, and of `without` dashed in the same colours (no
+/// legend of their own: the figure's title says what the dashes are).
+pub fn position_velocity_panels_both(with: &[LogRow], without: &[LogRow]) -> Vec<Panel> {
+    let mut panels = position_velocity_panels(with);
+    for (panel, other) in panels.iter_mut().zip(position_velocity_panels(without)) {
+        let dashed = other.series.into_iter().map(|s| Series {
+            name: String::new(),
+            ..s.dashed()
+        });
+        panel.series.extend(dashed);
+    }
+    panels
+}
+
 /// Position and velocity panels (Fig. 4, 5, 12).
 pub fn position_velocity_panels(rows: &[LogRow]) -> Vec<Panel> {
     vec![
@@ -48,9 +62,10 @@ pub fn position_velocity_panels(rows: &[LogRow]) -> Vec<Panel> {
     ]
 }
 
-/// The distance to each obstacle's centre with and without the repulsion (dashed), its sphere
-/// of influence and its body as references, and the entries into and exits from the sphere of
-/// influence (with the repulsion) marked.
+/// The distance to each obstacle's centre with and without the repulsion (dashed), in the
+/// obstacle's colour, its sphere of influence (dotted) and its body (shaded, a distance under
+/// its radius is a collision) as references, and the entries into and exits from the sphere
+/// of influence (with the repulsion) marked.
 pub fn distance_panel(with: &[LogRow], without: &[LogRow], obstacles: &[Obstacle]) -> Panel {
     let mut panel = Panel::new("distance to obstacle centre (m)", "t (s)", Vec::new());
     let t_with = col(with, |r| r.t_s);
@@ -79,20 +94,22 @@ pub fn distance_panel(with: &[LogRow], without: &[LogRow], obstacles: &[Obstacle
             )
             .dashed(),
         );
-        for (radius, what) in [
-            (o.influence_radius_m, "B_o"),
-            (o.collision_radius_m, "body"),
-        ] {
-            panel.series.push(
-                Series::line(
-                    format!("obstacle {n}: {what}, {radius} m"),
-                    vec![0.0, t_end],
-                    vec![radius; 2],
-                    GREY,
-                )
-                .dashed(),
-            );
-        }
+        panel.series.push(
+            Series::line(
+                format!("obstacle {n}: B_o, {} m", o.influence_radius_m),
+                vec![0.0, t_end],
+                vec![o.influence_radius_m; 2],
+                color,
+            )
+            .dotted(),
+        );
+        panel.bands.push(Band {
+            name: format!("obstacle {n}: body, {} m", o.collision_radius_m),
+            xs: vec![0.0, t_end],
+            lo: vec![0.0; 2],
+            hi: vec![o.collision_radius_m; 2],
+            color,
+        });
         panel
             .markers
             .extend(crossings(with, &c, o.influence_radius_m, n, color));
