@@ -367,6 +367,8 @@ fn draw_panels<DB: DrawingBackend>(
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(title, ("sans-serif", 22)).map_err(e)?;
     let areas = root.split_evenly((panels.len().max(1), 1));
+    let panels: Vec<Panel> = panels.iter().map(told_apart).collect();
+    let panels = panels.as_slice();
     let layouts = |beside: Option<u32>| -> Vec<Layout> {
         areas
             .iter()
@@ -387,6 +389,29 @@ fn draw_panels<DB: DrawingBackend>(
         draw_panel(area, panel, l)?;
     }
     root.present().map_err(e)
+}
+
+/// `panel` with each solid line that coincides with an earlier one (the same abscissae, within
+/// 0.3 % of the panel's range at every point: x and y of a symmetric start) dashed, so that
+/// both show.
+fn told_apart(panel: &Panel) -> Panel {
+    let (_, (y0, y1)) = panel_bounds(panel);
+    let tol = 0.003 * (y1 - y0);
+    let same = |a: &Series, b: &Series| {
+        a.xs == b.xs
+            && a.ys
+                .iter()
+                .zip(&b.ys)
+                .all(|(p, q)| (p - q).abs() <= tol || (!p.is_finite() && !q.is_finite()))
+    };
+    let mut out = panel.clone();
+    for (i, s) in out.series.iter_mut().enumerate() {
+        let earlier = panel.series.get(..i).unwrap_or_default();
+        if s.dash == Dash::Solid && earlier.iter().any(|e| same(&panel.series[i], e)) {
+            s.dash = Dash::Dashed;
+        }
+    }
+    out
 }
 
 /// The ranges of a panel's data, x and y.
@@ -934,5 +959,30 @@ mod tests {
                 .collect();
             assert!(!r.meets_line(&pts), "{corner:?}");
         }
+    }
+
+    /// Of two lines that lie on each other the later is dashed, so that both show; lines
+    /// apart, and a line already dashed, are left as they are.
+    #[test]
+    fn coinciding_lines_are_told_apart_by_dashes() {
+        let xs: Vec<f64> = (0..50).map(f64::from).collect();
+        let ys: Vec<f64> = xs.iter().map(|x| x * 0.5).collect();
+        let near: Vec<f64> = ys.iter().map(|y| y + 1e-3).collect();
+        let far: Vec<f64> = ys.iter().map(|y| y + 5.0).collect();
+        let p = Panel::new(
+            "y",
+            "t",
+            vec![
+                line("x", xs.clone(), ys),
+                line("y", xs.clone(), near.clone()),
+                line("z", xs.clone(), far),
+                line("w", xs, near).dotted(),
+            ],
+        );
+        let dashes: Vec<Dash> = told_apart(&p).series.iter().map(|s| s.dash).collect();
+        assert_eq!(
+            dashes,
+            [Dash::Solid, Dash::Dashed, Dash::Solid, Dash::Dotted]
+        );
     }
 }

@@ -11,24 +11,30 @@ use ofsim::metrics::Summary;
 use ofsim::scenario::Scenario;
 use std::path::Path;
 
-/// The figure of a vision flight: position, velocity and the flow from vision.
+/// The figure of a vision flight: position, velocity, and the flow the law flew on (from
+/// vision, filtered; the controller logs 0 while it has none) against the true `-v/d`
+/// (dashed).
 pub fn vision_figure(scenario: &str, estimator: &str, rows: &[LogRow]) -> run_folder::Figure {
     let mut panels = position_velocity_panels(rows);
     let t: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
-    panels.push(Panel::new(
-        "flow w (1/s)",
-        "t (s)",
-        (0..3)
-            .map(|i| {
-                Series::line(
-                    format!("w_{} from vision (filtered)", ["x", "y", "z"][i]),
-                    t.clone(),
-                    rows.iter().map(|r| r.w_used_ned_1_s[i]).collect(),
-                    XYZ[i],
-                )
-            })
-            .collect(),
-    ));
+    let axis = ["x", "y", "z"];
+    let used = |i: usize| rows.iter().map(|r| r.w_used_ned_1_s[i]).collect();
+    let truth = |i: usize| rows.iter().map(|r| r.w_true_ned_1_s[i]).collect();
+    let mut series = Vec::new();
+    for (i, name) in axis.iter().enumerate() {
+        series.push(Series::line(
+            format!("w_{name} used (vision, filtered; 0: none)"),
+            t.clone(),
+            used(i),
+            XYZ[i],
+        ));
+    }
+    for (i, name) in axis.iter().enumerate() {
+        series.push(
+            Series::line(format!("w_{name} true -v/d"), t.clone(), truth(i), XYZ[i]).dashed(),
+        );
+    }
+    panels.push(Panel::new("flow w (1/s)", "t (s)", series));
     run_folder::Figure {
         stem: "vision_in_the_loop",
         title: format!("{scenario}: vision in the loop ({estimator})"),
