@@ -193,7 +193,8 @@ pub(super) fn fig11_12(
                     t.clone(),
                     vec![reference; t.len()],
                     GREY,
-                ),
+                )
+                .dashed(),
             ],
         )],
     )?;
