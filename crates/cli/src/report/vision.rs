@@ -81,7 +81,7 @@ pub fn check(sc: &Scenario, dir: &Path, runs: &mut Vec<Summary>) -> Result<Check
         ),
         paper: "(not flown in the paper's simulation)".into(),
         ours: format!(
-            "{:?}, impact {}, {} from the target{}; {} frames, {} flow estimates refused, \
+            "{:?}, impact {}, {} from the target{}; {} frames, {} flow estimate{} refused, \
              {:.2} ms per estimate{target}; {:.1}x real time",
             s.exit,
             fmt_opt(s.impact_speed_m_s, "m/s"),
@@ -90,6 +90,7 @@ pub fn check(sc: &Scenario, dir: &Path, runs: &mut Vec<Summary>) -> Result<Check
                 .map_or(String::new(), |c| format!(", obstacle clearance {c:.2} m")),
             layer.frames,
             layer.failures,
+            if layer.failures == 1 { "" } else { "s" },
             layer.ms_per_estimate(),
             s.flight_time_s / wall,
         ),
