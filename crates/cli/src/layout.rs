@@ -134,6 +134,31 @@ pub fn label_rows(labels: &[Point]) -> Vec<usize> {
     rows
 }
 
+/// For each label box `(x, y, width, height)` (pixels, y down, in drawing order), how far
+/// down to move it so that it overlaps no box placed before it: a row of its height at a time,
+/// at most `rows` rows (a label that finds no free place within them stays at the last).
+pub fn pushed_down(boxes: &[(f64, f64, f64, f64)], rows: usize) -> Vec<f64> {
+    let mut placed: Vec<(f64, f64, f64, f64)> = Vec::new();
+    let overlaps = |a: &(f64, f64, f64, f64), b: &(f64, f64, f64, f64)| {
+        a.0 < b.0 + b.2 && b.0 < a.0 + a.2 && a.1 < b.1 + b.3 && b.1 < a.1 + a.3
+    };
+    boxes
+        .iter()
+        .map(|b| {
+            let mut shift = 0.0;
+            for _ in 0..rows {
+                let moved = (b.0, b.1 + shift, b.2, b.3);
+                if !placed.iter().any(|p| overlaps(&moved, p)) {
+                    break;
+                }
+                shift += b.3;
+            }
+            placed.push((b.0, b.1 + shift, b.2, b.3));
+            shift
+        })
+        .collect()
+}
+
 #[cfg(test)]
 #[allow(clippy::indexing_slicing)]
 mod tests {
@@ -184,5 +209,18 @@ mod tests {
         // Two labels 1 apart, each 3 wide, and one past both.
         assert_eq!(label_rows(&[(4.0, 3.0), (5.0, 3.0), (8.0, 1.0)]), [0, 1, 0]);
         assert_eq!(label_rows(&[]), Vec::<usize>::new());
+    }
+
+    #[test]
+    fn a_label_over_another_is_moved_down_until_free() {
+        // The second overlaps the first; the third overlaps neither.
+        let boxes = [
+            (0.0, 0.0, 50.0, 10.0),
+            (20.0, 5.0, 50.0, 10.0),
+            (200.0, 0.0, 10.0, 10.0),
+        ];
+        assert_eq!(pushed_down(&boxes, 5), [0.0, 10.0, 0.0]);
+        // Nowhere free within one row: it stays one row down.
+        assert_eq!(pushed_down(&boxes[..2], 1), [0.0, 10.0]);
     }
 }

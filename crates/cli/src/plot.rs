@@ -392,11 +392,11 @@ fn draw_panels<DB: DrawingBackend>(
 }
 
 /// `panel` with each solid line that coincides with an earlier one (the same abscissae, within
-/// 0.3 % of the panel's range at every point: x and y of a symmetric start) dashed, so that
-/// both show.
+/// 1 % of the panel's range at every point, about a line's width on the report's panels: x and
+/// y of a symmetric start) dashed, so that both show.
 fn told_apart(panel: &Panel) -> Panel {
     let (_, (y0, y1)) = panel_bounds(panel);
-    let tol = 0.003 * (y1 - y0);
+    let tol = 0.01 * (y1 - y0);
     let same = |a: &Series, b: &Series| {
         a.xs == b.xs
             && a.ys
@@ -675,8 +675,8 @@ pub struct Scene3d {
     pub target: [f64; 3],
 }
 
-/// The 3-D trajectory with its spheres, start and target, axes named (north, altitude, east);
-/// `zoom` (a centre and a half side, m) frames a cube around it.
+/// The 3-D trajectory with its spheres (each whole inside the axes), start and target, axes
+/// named (north, altitude, east); `zoom` (a centre and a half side, m) frames a cube around it.
 pub fn trajectory_3d(
     stem: &Path,
     title: &str,
@@ -708,11 +708,19 @@ fn ranges_3d(scene: &Scene3d, zoom: Option<([f64; 3], f64)>) -> Ranges {
             (z - half, z + half),
         );
     }
+    // Each sphere whole: its centre plus and minus its radius on every axis.
+    let extents = scene.spheres.iter().flat_map(|s| {
+        [-1.0, 1.0].map(|k| {
+            let [x, y, z] = s.centre;
+            up(&[x + k * s.radius, y + k * s.radius, z + k * s.radius])
+        })
+    });
     let pts: Vec<(f64, f64, f64)> = scene
         .paths
         .iter()
         .flat_map(|p| p.points.iter().map(up))
         .chain([up(&scene.start), up(&scene.target)])
+        .chain(extents)
         .collect();
     (
         bounds(pts.iter().map(|p| p.0)),
@@ -759,26 +767,23 @@ fn draw_3d<DB: DrawingBackend>(
         p.0 >= rx.0 && p.0 <= rx.1 && p.1 >= ry.0 && p.1 <= ry.1 && p.2 >= rz.0 && p.2 <= rz.1
     };
     for path in &scene.paths {
-        let color = path.color;
         let pts: Vec<(f64, f64, f64)> = path.points.iter().map(up).filter(inside).collect();
-        let anno = match path.dash {
-            Dash::Solid => chart
-                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                .map_err(e)?,
-            Dash::Dashed => chart
-                .draw_series(DashedLineSeries::new(pts, 8, 5, color.stroke_width(2)))
-                .map_err(e)?,
-            Dash::Dotted => chart
-                .draw_series(DashedLineSeries::new(pts, 2, 4, color.stroke_width(1)))
-                .map_err(e)?,
-        };
-        let dash = path.dash;
-        anno.label(path.name.as_str())
-            .legend(move |at| glyph(dash, color, at));
+        draw_path_3d(&mut chart, path, pts)?;
     }
     for sph in &scene.spheres {
         draw_sphere(&mut chart, sph)?;
     }
+    let mut labels: Vec<Label3d> = scene
+        .spheres
+        .iter()
+        .map(|s| Label3d {
+            text: s.name.clone(),
+            at: up(&[s.centre[0], s.centre[1], s.centre[2] - s.radius]),
+            offset: (0, 0),
+            size: 13,
+            color: s.color,
+        })
+        .collect();
     for (label, p, color) in [
         ("start", scene.start, GREY),
         ("target", scene.target, BLACK),
@@ -786,14 +791,52 @@ fn draw_3d<DB: DrawingBackend>(
         let at = up(&p);
         if inside(&at) {
             chart
-                .draw_series([EmptyElement::at(at)
-                    + Circle::new((0, 0), 5, color.filled())
-                    + Text::new(label, (8, -8), font.clone())])
+                .draw_series([EmptyElement::at(at) + Circle::new((0, 0), 5, color.filled())])
                 .map_err(e)?;
+            labels.push(Label3d {
+                text: label.into(),
+                at,
+                offset: (8, -8),
+                size: 15,
+                color: BLACK,
+            });
         }
     }
+    draw_labels_3d(&mut chart, &labels)?;
     legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     root.present().map_err(e)
+}
+
+/// One path of the 3-D figure (its points inside the axes), with its legend entry.
+fn draw_path_3d<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<
+        'a,
+        DB,
+        plotters::coord::cartesian::Cartesian3d<
+            plotters::coord::types::RangedCoordf64,
+            plotters::coord::types::RangedCoordf64,
+            plotters::coord::types::RangedCoordf64,
+        >,
+    >,
+    path: &Path3d,
+    pts: Vec<(f64, f64, f64)>,
+) -> DrawResult {
+    let color = path.color;
+    let anno = match path.dash {
+        Dash::Solid => chart
+            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            .map_err(e)?,
+        Dash::Dashed => chart
+            .draw_series(DashedLineSeries::new(pts, 8, 5, color.stroke_width(2)))
+            .map_err(e)?,
+        Dash::Dotted => chart
+            .draw_series(DashedLineSeries::new(pts, 2, 4, color.stroke_width(1)))
+            .map_err(e)?,
+    };
+    let dash = path.dash;
+    anno.label(path.name.as_str())
+        .legend(move |at| glyph(dash, color, at));
+    Ok(())
 }
 
 fn draw_sphere<DB: DrawingBackend>(
@@ -826,14 +869,54 @@ fn draw_sphere<DB: DrawingBackend>(
             .draw_series(LineSeries::new(circle, sph.color.stroke_width(1)))
             .map_err(e)?;
     }
-    let top = up(&[c[0], c[1], c[2] - r]);
-    chart
-        .draw_series(std::iter::once(Text::new(
-            sph.name.clone(),
-            top,
-            ("sans-serif", 13).into_font().color(&sph.color),
-        )))
-        .map_err(e)?;
+    Ok(())
+}
+
+/// A label of the 3-D figure: its text, its anchor, its offset from it (px) and its font.
+struct Label3d {
+    text: String,
+    at: (f64, f64, f64),
+    offset: (i32, i32),
+    size: u32,
+    color: RGBColor,
+}
+
+/// The labels, each moved down a row at a time while it would overlap one drawn before it
+/// (a sphere's name over the start, two spheres' names).
+fn draw_labels_3d<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        plotters::coord::cartesian::Cartesian3d<
+            plotters::coord::types::RangedCoordf64,
+            plotters::coord::types::RangedCoordf64,
+            plotters::coord::types::RangedCoordf64,
+        >,
+    >,
+    labels: &[Label3d],
+) -> DrawResult {
+    let boxes: Vec<(f64, f64, f64, f64)> = labels
+        .iter()
+        .map(|l| {
+            let (x, y) = chart.as_coord_spec().translate(&l.at);
+            let size = f64::from(l.size);
+            let width = l.text.chars().count() as f64 * 0.55 * size;
+            (
+                f64::from(x + l.offset.0),
+                f64::from(y + l.offset.1),
+                width,
+                size + 2.0,
+            )
+        })
+        .collect();
+    let shifts = layout::pushed_down(&boxes, 4);
+    for (l, dy) in labels.iter().zip(shifts) {
+        let font = ("sans-serif", l.size).into_font().color(&l.color);
+        let offset = (l.offset.0, l.offset.1 + dy as i32);
+        chart
+            .draw_series([EmptyElement::at(l.at) + Text::new(l.text.clone(), offset, font)])
+            .map_err(e)?;
+    }
     Ok(())
 }
 
