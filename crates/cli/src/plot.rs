@@ -489,7 +489,10 @@ fn draw_panel<DB: DrawingBackend>(
 /// The legend of `panel` in its own column `area`, its entries in the order plotters draws
 /// them (bands, then lines).
 fn legend_beside<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel) -> DrawResult {
-    let (size, _) = legend_size_px(panel);
+    let (size, entries) = legend_size_px(panel);
+    if entries == 0 {
+        return Ok(());
+    }
     let (x0, y0) = (4, MARGIN_PX as i32);
     let box_w = size.0 as i32;
     area.draw(&Rectangle::new(
