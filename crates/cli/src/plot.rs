@@ -221,8 +221,8 @@ const LEGEND_MARGIN_PX: f64 = 12.0;
 const MARKER_CHAR_PX: f64 = 6.6;
 const MARKER_ROW_PX: f64 = 15.0;
 
-/// How a panel is laid out in data coordinates: the plot's range, where its legend goes and
-/// where each marker's label sits.
+/// How a panel is laid out: where its legend goes, and where each marker's label sits (data
+/// coordinates).
 struct Layout {
     /// The legend's corner inside the plot, or none: beside it, in a column this wide (px).
     corner: Result<layout::Corner, u32>,
