@@ -175,6 +175,24 @@ fn bounds(it: impl Iterator<Item = f64>) -> (f64, f64) {
 
 type DrawResult = Result<(), String>;
 
+/// A 2-D chart of the time-series panels.
+type Chart2d<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The 3-D chart of Fig. 6.
+type Chart3d<'a, DB> = ChartContext<
+    'a,
+    DB,
+    plotters::coord::cartesian::Cartesian3d<
+        plotters::coord::types::RangedCoordf64,
+        plotters::coord::types::RangedCoordf64,
+        plotters::coord::types::RangedCoordf64,
+    >,
+>;
+
 /// A figure that could not be drawn or written.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct PlotError(pub String);
@@ -521,14 +539,7 @@ fn legend_beside<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Pane
 }
 
 /// A band, translucent under the lines.
-fn draw_band<'a, DB: DrawingBackend + 'a>(
-    chart: &mut ChartContext<
-        'a,
-        DB,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
-    b: &Band,
-) -> DrawResult {
+fn draw_band<'a, DB: DrawingBackend + 'a>(chart: &mut Chart2d<'a, DB>, b: &Band) -> DrawResult {
     let color = b.color;
     let upper = b.xs.iter().zip(&b.hi).map(|(x, y)| (*x, *y));
     let lower = b.xs.iter().zip(&b.lo).rev().map(|(x, y)| (*x, *y));
@@ -549,21 +560,25 @@ fn draw_band<'a, DB: DrawingBackend + 'a>(
     Ok(())
 }
 
-fn draw_series<'a, DB: DrawingBackend + 'a>(
-    chart: &mut ChartContext<
-        'a,
-        DB,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
-    s: &Series,
-) -> DrawResult {
-    let color = s.color;
-    let pts =
-        s.xs.iter()
-            .zip(&s.ys)
-            .filter(|(_, y)| y.is_finite())
-            .map(|(x, y)| (*x, *y));
-    let anno = match s.dash {
+fn draw_series<'a, DB: DrawingBackend + 'a>(chart: &mut Chart2d<'a, DB>, s: &Series) -> DrawResult {
+    let pts = s.xs.iter().zip(&s.ys).filter(|(_, y)| y.is_finite());
+    let pts = pts.map(|(x, y)| (*x, *y)).collect();
+    draw_line(chart, pts, s.dash, s.color, &s.name)
+}
+
+/// `pts` drawn `dash` in `color` on a 2-D or 3-D chart, with a legend entry `name` (none when
+/// empty).
+fn draw_line<'a, DB: DrawingBackend + 'a, CT, C: Clone + 'static>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    pts: Vec<C>,
+    dash: Dash,
+    color: RGBColor,
+    name: &str,
+) -> DrawResult
+where
+    CT: CoordTranslate<From = C>,
+{
+    let anno = match dash {
         Dash::Solid => chart
             .draw_series(LineSeries::new(pts, color.stroke_width(2)))
             .map_err(e)?,
@@ -574,12 +589,9 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(
             .draw_series(DashedLineSeries::new(pts, 2, 4, color.stroke_width(1)))
             .map_err(e)?,
     };
-    if s.name.is_empty() {
-        return Ok(());
+    if !name.is_empty() {
+        anno.label(name).legend(move |at| glyph(dash, color, at));
     }
-    let dash = s.dash;
-    anno.label(s.name.as_str())
-        .legend(move |at| glyph(dash, color, at));
     Ok(())
 }
 
@@ -812,48 +824,14 @@ fn draw_3d<DB: DrawingBackend>(
 
 /// One path of the 3-D figure (its points inside the axes), with its legend entry.
 fn draw_path_3d<'a, DB: DrawingBackend + 'a>(
-    chart: &mut ChartContext<
-        'a,
-        DB,
-        plotters::coord::cartesian::Cartesian3d<
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-        >,
-    >,
+    chart: &mut Chart3d<'a, DB>,
     path: &Path3d,
     pts: Vec<(f64, f64, f64)>,
 ) -> DrawResult {
-    let color = path.color;
-    let anno = match path.dash {
-        Dash::Solid => chart
-            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-            .map_err(e)?,
-        Dash::Dashed => chart
-            .draw_series(DashedLineSeries::new(pts, 8, 5, color.stroke_width(2)))
-            .map_err(e)?,
-        Dash::Dotted => chart
-            .draw_series(DashedLineSeries::new(pts, 2, 4, color.stroke_width(1)))
-            .map_err(e)?,
-    };
-    let dash = path.dash;
-    anno.label(path.name.as_str())
-        .legend(move |at| glyph(dash, color, at));
-    Ok(())
+    draw_line(chart, pts, path.dash, path.color, &path.name)
 }
 
-fn draw_sphere<DB: DrawingBackend>(
-    chart: &mut ChartContext<
-        '_,
-        DB,
-        plotters::coord::cartesian::Cartesian3d<
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-        >,
-    >,
-    sph: &Sphere3d,
-) -> DrawResult {
+fn draw_sphere<DB: DrawingBackend>(chart: &mut Chart3d<'_, DB>, sph: &Sphere3d) -> DrawResult {
     let (c, r) = (sph.centre, sph.radius);
     for plane in 0..3 {
         let circle: Vec<(f64, f64, f64)> = (0..=72)
@@ -887,15 +865,7 @@ struct Label3d {
 /// The labels, each moved down a row at a time while it would overlap one drawn before it
 /// (a sphere's name over the start, two spheres' names).
 fn draw_labels_3d<DB: DrawingBackend>(
-    chart: &mut ChartContext<
-        '_,
-        DB,
-        plotters::coord::cartesian::Cartesian3d<
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-        >,
-    >,
+    chart: &mut Chart3d<'_, DB>,
     labels: &[Label3d],
 ) -> DrawResult {
     let boxes: Vec<(f64, f64, f64, f64)> = labels
