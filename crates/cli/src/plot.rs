@@ -6,8 +6,11 @@
 //! installs); `OFSIM_FONT` names another TrueType file.
 
 use crate::layout;
+use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -763,21 +766,23 @@ fn draw_3d<DB: DrawingBackend>(
         p.scale = 0.9;
         p.into_matrix()
     });
+    // The front corner (north and east at their ends) carries the north axis's last tick:
+    // east's tick there is left out (the two were printed over each other, "12.016.0").
+    let east_tick = |v: &f64| {
+        let near_corner = rz.1 - v <= CORNER_TICK_SHARE * (rz.1 - rz.0);
+        if near_corner {
+            String::new()
+        } else {
+            RangedCoordf64::format(v)
+        }
+    };
     chart
         .configure_axes()
         .label_style(("sans-serif", 13))
+        .z_formatter(&east_tick)
         .draw()
         .map_err(e)?;
-    let font = ("sans-serif", 15).into_font();
-    for (label, at) in [
-        ("north x (m)", (rx.1, ry.0, rz.0)),
-        ("altitude -z (m)", (rx.0, ry.1, rz.0)),
-        ("east y (m)", (rx.0, ry.0, rz.1)),
-    ] {
-        chart
-            .draw_series(std::iter::once(Text::new(label, at, font.clone())))
-            .map_err(e)?;
-    }
+    draw_axis_titles_3d(&mut chart, (rx, ry, rz))?;
     let inside = move |p: &(f64, f64, f64)| {
         p.0 >= rx.0 && p.0 <= rx.1 && p.1 >= ry.0 && p.1 <= ry.1 && p.2 >= rz.0 && p.2 <= rz.1
     };
@@ -820,6 +825,44 @@ fn draw_3d<DB: DrawingBackend>(
     draw_labels_3d(&mut chart, &labels)?;
     legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     root.present().map_err(e)
+}
+
+/// The share of an axis's range from the front corner within which east's tick label is left
+/// out (about a label's height on the figure's floor edges).
+const CORNER_TICK_SHARE: f64 = 0.06;
+
+/// Each axis's title beside the edge its ticks are drawn on, pushed out from the box's centre.
+///
+/// With the figure's projection (yaw 0.6, pitch 0.35) plotters draws north's ticks on the
+/// front-left floor edge (east at its end), east's on the front-right one (north at its end)
+/// and the altitude's on the left vertical edge (north at its start, east at its end).
+fn draw_axis_titles_3d<DB: DrawingBackend>(
+    chart: &mut Chart3d<'_, DB>,
+    (rx, ry, rz): Ranges,
+) -> DrawResult {
+    let mid = |r: (f64, f64)| 0.5 * (r.0 + r.1);
+    let centre = chart
+        .as_coord_spec()
+        .translate(&(mid(rx), mid(ry), mid(rz)));
+    for (title, at, push_px) in [
+        ("north x (m)", (mid(rx), ry.0, rz.1), 55.0),
+        ("east y (m)", (rx.1, ry.0, mid(rz)), 55.0),
+        ("altitude -z (m)", (rx.0, ry.1, rz.1), 25.0),
+    ] {
+        let p = chart.as_coord_spec().translate(&at);
+        let (dx, dy) = (f64::from(p.0 - centre.0), f64::from(p.1 - centre.1));
+        let norm = dx.hypot(dy).max(1.0);
+        let offset = (
+            (push_px * dx / norm).round() as i32,
+            (push_px * dy / norm).round() as i32,
+        );
+        let font = TextStyle::from(("sans-serif", 15).into_font())
+            .pos(Pos::new(HPos::Center, VPos::Center));
+        chart
+            .draw_series([EmptyElement::at(at) + Text::new(title, offset, font)])
+            .map_err(e)?;
+    }
+    Ok(())
 }
 
 /// One path of the 3-D figure (its points inside the axes), with its legend entry.
@@ -1040,5 +1083,94 @@ mod tests {
             dashes,
             [Dash::Solid, Dash::Dashed, Dash::Solid, Dash::Dotted]
         );
+    }
+
+    /// The `<text>` elements of an SVG: each one's position (px) and content.
+    fn svg_texts(svg: &str) -> Vec<((f64, f64), String)> {
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                let attr = |name: &str| -> Option<f64> {
+                    let rest = t.split_once(&format!(" {name}=\""))?.1;
+                    rest.split_once('"')?.0.parse().ok()
+                };
+                let body = t.split_once('>')?.1.split_once("</text>")?.0;
+                Some(((attr("x")?, attr("y")?), body.trim().to_string()))
+            })
+            .collect()
+    }
+
+    /// The texts of the SVG of the 3-D figure of a path through `points` (NED, m).
+    fn figure_3d_texts(points: Vec<[f64; 3]>) -> Vec<((f64, f64), String)> {
+        let dir = tempfile::tempdir().unwrap();
+        let scene = Scene3d {
+            start: points[0],
+            target: points[points.len() - 1],
+            paths: vec![Path3d {
+                name: "path".into(),
+                points,
+                color: GREY,
+                dash: Dash::Solid,
+            }],
+            spheres: vec![],
+        };
+        let stem = dir.path().join("fig");
+        trajectory_3d(&stem, "t", &scene, None).unwrap();
+        svg_texts(&std::fs::read_to_string(stem.with_extension("svg")).unwrap())
+    }
+
+    /// Each 3-D axis title lies nearer its own axis's tick labels than any other's (north,
+    /// east and altitude ranges apart here, so that each tick label says which axis it is
+    /// on).
+    #[test]
+    fn each_3d_axis_title_is_beside_its_own_ticks() {
+        let texts = figure_3d_texts(vec![[30.0, 110.0, -8.0], [20.0, 100.0, 0.0]]);
+        let mean = |range: std::ops::RangeInclusive<f64>| {
+            let at: Vec<(f64, f64)> = texts
+                .iter()
+                .filter(|(_, t)| t.parse::<f64>().is_ok_and(|v| range.contains(&v)))
+                .map(|(p, _)| *p)
+                .collect();
+            assert!(at.len() >= 3, "{range:?}: {texts:?}");
+            let n = at.len() as f64;
+            (
+                at.iter().map(|p| p.0).sum::<f64>() / n,
+                at.iter().map(|p| p.1).sum::<f64>() / n,
+            )
+        };
+        let ticks = [mean(19.0..=31.0), mean(99.0..=111.0), mean(0.0..=9.0)];
+        for (k, title) in ["north x (m)", "east y (m)", "altitude -z (m)"]
+            .iter()
+            .enumerate()
+        {
+            let at = texts.iter().find(|(_, t)| t == title).unwrap().0;
+            let d: Vec<f64> = ticks
+                .iter()
+                .map(|c| (c.0 - at.0).hypot(c.1 - at.1))
+                .collect();
+            let nearest = (0..3).min_by(|&i, &j| d[i].total_cmp(&d[j])).unwrap();
+            assert_eq!(nearest, k, "{title} at {at:?}, tick centres {ticks:?}");
+        }
+    }
+
+    /// No two tick labels of the 3-D figure are printed over each other where north's and
+    /// east's meet at the front corner (`avoidance_two_obstacles`' ranges: "12.016.0").
+    #[test]
+    fn the_3d_front_corner_has_one_tick_label() {
+        let texts = figure_3d_texts(vec![
+            [12.0, 12.0, -20.0],
+            [3.9, 15.3, -15.0],
+            [0.0, 0.0, 0.0],
+        ]);
+        let ticks: Vec<&((f64, f64), String)> = texts
+            .iter()
+            .filter(|(_, t)| t.parse::<f64>().is_ok())
+            .collect();
+        for (i, a) in ticks.iter().enumerate() {
+            for b in ticks.iter().skip(i + 1) {
+                let (dx, dy) = (a.0 .0 - b.0 .0, a.0 .1 - b.0 .1);
+                assert!(dx.abs() > 30.0 || dy.abs() > 12.0, "{a:?} over {b:?}");
+            }
+        }
     }
 }
