@@ -314,12 +314,12 @@ fn fly(
     let (s, (est, wall)) = run_folder::fly_into(out, fly, figure)?;
     run_folder::print_summary(&s)?;
     eprintln!(
-        "ofvision: {} frames, {} failed, {:.2} ms per estimate; {:.1} s of flight in {wall:.2} s ({:.0}x real time); wrote {}",
+        "ofvision: {} frames, {} failed, {:.2} ms per estimate; {:.1} s of flight in {wall:.2} s ({} real time); wrote {}",
         est.frames,
         est.failures,
         est.ms_per_estimate(),
         s.flight_time_s,
-        s.flight_time_s / wall,
+        ofcli::progress::real_time(s.flight_time_s, wall),
         out.display()
     );
     Ok(Outcome::from_ok(s.landed_safely()))
