@@ -169,6 +169,14 @@ fn bad_recorded_folders_get_clear_errors() {
         "{err}"
     );
     assert!(matches!(err.kind, RecordedErrorKind::Camera(_)), "{err}");
+    // A wrong type names the key and its line.
+    std::fs::write(
+        d.join("camera.toml"),
+        "f_px = 300.0\nwidth_px = true\nheight_px = 200\n",
+    )
+    .unwrap();
+    let err = Sequence::open(&d).unwrap_err().to_string();
+    assert!(err.contains("line 2: `width_px`: invalid type"), "{err}");
     std::fs::remove_file(d.join("camera.toml")).unwrap();
     let err = Sequence::open(&d).unwrap_err();
     assert!(matches!(err.kind, RecordedErrorKind::Read(_)), "{err}");

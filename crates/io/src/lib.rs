@@ -7,6 +7,7 @@
 //! * [`input`]: files read only when they are regular files, within a stated size
 //!   ([`input::read_regular`]): a FIFO, a device or `/dev/zero` is a clear error, never a hang
 //!   or an exhausted memory;
+//! * [`toml_input`]: TOML read into a type, an error naming the key and the line;
 //! * [`output`]: outputs that are whole or absent. A file is written to a temporary file in
 //!   its folder, synced and renamed into place ([`output::write_atomic`]); a folder is built
 //!   beside its target and moved into place whole ([`output::StagedDir`]), under a lock that
@@ -22,6 +23,7 @@ pub mod image;
 pub mod input;
 pub mod lens;
 pub mod output;
+pub mod toml_input;
 pub mod version;
 
 pub use image::{GrayImage, ImageError, View};

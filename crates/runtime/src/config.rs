@@ -257,19 +257,7 @@ impl std::error::Error for ConfigError {}
 /// Parse `text`; on error the dotted key at fault (a missing key named under its table), the
 /// line (from 1) where toml saw it, and the reason.
 fn parse(text: &str) -> Result<RuntimeConfig, (Option<String>, Option<usize>, String)> {
-    let line_of = |e: &toml::de::Error| {
-        e.span()
-            .map(|s| text.get(..s.start).map_or(0, |t| t.matches('\n').count()) + 1)
-    };
-    let de =
-        toml::Deserializer::parse(text).map_err(|e| (None, line_of(&e), e.message().into()))?;
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let message = inner.message();
-        let key = ofio::input::error_key(&path, message);
-        (key, line_of(&inner), message.to_owned())
-    })
+    ofio::toml_input::parse_toml(text).map_err(|e| (e.key, e.line, e.reason))
 }
 
 impl RuntimeConfig {

@@ -349,8 +349,8 @@ fn read_camera(dir: &Path) -> Result<Camera, RecordedError> {
     let path = dir.join("camera.toml");
     let text =
         read_text(&path, MAX_CAMERA_BYTES).map_err(|x| e(&path, RecordedErrorKind::Read(x)))?;
-    let camera: Camera = toml::from_str(&text)
-        .map_err(|x| e(&path, RecordedErrorKind::Camera(x.message().to_owned())))?;
+    let camera: Camera = ofio::toml_input::parse_toml(&text)
+        .map_err(|x| e(&path, RecordedErrorKind::Camera(x.to_string())))?;
     check_camera(&camera).map_err(|r| e(&path, RecordedErrorKind::Invalid(r)))?;
     Ok(camera)
 }
