@@ -156,7 +156,7 @@ fn distortion(root: &FileNode) -> Result<Distortion, CalibrationErrorKind> {
     let d = match root.get("distortion_coefficients") {
         Ok(n) if !n.empty().unwrap_or(true) => values(&n).ok_or(CalibrationErrorKind::Key {
             key: "distortion_coefficients",
-            expected: "a list of numbers",
+            expected: "a list of finite numbers (rows x cols of them, when given)",
         })?,
         _ => Vec::new(),
     };
@@ -211,9 +211,24 @@ fn numbers(root: &FileNode, key: &str) -> Option<Vec<f64>> {
     values(&root.get(key).ok()?)
 }
 
+/// The numbers of `n`: a list, or a matrix's `data` whose `rows` and `cols`, when given, count
+/// them (a ROS file saying 2 x 3 over nine numbers is refused, not read as 3 x 3).
 fn values(n: &FileNode) -> Option<Vec<f64>> {
     if n.is_map().ok()? {
-        return values(&n.get("data").ok()?);
+        let data = values(&n.get("data").ok()?)?;
+        let dim = |key: &str| -> Option<Option<usize>> {
+            match n.get(key) {
+                Ok(d) if !d.empty().unwrap_or(true) => {
+                    let v = d.is_int().ok()?.then(|| d.to_i32().ok())??;
+                    usize::try_from(v).ok().map(Some)
+                }
+                _ => Some(None),
+            }
+        };
+        return match (dim("rows")?, dim("cols")?) {
+            (Some(r), Some(c)) if r.checked_mul(c) != Some(data.len()) => None,
+            _ => Some(data),
+        };
     }
     if !n.is_seq().ok()? {
         return None;
@@ -325,6 +340,16 @@ projection_matrix:
         ));
         let nan = OPENCV.replace("5.2e+02", ".nan");
         assert!(parse_calibration(&nan).is_err());
+        // A matrix whose rows and cols do not count its numbers, in either format.
+        for bad in [
+            ROS.replacen("rows: 3", "rows: 2", 1),
+            ROS.replace("rows: 1\n  cols: 5", "rows: 1\n  cols: 4"),
+            OPENCV.replace("rows: 5", "rows: 4"),
+            ROS.replacen("rows: 3", "rows: -3", 1),
+        ] {
+            let e = parse_calibration(&bad).unwrap_err();
+            assert!(matches!(e, CalibrationErrorKind::Key { .. }), "{e:?}");
+        }
         let e = read_calibration(Path::new("/nonexistent/cam.yaml")).unwrap_err();
         assert!(e.to_string().contains("/nonexistent/cam.yaml"), "{e}");
     }
