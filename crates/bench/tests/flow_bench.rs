@@ -525,6 +525,8 @@ fn values_beyond_their_range_are_refused_and_a_pair_at_the_ground_has_no_true_fl
         ("a12", "-2e3", "true A"),
         ("q_rad_s", "1e4", "1e3 rad/s"),
         ("z_ned_m", "-1e300", "1e7 m"),
+        // ofrt's folder source waited a Duration of it, and panicked.
+        ("t_s", "1e300", "1e10 s"),
     ] {
         let dir = tempfile::tempdir().unwrap();
         copy_seq(dir.path());

@@ -205,7 +205,7 @@ pub struct RuntimeConfig {
     pub link: Link,
     /// The camera.
     pub camera: Camera,
-    /// Controller rate, Hz. Ours: 100.
+    /// Controller rate, Hz, 1 to 1000. Ours: 100.
     #[serde(default = "rate")]
     pub rate_hz: f64,
     /// The controller's parameters (ofcore's names; the paper's for what is absent).
@@ -340,9 +340,9 @@ impl RuntimeConfig {
                 "must be in [0, 1) s",
             ),
             (
-                self.rate_hz > 0.0 && self.rate_hz <= 1000.0,
+                (1.0..=1000.0).contains(&self.rate_hz),
                 "rate_hz",
-                "must be in (0, 1000] Hz",
+                "must be 1 to 1000 Hz",
             ),
             (
                 self.thrust.hover_normalized > 0.0 && self.thrust.hover_normalized < 1.0,
@@ -391,6 +391,8 @@ mod tests {
         assert_eq!(c.controller, ControllerParams::paper());
         for (extra, key) in [
             ("rate_hz = -1.0\n", "rate_hz"),
+            // Its period would overflow a Duration (it panicked the runtime's loop).
+            ("rate_hz = 1e-300\n", "rate_hz"),
             (
                 "[thrust]\nhover_normalized = 1.5\n",
                 "thrust.hover_normalized",

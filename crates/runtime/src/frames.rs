@@ -178,7 +178,8 @@ fn folder(dir: &std::path::Path, slot: &Slot, stop: &AtomicBool) {
             return;
         }
         let t = seq.rows.get(i).map_or(0.0, |r| r.t_s) - first;
-        if let Some(wait) = Duration::from_secs_f64(t.max(0.0)).checked_sub(t0.elapsed()) {
+        let due = Duration::try_from_secs_f64(t.max(0.0)).ok();
+        if let Some(wait) = due.and_then(|d| d.checked_sub(t0.elapsed())) {
             std::thread::sleep(wait);
         }
         match seq.frame(i) {

@@ -137,8 +137,8 @@ struct Pilot {
 
 impl Pilot {
     fn pace(&self, t_s: f64) {
-        let due = Duration::from_secs_f64((t_s / self.opts.speed).max(0.0));
-        if let Some(wait) = due.checked_sub(self.wall0.elapsed()) {
+        let due = Duration::try_from_secs_f64((t_s / self.opts.speed).max(0.0)).ok();
+        if let Some(wait) = due.and_then(|d| d.checked_sub(self.wall0.elapsed())) {
             std::thread::sleep(wait);
         }
     }

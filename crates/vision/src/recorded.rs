@@ -366,6 +366,10 @@ pub const MAX_TRUE_B_PX: f64 = 1e6;
 /// The farthest position a row may give, m, per axis.
 pub const MAX_POSITION_M: f64 = 1e7;
 
+/// The largest `|t_s|` a row may give, s: past Unix time (1.8e9 s) by a factor of five, where an
+/// f64 still resolves 2 us.
+pub const MAX_TIME_S: f64 = 1e10;
+
 /// A row's values within their physical ranges, so that no statistic of them overflows (a
 /// true `b` of 1e300 px made a std of `inf`).
 fn check_ranges(r: &FrameRow) -> Result<(), RecordedErrorKind> {
@@ -383,6 +387,11 @@ fn check_ranges(r: &FrameRow) -> Result<(), RecordedErrorKind> {
     if !within(&[r.bx_px, r.by_px], MAX_TRUE_B_PX) {
         return Err(RecordedErrorKind::Invalid("a true b is beyond 1e6 px"));
     }
+    if r.t_s.abs() > MAX_TIME_S {
+        return Err(RecordedErrorKind::Invalid(
+            "a time is beyond 1e10 s (t_s is s: Unix time is 1.8e9)",
+        ));
+    }
     if !within(&[r.x_ned_m, r.y_ned_m, r.z_ned_m], MAX_POSITION_M) {
         return Err(RecordedErrorKind::Invalid(
             "a position is beyond 1e7 m (x_ned_m, y_ned_m, z_ned_m are m)",
@@ -393,8 +402,8 @@ fn check_ranges(r: &FrameRow) -> Result<(), RecordedErrorKind> {
 
 impl FrameRow {
     /// The reader's checks of this row as row `index` (from 0) after `prev`: every value finite
-    /// and within its range ([`MAX_RATE_RAD_S`], [`MAX_TRUE_A`], [`MAX_TRUE_B_PX`],
-    /// [`MAX_POSITION_M`]), the rates and the quaternion whole or absent, the quaternion of
+    /// and within its range ([`MAX_TIME_S`], [`MAX_RATE_RAD_S`], [`MAX_TRUE_A`],
+    /// [`MAX_TRUE_B_PX`], [`MAX_POSITION_M`]), the rates and the quaternion whole or absent, the quaternion of
     /// unit norm, `frame` equal to `index`, time increasing. Writers check with it, so that
     /// what they write reads back.
     pub fn check(&self, index: usize, prev: Option<&FrameRow>) -> Result<(), RecordedErrorKind> {

@@ -16,9 +16,25 @@ struct Args {
     /// The log folder, written whole when the runtime ends.
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Stop after this many seconds (default: run until killed).
-    #[arg(long)]
+    /// Stop after this many seconds, at most 1e7 (default: run until killed).
+    #[arg(long, value_parser = duration_s, allow_negative_numbers = true)]
     duration: Option<f64>,
+}
+
+/// The longest `--duration`, s (116 days).
+const MAX_DURATION_S: f64 = 1e7;
+
+/// A `--duration`: a positive number of seconds up to [`MAX_DURATION_S`] (NaN, 0 and negative
+/// values ran until killed; 1e300 panicked).
+fn duration_s(text: &str) -> Result<f64, String> {
+    let d: f64 = text.parse().map_err(|e| format!("{e}"))?;
+    if d > 0.0 && d <= MAX_DURATION_S {
+        Ok(d)
+    } else {
+        Err(format!(
+            "must be more than 0 and at most {MAX_DURATION_S:e} s"
+        ))
+    }
 }
 
 fn main() -> ExitCode {
@@ -40,10 +56,7 @@ fn main() -> ExitCode {
         },
         None => Log::none(),
     };
-    let until = a
-        .duration
-        .filter(|d| *d > 0.0 && d.is_finite())
-        .map(Duration::from_secs_f64);
+    let until = a.duration.map(Duration::from_secs_f64);
     match Runtime::start(cfg, log) {
         Ok(rt) => {
             let report = rt.run(until);

@@ -22,7 +22,7 @@ struct Args {
     /// The frame stream's TCP address.
     #[arg(long, default_value = "127.0.0.1:5600")]
     frames: String,
-    /// Simulated seconds per wall second.
+    /// Simulated seconds per wall second, 0.01 to 100.
     #[arg(long, default_value_t = 1.0)]
     speed: f64,
     /// Start in Offboard (no ground station needed).
@@ -58,8 +58,22 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    if !(a.speed > 0.0 && a.speed <= 100.0) {
-        eprintln!("ofsitl: --speed must be in (0, 100]");
+    if !(0.01..=100.0).contains(&a.speed) {
+        eprintln!("ofsitl: --speed must be 0.01 to 100");
+        return ExitCode::from(2);
+    }
+    let faults = [
+        ("--frames-stop-at", a.frames_stop_at),
+        ("--imu-stop-at", a.imu_stop_at),
+        ("--link-drop-at", a.link_drop_at),
+        ("--hold-at", a.hold_at),
+    ];
+    if let Some((flag, _)) = faults
+        .iter()
+        .find(|(_, t)| t.is_some_and(|t| !(t >= 0.0 && t.is_finite())))
+    {
+        // A NaN time never came: the fault was silently not injected.
+        eprintln!("ofsitl: {flag} must be a time of at least 0 s");
         return ExitCode::from(2);
     }
     let opts = SitlOptions {
