@@ -296,7 +296,9 @@ impl RuntimeConfig {
         Ok(c)
     }
 
-    fn check(&self) -> Result<(), (&'static str, &'static str)> {
+    /// The checks of every value (the key at fault and why); [`crate::Runtime::start`] runs
+    /// them again on a configuration built or changed in code.
+    pub(crate) fn check(&self) -> Result<(), (&'static str, &'static str)> {
         let pos = |x: f64| x > 0.0 && x.is_finite();
         let s = &self.safety;
         if !ofio::image::FOCAL_LENGTH_RANGE_PX.contains(&self.camera.f_px) {

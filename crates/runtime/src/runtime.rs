@@ -148,6 +148,11 @@ pub struct Runtime {
 impl Runtime {
     /// Connect to the autopilot, start the frame source.
     pub fn start(cfg: RuntimeConfig, log: Log) -> Result<Self, StartError> {
+        // A configuration built or changed in code (its fields are public) is checked as a
+        // file is: out of range, a rate of 1e-300 Hz overflowed the loop's period.
+        cfg.check().map_err(|(key, reason)| {
+            StartError(format!("invalid configuration: {key}: {reason}"))
+        })?;
         let conn: Conn = Arc::new(
             mavlink::connect::<MavMessage>(&cfg.link.url)
                 .map_err(|e| StartError(format!("link {}: {e}", cfg.link.url)))?,

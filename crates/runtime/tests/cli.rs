@@ -1,5 +1,5 @@
-//! The `ofrt` binary's flags: a value that cannot be meant is refused with exit 2, naming the
-//! flag, before anything starts.
+//! Values that cannot be meant are refused before anything starts: the `ofrt` binary's flags
+//! (exit 2, naming the flag) and a configuration built in code.
 
 #![allow(clippy::unwrap_used)]
 
@@ -18,4 +18,21 @@ fn a_duration_that_is_not_a_positive_time_is_refused() {
         assert_eq!(out.status.code(), Some(2), "--duration {bad}: {stderr}");
         assert!(stderr.contains("--duration"), "--duration {bad}: {stderr}");
     }
+}
+
+#[test]
+fn a_configuration_changed_in_code_is_checked_when_started() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/runtime/sitl.toml"
+    ))
+    .unwrap();
+    let mut cfg = ofrt::RuntimeConfig::from_toml(&text, "sitl.toml").unwrap();
+    // Its period overflowed the loop's Duration: a panic in `run`.
+    cfg.rate_hz = 1e-300;
+    let err = ofrt::Runtime::start(cfg, ofrt::log::Log::none())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.contains("rate_hz"), "{err}");
 }
