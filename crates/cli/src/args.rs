@@ -117,7 +117,8 @@ pub struct CampaignArgs {
     /// Profiles, comma-separated (`all` for every one).
     #[arg(long, value_delimiter = ',', default_value = "nominal")]
     pub profiles: Vec<ProfileArg>,
-    /// The fault level (default: each profile's own).
+    /// The fault level (default: each profile's own; the nominal profile has none and is flown
+    /// at 0).
     #[arg(long)]
     pub level: Option<f64>,
     /// Levels to sweep, to find where a profile stops working.
@@ -156,12 +157,13 @@ impl CampaignArgs {
 }
 
 impl CampaignArgs {
-    /// The levels of profile `p`: `--levels`, else `--level`, else the profile's own.
+    /// The levels of profile `p`: `--levels`, else `--level`, else the profile's own
+    /// ([`Profile::levels`]: the nominal profile's is 0, whatever is asked).
     pub fn levels_of(&self, p: Profile) -> Vec<f64> {
         if self.levels.is_empty() {
-            vec![self.level.unwrap_or(p.default_level())]
+            p.levels(self.level.as_slice())
         } else {
-            self.levels.clone()
+            p.levels(&self.levels)
         }
     }
 }

@@ -266,7 +266,8 @@ fn fly(py: Python<'_>, scenario: &Scenario, log: bool, estimator: Option<&str>) 
 }
 
 /// A campaign (the GIL released): `runs` seeded runs of `scenario` for each profile at each
-/// of `levels` (default: each profile's own level), on every core. Returns the JSON that
+/// of `levels` (default: each profile's own level; the nominal profile has none and is flown
+/// at 0), on every core. Returns the JSON that
 /// `ofsim campaign --out` (or `ofvision campaign`) writes.
 #[pyfunction]
 #[pyo3(signature = (scenario, profiles, runs, levels=None))]
@@ -307,7 +308,7 @@ fn campaign(
         };
         let mut rows = Vec::new();
         for p in &profiles {
-            let lv = levels.clone().unwrap_or_else(|| vec![p.default_level()]);
+            let lv = p.levels(levels.as_deref().unwrap_or_default());
             for level in lv {
                 let row = ofsim::campaign::campaign(&plan, *p, level, &fly_one, &|| ());
                 rows.push(row.map_err(|e| e.to_string())?);

@@ -120,6 +120,17 @@ impl Profile {
         }
     }
 
+    /// The levels a campaign flies the profile at: those `asked` for, else its own
+    /// ([`Profile::default_level`]). The nominal profile has no level and is flown once, at 0,
+    /// whatever is asked (`--level 0.5` flew nominal runs and reported them at 0.5).
+    pub fn levels(&self, asked: &[f64]) -> Vec<f64> {
+        if *self == Self::Nominal || asked.is_empty() {
+            vec![self.default_level()]
+        } else {
+            asked.to_vec()
+        }
+    }
+
     /// Set the profile's faults at `level` in `sc`.
     fn apply(&self, sc: &mut Scenario, level: f64) {
         match self {
@@ -634,6 +645,16 @@ pub fn markdown(rows: &[ProfileSummary]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A profile flies the levels asked for, else its own; the nominal profile, which has no
+    /// level, flies once at 0 whatever is asked (it was labelled with the level asked).
+    #[test]
+    fn the_nominal_profile_has_no_level_to_ask_for() {
+        assert_eq!(Profile::Wind.levels(&[]), vec![1.5]);
+        assert_eq!(Profile::Wind.levels(&[0.5, 3.0]), vec![0.5, 3.0]);
+        assert_eq!(Profile::Nominal.levels(&[]), vec![0.0]);
+        assert_eq!(Profile::Nominal.levels(&[1e308, -0.5]), vec![0.0]);
+    }
 
     /// A shard's part carries its figures as JSON numbers; the merge must read back the very
     /// bits written, or a merged campaign differs from the unsharded one in a last digit
