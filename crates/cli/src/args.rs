@@ -159,7 +159,7 @@ impl CampaignArgs {
 impl CampaignArgs {
     /// The levels of profile `p`: `--levels`, else `--level`, else the profile's own
     /// ([`Profile::levels`]: the nominal profile's is 0, whatever is asked).
-    pub fn levels_of(&self, p: Profile) -> Vec<f64> {
+    pub fn levels_of(&self, p: Profile) -> Result<Vec<f64>, ofsim::campaign::CampaignError> {
         if self.levels.is_empty() {
             p.levels(self.level.as_slice())
         } else {

@@ -31,7 +31,7 @@ pub fn campaigns(
     let shard = plan.shard;
     let shard_runs = (plan.runs + (shard.n - 1 - shard.k) as u64) / shard.n as u64;
     for p in profiles {
-        for level in args.levels_of(*p) {
+        for level in args.levels_of(*p).map_err(CliError::refused)? {
             let t0 = std::time::Instant::now();
             let bar = crate::progress::bar(shard_runs, p.name(), !args.quiet);
             let done = || bar.inc(1);

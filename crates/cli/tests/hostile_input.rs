@@ -430,6 +430,26 @@ fn flag_cases() -> Vec<Case> {
             rec(&["--pixel-noise", "nan"]),
             "pixel noise",
         ),
+        case(
+            "a pixel noise beyond the gray range, recorded",
+            "ofvision",
+            rec(&["--pixel-noise", "1e6"]),
+            "pixel noise",
+        ),
+        // Flown, its frames were saturated noise, and the pad's search over them took minutes.
+        case(
+            "a pixel noise beyond the gray range, flown",
+            "ofvision",
+            vec![
+                "fly".into(),
+                scenario("vision_all_tracking"),
+                "--out".into(),
+                "/tmp/ofuav-never".into(),
+                "--set".into(),
+                "flow.pixel_noise=1e6".into(),
+            ],
+            "flow.pixel_noise",
+        ),
         case("zero frames", "ofvision", rec(&["--frames", "0"]), "frames"),
         case(
             "a misspelt estimator",

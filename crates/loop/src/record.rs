@@ -63,9 +63,9 @@ impl Recording {
         if !(1..=MAX_FRAMES).contains(&self.frames) {
             return Err(RecordError::Invalid("frames must be 1 to 100000"));
         }
-        if !(self.pixel_noise >= 0.0 && self.pixel_noise.is_finite()) {
+        if !ofsim::sensors::flow::pixel_noise_ok(self.pixel_noise) {
             return Err(RecordError::Invalid(
-                "the pixel noise must be a non-negative finite number",
+                "the pixel noise must be 0 to 255 gray levels (1 sigma)",
             ));
         }
         Ok(())

@@ -428,10 +428,11 @@ pub fn replay(
             "the minimum height must be at least 0.5 m".into(),
         ));
     }
-    if !(rep.pixel_noise.is_finite() && rep.pixel_noise >= 0.0) {
-        return Err(UlogError::Invalid(
-            "the pixel noise must be a non-negative number".into(),
-        ));
+    if !ofsim::sensors::flow::pixel_noise_ok(rep.pixel_noise) {
+        return Err(UlogError::Invalid(format!(
+            "the pixel noise {}",
+            ofsim::sensors::flow::PIXEL_NOISE_RANGE
+        )));
     }
     let times = frame_times(
         log,

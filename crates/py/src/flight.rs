@@ -309,7 +309,7 @@ fn campaign(
         let mut rows = Vec::new();
         for p in &profiles {
             let lv = p.levels(levels.as_deref().unwrap_or_default());
-            for level in lv {
+            for level in lv.map_err(|e| e.to_string())? {
                 let row = ofsim::campaign::campaign(&plan, *p, level, &fly_one, &|| ());
                 rows.push(row.map_err(|e| e.to_string())?);
             }

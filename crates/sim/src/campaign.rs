@@ -122,13 +122,17 @@ impl Profile {
 
     /// The levels a campaign flies the profile at: those `asked` for, else its own
     /// ([`Profile::default_level`]). The nominal profile has no level and is flown once, at 0,
-    /// whatever is asked (`--level 0.5` flew nominal runs and reported them at 0.5).
-    pub fn levels(&self, asked: &[f64]) -> Vec<f64> {
-        if *self == Self::Nominal || asked.is_empty() {
+    /// whatever is asked (`--level 0.5` flew nominal runs and reported them at 0.5); a level
+    /// asked for that is not a finite number is refused for every profile.
+    pub fn levels(&self, asked: &[f64]) -> Result<Vec<f64>, CampaignError> {
+        if let Some(bad) = asked.iter().find(|l| !l.is_finite()) {
+            return Err(CampaignError::Level(*bad));
+        }
+        Ok(if *self == Self::Nominal || asked.is_empty() {
             vec![self.default_level()]
         } else {
             asked.to_vec()
-        }
+        })
     }
 
     /// Set the profile's faults at `level` in `sc`.
@@ -650,10 +654,15 @@ mod tests {
     /// level, flies once at 0 whatever is asked (it was labelled with the level asked).
     #[test]
     fn the_nominal_profile_has_no_level_to_ask_for() {
-        assert_eq!(Profile::Wind.levels(&[]), vec![1.5]);
-        assert_eq!(Profile::Wind.levels(&[0.5, 3.0]), vec![0.5, 3.0]);
-        assert_eq!(Profile::Nominal.levels(&[]), vec![0.0]);
-        assert_eq!(Profile::Nominal.levels(&[1e308, -0.5]), vec![0.0]);
+        assert_eq!(Profile::Wind.levels(&[]), Ok(vec![1.5]));
+        assert_eq!(Profile::Wind.levels(&[0.5, 3.0]), Ok(vec![0.5, 3.0]));
+        assert_eq!(Profile::Nominal.levels(&[]), Ok(vec![0.0]));
+        assert_eq!(Profile::Nominal.levels(&[1e308, -0.5]), Ok(vec![0.0]));
+        for p in [Profile::Nominal, Profile::Wind] {
+            assert!(
+                matches!(p.levels(&[0.1, f64::NAN]), Err(CampaignError::Level(l)) if l.is_nan())
+            );
+        }
     }
 
     /// A shard's part carries its figures as JSON numbers; the merge must read back the very

@@ -4,6 +4,7 @@
 
 use super::error::ScenarioErrorKind as K;
 use super::{Scenario, CAPACITY};
+use crate::sensors::flow::{pixel_noise_ok, PIXEL_NOISE_RANGE};
 use crate::sensors::FlowSensorMode;
 use crate::world::SKID_HEIGHT_M;
 
@@ -308,10 +309,9 @@ impl Scenario {
             ));
         }
         match &self.flow {
-            FlowSensorMode::Vision { pixel_noise, .. } if !nonneg(*pixel_noise) => Err(at(
-                "flow.pixel_noise",
-                K::Invalid("must be a non-negative finite number"),
-            )),
+            FlowSensorMode::Vision { pixel_noise, .. } if !pixel_noise_ok(*pixel_noise) => {
+                Err(at("flow.pixel_noise", K::Invalid(PIXEL_NOISE_RANGE)))
+            }
             FlowSensorMode::Noisy {
                 paper_f_px,
                 paper_frame_dt_s,

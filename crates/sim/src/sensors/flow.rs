@@ -106,6 +106,18 @@ pub enum FlowSensorMode {
 /// The rendered frames' sensor noise, gray levels, 1 sigma (ours: 2).
 pub const DEFAULT_PIXEL_NOISE: f64 = 2.0;
 
+/// The largest sensor noise, gray levels, 1 sigma: the whole gray range (beyond it a frame is
+/// nothing but saturated noise, and the pad's search over it took minutes a flight).
+pub const MAX_PIXEL_NOISE: f64 = 255.0;
+
+/// True when `sigma` is a sensor noise the renderer takes: 0 to [`MAX_PIXEL_NOISE`].
+pub fn pixel_noise_ok(sigma: f64) -> bool {
+    (0.0..=MAX_PIXEL_NOISE).contains(&sigma)
+}
+
+/// What [`pixel_noise_ok`] refuses, in words.
+pub const PIXEL_NOISE_RANGE: &str = "must be 0 to 255 gray levels (1 sigma)";
+
 fn default_pixel_noise() -> f64 {
     DEFAULT_PIXEL_NOISE
 }
