@@ -418,6 +418,39 @@ fn the_binary_writes_pairs_and_goes_on_past_a_bad_folder() {
     );
 }
 
+/// An output that cannot be written exits 3 (refused input is 2), naming it, before or after
+/// the bench; an estimator named twice is benched once.
+#[test]
+fn an_output_that_cannot_be_written_exits_3_and_an_estimator_named_twice_is_benched_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("seq");
+    copy_seq(&seq);
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "not a folder").unwrap();
+    for target in [file.join("out.json"), std::path::PathBuf::from("/dev/null")] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_flow-bench"))
+            .arg(&seq)
+            .args(["--estimators", "klt,klt", "--json"])
+            .arg(&target)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(3), "{}: {err}", target.display());
+        assert!(err.contains(&*target.to_string_lossy()), "{err}");
+        let table = String::from_utf8_lossy(&out.stdout);
+        assert!(table.matches("| klt | seq |").count() <= 1, "{table}");
+    }
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_flow-bench"))
+        .arg(&seq)
+        .args(["--estimators", "klt,lk,klt"])
+        .output()
+        .unwrap();
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0));
+    assert_eq!(table.matches("| klt | seq |").count(), 1, "{table}");
+    assert_eq!(table.matches("| lk | seq |").count(), 1, "{table}");
+}
+
 /// A recording with damaged frames (a truncated PNG, one of the wrong size, the first one
 /// empty): the pairs beside each are not estimated and say why, every other pair is benched as
 /// in the whole folder, and the exit status says the input was read in part.

@@ -83,10 +83,27 @@ fn main() -> ExitCode {
             );
             ExitCode::from(2)
         }
-        Err(e) => {
+        Err(Failure::Refused(e)) => {
             eprintln!("flow-bench: {e}");
             ExitCode::from(2)
         }
+        Err(Failure::Output(e)) => {
+            eprintln!("flow-bench: {e}");
+            ExitCode::from(3)
+        }
+    }
+}
+
+/// Why flow-bench stopped: refused input (exit 2) or an output it could not write (exit 3),
+/// as every command of the workspace tells them apart.
+enum Failure {
+    Refused(String),
+    Output(String),
+}
+
+impl From<String> for Failure {
+    fn from(e: String) -> Self {
+        Self::Refused(e)
     }
 }
 
@@ -95,10 +112,10 @@ const MAX_REPEAT: usize = 1000;
 
 /// Bench every folder; a folder that cannot be read is reported and skipped. Returns how many
 /// were skipped.
-fn run() -> Result<usize, String> {
+fn run() -> Result<usize, Failure> {
     let cli = Cli::parse();
     if !(1..=MAX_REPEAT).contains(&cli.repeat) {
-        return Err(format!("--repeat must be 1 to {MAX_REPEAT}"));
+        return Err(format!("--repeat must be 1 to {MAX_REPEAT}").into());
     }
     for p in [
         &cli.json,
@@ -109,7 +126,8 @@ fn run() -> Result<usize, String> {
     .into_iter()
     .flatten()
     {
-        ofio::output::check_file_target(p).map_err(|e| format!("{}: {e}", p.display()))?;
+        ofio::output::check_file_target(p)
+            .map_err(|e| Failure::Output(format!("{}: {e}", p.display())))?;
     }
     let tuning = cli
         .params
@@ -121,11 +139,18 @@ fn run() -> Result<usize, String> {
     let mut pairs = Vec::new();
     let mut without_truth = false;
     let mut bad = std::collections::BTreeSet::new();
-    let kinds = if cli.estimators.is_empty() {
+    let mut kinds = if cli.estimators.is_empty() {
         EstimatorKind::ALL.to_vec()
     } else {
         cli.estimators.clone()
     };
+    // An estimator named twice is benched once (its rows were printed twice).
+    let mut named = Vec::new();
+    kinds.retain(|k| {
+        let first = !named.contains(k);
+        named.push(*k);
+        first
+    });
     // A folder that does not open is reported once and left out.
     let good: Vec<&PathBuf> = cli
         .sequences
@@ -275,7 +300,8 @@ fn doc<T: Serialize>(provenance: &Provenance, key: &str, body: &T) -> Result<Vec
 fn write(
     path: Option<&PathBuf>,
     bytes: impl FnOnce() -> Result<Vec<u8>, String>,
-) -> Result<(), String> {
+) -> Result<(), Failure> {
     let Some(p) = path else { return Ok(()) };
-    ofio::output::write_atomic(p, &bytes()?).map_err(|e| format!("{}: {e}", p.display()))
+    ofio::output::write_atomic(p, &bytes().map_err(Failure::Output)?)
+        .map_err(|e| Failure::Output(format!("{}: {e}", p.display())))
 }
