@@ -40,6 +40,7 @@ pub fn sensing_overrides(spec: &str) -> Result<Vec<String>, crate::exit::CliErro
         "vision" | "truth" => all(spec),
         _ => spec.split(',').map(str::to_owned).collect(),
     };
+    let mut given = Vec::new();
     items
         .iter()
         .map(|item| {
@@ -52,6 +53,13 @@ pub fn sensing_overrides(spec: &str) -> Result<Vec<String>, crate::exit::CliErro
             if !matches!(source, "vision" | "truth") {
                 return Err(bad());
             }
+            // `flow=vision,flow=truth` flew the last one said, silently.
+            if given.contains(&input) {
+                return Err(crate::exit::CliError::refused(format!(
+                    "--sensing {spec}: `{input}` is given twice"
+                )));
+            }
+            given.push(input);
             Ok(match (input, source) {
                 ("flow", "vision") => "flow.mode=\"vision\"".to_owned(),
                 ("flow", _) => "flow.mode=\"ideal\"".to_owned(),
@@ -165,5 +173,29 @@ impl CampaignArgs {
         } else {
             p.levels(&self.levels)
         }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::sensing_overrides;
+
+    #[test]
+    fn a_sensing_spec_names_each_input_once() {
+        assert_eq!(
+            sensing_overrides("flow=vision,target=truth").unwrap(),
+            ["flow.mode=\"vision\"", "sensing.target=\"truth\""]
+        );
+        assert_eq!(sensing_overrides("vision").unwrap().len(), 3);
+        let twice = sensing_overrides("flow=vision,flow=truth").unwrap_err();
+        assert_eq!(twice.code, crate::exit::REFUSED);
+        assert!(
+            twice.message.contains("`flow` is given twice"),
+            "{}",
+            twice.message
+        );
+        assert!(sensing_overrides("target=maybe").is_err());
+        assert!(sensing_overrides("").is_err());
     }
 }
