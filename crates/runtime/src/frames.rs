@@ -141,11 +141,24 @@ fn stream(addr: &str, slot: &Slot, stop: &AtomicBool) {
     if let Err(e) = std::net::ToSocketAddrs::to_socket_addrs(addr) {
         return slot.fail(format!("stream `{addr}` is no HOST:PORT: {e}"));
     }
+    // Each time the stream cannot be reached it is said once, and retried: a run against a
+    // wrong port got no frame and said nothing of why.
+    let mut said = false;
     while !stop.load(Ordering::Relaxed) {
-        let Ok(mut s) = TcpStream::connect(addr) else {
-            std::thread::sleep(Duration::from_millis(50));
-            continue;
+        let mut s = match TcpStream::connect(addr) {
+            Ok(s) => s,
+            Err(e) => {
+                if !said {
+                    slot.fail(format!(
+                        "stream `{addr}`: cannot connect ({e}); retrying every 50 ms"
+                    ));
+                    said = true;
+                }
+                std::thread::sleep(Duration::from_millis(50));
+                continue;
+            }
         };
+        said = false;
         let _ = s.set_read_timeout(Some(Duration::from_millis(500)));
         while !stop.load(Ordering::Relaxed) {
             match offrame::wire::read_frame(&mut s) {
@@ -299,6 +312,13 @@ mod tests {
         assert!(folder.contains("/nonexistent/ofuav-frames"), "{folder}");
         let stream = error_of("stream:256.1.1.1:5600").unwrap_or_default();
         assert!(stream.contains("256.1.1.1:5600"), "{stream}");
+        // A port nothing listens at: said (and retried), not a silent run without frames.
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .map(|a| a.port())
+            .unwrap_or(1);
+        let closed = error_of(&format!("stream:127.0.0.1:{port}")).unwrap_or_default();
+        assert!(closed.contains("cannot connect"), "{closed}");
         let file = error_of("file:/nonexistent/ofuav.mp4").unwrap_or_default();
         assert!(file.contains("/nonexistent/ofuav.mp4"), "{file}");
         // Taken once: the next look finds nothing new.
