@@ -152,9 +152,16 @@ impl GrayImage {
         })
     }
 
-    /// Read a PNG (any colour type; converted to 8-bit gray), a regular file of at most
-    /// [`MAX_IMAGE_FILE_BYTES`] whose sides are at most [`MAX_IMAGE_SIDE_PX`].
+    /// Read a PNG (any colour type or depth; converted to 8-bit gray), a regular file of at
+    /// most [`MAX_IMAGE_FILE_BYTES`] whose sides are at most [`MAX_IMAGE_SIDE_PX`]. The format is
+    /// told from the bytes, so a JPEG (a camera's usual frame) is read too ([`GrayImage::load`]).
     pub fn load_png(path: &Path) -> Result<Self, ImageError> {
+        Self::load(path)
+    }
+
+    /// Read a PNG or a JPEG (told from its bytes; converted to 8-bit gray) under the bounds of
+    /// [`GrayImage::load_png`].
+    pub fn load(path: &Path) -> Result<Self, ImageError> {
         let bytes = read_regular(path, MAX_IMAGE_FILE_BYTES).map_err(ImageError::Input)?;
         let decode = |reason: String| ImageError::Decode {
             path: path.to_owned(),

@@ -9,7 +9,9 @@
 //!   displacement from the previous frame to this one (centred section coordinates), and the
 //!   pose `x_ned_m, y_ned_m, z_ned_m`; an optional value is an empty cell or a column left out
 //!   (frames alone need only `frame, t_s`);
-//! * `frames/000000.png`, `frames/000001.png`, ...: 8-bit (or colour, converted) frames.
+//! * `frames/000000.png`, `frames/000001.png`, ...: 8-bit (or colour, converted) frames; or
+//!   `frames/000000.jpg`, ... (`.jpeg` too), as a camera saves them, told by the first frame's
+//!   name.
 //!
 //! Every error names the file, the row (the CSV's line), the column and the reason
 //! ([`RecordedError`]).
@@ -290,7 +292,21 @@ pub struct Sequence {
     pub rows: Vec<FrameRow>,
     /// The lens, from `[lens]` or the calibration file (none: a pinhole).
     pub lens: Option<ofio::Lens>,
+    /// The frames' file extension: `png`, or `jpg`/`jpeg` when the first frame is one.
+    pub frame_ext: &'static str,
     video: Option<opencv::videoio::VideoCapture>,
+}
+
+/// The extensions a frame file may have, in the order they are looked for.
+pub const FRAME_EXTENSIONS: [&str; 3] = ["png", "jpg", "jpeg"];
+
+/// The extension of `dir`'s frames: that of the first frame found (`png` when none is, so
+/// that a missing frame is named as the format's PNG).
+fn frame_ext(dir: &Path) -> &'static str {
+    FRAME_EXTENSIONS
+        .into_iter()
+        .find(|ext| dir.join("frames").join(format!("000000.{ext}")).is_file())
+        .unwrap_or("png")
 }
 
 /// `camera.toml`'s checks: positive finite focal length, sides up to ofio's limit, a section of
@@ -554,6 +570,7 @@ impl Sequence {
             .transpose()?;
         Ok(Self {
             dir: dir.to_owned(),
+            frame_ext: frame_ext(dir),
             camera,
             rows,
             lens,
@@ -591,16 +608,18 @@ impl Sequence {
         })
     }
 
-    /// Path of frame `i` in a PNG sequence.
+    /// Path of frame `i` in a sequence of image files (of [`Sequence::frame_ext`]).
     pub fn frame_path(&self, i: usize) -> PathBuf {
-        self.dir.join("frames").join(format!("{i:06}.png"))
+        self.dir
+            .join("frames")
+            .join(format!("{i:06}.{}", self.frame_ext))
     }
 
     /// Frame `i` whole (frames are read in order).
     pub fn frame(&mut self, i: usize) -> Result<GrayImage, RecordedError> {
         let Some(cap) = &mut self.video else {
             let p = self.frame_path(i);
-            return GrayImage::load_png(&p).map_err(|x| e(&p, RecordedErrorKind::Image(x)));
+            return GrayImage::load(&p).map_err(|x| e(&p, RecordedErrorKind::Image(x)));
         };
         let video = |x: String| e(&self.dir, RecordedErrorKind::Video(x));
         let mut m = opencv::core::Mat::default();
