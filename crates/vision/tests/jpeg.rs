@@ -5,7 +5,6 @@
 
 use ofvision::recorded::Sequence;
 use opencv::core::{Mat, Vector};
-use opencv::prelude::*;
 use std::path::{Path, PathBuf};
 
 fn translation() -> PathBuf {
