@@ -419,9 +419,9 @@ fn check_ranges(r: &FrameRow) -> Result<(), RecordedErrorKind> {
 impl FrameRow {
     /// The reader's checks of this row as row `index` (from 0) after `prev`: every value finite
     /// and within its range ([`MAX_TIME_S`], [`MAX_RATE_RAD_S`], [`MAX_TRUE_A`],
-    /// [`MAX_TRUE_B_PX`], [`MAX_POSITION_M`]), the rates and the quaternion whole or absent, the quaternion of
-    /// unit norm, `frame` equal to `index`, time increasing. Writers check with it, so that
-    /// what they write reads back.
+    /// [`MAX_TRUE_B_PX`], [`MAX_POSITION_M`]), the rates and the quaternion whole or absent,
+    /// the quaternion of unit norm, `frame` equal to `index`, time increasing. Writers check
+    /// with it, so that what they write reads back.
     pub fn check(&self, index: usize, prev: Option<&FrameRow>) -> Result<(), RecordedErrorKind> {
         check_row(self, index, prev)
     }
