@@ -179,21 +179,13 @@ fn bounds(it: impl Iterator<Item = f64>) -> (f64, f64) {
 type DrawResult = Result<(), String>;
 
 /// A 2-D chart of the time-series panels.
-type Chart2d<'a, DB> = ChartContext<
-    'a,
-    DB,
-    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
->;
+type Chart2d<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// The 3-D chart of Fig. 6.
 type Chart3d<'a, DB> = ChartContext<
     'a,
     DB,
-    plotters::coord::cartesian::Cartesian3d<
-        plotters::coord::types::RangedCoordf64,
-        plotters::coord::types::RangedCoordf64,
-        plotters::coord::types::RangedCoordf64,
-    >,
+    plotters::coord::cartesian::Cartesian3d<RangedCoordf64, RangedCoordf64, RangedCoordf64>,
 >;
 
 /// A figure that could not be drawn or written.
@@ -844,6 +836,8 @@ fn draw_axis_titles_3d<DB: DrawingBackend>(
     let centre = chart
         .as_coord_spec()
         .translate(&(mid(rx), mid(ry), mid(rz)));
+    let font =
+        TextStyle::from(("sans-serif", 15).into_font()).pos(Pos::new(HPos::Center, VPos::Center));
     for (title, at, push_px) in [
         ("north x (m)", (mid(rx), ry.0, rz.1), 55.0),
         ("east y (m)", (rx.1, ry.0, mid(rz)), 55.0),
@@ -856,10 +850,8 @@ fn draw_axis_titles_3d<DB: DrawingBackend>(
             (push_px * dx / norm).round() as i32,
             (push_px * dy / norm).round() as i32,
         );
-        let font = TextStyle::from(("sans-serif", 15).into_font())
-            .pos(Pos::new(HPos::Center, VPos::Center));
         chart
-            .draw_series([EmptyElement::at(at) + Text::new(title, offset, font)])
+            .draw_series([EmptyElement::at(at) + Text::new(title, offset, font.clone())])
             .map_err(e)?;
     }
     Ok(())
