@@ -29,6 +29,7 @@ pub mod corrupt;
 pub mod estimators;
 pub mod lens;
 mod lk;
+pub mod noise_level;
 pub mod obstacles;
 pub mod outdoor;
 pub mod pair_gain;

@@ -29,6 +29,17 @@
 //! (a marker is decoded from about 12 px; from 40 px its corners are good to a tenth of a
 //! pixel), plus 0.25 for each further marker that agrees, at most 1.
 //!
+//! ## Noisy views
+//!
+//! A view whose sensor noise, measured on the view itself ([`crate::noise_level`]), is above
+//! [`DENOISE_ABOVE_GRAY`] is smoothed by a 3 x 3 median before the search: noise breaks the
+//! markers' edges into many small contours, each a candidate OpenCV warps and decodes, so that
+//! on noisy views the search grew slow and missed the pad (`vision_all_tracking` at 20 gray
+//! levels of pixel noise: 21 ms a frame median, the pad missed in 20 of 430 frames, its
+//! centre 4.9 px off at the 99th percentile; smoothed, 10-13 ms, no miss, 2.1 px). A median
+//! keeps the cells' edges where a Gaussian would round them. Views at the simulator's nominal
+//! noise are searched as they are.
+//!
 //! ## Tracking
 //!
 //! [`PadTracker`] plans each frame's [`View`]: around the predicted centre, wide enough for the
@@ -186,9 +197,21 @@ struct Found {
     view_side_px: f64,
 }
 
+/// Markers as OpenCV returns them: each one's four corners, and the ids.
+type Markers = (Vector<Vector<Point2f>>, Vector<i32>);
+
+/// The sensor noise above which a view is smoothed (a 3 x 3 median) before its markers are
+/// searched, gray levels (1 sigma, measured on the view: [`crate::noise_level`]). Three times
+/// the simulator's nominal 2; every view of the shipped vision scenarios measures 2.5 or less,
+/// so none is smoothed there. From `vision_all_tracking` at 5 to 20 gray levels of pixel noise
+/// (module doc): the search takes a third to a half less time, the pad is missed in 0 frames
+/// instead of 20 at 20 gray levels, and its centre moves by 0.02 px more (median) at 5-7.
+pub const DENOISE_ABOVE_GRAY: f64 = 6.0;
+
 /// Finds a pad in views.
 pub struct PadDetector {
     spec: PadSpec,
+    denoise_above_gray: f64,
     dictionary: core::Ptr<opencv::aruco::Dictionary>,
     params: core::Ptr<opencv::aruco::DetectorParameters>,
     lens: Option<ImageLens>,
@@ -205,10 +228,20 @@ impl PadDetector {
         params.set_corner_refinement_method(opencv::aruco::CORNER_REFINE_SUBPIX);
         Ok(Self {
             spec,
+            denoise_above_gray: DENOISE_ABOVE_GRAY,
             dictionary,
             params,
             lens: None,
         })
+    }
+
+    /// The same detector smoothing views whose noise is above `gray` levels instead of
+    /// [`DENOISE_ABOVE_GRAY`] (infinity or NaN: never; 0: every view with any noise).
+    pub fn with_denoise_above(self, gray: f64) -> Self {
+        Self {
+            denoise_above_gray: gray,
+            ..self
+        }
     }
 
     /// The same detector for views of a real camera's image: each view is resampled into the
@@ -249,18 +282,32 @@ impl PadDetector {
         })
     }
 
-    /// The pad in the pinhole `image` of `view`.
-    fn detect_in(&self, image: &GrayImage, view: &View) -> Result<TargetDetection, TargetMiss> {
-        let m = Mat::new_rows_cols_with_data(image.height as i32, image.width as i32, &image.data)?;
+    /// OpenCV's markers in `m`: their corners and ids.
+    fn markers(&self, m: &impl core::ToInputArray) -> Result<Markers, TargetMiss> {
         let (mut corners, mut ids) = (Vector::<Vector<Point2f>>::new(), Vector::<i32>::new());
         opencv::aruco::detect_markers(
-            &m,
+            m,
             &self.dictionary,
             &mut corners,
             &mut ids,
             &self.params,
             &mut core::no_array(),
         )?;
+        Ok((corners, ids))
+    }
+
+    /// The pad in the pinhole `image` of `view`.
+    fn detect_in(&self, image: &GrayImage, view: &View) -> Result<TargetDetection, TargetMiss> {
+        let src =
+            Mat::new_rows_cols_with_data(image.height as i32, image.width as i32, &image.data)?;
+        let (corners, ids) = match crate::noise_level::noise_sigma_gray(image) {
+            Some(sigma) if sigma > self.denoise_above_gray => {
+                let mut smooth = Mat::default();
+                opencv::imgproc::median_blur(&src, &mut smooth, 3)?;
+                self.markers(&smooth)?
+            }
+            _ => self.markers(&src)?,
+        };
         let mut found = Vec::new();
         let mut others = 0;
         for (id, c) in ids.iter().zip(corners.iter()) {

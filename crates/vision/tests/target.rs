@@ -206,3 +206,70 @@ fn the_pad_is_found_through_outdoor_corruptions() {
         }
     }
 }
+
+/// The tracker from 20 m to the skids on views with 20 gray levels of sensor noise (a camera in
+/// low light): smoothed before the search ([`ofvision::target::DENOISE_ABOVE_GRAY`]), the pad
+/// is found in nearly every frame, within 3.5 px (199 of 200, 2.9 px); searched as they are,
+/// it is missed more often and found farther off (192, 4.6 px).
+#[test]
+fn the_pad_is_tracked_through_heavy_sensor_noise() {
+    let fly = |det: PadDetector| {
+        let mut tr = PadTracker::new(
+            det,
+            ImageFrame {
+                width_px: 900,
+                height_px: 900,
+            },
+        );
+        let mut r = renderer(&[V3::zeros()], 20.0);
+        let q = UnitQuaternion::from_euler_angles(-0.02, 0.03, -0.7);
+        let (mut found, mut worst) = (0u32, 0.0f64);
+        for k in 0..200 {
+            let s = f64::from(k) / 199.0;
+            let h = 20.0 * (0.0125f64).powf(s);
+            let pos = V3::new(-0.1 * h, 0.2 * h, -h);
+            let view = tr.plan((0.0, 0.0));
+            let img = r.render_view(&q, &pos, &view).unwrap();
+            if let Ok(d) = tr.update(&img, &view) {
+                found += 1;
+                let t = truth(&q, &pos);
+                worst = worst.max(((d.pixel.0 - t.0).powi(2) + (d.pixel.1 - t.1).powi(2)).sqrt());
+            }
+        }
+        (found, worst)
+    };
+    let det = || PadDetector::new(PadSpec::nested_aruco()).unwrap();
+    let (found, worst) = fly(det());
+    let (raw_found, raw_worst) = fly(det().with_denoise_above(f64::INFINITY));
+    eprintln!("smoothed: {found} of 200, worst {worst:.2} px; as they are: {raw_found}, {raw_worst:.2} px");
+    assert!(found >= 197, "found in {found} of 200 frames");
+    // Views binned up to about 3 x near the ground: a view pixel is up to 3 camera pixels.
+    assert!(worst < 3.5, "worst error {worst:.2} px");
+    assert!(raw_found < found, "as they are: {raw_found} of 200");
+    assert!(raw_worst > worst, "as they are: worst {raw_worst:.2} px");
+}
+
+/// Views at the nominal noise (2 gray levels) are not smoothed: the detector with smoothing
+/// off gives the same detection, to the bit.
+#[test]
+fn views_at_nominal_noise_are_searched_as_they_are() {
+    let det = PadDetector::new(PadSpec::nested_aruco()).unwrap();
+    let raw = PadDetector::new(PadSpec::nested_aruco())
+        .unwrap()
+        .with_denoise_above(f64::INFINITY);
+    let view = full(1.0);
+    for h in [20.0, 3.0, 0.5] {
+        let q = UnitQuaternion::from_euler_angles(0.02, 0.01, 0.3);
+        let pos = V3::new(0.1 * h, 0.05 * h, -h);
+        let img = renderer(&[V3::zeros()], 2.0)
+            .render_view(&q, &pos, &view)
+            .unwrap();
+        let s = ofvision::noise_level::noise_sigma_gray(&img).unwrap();
+        assert!(s < ofvision::target::DENOISE_ABOVE_GRAY / 2.0, "{h} m: {s}");
+        let (a, b) = (
+            det.detect(&img, &view).unwrap(),
+            raw.detect(&img, &view).unwrap(),
+        );
+        assert_eq!(a.pixel, b.pixel, "{h} m");
+    }
+}
