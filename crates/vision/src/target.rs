@@ -206,8 +206,8 @@ type Markers = (Vector<Vector<Point2f>>, Vector<i32>);
 /// the simulator's nominal 2; every view of the shipped vision scenarios measures 2.5 or less,
 /// so none is smoothed there. From `vision_all_tracking` at 5 to 20 gray levels of pixel noise
 /// (module doc): the detection takes a third to a half less time, the pad is missed in 0
-/// frames instead of 20 at 20 gray levels, and its centre is 0.02 px farther from the truth
-/// (median) at 5-7.
+/// frames instead of 20 at 20 gray levels, and its centre is 0.02-0.03 px farther from the
+/// truth (median) at 7-10.
 pub const DENOISE_ABOVE_GRAY: f64 = 6.0;
 
 /// Finds a pad in views.
