@@ -159,10 +159,53 @@ pub fn pushed_down(boxes: &[(f64, f64, f64, f64)], rows: usize) -> Vec<f64> {
         .collect()
 }
 
+/// Of the candidate places `(x, y, width, height)` (pixels) for one label, the index of the first
+/// at least `clear_px` from every point of `avoid` (a curve's drawn points), else of the one
+/// farthest from them; 0 when there are no points or no candidates.
+pub fn clearest(candidates: &[(f64, f64, f64, f64)], avoid: &[(f64, f64)], clear_px: f64) -> usize {
+    let clearance = |b: &(f64, f64, f64, f64)| {
+        avoid
+            .iter()
+            .map(|&(x, y)| {
+                let dx = (b.0 - x).max(x - (b.0 + b.2)).max(0.0);
+                let dy = (b.1 - y).max(y - (b.1 + b.3)).max(0.0);
+                dx.hypot(dy)
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let scored: Vec<f64> = candidates.iter().map(clearance).collect();
+    scored
+        .iter()
+        .position(|&c| c >= clear_px)
+        .unwrap_or_else(|| {
+            (0..scored.len())
+                .max_by(|&a, &b| scored[a].total_cmp(&scored[b]).then(b.cmp(&a)))
+                .unwrap_or(0)
+        })
+}
+
 #[cfg(test)]
 #[allow(clippy::indexing_slicing)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_label_takes_the_first_place_clear_of_the_curve_else_the_clearest() {
+        let places = [
+            (0.0, 0.0, 40.0, 10.0),
+            (50.0, 0.0, 40.0, 10.0),
+            (0.0, 30.0, 40.0, 10.0),
+        ];
+        // Nothing to avoid, or the curve far away: the first place.
+        assert_eq!(clearest(&places, &[], 5.0), 0);
+        assert_eq!(clearest(&places, &[(200.0, 200.0)], 5.0), 0);
+        // The curve through the first place: the second, clear of it.
+        assert_eq!(clearest(&places, &[(20.0, 5.0), (20.0, 12.0)], 5.0), 1);
+        // A curve near every place: the farthest from it (the third, 15 px below the points).
+        let near_all = [(20.0, 5.0), (70.0, 5.0), (45.0, 15.0)];
+        assert_eq!(clearest(&places, &near_all, 50.0), 2);
+        assert_eq!(clearest(&[], &near_all, 5.0), 0);
+    }
 
     const PLOT: Rect = Rect {
         x0: 0.0,

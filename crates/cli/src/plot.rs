@@ -778,8 +778,13 @@ fn draw_3d<DB: DrawingBackend>(
     let inside = move |p: &(f64, f64, f64)| {
         p.0 >= rx.0 && p.0 <= rx.1 && p.1 >= ry.0 && p.1 <= ry.1 && p.2 >= rz.0 && p.2 <= rz.1
     };
+    let mut drawn_px = Vec::new();
     for path in &scene.paths {
         let pts: Vec<(f64, f64, f64)> = path.points.iter().map(up).filter(inside).collect();
+        drawn_px.extend(pts.iter().map(|p| {
+            let (x, y) = chart.as_coord_spec().translate(p);
+            (f64::from(x), f64::from(y))
+        }));
         draw_path_3d(&mut chart, path, pts)?;
     }
     for sph in &scene.spheres {
@@ -788,13 +793,7 @@ fn draw_3d<DB: DrawingBackend>(
     let mut labels: Vec<Label3d> = scene
         .spheres
         .iter()
-        .map(|s| Label3d {
-            text: s.name.clone(),
-            at: up(&[s.centre[0], s.centre[1], s.centre[2] - s.radius]),
-            offset: (0, 0),
-            size: 13,
-            color: s.color,
-        })
+        .map(|s| sphere_label(&chart, s, &drawn_px))
         .collect();
     for (label, p, color) in [
         ("start", scene.start, GREY),
@@ -888,6 +887,47 @@ fn draw_sphere<DB: DrawingBackend>(chart: &mut Chart3d<'_, DB>, sph: &Sphere3d) 
     Ok(())
 }
 
+/// Pixels a sphere's name keeps from the paths when it can.
+const NAME_CLEARANCE_PX: f64 = 6.0;
+
+/// A sphere's name at the top of the sphere: right of and below that point (over the sphere's
+/// top), or, when a path runs there ([`NAME_CLEARANCE_PX`]), above it, to its left, or left and
+/// below, whichever is first clear of the paths' drawn points `paths_px` (the clearest if none).
+fn sphere_label<DB: DrawingBackend>(
+    chart: &Chart3d<'_, DB>,
+    s: &Sphere3d,
+    paths_px: &[(f64, f64)],
+) -> Label3d {
+    const SIZE: u32 = 13;
+    let at = up(&[s.centre[0], s.centre[1], s.centre[2] - s.radius]);
+    let (x, y) = chart.as_coord_spec().translate(&at);
+    let (w, h) = (label_width_px(&s.name, SIZE), f64::from(SIZE) + 2.0);
+    let wi = w.ceil() as i32;
+    let offsets = [
+        (0, 0),
+        (0, -(h as i32) - 4),
+        (-wi - 6, -(h as i32) - 4),
+        (-wi - 6, 0),
+    ];
+    let places: Vec<(f64, f64, f64, f64)> = offsets
+        .iter()
+        .map(|o| (f64::from(x + o.0), f64::from(y + o.1), w, h))
+        .collect();
+    let k = layout::clearest(&places, paths_px, NAME_CLEARANCE_PX);
+    Label3d {
+        text: s.name.clone(),
+        at,
+        offset: offsets.get(k).copied().unwrap_or((0, 0)),
+        size: SIZE,
+        color: s.color,
+    }
+}
+
+/// The width of `text` in a sans-serif font of `size` px, about (for placing labels).
+fn label_width_px(text: &str, size: u32) -> f64 {
+    text.chars().count() as f64 * 0.55 * f64::from(size)
+}
+
 /// A label of the 3-D figure: its text, its anchor, its offset from it (px) and its font.
 struct Label3d {
     text: String,
@@ -908,7 +948,7 @@ fn draw_labels_3d<DB: DrawingBackend>(
         .map(|l| {
             let (x, y) = chart.as_coord_spec().translate(&l.at);
             let size = f64::from(l.size);
-            let width = l.text.chars().count() as f64 * 0.55 * size;
+            let width = label_width_px(&l.text, l.size);
             (
                 f64::from(x + l.offset.0),
                 f64::from(y + l.offset.1),
@@ -1143,6 +1183,72 @@ mod tests {
             let nearest = (0..3).min_by(|&i, &j| d[i].total_cmp(&d[j])).unwrap();
             assert_eq!(nearest, k, "{title} at {at:?}, tick centres {ticks:?}");
         }
+    }
+
+    /// The points of the SVG's polylines of stroke `color` (`#rrggbb`), px.
+    fn svg_polyline_points(svg: &str, color: &str) -> Vec<(f64, f64)> {
+        svg.split("<polyline")
+            .skip(1)
+            .filter(|l| l.contains(&format!("stroke=\"{color}\"")))
+            .filter_map(|l| l.split_once("points=\"")?.1.split_once('"').map(|p| p.0))
+            .flat_map(|p| {
+                p.split_whitespace().filter_map(|xy| {
+                    let (x, y) = xy.split_once(',')?;
+                    Some((x.parse().ok()?, y.parse().ok()?))
+                })
+            })
+            .collect()
+    }
+
+    /// A sphere's name is not written over a path: here the path comes down onto the sphere's
+    /// top, where the name would start (the collision scenarios' path without repulsion), and
+    /// the name moves off it.
+    #[test]
+    fn a_sphere_name_stays_off_the_paths() {
+        let dir = tempfile::tempdir().unwrap();
+        let name = "obstacle 1 (1.5 m)";
+        let scene = Scene3d {
+            start: [5.0, 5.0, -20.0],
+            target: [0.0, 0.0, 0.0],
+            paths: vec![Path3d {
+                name: "without".into(),
+                points: (0..=40)
+                    .map(|k| [5.0, 5.0, -20.0 + 11.5 * f64::from(k) / 40.0])
+                    .collect(),
+                color: RGBColor(1, 2, 3),
+                dash: Dash::Solid,
+            }],
+            spheres: vec![Sphere3d {
+                name: name.into(),
+                centre: [5.0, 5.0, -10.0],
+                radius: 1.5,
+                color: RED,
+            }],
+        };
+        let stem = dir.path().join("fig");
+        trajectory_3d(&stem, "t", &scene, None).unwrap();
+        let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
+        let path = svg_polyline_points(&svg, "#010203");
+        assert!(path.len() > 10, "{} path points", path.len());
+        let (x, y) = svg_texts(&svg)
+            .into_iter()
+            .find(|(_, t)| t == name)
+            .unwrap()
+            .0;
+        // The name's box in the SVG (its font is 10.5 px there; 0.55 em a character).
+        let (w, h) = (name.len() as f64 * 0.55 * 10.5, 12.0);
+        let clearance = path
+            .iter()
+            .map(|&(px, py)| {
+                let dx = (x - px).max(px - (x + w)).max(0.0);
+                let dy = (y - py).max(py - (y + h)).max(0.0);
+                dx.hypot(dy)
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            clearance >= 3.0,
+            "the name at ({x}, {y}) is {clearance:.1} px from the path"
+        );
     }
 
     /// No two tick labels of the 3-D figure are printed over each other where north's and
