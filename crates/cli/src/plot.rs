@@ -891,8 +891,9 @@ fn draw_sphere<DB: DrawingBackend>(chart: &mut Chart3d<'_, DB>, sph: &Sphere3d) 
 const NAME_CLEARANCE_PX: f64 = 6.0;
 
 /// A sphere's name at the top of the sphere: right of and below that point (over the sphere's
-/// top), or, when a path runs there ([`NAME_CLEARANCE_PX`]), above it, to its left, or left and
-/// below, whichever is first clear of the paths' drawn points `paths_px` (the clearest if none).
+/// top), or, when a path runs there ([`NAME_CLEARANCE_PX`]), right of and above it, left of and
+/// above it, or left of and below it, whichever is first clear of the paths' drawn points
+/// `paths_px` (the clearest if none is).
 fn sphere_label<DB: DrawingBackend>(
     chart: &Chart3d<'_, DB>,
     s: &Sphere3d,

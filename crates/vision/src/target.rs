@@ -37,9 +37,8 @@
 //! on noisy views the search grew slow and missed the pad (`vision_all_tracking` at 20 gray
 //! levels of pixel noise: the frame's detection, pad and obstacles, 20-21 ms median, the pad
 //! missed in 20 of 430 frames, its centre 4.9 px off at the 99th percentile; smoothed, 9-14
-//! ms, no miss, 2.1 px). A median
-//! keeps the cells' edges where a Gaussian would round them. Views at the simulator's nominal
-//! noise are searched as they are.
+//! ms, no miss, 2.1 px). A median keeps the cells' edges where a Gaussian would round them.
+//! Views at the simulator's nominal noise are searched as they are.
 //!
 //! ## Tracking
 //!
@@ -204,7 +203,7 @@ type Markers = (Vector<Vector<Point2f>>, Vector<i32>);
 /// The sensor noise above which a view is smoothed (a 3 x 3 median) before its markers are
 /// searched, gray levels (1 sigma, measured on the view: [`crate::noise_level`]). Three times
 /// the simulator's nominal 2; every view of the shipped vision scenarios measures 2.5 or less,
-/// so none is smoothed there. From `vision_all_tracking` at 5 to 20 gray levels of pixel noise
+/// so none is smoothed there. From `vision_all_tracking` at 7 to 20 gray levels of pixel noise
 /// (module doc): the detection takes a third to a half less time, the pad is missed in 0
 /// frames instead of 20 at 20 gray levels, and its centre is 0.02-0.03 px farther from the
 /// truth (median) at 7-10.
