@@ -887,13 +887,14 @@ fn draw_sphere<DB: DrawingBackend>(chart: &mut Chart3d<'_, DB>, sph: &Sphere3d) 
     Ok(())
 }
 
-/// Pixels a sphere's name keeps from the paths when it can.
-const NAME_CLEARANCE_PX: f64 = 6.0;
+/// Pixels a sphere's name keeps from the paths' drawn points when it can (their strokes are
+/// up to 3 px wide, and a glyph may start left of its text's origin).
+const NAME_CLEARANCE_PX: f64 = 12.0;
 
 /// A sphere's name at the top of the sphere: right of and below that point (over the sphere's
-/// top), or, when a path runs there ([`NAME_CLEARANCE_PX`]), right of and above it, left of and
-/// above it, or left of and below it, whichever is first clear of the paths' drawn points
-/// `paths_px` (the clearest if none is).
+/// top), or, when a path runs there ([`NAME_CLEARANCE_PX`]), moved 16 px right, right of and
+/// above the point, left of and above it, or left of and below it, whichever is first clear of
+/// the paths' drawn points `paths_px` (the clearest if none is).
 fn sphere_label<DB: DrawingBackend>(
     chart: &Chart3d<'_, DB>,
     s: &Sphere3d,
@@ -906,6 +907,7 @@ fn sphere_label<DB: DrawingBackend>(
     let wi = w.ceil() as i32;
     let offsets = [
         (0, 0),
+        (16, 0),
         (0, -(h as i32) - 4),
         (-wi - 6, -(h as i32) - 4),
         (-wi - 6, 0),
