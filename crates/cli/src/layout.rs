@@ -159,6 +159,13 @@ pub fn pushed_down(boxes: &[(f64, f64, f64, f64)], rows: usize) -> Vec<f64> {
         .collect()
 }
 
+/// The distance from point `(x, y)` to the box `(x, y, width, height)` (pixels), 0 inside it.
+pub fn box_distance_px(b: &(f64, f64, f64, f64), (x, y): (f64, f64)) -> f64 {
+    let dx = (b.0 - x).max(x - (b.0 + b.2)).max(0.0);
+    let dy = (b.1 - y).max(y - (b.1 + b.3)).max(0.0);
+    dx.hypot(dy)
+}
+
 /// Of the candidate places `(x, y, width, height)` (pixels) for one label, the index of the first
 /// at least `clear_px` from every point of `avoid` (a curve's drawn points), else of the one
 /// farthest from them; 0 when there are no points or no candidates.
@@ -166,11 +173,7 @@ pub fn clearest(candidates: &[(f64, f64, f64, f64)], avoid: &[(f64, f64)], clear
     let clearance = |b: &(f64, f64, f64, f64)| {
         avoid
             .iter()
-            .map(|&(x, y)| {
-                let dx = (b.0 - x).max(x - (b.0 + b.2)).max(0.0);
-                let dy = (b.1 - y).max(y - (b.1 + b.3)).max(0.0);
-                dx.hypot(dy)
-            })
+            .map(|&p| box_distance_px(b, p))
             .fold(f64::INFINITY, f64::min)
     };
     let scored: Vec<f64> = candidates.iter().map(clearance).collect();

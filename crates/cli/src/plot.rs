@@ -1242,11 +1242,7 @@ mod tests {
         let (w, h) = (name.len() as f64 * 0.55 * 10.5, 12.0);
         let clearance = path
             .iter()
-            .map(|&(px, py)| {
-                let dx = (x - px).max(px - (x + w)).max(0.0);
-                let dy = (y - py).max(py - (y + h)).max(0.0);
-                dx.hypot(dy)
-            })
+            .map(|&p| layout::box_distance_px(&(x, y, w, h), p))
             .fold(f64::INFINITY, f64::min);
         assert!(
             clearance >= 3.0,

@@ -25,6 +25,22 @@ fn truth(q: &UnitQuaternion<f64>, pos: &V3) -> (f64, f64) {
     (f * p.x / p.z, f * p.y / p.z)
 }
 
+/// A tracker of the whole 900 x 900 px image.
+fn tracker(det: PadDetector) -> PadTracker {
+    PadTracker::new(
+        det,
+        ImageFrame {
+            width_px: 900,
+            height_px: 900,
+        },
+    )
+}
+
+/// How far a detected pixel is from the true one, camera px.
+fn error_px(pixel: (f64, f64), truth: (f64, f64)) -> f64 {
+    (pixel.0 - truth.0).hypot(pixel.1 - truth.1)
+}
+
 fn full(step: f64) -> View {
     View {
         u0: -450.0,
@@ -55,7 +71,7 @@ fn the_pad_is_found_from_the_start_to_the_skids() {
             .detect(&img, &view)
             .unwrap_or_else(|e| panic!("{pos:?}: {e}"));
         let t = truth(&q, &pos);
-        let err = ((d.pixel.0 - t.0).powi(2) + (d.pixel.1 - t.1).powi(2)).sqrt();
+        let err = error_px(d.pixel, t);
         assert!(
             err < 0.5,
             "{pos:?}: {:?} against {t:?}: {err:.2} px",
@@ -133,13 +149,7 @@ fn a_pad_spec_out_of_range_is_refused_by_name() {
 #[test]
 fn the_tracker_keeps_the_pad_in_small_views_down_to_the_skids() {
     let det = PadDetector::new(PadSpec::nested_aruco()).unwrap();
-    let mut tr = PadTracker::new(
-        det,
-        ImageFrame {
-            width_px: 900,
-            height_px: 900,
-        },
-    );
+    let mut tr = tracker(det);
     let mut r = renderer(&[V3::zeros()], 2.0);
     let q = UnitQuaternion::from_euler_angles(0.03, -0.04, 0.4);
     let (mut found, mut worst) = (0, 0.0f64);
@@ -159,7 +169,7 @@ fn the_tracker_keeps_the_pad_in_small_views_down_to_the_skids() {
         if let Ok(d) = tr.update(&img, &view) {
             found += 1;
             let t = truth(&q, &pos);
-            worst = worst.max(((d.pixel.0 - t.0).powi(2) + (d.pixel.1 - t.1).powi(2)).sqrt());
+            worst = worst.max(error_px(d.pixel, t));
         }
     }
     assert!(found >= n - 3, "found in {found} of {n} frames");
@@ -198,7 +208,7 @@ fn the_pad_is_found_through_outdoor_corruptions() {
             let name = kind.name();
             match det.detect(&seen, &view) {
                 Ok(d) => {
-                    let err = ((d.pixel.0 - t.0).powi(2) + (d.pixel.1 - t.1).powi(2)).sqrt();
+                    let err = error_px(d.pixel, t);
                     assert!(err < 1.0, "{h} m, {name}: {err:.2} px");
                 }
                 Err(e) => assert!(kind == Outdoor::MotionBlur(16), "{h} m, {name}: {e}"),
@@ -214,13 +224,7 @@ fn the_pad_is_found_through_outdoor_corruptions() {
 #[test]
 fn the_pad_is_tracked_through_heavy_sensor_noise() {
     let fly = |det: PadDetector| {
-        let mut tr = PadTracker::new(
-            det,
-            ImageFrame {
-                width_px: 900,
-                height_px: 900,
-            },
-        );
+        let mut tr = tracker(det);
         let mut r = renderer(&[V3::zeros()], 20.0);
         let q = UnitQuaternion::from_euler_angles(-0.02, 0.03, -0.7);
         let (mut found, mut worst) = (0u32, 0.0f64);
@@ -233,7 +237,7 @@ fn the_pad_is_tracked_through_heavy_sensor_noise() {
             if let Ok(d) = tr.update(&img, &view) {
                 found += 1;
                 let t = truth(&q, &pos);
-                worst = worst.max(((d.pixel.0 - t.0).powi(2) + (d.pixel.1 - t.1).powi(2)).sqrt());
+                worst = worst.max(error_px(d.pixel, t));
             }
         }
         (found, worst)
