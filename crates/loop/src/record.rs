@@ -2,7 +2,7 @@
 //! flight, with the ground truth of every frame pair, in ofvision's recorded-frame format.
 
 use nalgebra::UnitQuaternion;
-use ofsim::render::{obstacle_spheres, true_affine, Renderer, Texture};
+use ofsim::render::{obstacle_spheres, true_affine, LandingPad, Renderer, Texture};
 use ofsim::scenario::Scenario;
 use ofvision::recorded::{Camera, FrameRow, RecordedError, SequenceWriter};
 use std::fmt;
@@ -32,6 +32,8 @@ pub enum RecordError {
         /// Frames the flight gives after `start_s`.
         available: usize,
     },
+    /// The flight could not be flown (its reason).
+    Flight(String),
     /// A file could not be written.
     Write(RecordedError),
 }
@@ -46,6 +48,7 @@ impl fmt::Display for RecordError {
                     "the flight gives only {available} frames after the start time"
                 )
             }
+            Self::Flight(why) => write!(f, "cannot fly the scenario to record: {why}"),
             Self::Write(e) => e.fmt(f),
         }
     }
@@ -73,15 +76,16 @@ impl Recording {
 }
 
 /// Render `rec.frames` frames of `sc`'s flight from `rec.start_s` into the folder `dir` (which
-/// the caller stages: the folder is complete only when this returns).
+/// the caller stages: the folder is complete only when this returns). A scenario that measures
+/// something from frames is flown with vision in the loop ([`crate::in_loop::fly`], its own
+/// estimator), as `ofvision fly` flies it; any other by the simulator alone.
 pub fn record(sc: &Scenario, rec: &Recording, dir: &Path) -> Result<(), RecordError> {
     rec.check()?;
     let mut sc = sc.clone();
     let frame_dt = 1.0 / sc.camera.rate_hz;
     sc.sim.log_every_s = frame_dt;
     sc.sim.stop_when_target_leaves_view = false;
-    let mut rows = Vec::new();
-    ofsim::sim::run(&sc, Some(&mut rows));
+    let rows = flown_rows(&sc)?;
     let picked: Vec<_> = rows
         .iter()
         .filter(|r| r.t_s + 1e-9 >= rec.start_s)
@@ -108,9 +112,27 @@ pub fn record(sc: &Scenario, rec: &Recording, dir: &Path) -> Result<(), RecordEr
     write_sequence(&sc, rec.pixel_noise, frames, dir).map_err(RecordError::Write)
 }
 
-/// Render each `(row, attitude, position)` of `frames` with `sc`'s camera, ground texture and
-/// seed into the recorded-frame folder `dir` (which the caller stages), each row given the true
-/// `A|b` from the previous frame (the writer [`record`] and the ULog replay share).
+/// The log rows of `sc`'s flight, with vision in the loop when it needs it; a flight the
+/// simulator refuses is an error with its reason.
+fn flown_rows(sc: &Scenario) -> Result<Vec<ofsim::log::LogRow>, RecordError> {
+    let mut rows = Vec::new();
+    let summary = if sc.needs_vision() {
+        crate::in_loop::fly(sc, None, Some(&mut rows), None)
+            .map_err(|e| RecordError::Flight(e.to_string()))?
+            .0
+    } else {
+        ofsim::sim::run(sc, Some(&mut rows))
+    };
+    match summary.exit_reason.strip_prefix("refused: ") {
+        Some(why) => Err(RecordError::Flight(why.to_string())),
+        None => Ok(rows),
+    }
+}
+
+/// Render each `(row, attitude, position)` of `frames` with `sc`'s camera, ground texture,
+/// landing pad (when it has one), obstacles and seed, on the exact render path, into the
+/// recorded-frame folder `dir` (which the caller stages), each row given the true `A|b` from the
+/// previous frame (the writer [`record`] and the ULog replay share).
 pub fn write_sequence(
     sc: &Scenario,
     pixel_noise: f64,
@@ -124,7 +146,11 @@ pub fn write_sequence(
         obstacle_spheres(&sc.obstacles),
         pixel_noise,
         sc.seed,
-    );
+    )
+    .with_pad(LandingPad::new(
+        sc.pad(),
+        nalgebra::Vector3::from(sc.target.position_ned_m),
+    ));
     let camera = Camera {
         f_px: cam.f_px,
         width_px: cam.section_px,
