@@ -13,8 +13,9 @@
 //!
 //! ## A detection
 //!
-//! [`PadDetector::detect`] runs OpenCV's `aruco::detectMarkers` (corners refined to subpixel)
-//! on a view and keeps the markers of the pad. Each gives the pad's centre as the intersection
+//! [`PadDetector::detect`] runs OpenCV's `aruco::detectMarkers` on a view (each marker's
+//! corners refined to subpixel over a window sized to its cells: [`MIN_SUBPIX_MODULE_PX`]) and
+//! keeps the markers of the pad. Each gives the pad's centre as the intersection
 //! of its diagonals (the image of a square's centre under perspective). The pad's markers lie
 //! in one plane about one centre, so all of them show the same pixels a metre: a smaller
 //! marker whose scale is more than [`SCALE_TOLERANCE`] off the largest's, or which is under
@@ -200,6 +201,55 @@ struct Found {
 /// Markers as OpenCV returns them: each one's four corners, and the ids.
 type Markers = (Vector<Vector<Point2f>>, Vector<i32>);
 
+/// A marker's module (one of the six cells across it, the black border's included), view
+/// pixels, from which its corners are refined to subpixel by `cornerSubPix` ([`refined`]);
+/// smaller markers keep the corners OpenCV's contour refinement gives.
+pub const MIN_SUBPIX_MODULE_PX: f32 = 4.0;
+
+/// A marker's corners refined to subpixel by `cornerSubPix` over a window of half a module
+/// each way (2 to 5 view px), when its module is at least [`MIN_SUBPIX_MODULE_PX`]; as found
+/// otherwise.
+///
+/// OpenCV 4.6 refines every marker over one fixed window (`cornerRefinementWinSize`, 5 px each
+/// way): on a marker of 40 view pixels, the size the tracker frames it at, that window reaches
+/// the cells inside the border and the corner is pulled onto theirs. Measured on 200 rendered
+/// views from 10 to 35 m at random yaw (2 gray levels of noise, the 4 m marker framed as the
+/// tracker frames it), the pad's centre was 0.70 px from the truth at the median, 3.0 at the
+/// 90th percentile and 7.4 at most; with the window from the module, 0.055, 0.11 and 0.17
+/// (contour refinement alone: 0.10, 0.23, 0.59). In the whole image binned by 3, where the
+/// search finds the 4 m marker 11 to 27 px across, contour refinement is the best of the three
+/// (0.32 px median against 1.2 for the fixed window), so small markers keep it. OpenCV 4.9
+/// made the same change (`relativeCornerRefinmentWinSize`).
+fn refined(
+    image: &impl core::ToInputArray,
+    corners: Vector<Point2f>,
+) -> Result<Vector<Point2f>, opencv::Error> {
+    let p: Vec<Point2f> = corners.iter().collect();
+    let edge = |i: usize| match (p.get(i), p.get((i + 1) % 4)) {
+        (Some(a), Some(b)) => (a.x - b.x).hypot(a.y - b.y),
+        _ => f32::NAN,
+    };
+    let module = (0..4).map(edge).sum::<f32>() / 24.0;
+    if p.len() != 4 || !(module >= MIN_SUBPIX_MODULE_PX) {
+        return Ok(corners);
+    }
+    let half = (module / 2.0).round().clamp(2.0, 5.0) as i32;
+    let mut out = corners;
+    let stop = core::TermCriteria::new(
+        core::TermCriteria_Type::COUNT as i32 | core::TermCriteria_Type::EPS as i32,
+        30,
+        0.1,
+    )?;
+    opencv::imgproc::corner_sub_pix(
+        image,
+        &mut out,
+        core::Size::new(half, half),
+        core::Size::new(-1, -1),
+        stop,
+    )?;
+    Ok(out)
+}
+
 /// The sensor noise above which a view is smoothed (a 3 x 3 median) before its markers are
 /// searched, gray levels (1 sigma, measured on the view: [`crate::noise_level`]). Three times
 /// the simulator's nominal 2; every view of the shipped vision scenarios measures 2.5 or less,
@@ -226,7 +276,9 @@ impl PadDetector {
             opencv::aruco::PREDEFINED_DICTIONARY_NAME::DICT_4X4_50,
         )?;
         let mut params = opencv::aruco::DetectorParameters::create()?;
-        params.set_corner_refinement_method(opencv::aruco::CORNER_REFINE_SUBPIX);
+        // Contour refinement here, then `cornerSubPix` over a window from each marker's size
+        // ([`refined`]).
+        params.set_corner_refinement_method(opencv::aruco::CORNER_REFINE_CONTOUR);
         Ok(Self {
             spec,
             denoise_above_gray: DENOISE_ABOVE_GRAY,
@@ -283,7 +335,7 @@ impl PadDetector {
         })
     }
 
-    /// OpenCV's markers in `m`: their corners and ids.
+    /// OpenCV's markers in `m`: their corners ([`refined`]) and ids.
     fn markers(&self, m: &impl core::ToInputArray) -> Result<Markers, TargetMiss> {
         let (mut corners, mut ids) = (Vector::<Vector<Point2f>>::new(), Vector::<i32>::new());
         opencv::aruco::detect_markers(
@@ -294,7 +346,11 @@ impl PadDetector {
             &self.params,
             &mut core::no_array(),
         )?;
-        Ok((corners, ids))
+        let mut out = Vector::<Vector<Point2f>>::with_capacity(corners.len());
+        for c in corners.iter() {
+            out.push(refined(m, c)?);
+        }
+        Ok((out, ids))
     }
 
     /// The pad in the pinhole `image` of `view`.
