@@ -146,8 +146,16 @@ pub fn fly_with(
 ) -> Result<(Summary, InLoop), LoopError> {
     estimator_of(sc).map_err(LoopError::Scenario)?;
     layer.estimator.set_lens(section_lens(&sc.camera));
+    let mut layer = layer.with_pad_corner_window(pad_corner_window(sc));
     let s = run_with_vision(sc, log, vision_log, &mut layer);
     Ok((s, layer))
+}
+
+/// The pad detector's fixed corner window `sc` asks for (`sensing.pad_corner_window_px`), or
+/// none for the detector's own.
+pub fn pad_corner_window(sc: &Scenario) -> Option<i32> {
+    let px = sc.sensing.pad_corner_window_px;
+    (px > 0).then(|| i32::try_from(px).unwrap_or(i32::MAX))
 }
 
 /// The lens the estimators measure the section of `camera` through ([`ofvision::lens`]): its

@@ -187,6 +187,8 @@ fn near_the_pad_a_lost_flow_is_held_and_the_touchdown_is_soft() {
             &[
                 ("controller.no_flow.hold_below_m", hold),
                 ("controller.validity.max_gate_reference_age_s", gate_age),
+                // The campaign was flown with OpenCV's fixed corner window: replayed with it.
+                ("sensing.pad_corner_window_px", "5"),
             ],
         );
         let sc = run_scenario(&base, Profile::Nominal, 0.0, 592).unwrap();
@@ -236,7 +238,11 @@ fn a_stale_filtered_flow_does_not_gate_the_estimates_that_land_the_vehicle() {
     let impact = |age: &str| {
         let base = load(
             "vision_avoidance_collision",
-            &[("controller.validity.max_gate_reference_age_s", age)],
+            &[
+                ("controller.validity.max_gate_reference_age_s", age),
+                // The campaign was flown with OpenCV's fixed corner window: replayed with it.
+                ("sensing.pad_corner_window_px", "5"),
+            ],
         );
         let sc = run_scenario(&base, Profile::Nominal, 0.0, 23).unwrap();
         let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();

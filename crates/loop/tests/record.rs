@@ -96,5 +96,8 @@ fn recorded_frames_show_the_scenarios_landing_pad() {
         .zip(&b.data)
         .filter(|(x, y)| x.abs_diff(**y) > 100)
         .count();
-    assert!(apart * 5 > n, "{apart} of {n} pixels over 100 gray levels apart");
+    assert!(
+        apart * 5 > n,
+        "{apart} of {n} pixels over 100 gray levels apart"
+    );
 }

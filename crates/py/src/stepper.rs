@@ -83,7 +83,8 @@ fn fly(sc: ofsim::scenario::Scenario, mut pilot: ChannelPilot) {
 fn layer(sc: &ofsim::scenario::Scenario) -> Result<ofvision::pipeline::InLoop, String> {
     let kind = ofloop::estimator_of(sc).map_err(|e| e.to_string())?;
     let mut layer =
-        ofloop::InLoop::new(ofloop::build_estimator(sc, kind).map_err(|e| e.to_string())?);
+        ofloop::InLoop::new(ofloop::build_estimator(sc, kind).map_err(|e| e.to_string())?)
+            .with_pad_corner_window(ofloop::in_loop::pad_corner_window(sc));
     layer
         .estimator
         .set_lens(ofloop::in_loop::section_lens(&sc.camera));

@@ -39,6 +39,8 @@ pub struct InLoop {
     tracker: Option<PadTracker>,
     last_target_px: Option<(f64, f64)>,
     obstacles: Option<ObstacleDetector>,
+    /// The pad detector's fixed corner window, if not its own ([`PadDetector::with_corner_window`]).
+    pad_corner_window_px: Option<i32>,
     /// Frames estimated.
     pub frames: u64,
     /// Failed estimates (sent with quality 0, which the controller refuses).
@@ -61,6 +63,7 @@ impl InLoop {
             tracker: None,
             last_target_px: None,
             obstacles: None,
+            pad_corner_window_px: None,
             frames: 0,
             failures: 0,
             estimate_s: 0.0,
@@ -73,6 +76,15 @@ impl InLoop {
     pub fn keeping_frames(self) -> Self {
         Self {
             kept_frames: Some(Vec::new()),
+            ..self
+        }
+    }
+
+    /// With the pad detector refining corners over OpenCV's fixed half-window of `px` instead of
+    /// its own ([`PadDetector::with_corner_window`]; `None`: its own).
+    pub fn with_pad_corner_window(self, px: Option<i32>) -> Self {
+        Self {
+            pad_corner_window_px: px,
             ..self
         }
     }
@@ -130,8 +142,9 @@ impl InLoop {
     ) {
         if self.tracker.is_none() {
             let lens = image_lens(req);
+            let window = self.pad_corner_window_px;
             self.tracker = PadDetector::new(PadSpec::nested_aruco()).ok().map(|d| {
-                let d = d.with_lens(lens);
+                let d = d.with_lens(lens).with_corner_window(window);
                 let (width_px, height_px) = req.image_px;
                 PadTracker::new(
                     d,

@@ -206,34 +206,50 @@ type Markers = (Vector<Vector<Point2f>>, Vector<i32>);
 /// smaller markers keep the corners OpenCV's contour refinement gives.
 pub const MIN_SUBPIX_MODULE_PX: f32 = 4.0;
 
-/// A marker's corners refined to subpixel by `cornerSubPix` over a window of half a module
-/// each way (2 to 5 view px), when its module is at least [`MIN_SUBPIX_MODULE_PX`]; as found
+/// A marker's corners refined to subpixel by `cornerSubPix` over a window sized to its cells,
+/// when its module (a sixth of its side) is at least [`MIN_SUBPIX_MODULE_PX`]; as found
 /// otherwise.
 ///
 /// OpenCV 4.6 refines every marker over one fixed window (`cornerRefinementWinSize`, 5 px each
-/// way): on a marker of 40 view pixels, the size the tracker frames it at, that window reaches
-/// the cells inside the border and the corner is pulled onto theirs. Measured on 200 rendered
-/// views from 10 to 35 m at random yaw (2 gray levels of noise, the 4 m marker framed as the
-/// tracker frames it), the pad's centre was 0.70 px from the truth at the median, 3.0 at the
-/// 90th percentile and 7.4 at most; with the window from the module, 0.055, 0.11 and 0.17
-/// (contour refinement alone: 0.10, 0.23, 0.59). In the whole image binned by 3, where the
-/// search finds the 4 m marker 11 to 27 px across, contour refinement is the best of the three
-/// (0.32 px median against 1.2 for the fixed window), so small markers keep it. OpenCV 4.9
-/// made the same change (`relativeCornerRefinmentWinSize`).
+/// way): on a marker of 40 view pixels, the size the tracker frames it at, a window turned
+/// against the marker's edges reaches past its border cell (inside, onto the code's cells;
+/// outside, past the white quiet zone onto the ground) and the corner is pulled onto their
+/// edges, at any yaw but about 0. An axis-aligned window of half-width `w` reaches
+/// `w (|cos t| + |sin t|)` along a marker edge at angle `t`, so the window here is the largest
+/// that stays within 0.9 of a module of the corner with a pixel to spare for the corner's first
+/// guess: `w = floor(0.9 m / s - 1)`, `s = |cos t| + |sin t|` measured from the corners, 2 to 5
+/// px (5 for the tracked marker axis-aligned, as OpenCV's; 3 at 45 deg).
+///
+/// Measured on 200 seeded views from 10 to 35 m at random yaw, the 4 m marker framed as the
+/// tracker frames it (`cargo run --release -p ofvision --example pad_corners`): the pad's centre
+/// 0.049 px from the truth at the median, 0.10 at the 90th percentile, 0.20 at most; with
+/// OpenCV's fixed window 0.49, 2.9 and 4.9; with contour refinement alone 0.093, 0.21 and 0.35.
+/// In the whole image binned by 3 (`-- 15 35 3`), where the search finds the marker 11 to 27 px
+/// across, contour refinement is the better (0.36 px median against 1.2 for the fixed window),
+/// so small markers keep it. OpenCV 4.9 made a change of the same kind
+/// (`relativeCornerRefinmentWinSize`).
 fn refined(
     image: &impl core::ToInputArray,
     corners: Vector<Point2f>,
 ) -> Result<Vector<Point2f>, opencv::Error> {
     let p: Vec<Point2f> = corners.iter().collect();
+    // Each edge's length and its extent along the image axes (|dx| + |dy|).
     let edge = |i: usize| match (p.get(i), p.get((i + 1) % 4)) {
-        (Some(a), Some(b)) => (a.x - b.x).hypot(a.y - b.y),
-        _ => f32::NAN,
+        (Some(a), Some(b)) => (
+            (a.x - b.x).hypot(a.y - b.y),
+            (a.x - b.x).abs() + (a.y - b.y).abs(),
+        ),
+        _ => (f32::NAN, f32::NAN),
     };
-    let module = (0..4).map(edge).sum::<f32>() / 24.0;
+    let (len, extent) = (0..4)
+        .map(edge)
+        .fold((0.0, 0.0), |(l, e), (a, b)| (l + a, e + b));
+    let module = len / 24.0;
     if p.len() != 4 || !(module >= MIN_SUBPIX_MODULE_PX) {
         return Ok(corners);
     }
-    let half = (module / 2.0).round().clamp(2.0, 5.0) as i32;
+    let spread = extent / len; // 1 for an axis-aligned marker, sqrt(2) at 45 deg
+    let half = (0.9 * module / spread - 1.0).floor().clamp(2.0, 5.0) as i32;
     let mut out = corners;
     let stop = core::TermCriteria::new(
         core::TermCriteria_Type::COUNT as i32 | core::TermCriteria_Type::EPS as i32,
@@ -265,6 +281,8 @@ pub struct PadDetector {
     denoise_above_gray: f64,
     dictionary: core::Ptr<opencv::aruco::Dictionary>,
     params: core::Ptr<opencv::aruco::DetectorParameters>,
+    /// OpenCV's fixed corner half-window, px, instead of [`refined`]'s.
+    fixed_window_px: Option<i32>,
     lens: Option<ImageLens>,
 }
 
@@ -284,8 +302,26 @@ impl PadDetector {
             denoise_above_gray: DENOISE_ABOVE_GRAY,
             dictionary,
             params,
+            fixed_window_px: None,
             lens: None,
         })
+    }
+
+    /// The same detector refining corners as OpenCV 4.6 does, `cornerSubPix` over a fixed
+    /// half-window of `px` view pixels for every marker (5: OpenCV's default, and this
+    /// detector's before [`refined`]); `None`: the window sized to each marker ([`refined`]). A
+    /// window outside 1 to 20 px is refused when [`PadDetector::detect`] runs.
+    pub fn with_corner_window(mut self, px: Option<i32>) -> Self {
+        self.fixed_window_px = px;
+        if let Some(w) = px {
+            self.params
+                .set_corner_refinement_method(opencv::aruco::CORNER_REFINE_SUBPIX);
+            self.params.set_corner_refinement_win_size(w);
+        } else {
+            self.params
+                .set_corner_refinement_method(opencv::aruco::CORNER_REFINE_CONTOUR);
+        }
+        self
     }
 
     /// The same detector smoothing views whose noise is above `gray` levels instead of
@@ -313,6 +349,10 @@ impl PadDetector {
 
     /// The pad in `image`, which shows `view` of the camera's image.
     pub fn detect(&self, image: &GrayImage, view: &View) -> Result<TargetDetection, TargetMiss> {
+        if let Some(w) = self.fixed_window_px {
+            require((1..=20).contains(&w), "corner_window_px", w, "1 to 20 px")
+                .map_err(TargetMiss::BadParameter)?;
+        }
         let n = image.width as usize * image.height as usize;
         if n == 0 || image.data.len() != n {
             return Err(TargetMiss::BadView(format!(
@@ -346,6 +386,9 @@ impl PadDetector {
             &self.params,
             &mut core::no_array(),
         )?;
+        if self.fixed_window_px.is_some() {
+            return Ok((corners, ids));
+        }
         let mut out = Vector::<Vector<Point2f>>::with_capacity(corners.len());
         for c in corners.iter() {
             out.push(refined(m, c)?);

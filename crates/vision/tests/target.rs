@@ -177,6 +177,38 @@ fn the_tracker_keeps_the_pad_in_small_views_down_to_the_skids() {
     assert!(worst < 1.5, "worst error {worst:.2} px");
 }
 
+/// A yawed approach: the tracker frames the 4 m marker about 40 view pixels across, where
+/// OpenCV 4.6's fixed corner window (5 px each way) pulled the corners onto the inner cells at
+/// any yaw but 0 (the centre 2-7 px off from 15 to 30 m). The window sized to the marker's
+/// cells keeps every tracked frame within a fifth of a pixel.
+#[test]
+fn the_tracked_pad_is_found_to_a_fifth_of_a_pixel_at_any_yaw() {
+    let mut errors = Vec::new();
+    for h in [12.0, 18.0, 24.0, 30.0] {
+        for yaw in [0.0, 0.4, 0.785, 1.9, -2.6] {
+            let q = UnitQuaternion::from_euler_angles(0.01, -0.02, yaw);
+            let pos = V3::new(0.3, -0.2, -h);
+            let mut tr = tracker(PadDetector::new(PadSpec::nested_aruco()).unwrap());
+            let mut r = renderer(&[V3::zeros()], 2.0);
+            for _ in 0..5 {
+                let view = tr.plan((0.0, 0.0));
+                let tracked = tr.tracking();
+                let img = r.render_view(&q, &pos, &view).unwrap();
+                let found = tr.update(&img, &view);
+                if tracked {
+                    let d = found.unwrap_or_else(|e| panic!("{h} m, yaw {yaw}: {e}"));
+                    errors.push(error_px(d.pixel, truth(&q, &pos)));
+                }
+            }
+        }
+    }
+    errors.sort_by(f64::total_cmp);
+    let (median, worst) = (errors[errors.len() / 2], errors[errors.len() - 1]);
+    assert!(errors.len() >= 60, "{} tracked frames", errors.len());
+    assert!(median < 0.08, "median {median:.3} px");
+    assert!(worst < 0.2, "worst {worst:.3} px");
+}
+
 /// The pad under the outdoor corruptions of `ofvision::outdoor` (motion blur, tone curves,
 /// clipped and dim exposure, JPEG, vignetting, dead pixels, low light, a cloud's shadow, several
 /// at once), from 20 m to 0.4 m: found in every frame but the longest blur's, its centre within

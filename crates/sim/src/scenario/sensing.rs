@@ -23,7 +23,15 @@ pub struct Sensing {
     /// A target found with a lower confidence (0-1) is no measurement. Ours: 0.2 (a marker of
     /// about 18 px; ofvision's confidence).
     pub min_target_confidence: f64,
+    /// The pad's corner refinement, view px: 0 (ours) sizes each marker's `cornerSubPix` window
+    /// to its cells and its turn in the image; 1 to [`MAX_PAD_CORNER_WINDOW_PX`] is OpenCV's own
+    /// subpixel refinement over that fixed half-window, 5 its default and ofvision's before
+    /// (`ofvision::target::PadDetector::with_corner_window`). Ours: 0.
+    pub pad_corner_window_px: u32,
 }
+
+/// The largest fixed corner window `sensing.pad_corner_window_px` takes, view px.
+pub const MAX_PAD_CORNER_WINDOW_PX: u32 = 20;
 
 impl Default for Sensing {
     fn default() -> Self {
@@ -32,6 +40,7 @@ impl Default for Sensing {
             obstacles: Source::Truth,
             render: RenderMode::Atlas,
             min_target_confidence: 0.2,
+            pad_corner_window_px: 0,
         }
     }
 }

@@ -147,6 +147,12 @@ impl Scenario {
                 K::Invalid("a confidence is 0 to 1"),
             ));
         }
+        if self.sensing.pad_corner_window_px > super::sensing::MAX_PAD_CORNER_WINDOW_PX {
+            return Err(at(
+                "sensing.pad_corner_window_px",
+                K::Invalid("0 (sized to the marker) or a fixed window of 1 to 20 px"),
+            ));
+        }
         if self.sensing.target == Source::Vision && self.pad() == PadKind::None {
             return Err(at(
                 "target.pad",
