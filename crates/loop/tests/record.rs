@@ -1,6 +1,8 @@
 //! `ofvision record` on scenarios that measure from frames: the recording follows the flight
 //! `ofvision fly` flies, and its frames show what that flight saw (the landing pad).
 
+#![allow(clippy::unwrap_used, clippy::indexing_slicing, clippy::panic)]
+
 use ofloop::record::{record, write_sequence, Recording};
 use ofsim::render::PadKind;
 use ofsim::scenario::Scenario;
@@ -79,7 +81,7 @@ fn recorded_frames_show_the_scenarios_landing_pad() {
         ));
         let pos =
             nalgebra::Vector3::new(r.x_ned_m.unwrap(), r.y_ned_m.unwrap(), r.z_ned_m.unwrap());
-        (r.clone(), q, pos)
+        (*r, q, pos)
     });
     let frames: Vec<_> = frames.collect();
     let mut bare = sc.clone();

@@ -202,13 +202,8 @@ struct Found {
 type Markers = (Vector<Vector<Point2f>>, Vector<i32>);
 
 /// A marker's module (one of the six cells across it, the black border's included), view
-/// pixels, from which its corners are refined to subpixel by `cornerSubPix` ([`refined`]);
-/// smaller markers keep the corners OpenCV's contour refinement gives.
-pub const MIN_SUBPIX_MODULE_PX: f32 = 4.0;
-
-/// A marker's corners refined to subpixel by `cornerSubPix` over a window sized to its cells,
-/// when its module (a sixth of its side) is at least [`MIN_SUBPIX_MODULE_PX`]; as found
-/// otherwise.
+/// pixels, from which its corners are refined to subpixel by `cornerSubPix` over a window sized
+/// to its cells; smaller markers keep the corners OpenCV's contour refinement gives.
 ///
 /// OpenCV 4.6 refines every marker over one fixed window (`cornerRefinementWinSize`, 5 px each
 /// way): on a marker of 40 view pixels, the size the tracker frames it at, a window turned
@@ -228,6 +223,11 @@ pub const MIN_SUBPIX_MODULE_PX: f32 = 4.0;
 /// across, contour refinement is the better (0.36 px median against 1.2 for the fixed window),
 /// so small markers keep it. OpenCV 4.9 made a change of the same kind
 /// (`relativeCornerRefinmentWinSize`).
+pub const MIN_SUBPIX_MODULE_PX: f32 = 4.0;
+
+/// A marker's corners refined to subpixel by `cornerSubPix` over a window sized to its cells,
+/// when its module (a sixth of its side) is at least [`MIN_SUBPIX_MODULE_PX`] (whose doc says
+/// why, and how well); as found otherwise.
 fn refined(
     image: &impl core::ToInputArray,
     corners: Vector<Point2f>,
@@ -245,7 +245,7 @@ fn refined(
         .map(edge)
         .fold((0.0, 0.0), |(l, e), (a, b)| (l + a, e + b));
     let module = len / 24.0;
-    if p.len() != 4 || !(module >= MIN_SUBPIX_MODULE_PX) {
+    if p.len() != 4 || module.is_nan() || module < MIN_SUBPIX_MODULE_PX {
         return Ok(corners);
     }
     let spread = extent / len; // 1 for an axis-aligned marker, sqrt(2) at 45 deg
@@ -281,7 +281,7 @@ pub struct PadDetector {
     denoise_above_gray: f64,
     dictionary: core::Ptr<opencv::aruco::Dictionary>,
     params: core::Ptr<opencv::aruco::DetectorParameters>,
-    /// OpenCV's fixed corner half-window, px, instead of [`refined`]'s.
+    /// OpenCV's fixed corner half-window, px, instead of the one sized to each marker.
     fixed_window_px: Option<i32>,
     lens: Option<ImageLens>,
 }
@@ -295,7 +295,7 @@ impl PadDetector {
         )?;
         let mut params = opencv::aruco::DetectorParameters::create()?;
         // Contour refinement here, then `cornerSubPix` over a window from each marker's size
-        // ([`refined`]).
+        // (`refined`).
         params.set_corner_refinement_method(opencv::aruco::CORNER_REFINE_CONTOUR);
         Ok(Self {
             spec,
@@ -309,7 +309,7 @@ impl PadDetector {
 
     /// The same detector refining corners as OpenCV 4.6 does, `cornerSubPix` over a fixed
     /// half-window of `px` view pixels for every marker (5: OpenCV's default, and this
-    /// detector's before [`refined`]); `None`: the window sized to each marker ([`refined`]). A
+    /// detector's before); `None`: the window sized to each marker ([`MIN_SUBPIX_MODULE_PX`]). A
     /// window outside 1 to 20 px is refused when [`PadDetector::detect`] runs.
     pub fn with_corner_window(mut self, px: Option<i32>) -> Self {
         self.fixed_window_px = px;
@@ -375,7 +375,7 @@ impl PadDetector {
         })
     }
 
-    /// OpenCV's markers in `m`: their corners ([`refined`]) and ids.
+    /// OpenCV's markers in `m`: their corners (`refined`) and ids.
     fn markers(&self, m: &impl core::ToInputArray) -> Result<Markers, TargetMiss> {
         let (mut corners, mut ids) = (Vector::<Vector<Point2f>>::new(), Vector::<i32>::new());
         opencv::aruco::detect_markers(
