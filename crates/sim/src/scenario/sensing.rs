@@ -24,8 +24,8 @@ pub struct Sensing {
     /// about 18 px; ofvision's confidence).
     pub min_target_confidence: f64,
     /// The pad's corner refinement, view px: 0 (ours) sizes each marker's `cornerSubPix` window
-    /// to its cells and its turn in the image; 1 to 20 is OpenCV's own
-    /// subpixel refinement over that fixed half-window, 5 its default and ofvision's before
+    /// to its cells and its turn in the image; 1 to 20 is OpenCV's own subpixel refinement over
+    /// that fixed half-window, 5 its default and ofvision's before
     /// (`ofvision::target::PadDetector::with_corner_window`). Ours: 0.
     pub pad_corner_window_px: u32,
 }
