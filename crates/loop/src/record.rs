@@ -123,7 +123,7 @@ fn flown_rows(sc: &Scenario) -> Result<Vec<ofsim::log::LogRow>, RecordError> {
     } else {
         ofsim::sim::run(sc, Some(&mut rows))
     };
-    match summary.exit_reason.strip_prefix("refused: ") {
+    match summary.refusal() {
         Some(why) => Err(RecordError::Flight(why.to_string())),
         None => Ok(rows),
     }

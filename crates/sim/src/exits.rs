@@ -101,7 +101,7 @@ impl Exit {
     /// A run that was not flown (its status is [`ExitStatus::Diverged`], so that no campaign
     /// counts it as a success).
     pub fn refused(why: &str) -> Self {
-        Self::new(ExitStatus::Diverged, format!("refused: {why}"), 0.0)
+        Self::new(ExitStatus::Diverged, format!("{REFUSED}{why}"), 0.0)
     }
 
     fn new(status: ExitStatus, reason: String, flight_time_s: f64) -> Self {
@@ -113,3 +113,6 @@ impl Exit {
         }
     }
 }
+
+/// The start of a refused run's exit reason ([`Exit::refused`]).
+pub(crate) const REFUSED: &str = "refused: ";

@@ -91,6 +91,11 @@ impl Summary {
         Self::new(sc).finish(Exit::refused(why))
     }
 
+    /// Why the run was not flown, if it was refused ([`Summary::refused`]).
+    pub fn refusal(&self) -> Option<&str> {
+        self.exit_reason.strip_prefix(crate::exits::REFUSED)
+    }
+
     /// A summary with nothing measured yet (and the timeout exit, until another one).
     pub fn new(sc: &Scenario) -> Self {
         Self {
