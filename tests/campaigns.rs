@@ -38,6 +38,7 @@ const CASES: &[(Profile, f64, &str, u64)] = &[
     (Profile::ThrustSaturation, 1.15, "noisy_tracking", 24), // 100 % of 10 000
     (Profile::LateObstacle, 1.0, "avoidance_on_path", 24), // 100 % of 10 000
     (Profile::LatencyJitter, 0.1, "noisy_tracking", 24), // 100 % of 10 000
+    (Profile::Heading, std::f64::consts::PI, "noisy_tracking", 24), // 100 % of 10 000
 ];
 
 #[test]
@@ -266,4 +267,48 @@ fn jittered_runs_replay_and_zero_latency_is_untouched() {
     let without = ofsim::sim::run(&off, Some(&mut loff));
     assert_eq!(lon, loff);
     assert_eq!(on.impact_speed_m_s, without.impact_speed_m_s);
+}
+
+/// The `heading` profile turns each run's start yaw and yaw setpoint alike, over the whole
+/// circle, and leaves the start where the nominal run has it (the draw comes after the
+/// start's); every other profile's runs are the nominal's.
+#[test]
+fn the_heading_profile_turns_the_start_and_the_setpoint_alike() {
+    use ofsim::campaign::run_scenario;
+    let sc = scenario("noisy_tracking");
+    let pi = std::f64::consts::PI;
+    let mut yaws = Vec::new();
+    for i in 0..64 {
+        let nominal = run_scenario(&sc, Profile::Nominal, 0.0, i).unwrap();
+        let turned = run_scenario(&sc, Profile::Heading, pi, i).unwrap();
+        let yaw = turned.initial.attitude_rpy_rad[2];
+        assert_eq!(
+            turned.initial.position_ned_m,
+            nominal.initial.position_ned_m
+        );
+        assert!(yaw > -pi && yaw <= pi, "{yaw}");
+        assert!((f64::from(turned.controller.params.yaw_sp_rad) - yaw).abs() < 1e-6);
+        let lat = run_scenario(&sc, Profile::Latency, 0.05, i).unwrap();
+        assert_eq!(
+            lat.initial.attitude_rpy_rad,
+            nominal.initial.attitude_rpy_rad
+        );
+        yaws.push(yaw);
+    }
+    // Uniform over the circle: every quadrant drawn.
+    for q in 0..4 {
+        let lo = -pi + f64::from(q) * pi / 2.0;
+        assert!(
+            yaws.iter().any(|y| (lo..lo + pi / 2.0).contains(y)),
+            "{yaws:?}"
+        );
+    }
+    // A level of 0 is the nominal run; a small level stays within it.
+    let zero = run_scenario(&sc, Profile::Heading, 0.0, 5).unwrap();
+    assert_eq!(
+        zero.initial.attitude_rpy_rad[2],
+        sc.initial.attitude_rpy_rad[2]
+    );
+    let small = run_scenario(&sc, Profile::Heading, 0.1, 5).unwrap();
+    assert!(small.initial.attitude_rpy_rad[2].abs() <= 0.1);
 }

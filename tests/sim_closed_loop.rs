@@ -356,3 +356,49 @@ fn a_target_lost_near_the_ground_is_found_again_by_climbing() {
     let (s, _) = fly(&scenario("tracking", &off));
     assert_eq!(s.exit, ExitStatus::Timeout, "{}", s.exit_reason);
 }
+
+/// The worst distance between two flights' positions, row by row, m.
+fn departure(a: &[LogRow], b: &[LogRow]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| (a.pos_ned_m - b.pos_ned_m).norm())
+        .fold(0.0, f64::max)
+}
+
+/// The law is written in NED and the heading is the yaw loop's alone: the paper's tracking
+/// flown at another heading (the start's yaw and the setpoint turned alike) flies the same
+/// path. With the attitude following its setpoint (eq (2)) only rounding differs (under 1e-6 m
+/// here); on the rigid
+/// body the attitude loop's axes differ too (the RMAX's roll and pitch inertias differ by six
+/// times, each axis with its own gains of eq (23) but one torque limit and the gyroscopic
+/// coupling). The start is 35 deg off the vertical, inside the camera's field of view at every
+/// heading (the paper's, 55 deg off, is inside its diagonal only: at most headings it starts
+/// outside the view).
+#[test]
+fn the_tracking_flies_the_same_path_at_any_heading() {
+    let start = ("initial.position_ned_m", "[10.0, 10.0, -20.0]");
+    for (name, tol_m) in [("ideal_attitude", 1e-5), ("rigid_body", 0.05)] {
+        let model = ("vehicle_model", &*format!("\"{name}\""));
+        let (s0, rows0) = fly(&scenario("tracking", &[start, model]));
+        assert_landed(&s0);
+        for yaw in ["0.8", "-2.4", "3.1"] {
+            let rpy = format!("[0.0, 0.0, {yaw}]");
+            let turned = [
+                start,
+                model,
+                ("initial.attitude_rpy_rad", &rpy),
+                ("controller.yaw_sp_rad", yaw),
+            ];
+            let (s, rows) = fly(&scenario("tracking", &turned));
+            assert_landed(&s);
+            let worst = departure(&rows, &rows0);
+            println!("{name} yaw {yaw}: {} rows, worst {worst:.2e} m", rows.len());
+            assert!(
+                worst < tol_m,
+                "{name} yaw {yaw}: the path departs by {worst} m"
+            );
+            let dt = (s.flight_time_s - s0.flight_time_s).abs();
+            assert!(dt < 0.05, "{name} yaw {yaw}: flight time differs by {dt} s");
+        }
+    }
+}

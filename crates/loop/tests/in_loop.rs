@@ -170,6 +170,43 @@ fn with_the_target_from_the_frames_it_lands_on_the_pad() {
     assert!(p99 < 0.02, "pad height error p99 {p99}");
 }
 
+/// The same at other headings (the start's yaw and the setpoint turned alike, as the `heading`
+/// campaign profile turns them): the pad is seen turned in the image, its cells at any angle
+/// to the pixel grid (OpenCV's fixed corner window drew the centre 3 px off there, at yaw 0
+/// not: with it, `sensing.pad_corner_window_px = 5`, the first flight's p99 is 5.6e-3 rad
+/// against 1.4e-3).
+#[test]
+fn with_the_target_from_the_frames_it_lands_at_any_heading() {
+    for (start, yaw) in [
+        ("[8.0, -6.0, -20.0]", "0.8"),
+        ("[-10.0, 4.0, -18.0]", "-2.4"),
+    ] {
+        let rpy = format!("[0.0, 0.0, {yaw}]");
+        let sc = load(
+            "vision_all_tracking",
+            &[
+                ("initial.position_ned_m", start),
+                ("initial.attitude_rpy_rad", &rpy),
+                ("controller.yaw_sp_rad", yaw),
+            ],
+        );
+        let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();
+        assert_eq!(s.exit, ExitStatus::Landed, "yaw {yaw}: {}", s.exit_reason);
+        assert!(s.impact_speed_m_s.unwrap() < 0.5, "yaw {yaw}");
+        assert!(s.landing_error_m.unwrap() < 0.5, "yaw {yaw}");
+        let v = s.vision.unwrap();
+        let p99 = v.target_error_p99_rad.unwrap();
+        println!(
+            "yaw {yaw}: found {}/{}, bearing p99 {p99:.2e} rad, height p99 {:?}",
+            v.target_found, v.target_frames, v.pad_height_error_p99_rel
+        );
+        assert!(v.target_found * 100 >= v.target_frames * 95, "yaw {yaw}");
+        assert!(p99 < 3e-3, "yaw {yaw}: bearing error p99 {p99} rad");
+        let p99 = v.pad_height_error_p99_rel.unwrap();
+        assert!(p99 < 0.02, "yaw {yaw}: pad height error p99 {p99}");
+    }
+}
+
 /// The class of the all-vision hard touchdowns (README): in the last decimetre the section
 /// sees a few cells of the smallest marker, the flow is refused past its hold, the no-flow
 /// fallback climbs, and the flow it comes back to reads the climb as a large one. Run 592 of

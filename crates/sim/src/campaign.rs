@@ -47,6 +47,9 @@ pub enum Profile {
     LateObstacle,
     /// Flow and target latency, s, with [`LATENCY_JITTER_S`] of jitter.
     LatencyJitter,
+    /// Largest turn of the scenario's headings (the start's yaw and the yaw setpoint, one
+    /// uniform draw for both), rad: the target, the pad and the ground seen at any heading.
+    Heading,
 }
 
 /// The jitter of the `latency_jitter` profile, s (one normal draw a frame): USB/CSI transfer
@@ -55,7 +58,7 @@ pub const LATENCY_JITTER_S: f64 = 0.01;
 
 impl Profile {
     /// Every profile.
-    pub const ALL: [Self; 11] = [
+    pub const ALL: [Self; 12] = [
         Self::Nominal,
         Self::FrameDrop,
         Self::Latency,
@@ -67,6 +70,7 @@ impl Profile {
         Self::ThrustSaturation,
         Self::LateObstacle,
         Self::LatencyJitter,
+        Self::Heading,
     ];
 
     /// Its name on the command line and in the JSON.
@@ -83,6 +87,7 @@ impl Profile {
             Self::ThrustSaturation => "thrust_saturation",
             Self::LateObstacle => "late_obstacle",
             Self::LatencyJitter => "latency_jitter",
+            Self::Heading => "heading",
         }
     }
 
@@ -100,6 +105,7 @@ impl Profile {
             Self::ThrustSaturation => "largest thrust over the weight",
             Self::LateObstacle => "obstacle detection range, m (from the scenario's own start: random starts rarely pass an obstacle)",
             Self::LatencyJitter => "flow and target latency, s, plus 10 ms of jitter (a normal draw a frame)",
+            Self::Heading => "largest turn of the start's yaw and the yaw setpoint (one uniform draw for both), rad",
         }
     }
 
@@ -117,6 +123,7 @@ impl Profile {
             Self::ThrustSaturation => 1.15,
             Self::LateObstacle => 1.0,
             Self::LatencyJitter => 0.1,
+            Self::Heading => std::f64::consts::PI,
         }
     }
 
@@ -168,6 +175,8 @@ impl Profile {
                 sc.latency.target_s = level;
                 sc.latency.jitter_s = LATENCY_JITTER_S;
             }
+            // Drawn in `run_scenario`, from the run's stream.
+            Self::Heading => {}
         }
     }
 }
@@ -213,8 +222,10 @@ pub const OBSTACLE_START_JITTER_M: f64 = 0.3;
 /// target within 35 deg of the vertical; a scenario with obstacles keeps its start, moved by up
 /// to [`OBSTACLE_START_JITTER_M`] on each axis, so that its obstacles stay where the flight
 /// meets them; `late_obstacle` keeps the scenario's start), the profile's faults at `level`,
-/// the run's seed (a new ground texture, new sensor noise). A level the scenario's checks
-/// refuse (a rate of 1, a NaN) is that error.
+/// the run's seed (a new ground texture, new sensor noise); the `heading` profile turns the
+/// start's yaw and the yaw setpoint by one draw uniform in `[-level, level]` rad (wrapped to
+/// `(-pi, pi]`), the draw after the start's, so that every other profile's runs are as they
+/// were. A level the scenario's checks refuse (a rate of 1, a NaN) is that error.
 pub fn run_scenario(
     base: &Scenario,
     p: Profile,
@@ -239,6 +250,10 @@ pub fn run_scenario(
             *x += r.random_range(-j..j);
         }
     }
+    if p == Profile::Heading {
+        let u: f64 = r.random();
+        turn_headings(&mut sc, (2.0 * u - 1.0) * level);
+    }
     sc.imu.attitude_noise_rad = sc.imu.attitude_noise_rad.max(0.002);
     sc.imu.gyro_noise_rad_s = sc.imu.gyro_noise_rad_s.max(0.005);
     p.apply(&mut sc, level);
@@ -249,6 +264,23 @@ pub fn run_scenario(
         kind: e.kind,
     })?;
     Ok(sc)
+}
+
+/// Turn the scenario's start yaw and its yaw setpoint by `turn_rad`, each wrapped to
+/// `(-pi, pi]`.
+fn turn_headings(sc: &mut Scenario, turn_rad: f64) {
+    let wrap = |a: f64| {
+        let w = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        if w <= -std::f64::consts::PI {
+            w + std::f64::consts::TAU
+        } else {
+            w
+        }
+    };
+    let yaw = &mut sc.initial.attitude_rpy_rad[2];
+    *yaw = wrap(*yaw + turn_rad);
+    let sp = &mut sc.controller.params.yaw_sp_rad;
+    *sp = wrap(f64::from(*sp) + turn_rad) as f32;
 }
 
 /// A run that did not succeed.

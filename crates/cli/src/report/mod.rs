@@ -100,7 +100,12 @@ pub fn report(scenarios: &Path, out: &Path, progress: bool) -> Result<Vec<Check>
     checks.push(paper::fig8(&load("fov_domain")?, out, progress)?);
     checks.push(paper::attitude_check(&load("noisy_tracking")?));
     checks.push(latency::check(&load("noisy_tracking")?, out)?);
-    for name in ["vision_tracking", "vision_all_tracking", "vision_avoidance"] {
+    for name in [
+        "vision_tracking",
+        "vision_all_tracking",
+        "vision_heading_tracking",
+        "vision_avoidance",
+    ] {
         checks.push(vision::check(&load(name)?, &out.join(name), &mut runs)?);
     }
     let sc = load("vision_avoidance_collision")?;
