@@ -7,8 +7,8 @@
 //!
 //! 200 seeded poses between `MIN_M` and `MAX_M` (default 10 and 35) of height, up to 15 % of
 //! the height off the pad, roll and pitch within 0.05 rad, any yaw; the view is the tracker's
-//! (the marker's extent with its quiet zone twice over plus 32 px, at most 128 view px across),
-//! or with `SEARCH_STEP` the whole 900 x 900 px image binned by it, as the search after a miss
+//! about the 4 m marker (`ofvision::target::tracked_window`: the marker's extent with its quiet
+//! zone twice over plus 32 px, at most 128 view px across), or with `SEARCH_STEP` the whole 900 x 900 px image binned by it, as the search after a miss
 //! sees it. 2 gray levels of noise.
 
 use nalgebra::UnitQuaternion;
@@ -123,9 +123,7 @@ fn view_of(
         };
     }
     let side = 4.0 * cam.f_px / -pose.0.z;
-    let window = 2.0 * side * 8.0 / 6.0 + 32.0;
-    let step = (window / 128.0).max(1.0);
-    let n = (window / step).ceil() as u32;
+    let (step, n) = ofvision::target::tracked_window(side, w.max(h));
     let half = f64::from(n) * step / 2.0;
     View {
         u0: t.0 + rng.random_range(-3.0..=3.0) - half,
@@ -169,10 +167,7 @@ fn opencv_centre(
         .iter()
         .map(|q| view.to_camera(f64::from(q.x), f64::from(q.y)))
         .collect();
-    let [a, b, cc, d] = <[(f64, f64); 4]>::try_from(p)
+    let corners = <[(f64, f64); 4]>::try_from(p)
         .map_err(|_| opencv::Error::new(opencv::core::StsError, "a marker without four corners"))?;
-    // The diagonals' intersection: a + s (cc - a) = b + t (d - b).
-    let (r, q) = ((cc.0 - a.0, cc.1 - a.1), (d.0 - b.0, d.1 - b.1));
-    let s = ((b.0 - a.0) * q.1 - (b.1 - a.1) * q.0) / (r.0 * q.1 - r.1 * q.0);
-    Ok(Some((a.0 + s * r.0, a.1 + s * r.1)))
+    Ok(ofvision::target::diagonals_crossing(corners))
 }

@@ -448,14 +448,7 @@ fn marker(c: &Vector<Point2f>, view: &View, side_m: f64) -> Option<Found> {
         .map(|q| view.to_camera(f64::from(q.x), f64::from(q.y)))
         .collect();
     let [a, b, cc, d] = <[(f64, f64); 4]>::try_from(p).ok()?;
-    // Diagonals a-cc and b-d: a + s (cc - a) = b + t (d - b).
-    let (r, q) = ((cc.0 - a.0, cc.1 - a.1), (d.0 - b.0, d.1 - b.1));
-    let den = r.0 * q.1 - r.1 * q.0;
-    if den.abs() < 1e-9 {
-        return None;
-    }
-    let s = ((b.0 - a.0) * q.1 - (b.1 - a.1) * q.0) / den;
-    let centre = (a.0 + s * r.0, a.1 + s * r.1);
+    let centre = diagonals_crossing([a, b, cc, d])?;
     let len = |u: (f64, f64), v: (f64, f64)| ((u.0 - v.0).powi(2) + (u.1 - v.1).powi(2)).sqrt();
     let side_px = 0.25 * (len(a, b) + len(b, cc) + len(cc, d) + len(d, a));
     (side_px.is_finite() && centre.0.is_finite() && centre.1.is_finite()).then_some(Found {
@@ -464,6 +457,19 @@ fn marker(c: &Vector<Point2f>, view: &View, side_m: f64) -> Option<Found> {
         side_px,
         view_side_px: side_px / view.step,
     })
+}
+
+/// Where the diagonals `a-c` and `b-d` of the quadrilateral `[a, b, c, d]` cross (a marker's
+/// centre, in whatever pixels the corners are given); `None` when they are parallel.
+pub fn diagonals_crossing([a, b, c, d]: [(f64, f64); 4]) -> Option<(f64, f64)> {
+    // a + s (c - a) = b + t (d - b).
+    let (r, q) = ((c.0 - a.0, c.1 - a.1), (d.0 - b.0, d.1 - b.1));
+    let den = r.0 * q.1 - r.1 * q.0;
+    if den.abs() < 1e-9 {
+        return None;
+    }
+    let s = ((b.0 - a.0) * q.1 - (b.1 - a.1) * q.0) / den;
+    Some((a.0 + s * r.0, a.1 + s * r.1))
 }
 
 /// The largest relative difference of a marker's pixels a metre from the largest marker's for
@@ -529,6 +535,16 @@ pub const MAX_TRACKED_SIDE_PX: f64 = 300.0;
 
 /// The largest view the tracker asks for, view pixels a side.
 pub const MAX_VIEW_PX: u32 = 128;
+
+/// The tracker's square view about a marker `side_px` camera pixels across, in an image whose
+/// longer side is `image_px`: the marker's extent with its white quiet zone (8/6 of its side),
+/// twice over for the motion between frames, plus 32 px, at most the image; binned so that it
+/// is at most [`MAX_VIEW_PX`] view pixels across. `(step, view pixels a side)`.
+pub fn tracked_window(side_px: f64, image_px: f64) -> (f64, u32) {
+    let window = (2.0 * side_px * 8.0 / 6.0 + 32.0).min(image_px);
+    let step = (window / f64::from(MAX_VIEW_PX)).max(1.0);
+    (step, (window / step).ceil() as u32)
+}
 
 /// The smallest marker side the tracker frames, camera pixels (smaller markers of the pad are
 /// not yet readable).
@@ -609,9 +625,7 @@ impl PadTracker {
         } else {
             side.max(MIN_TRACKED_SIDE_PX)
         };
-        let window = (2.0 * side * 8.0 / 6.0 + 32.0).min(w.max(h));
-        let step = (window / f64::from(MAX_VIEW_PX)).max(1.0);
-        let n = (window / step).ceil() as u32;
+        let (step, n) = tracked_window(side, w.max(h));
         let (cu, cv) = (t.pixel.0 + shift_px.0, t.pixel.1 + shift_px.1);
         let half = f64::from(n) * step / 2.0;
         View {
