@@ -271,7 +271,7 @@ fn jittered_runs_replay_and_zero_latency_is_untouched() {
 
 /// The `heading` profile turns each run's start yaw and yaw setpoint alike, over the whole
 /// circle, and leaves the start where the nominal run has it (the draw comes after the
-/// start's); every other profile's runs are the nominal's.
+/// start's); another profile's run (latency) keeps the nominal's heading.
 #[test]
 fn the_heading_profile_turns_the_start_and_the_setpoint_alike() {
     use ofsim::campaign::run_scenario;

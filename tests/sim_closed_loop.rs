@@ -368,12 +368,11 @@ fn departure(a: &[LogRow], b: &[LogRow]) -> f64 {
 /// The law is written in NED and the heading is the yaw loop's alone: the paper's tracking
 /// flown at another heading (the start's yaw and the setpoint turned alike) flies the same
 /// path. With the attitude following its setpoint (eq (2)) only rounding differs (under 1e-6 m
-/// here); on the rigid
-/// body the attitude loop's axes differ too (the RMAX's roll and pitch inertias differ by six
-/// times, each axis with its own gains of eq (23) but one torque limit and the gyroscopic
-/// coupling). The start is 35 deg off the vertical, inside the camera's field of view at every
-/// heading (the paper's, 55 deg off, is inside its diagonal only: at most headings it starts
-/// outside the view).
+/// here); on the rigid body the attitude loop's axes differ too (the RMAX's roll and pitch
+/// inertias differ by six times, each axis with its own gains of eq (23) but one torque limit
+/// and the gyroscopic coupling; 2.5 cm here). The start is 35 deg off the vertical, inside the
+/// camera's field of view at every heading (the paper's, 55 deg off, is inside its diagonal
+/// only: at most headings it starts outside the view).
 #[test]
 fn the_tracking_flies_the_same_path_at_any_heading() {
     let start = ("initial.position_ned_m", "[10.0, 10.0, -20.0]");

@@ -8,8 +8,8 @@
 //! 200 seeded poses between `MIN_M` and `MAX_M` (default 10 and 35) of height, up to 15 % of
 //! the height off the pad, roll and pitch within 0.05 rad, any yaw; the view is the tracker's
 //! about the 4 m marker (`ofvision::target::tracked_window`: the marker's extent with its quiet
-//! zone twice over plus 32 px, at most 128 view px across), or with `SEARCH_STEP` the whole 900 x 900 px image binned by it, as the search after a miss
-//! sees it. 2 gray levels of noise.
+//! zone twice over plus 32 px, at most 128 view px across), or with `SEARCH_STEP` the whole
+//! 900 x 900 px image binned by it, as the search after a miss sees it. 2 gray levels of noise.
 
 use nalgebra::UnitQuaternion;
 use ofsim::camera::CameraParams;
