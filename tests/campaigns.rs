@@ -312,3 +312,19 @@ fn the_heading_profile_turns_the_start_and_the_setpoint_alike() {
     let small = run_scenario(&sc, Profile::Heading, 0.1, 5).unwrap();
     assert!(small.initial.attitude_rpy_rad[2].abs() <= 0.1);
 }
+
+/// The summary names the run of the worst impact: replayed, it touches down at exactly that
+/// speed, and no other run of the campaign touches down harder.
+#[test]
+fn the_worst_impacts_run_replays_to_it() {
+    let sc = scenario("noisy_tracking");
+    let s = campaign(&sc, Profile::FrameDrop, 0.3, 24);
+    let (worst, i) = (s.worst_impact_m_s.unwrap(), s.worst_impact_run.unwrap());
+    let run = |i| {
+        let r = ofsim::campaign::run_scenario(&sc, Profile::FrameDrop, 0.3, i).unwrap();
+        ofsim::sim::run(&r, None).impact_speed_m_s
+    };
+    assert_eq!(run(i), Some(worst), "run {i}");
+    let others = (0..24).filter_map(run).fold(0.0, f64::max);
+    assert_eq!(others, worst);
+}

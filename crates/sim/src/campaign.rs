@@ -313,6 +313,8 @@ pub struct ProfileSummary {
     pub success_rate: f64,
     /// Worst impact speed of the runs that touched down (landed or crashed), m/s.
     pub worst_impact_m_s: Option<f64>,
+    /// The run of the worst impact (the lowest index of a tie): `--replay` it.
+    pub worst_impact_run: Option<u64>,
     /// Smallest obstacle clearance, m.
     pub min_obstacle_clearance_m: Option<f64>,
     /// Entries into influence spheres, summed.
@@ -389,6 +391,10 @@ pub struct Tally {
     pub succeeded: u64,
     /// Worst impact, m/s.
     pub worst_impact_m_s: Option<f64>,
+    /// The run of the worst impact, the lowest index of a tie (absent from parts written before
+    /// it was kept).
+    #[serde(default)]
+    pub worst_impact_run: Option<u64>,
     /// Smallest obstacle clearance, m.
     pub min_obstacle_clearance_m: Option<f64>,
     /// Influence-sphere entries.
@@ -415,6 +421,15 @@ fn max_opt(a: Option<f64>, b: Option<f64>, pick: fn(f64, f64) -> f64) -> Option<
     }
 }
 
+/// The lower of two run indices (either may be absent).
+fn min_opt_run(a: Option<u64>, b: Option<u64>) -> Option<u64> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(x.min(y)),
+        (x, None) => x,
+        (None, y) => y,
+    }
+}
+
 impl Tally {
     /// Run `i` (seed `seed`) ended as `s`.
     pub fn one(i: u64, seed: u64, s: &Summary) -> Self {
@@ -424,6 +439,7 @@ impl Tally {
             runs: 1,
             succeeded: u64::from(ok),
             worst_impact_m_s: s.impact_speed_m_s,
+            worst_impact_run: s.impact_speed_m_s.map(|_| i),
             min_obstacle_clearance_m: s.min_obstacle_clearance_m,
             influence_entries: u64::from(s.influence_entries),
             crashed: is(ExitStatus::Crashed),
@@ -443,7 +459,15 @@ impl Tally {
     pub fn merge(mut self, o: Self) -> Self {
         self.runs += o.runs;
         self.succeeded += o.succeeded;
-        self.worst_impact_m_s = max_opt(self.worst_impact_m_s, o.worst_impact_m_s, f64::max);
+        let worst = max_opt(self.worst_impact_m_s, o.worst_impact_m_s, f64::max);
+        self.worst_impact_run = match (self.worst_impact_m_s == worst, o.worst_impact_m_s == worst)
+        {
+            (true, true) => min_opt_run(self.worst_impact_run, o.worst_impact_run),
+            (true, false) => self.worst_impact_run,
+            (false, true) => o.worst_impact_run,
+            (false, false) => None,
+        };
+        self.worst_impact_m_s = worst;
         self.min_obstacle_clearance_m = max_opt(
             self.min_obstacle_clearance_m,
             o.min_obstacle_clearance_m,
@@ -546,6 +570,7 @@ pub fn summary(replay_prefix: &str, p: Profile, level: f64, t: Tally) -> Profile
         succeeded: t.succeeded,
         success_rate: t.succeeded as f64 / t.runs.max(1) as f64,
         worst_impact_m_s: t.worst_impact_m_s,
+        worst_impact_run: t.worst_impact_run,
         min_obstacle_clearance_m: t.min_obstacle_clearance_m,
         influence_entries: t.influence_entries,
         crashed: t.crashed,
@@ -620,12 +645,18 @@ pub fn merge_parts(parts: &[ShardPart]) -> Result<Vec<ProfileSummary>, CampaignE
         .collect())
 }
 
-/// The markdown table, a blank line, then each profile's first three failures with their replay
-/// commands.
+/// The markdown table, a blank line, then per profile the run of its worst impact and its first
+/// three failures with their replay commands.
 pub fn report(rows: &[ProfileSummary]) -> String {
     let mut s = markdown(rows);
     s.push('\n');
     for r in rows {
+        if let (Some(v), Some(i)) = (r.worst_impact_m_s, r.worst_impact_run) {
+            s += &format!(
+                "{} worst impact {v:.3} m/s: run {i} (`--replay {i}`)\n",
+                r.profile
+            );
+        }
         for f in r.failures.iter().take(3) {
             s += &format!(
                 "{} run {} ({}): {}\n    replay: {}\n",
