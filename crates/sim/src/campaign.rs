@@ -413,18 +413,10 @@ pub struct Tally {
     pub failures: Vec<(u64, u64, String)>,
 }
 
-fn max_opt(a: Option<f64>, b: Option<f64>, pick: fn(f64, f64) -> f64) -> Option<f64> {
+/// `pick` of both when both are present, else the one present.
+fn max_opt<T>(a: Option<T>, b: Option<T>, pick: fn(T, T) -> T) -> Option<T> {
     match (a, b) {
         (Some(x), Some(y)) => Some(pick(x, y)),
-        (x, None) => x,
-        (None, y) => y,
-    }
-}
-
-/// The lower of two run indices (either may be absent).
-fn min_opt_run(a: Option<u64>, b: Option<u64>) -> Option<u64> {
-    match (a, b) {
-        (Some(x), Some(y)) => Some(x.min(y)),
         (x, None) => x,
         (None, y) => y,
     }
@@ -462,7 +454,7 @@ impl Tally {
         let worst = max_opt(self.worst_impact_m_s, o.worst_impact_m_s, f64::max);
         self.worst_impact_run = match (self.worst_impact_m_s == worst, o.worst_impact_m_s == worst)
         {
-            (true, true) => min_opt_run(self.worst_impact_run, o.worst_impact_run),
+            (true, true) => max_opt(self.worst_impact_run, o.worst_impact_run, u64::min),
             (true, false) => self.worst_impact_run,
             (false, true) => o.worst_impact_run,
             (false, false) => None,
