@@ -180,7 +180,9 @@ impl Slot {
     #[inline(always)]
     fn holds(&self, gx: i64, gy: i64) -> bool {
         let shift = FRAC_BITS + TILE_BITS;
-        (gx >> shift, gy >> shift) == (self.tx, self.ty)
+        // `g >> shift == t` exactly when `g` and `t << shift` agree above the shift: one
+        // test for both axes.
+        ((gx ^ (self.tx << shift)) | (gy ^ (self.ty << shift))) >> shift == 0
     }
 
     fn new(level: i32) -> Self {
@@ -314,7 +316,11 @@ impl AtlasPath<'_> {
                     .for_each(|v| *v = self.scene.texture.mean);
                 return;
             };
-            let (s0, s1) = (&slots.0, &slots.1);
+            // While `slots.0` holds a point, `slots.1` (the next level, pointed at the run's
+            // first point) holds it too: its tile index is the first's halved
+            // (`(g >> 1) >> s == (g >> s) >> 1`), so only the first is checked.
+            let s0 = &slots.0;
+            let t1 = t1.filter(|_| blend > 0.0);
             for value in values.iter_mut().skip(k) {
                 let (gx, gy) = (to_fixed(q.x[0]), to_fixed(q.y[0]));
                 if !s0.holds(gx, gy) {
@@ -322,13 +328,8 @@ impl AtlasPath<'_> {
                 }
                 let a0 = sample(t0, gx, gy);
                 *value = match t1 {
-                    Some(t1) if blend > 0.0 => {
-                        if !s1.holds(gx >> 1, gy >> 1) {
-                            break;
-                        }
-                        a0 + (sample(t1, gx >> 1, gy >> 1) - a0) * blend
-                    }
-                    _ => a0,
+                    Some(t1) => a0 + (sample(t1, gx >> 1, gy >> 1) - a0) * blend,
+                    None => a0,
                 };
                 q.advance();
                 k += 1;
