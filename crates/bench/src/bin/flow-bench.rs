@@ -25,6 +25,7 @@ use ofvision::estimators::Tuning;
 use ofvision::recorded::Sequence;
 use ofvision::{EstimatorKind, EstimatorParameters};
 use serde::Serialize;
+use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -114,6 +115,18 @@ const MAX_REPEAT: usize = 1000;
 /// were skipped.
 fn run() -> Result<usize, Failure> {
     let cli = Cli::parse();
+    let tuning = checked(&cli)?;
+    ofvision::set_opencv_threads(cli.threads).map_err(|e| e.to_string())?;
+    let mut bad = BTreeSet::new();
+    let good = openable(&cli.sequences, &mut bad);
+    let bench = bench_all(&cli, &tuning, &good, &mut bad)?;
+    report(&cli, &good, bench)?;
+    Ok(bad.len())
+}
+
+/// The arguments checked before anything is benched: the repeat count, every output's target,
+/// the parameters.
+fn checked(cli: &Cli) -> Result<Tuning, Failure> {
     if !(1..=MAX_REPEAT).contains(&cli.repeat) {
         return Err(format!("--repeat must be 1 to {MAX_REPEAT}").into());
     }
@@ -129,31 +142,33 @@ fn run() -> Result<usize, Failure> {
         ofio::output::check_file_target(p)
             .map_err(|e| Failure::Output(format!("{}: {e}", p.display())))?;
     }
-    let tuning = cli
+    Ok(cli
         .params
         .iter()
         .try_fold(Tuning::new(), |t, a| t.with(a))
-        .map_err(|e| format!("--param {e}"))?;
-    ofvision::set_opencv_threads(cli.threads).map_err(|e| e.to_string())?;
-    let mut rows = Vec::new();
-    let mut pairs = Vec::new();
-    let mut without_truth = false;
-    let mut bad = std::collections::BTreeSet::new();
-    let mut kinds = if cli.estimators.is_empty() {
-        EstimatorKind::ALL.to_vec()
+        .map_err(|e| format!("--param {e}"))?)
+}
+
+/// The estimators named (every one by default), each once: an estimator named twice is benched
+/// once (its rows were printed twice).
+fn distinct(named: &[EstimatorKind]) -> Vec<EstimatorKind> {
+    let mut kinds = Vec::new();
+    let named = if named.is_empty() {
+        &EstimatorKind::ALL[..]
     } else {
-        cli.estimators.clone()
+        named
     };
-    // An estimator named twice is benched once (its rows were printed twice).
-    let mut named = Vec::new();
-    kinds.retain(|k| {
-        let first = !named.contains(k);
-        named.push(*k);
-        first
-    });
-    // A folder that does not open is reported once and left out.
-    let good: Vec<&PathBuf> = cli
-        .sequences
+    for k in named {
+        if !kinds.contains(k) {
+            kinds.push(*k);
+        }
+    }
+    kinds
+}
+
+/// The folders that open; one that does not is reported once, put in `bad` and left out.
+fn openable<'a>(sequences: &'a [PathBuf], bad: &mut BTreeSet<PathBuf>) -> Vec<&'a PathBuf> {
+    sequences
         .iter()
         .filter(|p| match Sequence::open(p) {
             Ok(_) => true,
@@ -163,18 +178,38 @@ fn run() -> Result<usize, Failure> {
                 false
             }
         })
-        .collect();
-    // Every estimator built (its parameters checked) before any is benched.
+        .collect()
+}
+
+/// What the estimators measured on the folders.
+#[derive(Default)]
+struct Bench {
+    rows: Vec<ofbench::table::Row>,
+    pairs: Vec<ofbench::pairs::Pair>,
+    /// Some folder has no truth.
+    without_truth: bool,
+    estimators: Vec<EstimatorParameters>,
+}
+
+/// Every estimator on every folder of `good` (each built, its parameters checked, before any
+/// is benched); a folder an estimator cannot read in part or at all goes into `bad`.
+fn bench_all(
+    cli: &Cli,
+    tuning: &Tuning,
+    good: &[&PathBuf],
+    bad: &mut BTreeSet<PathBuf>,
+) -> Result<Bench, Failure> {
+    let kinds = distinct(&cli.estimators);
     let built = kinds
         .iter()
         .map(|k| {
-            k.build_tuned(&tuning)
+            k.build_tuned(tuning)
                 .map_err(|e| format!("{}: {e}", k.name()))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let mut estimators = Vec::new();
+    let mut bench = Bench::default();
     for (kind, mut est) in kinds.iter().zip(built) {
-        estimators.push(est.parameters());
+        bench.estimators.push(est.parameters());
         let mut all = Collect::default();
         for path in good.iter().copied() {
             let mut c = Collect::default();
@@ -195,37 +230,43 @@ fn run() -> Result<usize, Failure> {
                 || path.display().to_string(),
                 |n| n.to_string_lossy().into_owned(),
             );
-            rows.push(c.finish(est.name(), &label));
-            without_truth |= !c.has_truth();
-            pairs.extend_from_slice(c.pairs());
+            bench.rows.push(c.finish(est.name(), &label));
+            bench.without_truth |= !c.has_truth();
+            bench.pairs.extend_from_slice(c.pairs());
             all.extend(&c);
         }
         if good.len() > 1 {
-            rows.push(all.finish(est.name(), "all"));
+            bench.rows.push(all.finish(est.name(), "all"));
         }
     }
-    println!("{}", markdown(&rows));
+    Ok(bench)
+}
+
+/// The table printed, the outputs asked for written, and the consistency tables when asked
+/// for or when a folder has no truth.
+fn report(cli: &Cli, good: &[&PathBuf], bench: Bench) -> Result<(), Failure> {
+    println!("{}", markdown(&bench.rows));
     let provenance = Provenance {
         version: ofio::version::version(),
         sequences: good.iter().map(|p| p.display().to_string()).collect(),
-        estimators,
+        estimators: bench.estimators,
         gyro_prior: cli.gyro_prior,
         repeat: cli.repeat,
         threads: cli.threads,
     };
-    write(cli.json.as_ref(), || doc(&provenance, "rows", &rows))?;
-    write(cli.pairs.as_ref(), || ofbench::pairs::to_csv(&pairs))?;
+    write(cli.json.as_ref(), || doc(&provenance, "rows", &bench.rows))?;
+    write(cli.pairs.as_ref(), || ofbench::pairs::to_csv(&bench.pairs))?;
     write(cli.pairs_json.as_ref(), || {
-        doc(&provenance, "pairs", &pairs)
+        doc(&provenance, "pairs", &bench.pairs)
     })?;
-    if cli.consistency || cli.consistency_json.is_some() || without_truth {
-        let c = consistency(&pairs);
+    if cli.consistency || cli.consistency_json.is_some() || bench.without_truth {
+        let c = consistency(&bench.pairs);
         println!("{}", ofbench::consistency::markdown(&c));
         write(cli.consistency_json.as_ref(), || {
             doc(&provenance, "consistency", &c)
         })?;
     }
-    Ok(bad.len())
+    Ok(())
 }
 
 /// The most unreadable frames named, per estimator and folder.
