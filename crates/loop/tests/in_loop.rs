@@ -224,8 +224,11 @@ fn near_the_pad_a_lost_flow_is_held_and_the_touchdown_is_soft() {
             &[
                 ("controller.no_flow.hold_below_m", hold),
                 ("controller.validity.max_gate_reference_age_s", gate_age),
-                // The campaign was flown with OpenCV's fixed corner window: replayed with it.
+                // The campaign was flown with OpenCV's fixed corner window and without the
+                // gray levels' re-match: replayed with them (with the re-match this run lands
+                // at 0.27 m/s even without the hold).
                 ("sensing.pad_corner_window_px", "5"),
+                ("flow.estimator_params.rematch_gap_gray", "inf"),
             ],
         );
         let sc = run_scenario(&base, Profile::Nominal, 0.0, 592).unwrap();
@@ -277,8 +280,11 @@ fn a_stale_filtered_flow_does_not_gate_the_estimates_that_land_the_vehicle() {
             "vision_avoidance_collision",
             &[
                 ("controller.validity.max_gate_reference_age_s", age),
-                // The campaign was flown with OpenCV's fixed corner window: replayed with it.
+                // The campaign was flown with OpenCV's fixed corner window and without the
+                // gray levels' re-match: replayed with them (with the re-match this run lands
+                // at 0.09 m/s even with the gate as it was).
                 ("sensing.pad_corner_window_px", "5"),
+                ("flow.estimator_params.rematch_gap_gray", "inf"),
             ],
         );
         let sc = run_scenario(&base, Profile::Nominal, 0.0, 23).unwrap();

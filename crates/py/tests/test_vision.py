@@ -81,9 +81,10 @@ def test_estimator_params_tune_and_are_checked():
         ofuav.Estimator("klt", params={"min_distance_px": float("inf")})
     with pytest.raises(ValueError, match="`lk_max_iterations` = 0"):
         ofuav.Estimator("klt", params={"lk_max_iterations": 0})
-    # The re-match of the gray levels: off (left out of the parameters) unless set.
-    assert "rematch_gap_gray" not in json.loads(ofuav.Estimator("klt").parameters_json())["features"]
-    p = json.loads(ofuav.Estimator("klt", params={"rematch_gap_gray": 2}).parameters_json())
-    assert p["features"]["rematch_gap_gray"] == 2
+    # The re-match of the gray levels: at 2 gray levels by default; off (infinity, left out of
+    # the parameters) when asked.
+    assert json.loads(ofuav.Estimator("klt").parameters_json())["features"]["rematch_gap_gray"] == 2
+    p = json.loads(ofuav.Estimator("klt", params={"rematch_gap_gray": float("inf")}).parameters_json())
+    assert "rematch_gap_gray" not in p["features"]
     with pytest.raises(ValueError, match="`rematch_gap_gray` = NaN"):
         ofuav.Estimator("klt", params={"rematch_gap_gray": float("nan")})

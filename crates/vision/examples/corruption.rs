@@ -1,7 +1,10 @@
 //! The corruption suite on the procedural ground, each estimator, as markdown.
 //!
-//! `cargo run --release -p ofvision --example corruption [PAIRS_PER_LEVEL] [NAME=VALUE ...]`
-//! (each `NAME=VALUE` an estimator parameter, as `flow-bench --param` sets it)
+//! `cargo run --release -p ofvision --example corruption [PAIRS_PER_LEVEL [SEED [GROUND]]]
+//! [NAME=VALUE ...]` (each `NAME=VALUE` an estimator parameter, as `flow-bench --param` sets
+//! it): `SEED` draws the pairs (default 1), `GROUND` the procedural texture they are cut from
+//! (default 5; the unrelated frames from the next one), so that the suite's promise is checked
+//! on other draws and other ground than the tests'.
 
 use ofsim::render::Texture;
 use ofvision::corrupt::{markdown, score, suite, summarise, Source};
@@ -24,10 +27,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let tuning = assignments
         .iter()
         .try_fold(Tuning::new(), |t, a| t.with(a))?;
-    let per_level = args.first().and_then(|s| s.parse().ok()).unwrap_or(8);
-    let source = Ground(Texture::procedural(5), 7.0, 3.0);
-    let other = Ground(Texture::procedural(6), 300.0, -200.0);
-    let cases = suite(&source, &other, 200, per_level, 1)?;
+    let arg = |k: usize, default: u64| args.get(k).and_then(|s| s.parse().ok()).unwrap_or(default);
+    let (per_level, seed, ground) = (arg(0, 8) as usize, arg(1, 1), arg(2, 5));
+    let source = Ground(Texture::procedural(ground), 7.0, 3.0);
+    let other = Ground(Texture::procedural(ground + 1), 300.0, -200.0);
+    let cases = suite(&source, &other, 200, per_level, seed)?;
     ofvision::set_opencv_threads(1)?;
     for kind in EstimatorKind::ALL {
         let outcomes = score(&cases, &mut || kind.build_tuned(&tuning))?;

@@ -162,6 +162,42 @@ fn lk_and_klt_track_40_px_to_two_hundredths_and_ignore_an_exposure_step() {
     }
 }
 
+/// The promise above is the estimator's, not one draw's: on six other grounds (procedural
+/// textures of other seeds) and draws of the pairs, `klt` tracks every shift up to 40 px with
+/// the standard deviation of `b` at most 0.02 px, and an exposure step biases `b` by at most
+/// 0.05 px. (Without `rematch_gap_gray`, the default before, its std at 30-40 px was
+/// 0.018-0.038 px on these draws: each frame's own normalisation gave the ground the two
+/// frames share other gray levels.)
+#[test]
+fn on_other_ground_and_draws_klt_tracks_40_px_to_two_hundredths() {
+    fn shifts_and_steps(class: Class) -> &'static [f64] {
+        match class {
+            Class::Shift => &[0.5, 5.0, 10.0, 20.0, 30.0, 40.0],
+            Class::Brightness => &[0.8, 1.2],
+            _ => &[],
+        }
+    }
+    for (seed, ground) in [(2u64, 11u64), (3, 21), (4, 31), (5, 41), (6, 51), (7, 61)] {
+        let source = Ground(Texture::procedural(ground), 7.0, 3.0);
+        let other = Ground(Texture::procedural(ground + 1), 300.0, -200.0);
+        let cases = suite_at(&source, &other, 200, 24, seed, shifts_and_steps).unwrap();
+        let rows = summarise(&score(&cases, &mut || EstimatorKind::Klt.build()).unwrap());
+        for r in rows.iter().filter(|r| r.pairs > 0) {
+            let at = format!(
+                "ground {ground}, draw {seed}: {} {}",
+                r.class.name(),
+                r.level
+            );
+            assert_eq!(r.refused, 0, "{at}: {r:?}");
+            let (std, bias) = (r.b_std_px.unwrap(), r.b_bias_px.unwrap());
+            match r.class {
+                Class::Shift => assert!(std <= 0.02, "{at}: std b {std:.4}"),
+                _ => assert!(bias.abs() <= 0.05, "{at}: bias b {bias:.4}"),
+            }
+        }
+    }
+}
+
 #[test]
 fn refusals_say_what_failed() {
     let unrelated: Vec<Outcome> = outcomes(EstimatorKind::Lk)

@@ -4,7 +4,7 @@
 //! | name | method | fit |
 //! |---|---|---|
 //! | `harris-rigid` | the paper's OpenCV chain: Harris corners in both frames, ORB descriptors at them, cross-checked Hamming matching | `estimateAffinePartial2D` (4 dof, the successor of `estimateRigidTransform`), RANSAC |
-//! | `lk` | gain and bias normalised frames ([`crate::photometric`]), Shi-Tomasi corners, pyramidal Lucas-Kanade forward and backward from the prior, forward-backward check; with [`FeatureParams::rematch_gap_gray`] set, tracked again on `curr` carried onto `prev`'s gray levels when the view's content changed ([`crate::pair_gain`]) | `estimateAffine2D` (6 dof), RANSAC, Levenberg-Marquardt refinement |
+//! | `lk` | gain and bias normalised frames ([`crate::photometric`]), Shi-Tomasi corners, pyramidal Lucas-Kanade forward and backward from the prior, forward-backward check; tracked again (above [`FeatureParams::rematch_gap_gray`], 2 gray levels by default) on `curr` carried onto `prev`'s gray levels when the view's content changed ([`crate::pair_gain`]) | `estimateAffine2D` (6 dof), RANSAC, Levenberg-Marquardt refinement |
 //! | `ecc` | dense: `findTransformECC`, affine motion, from the prior or the identity | maximises the correlation over every pixel |
 //! | `klt` | `lk` on a stream: the last pair's inliers are tracked on, corners detected only when fewer than 40 remain | as `lk` |
 //! | `lk-ecc` | `lk`, then `ecc` started from it; ECC's result kept only if it passes the check, LK's otherwise | dense |
@@ -130,16 +130,17 @@ pub struct FeatureParams {
     /// own normalisations give the ground both show, above which `curr` is carried onto
     /// `prev`'s gray levels and the tracks are tracked again, gray levels
     /// ([`crate::pair_gain`]: the view's content changed, and per-frame normalisation gives
-    /// the same ground other gray levels, which biases Lucas-Kanade). Default infinity
-    /// (never: the estimates every guarded flight and campaign were flown with). On real
-    /// photos moved 10-30 px, 2 lowered `klt`'s `b` std up to fivefold (README, Vision); 0
-    /// tracks every pair twice.
+    /// the same ground other gray levels, which biases Lucas-Kanade). Default 2: on the
+    /// corruption suite's shifts of 30-40 px without it `klt`'s `b` std is 0.018-0.038 px over
+    /// seven draws of pairs and ground, with it 0.013-0.017 (README, Vision); on real photos
+    /// moved 10-30 px it lowers that std up to fivefold. Infinity never tracks again (the
+    /// estimates flights were flown with before it was the default); 0 tracks every pair twice.
     #[serde(skip_serializing_if = "is_never")]
     pub rematch_gap_gray: f64,
 }
 
 /// True for a threshold that is never crossed (an infinite one: left out of provenance, so
-/// that the default reads as it did before the parameter).
+/// that a run that turns it off reads as runs did before the parameter).
 fn is_never(v: &f64) -> bool {
     *v == f64::INFINITY
 }
@@ -161,7 +162,7 @@ impl Default for FeatureParams {
             max_fb_error_px: 0.3,
             lk_max_iterations: 10,
             lk_epsilon_px: 0.03,
-            rematch_gap_gray: f64::INFINITY,
+            rematch_gap_gray: 2.0,
         }
     }
 }
@@ -192,7 +193,11 @@ impl Default for FeatureParams {
 /// LK's estimate. On the corruption suite (`crates/vision/tests/corruption.rs`, and
 /// `cargo run --release -p ofvision --example corruption` for the table) `lk` and `klt` track
 /// 50 px a frame with the std of b under 0.02 px to 45 px, `ecc` about 30 px, `harris-rigid`
-/// matches to 50 px at 0.1 px.
+/// matches to 50 px at 0.1 px. On other grounds and draws (`corruption -- 16 SEED GROUND`) the
+/// std of b holds under 0.02 px to 40 px only with [`FeatureParams::rematch_gap_gray`] (the
+/// default since: 0.013-0.017 px over seven draws, 0.018-0.038 at 30-40 px without). The table
+/// above was measured without it; with it `klt`'s Table I on the sequences is the same to the
+/// third digit and a pair costs about 0.1 ms more.
 ///
 /// Past the suite (`cargo run --release -p ofvision --example beyond_suite`: shifts to 150 px,
 /// rotations to 180 deg, scales 0.6-1.5, exposure x0.4-2, blur to 6 px, noise to 60 gray levels,
