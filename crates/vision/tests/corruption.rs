@@ -182,7 +182,13 @@ fn on_other_ground_and_draws_klt_tracks_40_px_to_two_hundredths() {
         let other = Ground(Texture::procedural(ground + 1), 300.0, -200.0);
         let cases = suite_at(&source, &other, 200, 24, seed, shifts_and_steps).unwrap();
         let rows = summarise(&score(&cases, &mut || EstimatorKind::Klt.build()).unwrap());
-        for r in rows.iter().filter(|r| r.pairs > 0) {
+        let rows: Vec<_> = rows.iter().filter(|r| r.pairs > 0).collect();
+        assert_eq!(
+            rows.len(),
+            8,
+            "ground {ground}, draw {seed}: every level measured"
+        );
+        for r in rows {
             let at = format!(
                 "ground {ground}, draw {seed}: {} {}",
                 r.class.name(),
