@@ -64,8 +64,17 @@ impl PairGain {
     /// normalised; `to` in `curr`, the second raw; pixel coordinates); none when the tracks
     /// are too few or degenerate, too few pixels land inside, or either side has no contrast.
     pub fn over_overlap(prev_n: &GrayImage, curr: &GrayImage, tracks: &[Track]) -> Option<Self> {
+        Self::over_overlap_measured(prev_n, (curr, mean_std(curr)), tracks)
+    }
+
+    /// [`PairGain::over_overlap`] with the second frame's own mean and standard deviation
+    /// ([`mean_std`], gray levels) given, as its normalisation measured them.
+    pub fn over_overlap_measured(
+        prev_n: &GrayImage,
+        (curr, (mean, std)): (&GrayImage, (f64, f64)),
+        tracks: &[Track],
+    ) -> Option<Self> {
         let map = Affine::fit(tracks)?;
-        let (mean, std) = mean_std(curr);
         let own = |x: f64| TARGET_MEAN + TARGET_STD / std * (x - mean);
         // Gray levels the normalisations clip carry no gain.
         let unclipped = |v: f64| (1.0..=254.0).contains(&v);
@@ -98,22 +107,24 @@ impl PairGain {
 /// the last fit: pixels that do not follow the ground's map (a sphere, a car, a track's error)
 /// left out (one round leaves half the bias of a mid-gray square over a ninth of the frame).
 fn trimmed(samples: &[(f64, f64)], frame: (f64, f64)) -> Option<PairGain> {
-    let moments = |keep: &dyn Fn(f64, f64) -> bool| {
-        let mut m = Moments::default();
-        samples
-            .iter()
-            .filter(|(x, y)| keep(*x, *y))
-            .for_each(|&(x, y)| m.add(x, y));
-        m
-    };
-    let mut fit = moments(&|_, _| true).pair_gain(frame)?;
+    let mut fit = Moments::of(samples.iter()).pair_gain(frame)?;
+    let (mut r, mut order) = (Vec::new(), Vec::new());
     for _ in 0..TRIM_ROUNDS {
-        let residual = |x: f64, y: f64| (y - (fit.gain * x + fit.offset_gray)).abs();
-        let mut r: Vec<f64> = samples.iter().map(|&(x, y)| residual(x, y)).collect();
-        let mid = r.len() / 2;
-        let (_, mad, _) = r.select_nth_unstable_by(mid, f64::total_cmp);
-        let bound = TRIM_MADS * 1.4826 * mad.max(0.5);
-        fit = moments(&|x, y| residual(x, y) <= bound).pair_gain(frame)?;
+        let residual = |&(x, y): &(f64, f64)| (y - (fit.gain * x + fit.offset_gray)).abs();
+        r.clear();
+        r.extend(samples.iter().map(residual));
+        // The median by the bits: a residual is an absolute value (its sign bit clear), whose
+        // bits order as the value does.
+        order.clear();
+        order.extend(r.iter().map(|v: &f64| v.to_bits()));
+        if order.is_empty() {
+            return Some(fit);
+        }
+        let mid = order.len() / 2;
+        let (_, &mut mad, _) = order.select_nth_unstable(mid);
+        let bound = TRIM_MADS * 1.4826 * f64::from_bits(mad).max(0.5);
+        let kept = samples.iter().zip(&r).filter(|(_, v)| **v <= bound);
+        fit = Moments::of(kept.map(|(s, _)| s)).pair_gain(frame)?;
     }
     Some(fit)
 }
@@ -190,6 +201,13 @@ struct Moments {
 }
 
 impl Moments {
+    /// The sums of `samples`, in their order.
+    fn of<'a>(samples: impl Iterator<Item = &'a (f64, f64)>) -> Self {
+        let mut m = Self::default();
+        samples.for_each(|&(x, y)| m.add(x, y));
+        m
+    }
+
     fn add(&mut self, x: f64, y: f64) {
         self.n += 1.0;
         self.x += x;
@@ -227,13 +245,23 @@ impl Moments {
 
 /// `img`'s pixel nearest `(x, y)` (pixel centres at whole coordinates); none outside.
 fn pixel(img: &GrayImage, x: f64, y: f64) -> Option<f64> {
-    let (c, r) = (x.round(), y.round());
-    let inside = c >= 0.0 && r >= 0.0 && c < f64::from(img.width) && r < f64::from(img.height);
-    if !inside {
+    let (c, r) = (nearest(x, img.width)?, nearest(y, img.height)?);
+    img.data
+        .get(r * img.width as usize + c)
+        .map(|v| f64::from(*v))
+}
+
+/// The whole number nearest `x` (halves away from zero, as `f64::round`) when it is in
+/// `0..n`; none otherwise or for a `x` not finite. Without `f64::round`, a library call on
+/// baseline x86-64: `x` truncated, its fraction exact.
+fn nearest(x: f64, n: u32) -> Option<usize> {
+    // round(x) >= 0 exactly when x > -0.5, round(x) < n when x < n - 0.5 (exact in f64).
+    if !(x > -0.5 && x < f64::from(n) - 0.5) {
         return None;
     }
-    let i = r as usize * img.width as usize + c as usize;
-    img.data.get(i).map(|v| f64::from(*v))
+    let whole = x as i64;
+    let up = x - whole as f64 >= 0.5;
+    usize::try_from(whole + i64::from(up)).ok()
 }
 
 #[cfg(test)]
@@ -358,5 +386,24 @@ mod tests {
             ..curr.clone()
         };
         assert_eq!(PairGain::over_overlap(&prev_n, &flat, &tracks(0.0)), None);
+    }
+
+    #[test]
+    fn the_nearest_pixel_is_f64_rounds() {
+        let n = 7u32;
+        let by_round = |x: f64| {
+            let c = x.round();
+            (c >= 0.0 && c < f64::from(n)).then_some(c as usize)
+        };
+        let mut xs = vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300, -1e300, -0.0];
+        for k in -4..=40 {
+            let half = f64::from(k) * 0.25 - 1.0;
+            xs.extend([half, half.next_up(), half.next_down()]);
+        }
+        xs.extend([0.499_999_999_999_999_94, 6.499_999_999_999_999, 6.5]);
+        for x in xs {
+            assert_eq!(nearest(x, n), by_round(x), "{x}");
+        }
+        assert_eq!(nearest(0.0, 0), None);
     }
 }

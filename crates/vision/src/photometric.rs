@@ -35,12 +35,21 @@ pub fn mean_std(img: &GrayImage) -> (f64, f64) {
 /// `img` scaled to mean 128 and standard deviation 48 (module doc); a textureless frame as it
 /// is.
 pub fn normalise(img: &GrayImage) -> GrayImage {
+    normalise_measured(img).0
+}
+
+/// [`normalise`], and the frame's own mean and standard deviation ([`mean_std`]), gray levels,
+/// for a caller that needs both (the pair's gain, [`crate::pair_gain`]).
+pub fn normalise_measured(img: &GrayImage) -> (GrayImage, (f64, f64)) {
     let (mean, std) = mean_std(img);
     if std < MIN_STD_GRAY {
-        return img.clone();
+        return (img.clone(), (mean, std));
     }
     let gain = TARGET_STD / std;
-    mapped(img, |v| TARGET_MEAN + gain * (v - mean))
+    (
+        mapped(img, |v| TARGET_MEAN + gain * (v - mean)),
+        (mean, std),
+    )
 }
 
 /// `img` through the map `gain v + offset_gray` of its gray levels `v`, rounded and clamped to

@@ -4,7 +4,7 @@ use super::fit::{corners, fit, judge, quality, FitStats};
 use super::{mat, EstimatorParameters, FeatureParams};
 use crate::lens::SectionLens;
 use crate::pair_gain::PairGain;
-use crate::photometric::normalise;
+use crate::photometric::normalise_measured;
 use crate::prior::Prior;
 use crate::{check_pair, AffineEstimator, Estimate, EstimateError, GrayImage};
 use opencv::core::{Mat, Point2f, Vector};
@@ -75,6 +75,8 @@ impl Clone for PyrLk {
 struct Prepared {
     image: GrayImage,
     pyramid: Vector<Mat>,
+    /// The raw frame's mean and standard deviation, gray levels (its normalisation's).
+    raw_mean_std: (f64, f64),
 }
 
 impl PyrLk {
@@ -100,10 +102,14 @@ impl PyrLk {
 
     fn prepare(&self, img: &GrayImage) -> Result<Prepared, EstimateError> {
         let p = &self.params;
-        let image = normalise(img);
+        let (image, raw_mean_std) = normalise_measured(img);
         // Its own copy: the pyramid outlives the caller's frame.
         let pyramid = crate::lk::pyramid(&mat(&image)?, p.lk_window_px, p.lk_levels)?;
-        Ok(Prepared { image, pyramid })
+        Ok(Prepared {
+            image,
+            pyramid,
+            raw_mean_std,
+        })
     }
 
     /// The estimate, and the frame to keep for the next call.
@@ -157,7 +163,7 @@ impl PyrLk {
     ) -> Result<(Estimate, Vector<Point2f>), EstimateError> {
         let f = self.features(p0, reuse)?;
         let tracks = self.track(&p0.pyramid, &p1.pyramid, f, prior, size)?;
-        let ((src, dst, n), again) = self.rematched(p0, curr, tracks)?;
+        let ((src, dst, n), again) = self.rematched(p0, (curr, p1.raw_mean_std), tracks)?;
         let p1 = again.as_ref().unwrap_or(p1);
         let (e, kept) = self.fit_judged(&src, &dst, n, size)?;
         Ok((self.evidence_judged((p0, p1), e, &kept, size), kept))
@@ -173,7 +179,7 @@ impl PyrLk {
     fn rematched(
         &self,
         p0: &Prepared,
-        curr: &GrayImage,
+        (curr, raw_mean_std): (&GrayImage, (f64, f64)),
         (src, dst, n): Tracks,
     ) -> Result<(Tracks, Option<Prepared>), EstimateError> {
         let threshold = self.params.rematch_gap_gray;
@@ -185,14 +191,18 @@ impl PyrLk {
             .zip(dst.iter())
             .map(|(a, b)| ((a.x, a.y), (b.x, b.y)))
             .collect();
-        let gain = PairGain::over_overlap(&p0.image, curr, &pairs);
+        let gain = PairGain::over_overlap_measured(&p0.image, (curr, raw_mean_std), &pairs);
         let Some(gain) = gain.filter(|g| g.gap_gray > threshold) else {
             return Ok(((src, dst, n), None));
         };
         let image = gain.apply(curr);
         let p = &self.params;
         let pyramid = crate::lk::pyramid(&mat(&image)?, p.lk_window_px, p.lk_levels)?;
-        let p1 = Prepared { image, pyramid };
+        let p1 = Prepared {
+            image,
+            pyramid,
+            raw_mean_std,
+        };
         let mut fwd = dst;
         let status = self.lk(&p0.pyramid, &p1.pyramid, &src, &mut fwd, true)?;
         let mut back = src.clone();
