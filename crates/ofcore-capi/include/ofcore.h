@@ -247,6 +247,14 @@ typedef struct OfNoFlowFallback {
   // all-vision campaigns, README). 0 turns it off. Ours: 0.5 (those touchdowns lose the
   // flow with the camera 0.2-0.3 m up, the skids touching at 0.2 m).
   float hold_below_m;
+  // Below this height above the ground, m, measured (as `hold_below_m`), a ground flow
+  // refused or lost while the target is seen is replaced by the flow the target's bearing
+  // and the height's rate give ([`crate::target_flow`], [`super::Status::flow_from_target`]):
+  // over a landing pad the ground's texture fails the estimator in the last metres while
+  // the pad is measured best there. 0 turns it off. Ours: 0 (off: the campaigns of the
+  // README were flown without it; `--set controller.no_flow.from_target_below_m=5` flies
+  // it).
+  float from_target_below_m;
 } OfNoFlowFallback;
 
 // What the controller does when the target is lost (after its hold time): it brakes to hover
@@ -485,6 +493,9 @@ typedef struct OfOutput {
   // Non-zero when the flow is held near the ground and its vertical component is the
   // measured height's rate.
   uint8_t flow_z_from_height;
+  // Non-zero when the ground flow, refused or lost while the target is seen, is replaced
+  // by the target's (`no_flow.from_target_below_m`).
+  uint8_t flow_from_target;
 } OfOutput;
 
 // Success.

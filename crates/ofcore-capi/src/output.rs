@@ -59,6 +59,9 @@ pub struct OfOutput {
     /// Non-zero when the flow is held near the ground and its vertical component is the
     /// measured height's rate.
     pub flow_z_from_height: u8,
+    /// Non-zero when the ground flow, refused or lost while the target is seen, is replaced
+    /// by the target's (`no_flow.from_target_below_m`).
+    pub flow_from_target: u8,
 }
 
 fn saturation_bits(s: &Saturation) -> u8 {
@@ -100,6 +103,7 @@ impl From<&Output> for OfOutput {
             late_refused: u8::from(s.late_refused),
             kappa_1_m: s.kappa_1_m,
             flow_z_from_height: u8::from(s.flow_z_from_height),
+            flow_from_target: u8::from(s.flow_from_target),
         }
     }
 }

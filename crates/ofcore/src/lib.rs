@@ -40,6 +40,7 @@
 //! | [`obstacle_avoidance`] | `gamma` integrators, the repulsion, the gain bound, Assumptions 2 and 4 | (10)-(19) |
 //! | [`marker_height`] | the height above the ground from a ground marker's apparent size and the attitude (ours) | — |
 //! | [`height_flow`] | the vertical flow from the measured height's rate, `w_z = d(ln h)/dt`, which flies a held flow near the ground (ours) | (5) |
+//! | [`target_flow`] | the flow from the target's bearing and the height's rate, `w_xy = q_dot + w_z q`, which flies in place of a ground flow refused while the target is seen (ours) | (5) |
 //! | [`obstacle_flow`] | an obstacle's `p_o` and `w_o` from the affine displacement of its image region (eq (28) in a camera turned to it; ours) | (10)-(12), (28) |
 //! | [`constant_flow`] | the constant-flow mode with its vertical hold | (29) |
 //! | [`delay_prediction`] | a late flow sample and target bearing predicted to the present over the controller's own steps (ours) | (5), (9) |
@@ -98,6 +99,7 @@ pub mod marker_height;
 pub mod obstacle_avoidance;
 pub mod obstacle_flow;
 pub mod spherical_flow;
+pub mod target_flow;
 pub mod target_tracking;
 
 #[cfg(feature = "serde")]

@@ -315,6 +315,8 @@ pub struct ControllerStatus {
     flow_stuck: bool,
     /// The flow is held near the ground, its vertical part from the measured height's rate.
     flow_z_from_height: bool,
+    /// The ground flow, refused or lost while the target is seen, is replaced by the target's.
+    flow_from_target: bool,
     /// Obstacle slots held this step.
     obstacles_held: u8,
     /// Obstacle slots lost this step.
@@ -374,6 +376,7 @@ impl ControllerStatus {
             flow_gated: s.flow_gated,
             flow_stuck: s.flow_stuck,
             flow_z_from_height: s.flow_z_from_height,
+            flow_from_target: s.flow_from_target,
             obstacles_held: s.obstacles_held,
             obstacles_lost: s.obstacles_lost,
             inside_influence_sphere: s.inside_influence_sphere,

@@ -395,7 +395,14 @@ mod tests {
             let c = x.round();
             (c >= 0.0 && c < f64::from(n)).then_some(c as usize)
         };
-        let mut xs = vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300, -1e300, -0.0];
+        let mut xs = vec![
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e300,
+            -1e300,
+            -0.0,
+        ];
         for k in -4..=40 {
             let half = f64::from(k) * 0.25 - 1.0;
             xs.extend([half, half.next_up(), half.next_down()]);

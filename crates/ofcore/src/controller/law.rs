@@ -126,6 +126,32 @@ pub(crate) fn near_ground_flow<const N: usize>(
     }
 }
 
+/// The flow the law flies on when the ground's fails over the target: at a measured height
+/// under `no_flow.from_target_below_m`, a ground flow older than the target's last bearing
+/// (frames whose flow was refused while the target was seen, or a flow lost) is replaced by
+/// the target's (`from_target`, [`crate::target_flow`]), each component bounded by
+/// `validity.max_flow_1_s`, and flags [`Status::flow_from_target`]. A ground flow as fresh as
+/// the bearing stands.
+pub(crate) fn flow_from_target<const N: usize>(
+    p: &ControllerParams<N>,
+    w_ned_1_s: Option<Vec3>,
+    from_target: Option<Vec3>,
+    (flow_age_s, target_age_s): (f32, f32),
+    height: &HeightNow,
+    status: &mut Status,
+) -> Option<Vec3> {
+    let below = matches!(height.held_m, Some(h) if h < p.no_flow.from_target_below_m);
+    let newer = target_age_s < flow_age_s;
+    match from_target {
+        Some(w) if below && newer => {
+            let max = p.validity.max_flow_1_s;
+            status.flow_from_target = true;
+            Some(w.map(|c| c.max(-max).min(max))) // not `clamp`: it panics on a bad bound
+        }
+        _ => w_ned_1_s,
+    }
+}
+
 /// Without flow: climb at `no_flow.climb_m_s2` for `no_flow.climb_s` after the hold time,
 /// then level hover.
 fn no_flow_force<const N: usize>(p: &ControllerParams<N>, flow_age_s: f32) -> Vec3 {

@@ -93,6 +93,7 @@ pub use status::{Fallback, Output, SignalStatus, Status};
 use crate::constant_flow::ConstantFlow;
 use crate::flow_bias_observer::FlowBiasObserver;
 use crate::obstacle_avoidance::{ObstacleAvoidance, DEFAULT_OBSTACLE_CAPACITY};
+use crate::target_flow::TargetFlow;
 use delay_stage::{DelayStage, PreviousStep};
 use flow_stage::FlowStage;
 use height_stage::HeightStage;
@@ -114,6 +115,9 @@ pub struct Controller<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     /// The measured height, held between frames, and its rate (the no-flow fallback's
     /// near-ground hold and the held flow's vertical part there).
     height: HeightStage,
+    /// The flow the target's bearing and the height's rate give (flown in place of a ground
+    /// flow refused while the target is seen, `no_flow.from_target_below_m`).
+    target_flow: TargetFlow,
     /// The last step's thrust and flow (the delay stage's memory of it).
     prev: PreviousStep,
 }
@@ -143,6 +147,7 @@ impl<const N: usize> Controller<N> {
             ),
             delay: DelayStage::new(params.delay),
             height: HeightStage::new(params.flow_cutoff_hz),
+            target_flow: TargetFlow::new(params.flow_cutoff_hz),
             prev: first_step(&params),
         })
     }
@@ -187,6 +192,7 @@ impl<const N: usize> Controller<N> {
         self.constant_flow.reset();
         self.delay.reset();
         self.height = HeightStage::new(p.flow_cutoff_hz);
+        self.target_flow.reset();
         self.prev = first_step(p);
     }
 
@@ -236,6 +242,11 @@ impl<const N: usize> Controller<N> {
         status.flow_bias_ned_1_s = bias;
         let w = w.map(|w| w - bias);
         let w = law::near_ground_flow(p, w, self.flow.age_s(), &height, &mut status);
+        let from_target =
+            self.target_flow
+                .update(target.fresh_dir_ned, height.w_z_1_s, dt, p.hold.target_s);
+        let ages = (self.flow.age_s(), self.target.age_s());
+        let w = law::flow_from_target(p, w, from_target, ages, &height, &mut status);
         status.k_i_1_s = self.target.k_i_1_s();
         let repulsion = obstacle_stage::repulsion(
             &mut self.obstacles,
@@ -777,5 +788,58 @@ mod tests {
         let mut p = ControllerParams::<2>::paper();
         p.hold.flow_s = f32::NAN;
         assert_eq!(Controller::new(p).err(), Some(ParamError::HoldTimes));
+    }
+
+    /// A vehicle at `v` m/s from 2 m above and beside the target, level, its bearing and
+    /// height every fourth 0.01 s step (a 25 Hz camera, a 100 Hz loop), the ground flow lost
+    /// after the first frame; the outputs of the 80 steps after the loss and the true flow at
+    /// the last.
+    fn flown_over_the_target(p: ControllerParams<2>, v: Vec3) -> ([Output; 80], Vec3) {
+        let mut c = Controller::new(p).unwrap();
+        let mut x = Vec3::new(-0.6, 0.4, -2.0);
+        let mut m = good();
+        m.flow = FlowSample::Ned {
+            w_ned_1_s: -v / -x.z,
+            quality: 255,
+        };
+        let mut step = |m: &mut Measurements<2>, k: usize, x: &mut Vec3| {
+            let frame = k % 4 == 0;
+            m.target_bearing_body = frame.then_some(-*x);
+            m.height_m = frame.then_some(-x.z);
+            let out = c.update(m, Mode::Tracking, 0.01);
+            *x += v * 0.01;
+            out
+        };
+        step(&mut m, 0, &mut x);
+        m.flow = FlowSample::Missing;
+        let out = core::array::from_fn(|k| step(&mut m, k + 1, &mut x));
+        (out, -v / -x.z)
+    }
+
+    #[test]
+    fn a_ground_flow_lost_over_the_target_is_flown_from_the_target() {
+        // GIVEN the target flow on below 5 m, a descent at 0.4 m/s drifting 0.2 m/s sideways
+        let mut p = ControllerParams::<2>::paper();
+        assert_eq!(p.no_flow.from_target_below_m, 0.0, "off by default");
+        p.no_flow.from_target_below_m = 5.0;
+        let v = Vec3::new(0.2, -0.1, 0.4);
+        let (out, truth) = flown_over_the_target(p, v);
+        // THEN once two bearings are differenced the law flies the target's flow, no fallback
+        assert!(out[8..].iter().all(|o| o.status.flow_from_target
+            && o.status.fallback == Fallback::None
+            && o.status.flow != SignalStatus::Fresh));
+        // AND it is -v/h within a tenth (the filter's lag of h falling 20 %)
+        let w = out[79].w_ned_1_s;
+        assert!((w - truth).norm() < 0.1 * truth.norm(), "{w:?} {truth:?}");
+        // Off, or above the height: the no-flow fallback, as before
+        for below in [0.0, 1.0] {
+            p.no_flow.from_target_below_m = below;
+            let (out, _) = flown_over_the_target(p, v);
+            assert!(out.iter().all(|o| !o.status.flow_from_target), "{below}");
+            assert_eq!(out[79].status.fallback, Fallback::NoFlow, "{below}");
+        }
+        // A bad height bound is refused.
+        p.no_flow.from_target_below_m = f32::NAN;
+        assert_eq!(Controller::new(p).err(), Some(ParamError::NoFlowFallback));
     }
 }

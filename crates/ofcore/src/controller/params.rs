@@ -365,6 +365,14 @@ pub struct NoFlowFallback {
     /// all-vision campaigns, README). 0 turns it off. Ours: 0.5 (those touchdowns lose the
     /// flow with the camera 0.2-0.3 m up, the skids touching at 0.2 m).
     pub hold_below_m: f32,
+    /// Below this height above the ground, m, measured (as `hold_below_m`), a ground flow
+    /// refused or lost while the target is seen is replaced by the flow the target's bearing
+    /// and the height's rate give ([`crate::target_flow`], [`super::Status::flow_from_target`]):
+    /// over a landing pad the ground's texture fails the estimator in the last metres while
+    /// the pad is measured best there. 0 turns it off. Ours: 0 (off: the campaigns of the
+    /// README were flown without it; `--set controller.no_flow.from_target_below_m=5` flies
+    /// it).
+    pub from_target_below_m: f32,
 }
 
 /// cbindgen:ignore
@@ -374,11 +382,15 @@ impl NoFlowFallback {
         climb_m_s2: 1.0,
         climb_s: 2.0,
         hold_below_m: 0.5,
+        from_target_below_m: 0.0,
     };
 
     fn is_valid(&self) -> bool {
         let nonneg = |x: f32| x >= 0.0 && x.is_finite();
-        nonneg(self.climb_m_s2) && nonneg(self.climb_s) && nonneg(self.hold_below_m)
+        nonneg(self.climb_m_s2)
+            && nonneg(self.climb_s)
+            && nonneg(self.hold_below_m)
+            && nonneg(self.from_target_below_m)
     }
 }
 
@@ -665,7 +677,7 @@ impl fmt::Display for ParamError {
             Self::HoldTimes => f.write_str("hold times must be non-negative and finite"),
             Self::Validity => f.write_str("validity bounds must be positive and finite"),
             Self::NoFlowFallback => {
-                f.write_str("no_flow climb and duration must be non-negative and finite")
+                f.write_str("no_flow climb, duration and heights must be non-negative and finite")
             }
             Self::TargetSearch => f.write_str(
                 "target_search climb flow and duration must be non-negative and finite, the flow at most validity.max_flow_1_s",

@@ -53,6 +53,9 @@ pub struct Status {
     /// The flow is held near the ground, older than the measured height, and its vertical
     /// component is the height's rate ([`crate::height_flow`], `no_flow.hold_below_m`).
     pub flow_z_from_height: bool,
+    /// The ground flow, refused or lost while the target is seen, is replaced by the target's
+    /// ([`crate::target_flow`], `no_flow.from_target_below_m`).
+    pub flow_from_target: bool,
     /// Obstacle slots held this step.
     pub obstacles_held: u8,
     /// Obstacle slots lost this step.

@@ -29,6 +29,7 @@ class ControllerStatus:
     flow_gated: bool
     flow_stuck: bool
     flow_z_from_height: bool
+    flow_from_target: bool
     obstacles_held: int
     obstacles_lost: int
     inside_influence_sphere: bool
