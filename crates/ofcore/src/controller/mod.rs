@@ -803,7 +803,7 @@ mod tests {
             quality: 255,
         };
         let mut step = |m: &mut Measurements<2>, k: usize, x: &mut Vec3| {
-            let frame = k % 4 == 0;
+            let frame = k.is_multiple_of(4);
             m.target_bearing_body = frame.then_some(-*x);
             m.height_m = frame.then_some(-x.z);
             let out = c.update(m, Mode::Tracking, 0.01);
