@@ -19,7 +19,7 @@
 
 // The version of this ABI: a caller compiled against another header must not call in.
 // Bumped on every change of a struct's layout or a function's signature.
-#define OF_ABI_VERSION 6
+#define OF_ABI_VERSION 7
 
 // Obstacle slots of the C controller.
 #define OF_MAX_OBSTACLES 16

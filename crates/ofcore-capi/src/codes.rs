@@ -8,7 +8,7 @@ use ofcore::controller::{Fallback, Mode, SignalStatus};
 
 /// The version of this ABI: a caller compiled against another header must not call in.
 /// Bumped on every change of a struct's layout or a function's signature.
-pub const OF_ABI_VERSION: u32 = 6;
+pub const OF_ABI_VERSION: u32 = 7;
 
 /// Obstacle slots of the C controller.
 pub const OF_MAX_OBSTACLES: usize = 16;

@@ -69,8 +69,8 @@ type Ctrl = Controller<OF_MAX_OBSTACLES>;
 
 /// Bytes of [`OfController`] storage.
 pub const OF_CONTROLLER_STORAGE_BYTES: usize = 6144;
-/// The storage's magic word once initialised ("OFC6": bumped with [`OF_ABI_VERSION`]).
-const MAGIC: u32 = 0x4F46_4336;
+/// The storage's magic word once initialised ("OFC7": bumped with [`OF_ABI_VERSION`]).
+const MAGIC: u32 = 0x4F46_4337;
 
 const _: () = assert!(size_of::<Ctrl>() <= OF_CONTROLLER_STORAGE_BYTES);
 const _: () = assert!(align_of::<Ctrl>() <= 16);
