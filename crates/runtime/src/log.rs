@@ -35,7 +35,7 @@ impl Log {
             writeln!(w, "{header}").map_err(|e| e.to_string())?;
             Ok(w)
         };
-        let steps = open("steps.csv", "t_s,state,thrust_n,roll_sp_rad,pitch_sp_rad,yaw_sp_rad,wx_ned_1_s,wy_ned_1_s,wz_ned_1_s,fallback,rejected,kappa_1_m,sent_qw,sent_qx,sent_qy,sent_qz,sent_thrust,measurement_age_ms,flow_z_from_height")?;
+        let steps = open("steps.csv", "t_s,state,thrust_n,roll_sp_rad,pitch_sp_rad,yaw_sp_rad,wx_ned_1_s,wy_ned_1_s,wz_ned_1_s,fallback,rejected,kappa_1_m,sent_qw,sent_qx,sent_qy,sent_qz,sent_thrust,measurement_age_ms,flow_z_from_height,flow_from_target")?;
         let frames = open("frames.csv", "t_s,exposure_us,arrival_to_measured_ms,views_ms,estimate_ms,detect_ms,flow_quality,flow_failure,target_u_px,target_v_px,target_confidence,target_miss,pad_height_m,obstacles,obstacles_measured")?;
         let mcap = McapLog::create(&staged.path().join("run.mcap"))?;
         Ok(Self {
@@ -60,7 +60,7 @@ impl Log {
         );
         let _ = writeln!(
             w,
-            "{:.4},{},{},{a},{b},{c},{x},{y},{z},{},{},{},{sent},{},{}",
+            "{:.4},{},{},{a},{b},{c},{x},{y},{z},{},{},{},{sent},{},{},{}",
             r.t_s,
             r.state,
             r.thrust_n,
@@ -68,7 +68,8 @@ impl Log {
             r.rejected,
             r.kappa_1_m,
             opt(r.measurement_age_ms.map(|a| format!("{a:.3}"))),
-            u8::from(r.flow_z_from_height)
+            u8::from(r.flow_z_from_height),
+            u8::from(r.flow_from_target)
         );
     }
 
@@ -190,7 +191,7 @@ mod tests {
         assert!(steps
             .lines()
             .nth(2)
-            .is_some_and(|l| l.ends_with(",12.500,0")));
+            .is_some_and(|l| l.ends_with(",12.500,0,0")));
         let frames = std::fs::read_to_string(dir.join("frames.csv")).unwrap_or_default();
         assert!(frames
             .lines()

@@ -81,7 +81,8 @@ fn channels() -> [(&'static str, &'static str, Value); 8] {
         "w_ned_1_s": xyz(), "fallback": num(), "rejected": num(), "kappa_1_m": num(),
         "sent": { "type": ["object", "null"], "properties": {
             "qw": num(), "qx": num(), "qy": num(), "qz": num(), "thrust": num() } },
-        "measurement_age_ms": { "type": ["number", "null"] }, "flow_z_from_height": { "type": "boolean" } } });
+        "measurement_age_ms": { "type": ["number", "null"] }, "flow_z_from_height": { "type": "boolean" },
+        "flow_from_target": { "type": "boolean" } } });
     let frame = json!({ "title": "ofuav.RuntimeFrame", "type": "object", "properties": {
         "t_s": num(), "exposure_us": num(), "arrival_to_measured_ms": num(), "views_ms": num(),
         "estimate_ms": num(), "detect_ms": num(), "flow_quality": { "type": ["number", "null"] },
@@ -146,7 +147,7 @@ pub fn step_message(r: &StepRow) -> Value {
         "attitude_sp_rad": { "x": roll, "y": pitch, "z": yaw },
         "w_ned_1_s": { "x": x, "y": y, "z": z }, "fallback": r.fallback, "rejected": r.rejected,
         "kappa_1_m": r.kappa_1_m, "sent": sent, "measurement_age_ms": r.measurement_age_ms,
-        "flow_z_from_height": r.flow_z_from_height,
+        "flow_z_from_height": r.flow_z_from_height, "flow_from_target": r.flow_from_target,
     })
 }
 

@@ -26,6 +26,9 @@ pub struct StepRow {
     /// The flow was held near the ground and its vertical part taken from the pad height's
     /// rate (ofcore's `Status::flow_z_from_height`).
     pub flow_z_from_height: bool,
+    /// The ground flow, refused or lost over the target, was replaced by the target's
+    /// (ofcore's `Status::flow_from_target`).
+    pub flow_from_target: bool,
     /// What was sent: quaternion and normalised thrust.
     pub sent: Option<Setpoint>,
     /// When this step took a frame's measurement: its age, ms (from the frame's exposure to
@@ -53,6 +56,7 @@ impl StepRow {
             rejected: o.status.rejected,
             kappa_1_m: o.status.kappa_1_m,
             flow_z_from_height: o.status.flow_z_from_height,
+            flow_from_target: o.status.flow_from_target,
             sent,
             measurement_age_ms,
         }
