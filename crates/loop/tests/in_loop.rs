@@ -327,3 +327,32 @@ fn with_the_obstacle_from_the_frames_the_repulsion_prevents_the_collision() {
     let (w, _) = ofloop::fly(&off, None, None, None).unwrap();
     assert_eq!(w.exit, ExitStatus::Collision, "{}", w.exit_reason);
 }
+
+/// The class the target flow mends (README): over the pad the section sees a few of its
+/// markers' large cells from 3 m down, the ground flow is refused in most frames (and some
+/// wrong ones pass), the no-flow fallback climbs and then coasts, and the vehicle drifts off the
+/// pad until the target leaves the view. Run 197 of the 1000-run campaign at any heading
+/// (`--profiles heading`, yaw 1.67 rad) is one: it loses the target at 11 s. With the flow from
+/// the target's bearing and the pad height's rate below `no_flow.from_target_below_m`
+/// (`ofcore::target_flow`) it lands (0.072 m/s, 0.10 m from the target, measured).
+#[test]
+fn over_the_pad_a_refused_ground_flow_is_flown_from_the_target_and_it_lands() {
+    use ofsim::campaign::{run_scenario, Profile};
+    let fly = |below_m: &str| {
+        let pairs = [("controller.no_flow.from_target_below_m", below_m)];
+        let base = load("vision_all_tracking", &pairs);
+        let sc = run_scenario(&base, Profile::Heading, std::f64::consts::PI, 197).unwrap();
+        ofloop::fly(&sc, None, None, None).unwrap().0
+    };
+    let off = fly("0");
+    assert_eq!(off.exit, ExitStatus::TargetLeftView, "{}", off.exit_reason);
+    let on = fly("5");
+    let impact = on.impact_speed_m_s.unwrap_or(f64::NAN);
+    let error = on.landing_error_m.unwrap_or(f64::NAN);
+    assert!(
+        on.exit == ExitStatus::Landed && impact < 0.2 && error < 0.3,
+        "{:?} at {impact} m/s, {error} m: {}",
+        on.exit,
+        on.exit_reason
+    );
+}
