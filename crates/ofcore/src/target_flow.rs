@@ -17,6 +17,11 @@
 //! same flow. `q_dot` is differenced between fresh bearings and low-passed like the flow
 //! ([`crate::low_pass`], the flow's cut-off) so that it stands beside `w_z` with the same lag.
 //!
+//! Its noise is the direction's, differenced: the bearing's error and the attitude's (`R p`
+//! takes both), about `sigma sqrt(2) / dt` before the filter for a white error of `sigma` rad
+//! between fresh directions `dt` apart (at 25 Hz, 1 mrad gives 0.035 1/s; an attitude noise of
+//! 10 mrad, 0.35 1/s). A moving target gives the flow relative to it.
+//!
 //! Where the ground's texture fails the estimator (a landing pad's few large cells filling
 //! the section in the last metres, README), the target is seen best: its bearing is measured
 //! to a few tenths of a milliradian there. The controller flies on this flow in place of a
