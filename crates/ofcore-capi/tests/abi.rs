@@ -79,7 +79,12 @@ fn params_from(f: &[f32], b: &[u8]) -> P {
         v.max_identical_flow_samples,
     ) = (byte(), byte(), byte());
     let n = &mut p.no_flow;
-    (n.climb_m_s2, n.climb_s, n.hold_below_m, n.from_target_below_m) = (x(), x(), x(), x());
+    (
+        n.climb_m_s2,
+        n.climb_s,
+        n.hold_below_m,
+        n.from_target_below_m,
+    ) = (x(), x(), x(), x());
     let t = &mut p.target_search;
     (t.climb_flow_1_s, t.climb_s) = (x(), x());
     let o = &mut p.flow_bias;
