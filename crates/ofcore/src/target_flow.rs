@@ -151,7 +151,7 @@ mod tests {
     }
 
     #[test]
-    fn without_two_directions_a_height_rate_or_near_the_vertical_there_is_none() {
+    fn without_two_directions_a_height_rate_or_one_within_60_degrees_of_the_vertical_none() {
         let x = Vec3::new(0.5, 0.0, -1.0);
         let mut f = TargetFlow::new(2.0);
         assert_eq!(f.update(Some(dir(x)), Some(0.1), 0.04, 1.0), None);
