@@ -62,6 +62,14 @@ impl ImuBuffer {
         a.max(b)
     }
 
+    /// Whether both streams, the rates and the attitude, have a sample at or after `t_us`
+    /// (an interval ending there can then be had, if its start is in the memory).
+    pub fn reaches(&self, t_us: u64) -> bool {
+        let at_or_after = |newest: Option<u64>| newest.is_some_and(|t| t >= t_us);
+        at_or_after(self.rates.back().map(|(t, _)| *t))
+            && at_or_after(self.attitudes.back().map(|(t, _)| *t))
+    }
+
     /// The rates at `t_us`, interpolated between the samples around it.
     fn rates_at(&self, t_us: u64) -> Option<Vec3> {
         let i = self.rates.partition_point(|(t, _)| *t < t_us);
@@ -152,5 +160,21 @@ mod tests {
         b.push_rates(10, Vec3::new(9.0, 9.0, 9.0));
         b.push_rates(2_000_000, Vec3::new(f32::NAN, 0.0, 0.0));
         assert_eq!(b.latest_us(), Some(1_996_000));
+    }
+
+    #[test]
+    fn a_frame_waits_until_both_streams_reach_its_exposure() {
+        let mut b = ImuBuffer::default();
+        assert!(!b.reaches(0), "nothing yet");
+        for t in [0, 10_000, 20_000] {
+            b.push_rates(t, Vec3::zeros());
+        }
+        b.push_attitude(30_000, Attitude::level());
+        // The attitude at 30 ms, the rates only to 20 ms: an exposure at 30 ms has no interval
+        assert!(b.reaches(20_000) && !b.reaches(30_000));
+        assert!(b.interval(0, 30_000).is_none());
+        b.push_rates(30_000, Vec3::zeros());
+        assert!(b.reaches(30_000) && b.interval(0, 30_000).is_some());
+        assert!(!b.reaches(30_001));
     }
 }

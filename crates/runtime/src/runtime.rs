@@ -28,6 +28,11 @@ use std::sync::mpsc::{sync_channel, Receiver, TrySendError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// How long a frame waits for the IMU sample at or after its exposure before it is measured
+/// without (its flow then missing): 50 ms, five periods of ofsitl's 100 Hz IMU stream, a
+/// fifth of the safety's default frame timeout (`safety.frame_timeout_s`, 0.25 s). Ours.
+pub const IMU_WAIT: Duration = Duration::from_millis(50);
+
 type Conn = Arc<mavlink::Connection<MavMessage>>;
 
 /// Messages queued from the link thread, at most.
@@ -67,6 +72,9 @@ pub struct RunReport {
     pub frames: u64,
     /// Frames dropped (the runtime was busy).
     pub frames_dropped: u64,
+    /// Frames measured without the IMU of their interval, their flow missing: the first (it
+    /// has no interval), and any whose exposure the IMU had not reached within [`IMU_WAIT`].
+    pub frames_without_imu: u64,
     /// Frame-arrival-to-setpoint latencies, ms, one per frame that reached a setpoint.
     pub latencies_ms: Vec<f64>,
     /// Setpoints replaced by hover for a non-finite command (never seen).
@@ -98,12 +106,13 @@ impl RunReport {
                 .map_or_else(|| "-".into(), |x| format!("{x:.2}"))
         };
         format!(
-            "ofrt: {} steps, {} setpoints ({} priming), {} frames ({} dropped), frame-to-setpoint latency median {} ms, p99 {} ms; {} land requests; states: {:?}",
+            "ofrt: {} steps, {} setpoints ({} priming), {} frames ({} dropped, {} without their IMU), frame-to-setpoint latency median {} ms, p99 {} ms; {} land requests; states: {:?}",
             self.steps,
             self.setpoints,
             self.primes,
             self.frames,
             self.frames_dropped,
+            self.frames_without_imu,
             ms(0.5),
             ms(0.99),
             self.land_requests,
@@ -133,6 +142,8 @@ pub struct Runtime {
     failed_estimates: u32,
     last_frame_s: Option<f64>,
     prev_exposure_us: Option<u64>,
+    /// A frame waiting for the IMU sample of its exposure ([`IMU_WAIT`]).
+    held: Option<Frame>,
     pending: Option<Pending>,
     /// The controller's enabled obstacle slots, in order (none: obstacles are not sensed).
     obstacle_slots: Vec<usize>,
@@ -193,6 +204,7 @@ impl Runtime {
             failed_estimates: 0,
             last_frame_s: None,
             prev_exposure_us: None,
+            held: None,
             pending: None,
             slots: ObstacleSlots::new(obstacle_slots.len()),
             obstacle_slots,
@@ -247,7 +259,7 @@ impl Runtime {
         while until.is_none_or(|u| self.start.elapsed() < u) && !self.stop.load(Ordering::Relaxed) {
             self.drain_link();
             self.note_source_error();
-            if let Some(f) = self.slot.take() {
+            if let Some(f) = self.next_frame() {
                 self.measure(f);
                 // A new measurement goes out at once (a step of the time since the last),
                 // not at the next tick: the frame's latency is the pipeline's alone.
@@ -422,6 +434,30 @@ impl Runtime {
         }
     }
 
+    /// The frame to measure now: the held one once the IMU reaches its exposure or it has
+    /// waited [`IMU_WAIT`] since its arrival; a new one from the slot is held in turn. A frame
+    /// measured before the IMU of its exposure has arrived has no IMU for its interval and its
+    /// flow is missing: where the frames come faster than the autopilot's IMU messages (a
+    /// camera on the companion, ofsitl's stream on a fast machine) every flow would be.
+    fn next_frame(&mut self) -> Option<Frame> {
+        if self.held.is_none() {
+            self.held = self.slot.take();
+        }
+        let f = self.held.take()?;
+        // No exposure time or no IMU yet (a dry run without an autopilot's IMU): nothing to
+        // wait for.
+        let reached = self.imu.latest_us().is_none()
+            || self
+                .exposure_us(&f)
+                .is_none_or(|exposure_us| self.imu.reaches(exposure_us));
+        if reached || f.arrival.elapsed() >= IMU_WAIT {
+            Some(f)
+        } else {
+            self.held = Some(f);
+            None
+        }
+    }
+
     /// A frame through the vision pipeline into the pending measurement.
     fn measure(&mut self, f: Frame) {
         let now_s = self.now_s();
@@ -433,6 +469,7 @@ impl Runtime {
             .prev_exposure_us
             .filter(|p| *p < exposure_us)
             .and_then(|p| self.imu.interval(p, exposure_us).map(|i| (p, i)));
+        self.report.frames_without_imu += u64::from(interval.is_none());
         let interval_s = interval.map_or(0.0, |(p, _)| (exposure_us - p) as f64 * 1e-6);
         let omega = interval.map_or(Vec3::zeros(), |(_, i)| i.mean_omega_body_rad_s);
         let req = FrameRequest {

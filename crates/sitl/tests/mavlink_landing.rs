@@ -137,6 +137,13 @@ fn the_runtime_lands_the_simulated_vehicle_over_mavlink() {
         "{rt:?}"
     );
     assert_eq!(rt.non_finite, 0);
+    // Every frame but the first was measured with the IMU of its interval, however fast the
+    // frames come (they outran the IMU messages on a fast machine, every flow then missing)
+    assert!(
+        rt.frames > 300 && rt.frames_without_imu <= rt.frames / 100,
+        "{}",
+        rt.summary()
+    );
     // Against the same scenario flown in process (the same estimator, no MAVLink): the
     // touchdown points agree (the MAVLink flight starts ~0.6 s later, at the switch)
     let sc =
