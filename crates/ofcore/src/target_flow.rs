@@ -25,7 +25,7 @@
 //! Where the ground's texture fails the estimator (a landing pad's few large cells filling
 //! the section in the last metres, README), the target is seen best: its bearing is measured
 //! to a few tenths of a milliradian there. The controller flies on this flow in place of a
-//! ground flow refused while the target is seen ([`crate::controller`],
+//! ground flow refused while the target is seen (the controller's
 //! `no_flow.from_target_below_m`).
 
 use crate::low_pass::LowPass3;

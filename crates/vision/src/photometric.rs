@@ -39,7 +39,7 @@ pub fn normalise(img: &GrayImage) -> GrayImage {
 }
 
 /// [`normalise`], and the frame's own mean and standard deviation ([`mean_std`]), gray levels,
-/// for a caller that needs both (the pair's gain, [`crate::pair_gain`]).
+/// for a caller that needs both (the pair's gain, in `pair_gain`).
 pub fn normalise_measured(img: &GrayImage) -> (GrayImage, (f64, f64)) {
     let (mean, std) = mean_std(img);
     if std < MIN_STD_GRAY {
