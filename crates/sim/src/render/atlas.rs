@@ -20,6 +20,7 @@ use super::noise::{gray_level, FastNoise};
 use super::scene::{Scene, SKY};
 use super::texture::{fast_log2, to_fixed, FRAC_BITS};
 use crate::vehicle::V3;
+use multiversion::multiversion;
 use nalgebra::Matrix3;
 use ofio::{GrayImage, View};
 use rustc_hash::FxHashMap;
@@ -70,13 +71,8 @@ impl Atlas {
             }
             return i;
         }
-        let s = pow2(level);
         let mut data: Box<Tile> = Box::new([0.0; STRIDE * STRIDE]);
-        for (k, v) in data.iter_mut().enumerate() {
-            let (i, j) = ((k % STRIDE) as i64, (k / STRIDE) as i64);
-            let (x, y) = ((tx * TILE + i) as f64 * s, (ty * TILE + j) as f64 * s);
-            *v = scene.ground(x, y, s);
-        }
+        fill_tile(scene, level, tx, ty, &mut data);
         self.tiles.push(data);
         self.used.push(self.rows);
         self.tiles_rendered += 1;
@@ -146,6 +142,18 @@ impl Atlas {
             slot.idx = self.tile(scene, slot.level, tx, ty);
             (slot.tx, slot.ty) = (tx, ty);
         }
+    }
+}
+
+/// Tile `(tx, ty)` of `level`: the ground at its samples, filtered over the level's spacing.
+/// Compiled for AVX2 too, as [`render_rows`].
+#[multiversion(targets("x86_64+avx+avx2+bmi1+bmi2+lzcnt+popcnt"))]
+fn fill_tile(scene: &Scene, level: i32, tx: i64, ty: i64, data: &mut Tile) {
+    let s = pow2(level);
+    for (k, v) in data.iter_mut().enumerate() {
+        let (i, j) = ((k % STRIDE) as i64, (k / STRIDE) as i64);
+        let (x, y) = ((tx * TILE + i) as f64 * s, (ty * TILE + j) as f64 * s);
+        *v = scene.ground(x, y, s);
     }
 }
 
@@ -219,13 +227,8 @@ impl AtlasPath<'_> {
         pos: &V3,
         noise_key: u64,
     ) -> GrayImage {
-        let w = self.view.width as usize;
         let mut img = GrayImage::new(self.view.width, self.view.height);
-        for (row, out) in img.data.chunks_mut(w.max(1)).enumerate() {
-            atlas.next_row();
-            let mut noise = FastNoise::new(noise_key, row as u64);
-            self.render_row(atlas, r, pos, row, out, &mut noise);
-        }
+        render_rows(self, atlas, r, pos, noise_key, &mut img.data);
         img
     }
 
@@ -238,6 +241,7 @@ impl AtlasPath<'_> {
     /// at the chunk's middle against the exact point: a chunk whose perspective bends more than
     /// [`MAX_BEND`] of a sample, or that may meet a sphere or the horizon, is traced pixel by
     /// pixel.
+    #[inline(always)]
     fn render_row(
         &self,
         atlas: &mut Atlas,
@@ -254,8 +258,8 @@ impl AtlasPath<'_> {
             let u = view.u0 + (col + 0.5) * view.step;
             r0 * (u / f) + r1 * (v / f) + r.column(2)
         };
-        let chunk = ((CHUNK_CAMERA_PX / view.step) as usize).clamp(4, CHUNK_CAMERA_PX as usize);
-        let mut noise_buf = [0.0f32; CHUNK_CAMERA_PX as usize];
+        let chunk = ((CHUNK_CAMERA_PX / view.step) as usize).clamp(4, CHUNK_MAX_PX);
+        let mut noise_buf = [0.0f32; CHUNK_MAX_PX];
         // The two levels a chunk reads, kept from chunk to chunk while the level holds (a
         // slot remembers its tile).
         let mut slots = (Slot::new(i32::MIN), Slot::new(i32::MIN));
@@ -292,6 +296,7 @@ impl AtlasPath<'_> {
     /// The values of an open-ground chunk, its pixels' sample coordinates (in `slots.0`'s
     /// level) stepped by `q`: read in runs that stay in one tile of each level read, the
     /// tiles looked up once a run.
+    #[inline(always)]
     fn open_chunk(
         &self,
         atlas: &mut Atlas,
@@ -338,11 +343,16 @@ impl AtlasPath<'_> {
     }
 
     /// The chunk's values to gray levels with the sensor's noise.
-    #[inline]
+    #[inline(always)]
     fn to_gray(&self, values: &[f32], out: &mut [u8], noise: &mut FastNoise) {
-        for (px, value) in out.iter_mut().zip(values) {
+        let mut draws = [0.0f64; CHUNK_MAX_PX];
+        let draws = &mut draws[..values.len().min(CHUNK_MAX_PX)];
+        if self.noise_sigma > 0.0 {
+            noise.fill(draws);
+        }
+        for ((px, value), draw) in out.iter_mut().zip(values).zip(draws.iter()) {
             let n = if self.noise_sigma > 0.0 {
-                self.noise_sigma * noise.next()
+                self.noise_sigma * draw
             } else {
                 0.0
             };
@@ -450,6 +460,30 @@ impl AtlasPath<'_> {
     }
 }
 
+/// The rows of `path`'s view into `data`, the noise under `noise_key`.
+///
+/// Compiled also for x86-64's AVX2 level (with BMI and LZCNT), chosen at run time where the CPU
+/// has it (the noise's draws vectorise four to a register there): the same frame bit for bit
+/// (the same IEEE operations in the same order, Rust never fusing a multiply and an add;
+/// `cargo xtask guard` holds every flight's hash). `cargo bench -p ofsim --bench sim --
+/// render` times it.
+#[multiversion(targets("x86_64+avx+avx2+bmi1+bmi2+lzcnt+popcnt"))]
+fn render_rows(
+    path: &AtlasPath<'_>,
+    atlas: &mut Atlas,
+    r: &Matrix3<f64>,
+    pos: &V3,
+    noise_key: u64,
+    data: &mut [u8],
+) {
+    let w = path.view.width as usize;
+    for (row, out) in data.chunks_mut(w.max(1)).enumerate() {
+        atlas.next_row();
+        let mut noise = FastNoise::new(noise_key, row as u64);
+        path.render_row(atlas, r, pos, row, out, &mut noise);
+    }
+}
+
 /// A chunk's sample coordinates, pixel by pixel: a quadratic in the pixel index stepped by
 /// forward differences (`x[0]` the value, `x[1]` its first difference, `x[2]` its second).
 #[derive(Debug, Clone, Copy)]
@@ -496,6 +530,8 @@ impl Quadratic {
 /// Camera pixels a chunk of a row spans at most (32 view pixels at full resolution, fewer
 /// binned).
 const CHUNK_CAMERA_PX: f64 = 32.0;
+/// View pixels a chunk spans at most.
+const CHUNK_MAX_PX: usize = CHUNK_CAMERA_PX as usize;
 
 /// The most a chunk's perspective may bend away from the straight line between its ends, in
 /// samples of its level: beyond, it is traced pixel by pixel.

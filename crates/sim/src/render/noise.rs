@@ -36,21 +36,46 @@ impl FastNoise {
 
     #[inline]
     fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.state = self.state.wrapping_add(GAMMA);
+        mix(self.state)
     }
 
     /// A draw of zero mean and unit variance.
     #[inline]
     pub(super) fn next(&mut self) -> f64 {
-        let x = self.next_u64();
-        let sum = (x & 0xffff) + ((x >> 16) & 0xffff) + ((x >> 32) & 0xffff) + (x >> 48);
-        // Each uniform is (k + 1/2) / 65536: the sum's mean is 2.
-        ((sum as f64 + 2.0) * (1.0 / 65536.0) - 2.0) * SQRT_3
+        unit_draw(self.next_u64())
     }
+
+    /// The next `out.len()` draws, as many calls of `next` would give them, bit for bit. Each
+    /// is computed from its own counter (SplitMix64's state is its start plus a multiple of
+    /// its increment), so that the loop has no chain from draw to draw and vectorises.
+    #[inline(always)]
+    pub(super) fn fill(&mut self, out: &mut [f64]) {
+        let start = self.state;
+        for (j, o) in (1u64..).zip(out.iter_mut()) {
+            *o = unit_draw(mix(start.wrapping_add(j.wrapping_mul(GAMMA))));
+        }
+        self.state = start.wrapping_add((out.len() as u64).wrapping_mul(GAMMA));
+    }
+}
+
+/// SplitMix64's increment.
+const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// SplitMix64's output of state `z`.
+#[inline(always)]
+fn mix(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The draw of zero mean and unit variance of 64 random bits `x`: four 16-bit uniforms summed.
+#[inline(always)]
+fn unit_draw(x: u64) -> f64 {
+    let sum = (x & 0xffff) + ((x >> 16) & 0xffff) + ((x >> 32) & 0xffff) + (x >> 48);
+    // Each uniform is (k + 1/2) / 65536: the sum's mean is 2.
+    ((sum as f64 + 2.0) * (1.0 / 65536.0) - 2.0) * SQRT_3
 }
 
 #[cfg(test)]
@@ -69,6 +94,19 @@ mod tests {
         // Rows differ; the same row repeats.
         assert_ne!(FastNoise::new(42, 8).next(), FastNoise::new(42, 7).next());
         assert_eq!(FastNoise::new(42, 7).next(), FastNoise::new(42, 7).next());
+    }
+
+    #[test]
+    fn a_filled_run_of_draws_is_the_sequence_drawn_one_by_one() {
+        let (mut one, mut filled) = (FastNoise::new(9, 3), FastNoise::new(9, 3));
+        let mut buf = [0.0; 37];
+        for len in [0, 1, 5, 32, 37] {
+            filled.fill(&mut buf[..len]);
+            for (k, &x) in buf[..len].iter().enumerate() {
+                assert_eq!(x.to_bits(), one.next().to_bits(), "run of {len}, draw {k}");
+            }
+        }
+        assert_eq!(filled.next().to_bits(), one.next().to_bits());
     }
 
     #[test]

@@ -48,11 +48,17 @@ pub(super) struct Scene {
 impl Scene {
     /// The ground at `(x, y)` m (NED), filtered over a footprint of `footprint_m`: the pad
     /// where it lies, the texture elsewhere.
+    #[inline(always)]
     pub(super) fn ground(&self, x_m: f64, y_m: f64, footprint_m: f64) -> f32 {
-        self.pad
+        // A match, not `unwrap_or_else`: its closure was not inlined into the tiles' loop.
+        let on_pad = self
+            .pad
             .as_ref()
-            .and_then(|p| p.value(x_m, y_m, footprint_m))
-            .unwrap_or_else(|| self.texture.sample(x_m, y_m, footprint_m))
+            .and_then(|p| p.value(x_m, y_m, footprint_m));
+        match on_pad {
+            Some(value) => value,
+            None => self.texture.sample(x_m, y_m, footprint_m),
+        }
     }
 
     /// The nearest sphere the ray `pos + t d` (`t > 0`) meets: `(t, shade)`.

@@ -191,6 +191,7 @@ impl Texture {
     }
 
     /// The texture at ground point `(x, y)` m, filtered over a footprint of `footprint_m`.
+    #[inline(always)]
     pub fn sample(&self, x_m: f64, y_m: f64, footprint_m: f64) -> f32 {
         let texels = (footprint_m / self.meters_per_texel).max(MIN_FOOTPRINT_TEXELS);
         self.sample_lod(
