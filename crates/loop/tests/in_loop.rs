@@ -207,6 +207,31 @@ fn with_the_target_from_the_frames_it_lands_at_any_heading() {
     }
 }
 
+/// The target flow beside the pad (README): the avoidance campaign comes down beside the pad,
+/// where the target's direction is far from the vertical and the pad height's rate enters the
+/// flow times `|q|`. With directions up to 60 degrees off the vertical, run 44 (flown with the
+/// target flow) met a jump of the pad's measured height at 0.5 m (0.54 to 0.60 m), a spike of
+/// 1 1/s in the horizontal flow, a growing oscillation, and touched down at 3.3 m/s; with
+/// directions up to 30 degrees (`ofcore::target_flow::MIN_COS_FROM_VERTICAL`) it lands (0.082
+/// m/s measured).
+#[test]
+fn beside_the_pad_the_target_flow_keeps_to_directions_near_the_vertical_and_it_lands() {
+    use ofsim::campaign::{run_scenario, Profile};
+    let base = load(
+        "vision_avoidance_collision",
+        &[("controller.no_flow.from_target_below_m", "5")],
+    );
+    let sc = run_scenario(&base, Profile::Nominal, 0.0, 44).unwrap();
+    let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();
+    let impact = s.impact_speed_m_s.unwrap_or(f64::NAN);
+    assert!(
+        s.exit == ExitStatus::Landed && impact < 0.2,
+        "{:?} at {impact} m/s: {}",
+        s.exit,
+        s.exit_reason
+    );
+}
+
 /// The class of the all-vision hard touchdowns (README): in the last decimetre the section
 /// sees a few cells of the smallest marker, the flow is refused past its hold, the no-flow
 /// fallback climbs, and the flow it comes back to reads the climb as a large one. Run 592 of

@@ -32,9 +32,14 @@ use crate::low_pass::LowPass3;
 use crate::Vec3;
 
 /// The target's direction must be at least this close to the vertical (the cosine of its
-/// angle from `e_z`) for `q`: at 0.5 (60 degrees off the vertical) `q`'s error is at most four
-/// times the bearing's (`d q / d angle = 1 / cos^2`). Ours.
-pub const MIN_COS_FROM_VERTICAL: f32 = 0.5;
+/// angle from `e_z`) for `q`: 0.866, 30 degrees off the vertical. Ours. There `q`'s error is
+/// at most 4/3 of the bearing's (`d q / d angle = 1 / cos^2`), and the height rate's error
+/// enters `w_xy` times `|q|`, at most `tan 30 deg = 0.58`. At 60 degrees (0.5, the first
+/// version) that factor reaches 1.7: in the avoidance campaign, where the vehicle comes down
+/// beside the pad, a jump of the pad's measured height at 0.5 m (0.54 to 0.60 m as the
+/// detection changed markers) with the target 52 degrees off the vertical put a spike of 1 1/s
+/// into `w_xy`, which set off the oscillation that ended in the hard touchdowns (README).
+pub const MIN_COS_FROM_VERTICAL: f32 = 0.866;
 
 /// `w` (NED, 1/s) from the fresh target directions and the height's rate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -151,7 +156,7 @@ mod tests {
     }
 
     #[test]
-    fn without_two_directions_a_height_rate_or_one_within_60_degrees_of_the_vertical_none() {
+    fn without_two_directions_a_height_rate_or_one_within_30_degrees_of_the_vertical_none() {
         let x = Vec3::new(0.5, 0.0, -1.0);
         let mut f = TargetFlow::new(2.0);
         assert_eq!(f.update(Some(dir(x)), Some(0.1), 0.04, 1.0), None);
@@ -161,9 +166,10 @@ mod tests {
         // A gap past max_gap_s forgets the directions.
         assert_eq!(f.update(None, Some(0.1), 2.0, 1.0), None);
         assert_eq!(f.update(Some(dir(x)), Some(0.1), 0.04, 1.0), None);
-        // 70 degrees off the vertical, NaN, zero, above the horizon: none, and a gap.
+        // 31 and 70 degrees off the vertical, NaN, zero, above the horizon: none, and a gap.
         let mut f = TargetFlow::new(2.0);
         let bad = [
+            Vec3::new(0.0, 0.601, 1.0),
             Vec3::new(1.0, 0.0, 0.36),
             Vec3::new(f32::NAN, 0.0, 1.0),
             Vec3::zeros(),
@@ -173,6 +179,10 @@ mod tests {
             assert_eq!(f.update(Some(d), Some(0.1), 0.04, 1.0), None, "{d:?}");
         }
         assert_eq!(f.last, None);
+        // 29 degrees off the vertical: a flow from the second direction.
+        let x = Vec3::new(0.0, 0.554, -1.0);
+        assert_eq!(f.update(Some(dir(x)), Some(0.1), 0.04, 1.0), None);
+        assert!(f.update(Some(dir(x)), Some(0.1), 0.04, 1.0).is_some());
     }
 
     #[test]
