@@ -3,6 +3,8 @@
 //! 0.5 m/s (and clear of the obstacle).
 #![allow(clippy::unwrap_used)]
 
+use ofsim::campaign::{run_scenario, Profile};
+use ofsim::metrics::Summary;
 use ofsim::scenario::{overrides, Scenario, ScenarioErrorKind};
 use ofsim::sim::ExitStatus;
 use std::path::PathBuf;
@@ -146,6 +148,13 @@ fn load(name: &str, pairs: &[(&str, &str)]) -> Scenario {
     Scenario::load(&p, &overrides(pairs)).unwrap()
 }
 
+/// Run `run` of the campaign of scenario `name` with `pairs` set, at `profile`'s `level`, flown
+/// as `ofvision campaign --replay` flies it.
+fn replay(name: &str, pairs: &[(&str, &str)], profile: Profile, level: f64, run: u64) -> Summary {
+    let sc = run_scenario(&load(name, pairs), profile, level, run).unwrap();
+    ofloop::fly(&sc, None, None, None).unwrap().0
+}
+
 /// Every input from the frames: the flow, and the target's bearing from the pad the renderer
 /// draws at the target (found from the 20 m start to the skids).
 #[test]
@@ -216,13 +225,14 @@ fn with_the_target_from_the_frames_it_lands_at_any_heading() {
 /// m/s measured).
 #[test]
 fn beside_the_pad_the_target_flow_keeps_to_directions_near_the_vertical_and_it_lands() {
-    use ofsim::campaign::{run_scenario, Profile};
-    let base = load(
+    let pairs = [("controller.no_flow.from_target_below_m", "5")];
+    let s = replay(
         "vision_avoidance_collision",
-        &[("controller.no_flow.from_target_below_m", "5")],
+        &pairs,
+        Profile::Nominal,
+        0.0,
+        44,
     );
-    let sc = run_scenario(&base, Profile::Nominal, 0.0, 44).unwrap();
-    let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();
     let impact = s.impact_speed_m_s.unwrap_or(f64::NAN);
     assert!(
         s.exit == ExitStatus::Landed && impact < 0.2,
@@ -241,23 +251,18 @@ fn beside_the_pad_the_target_flow_keeps_to_directions_near_the_vertical_and_it_l
 /// bound on its reference's age alone lands it at 0.317 m/s.
 #[test]
 fn near_the_pad_a_lost_flow_is_held_and_the_touchdown_is_soft() {
-    use ofsim::campaign::{run_scenario, Profile};
     let impact = |hold: &str| {
         let gate_age = if hold == "0" { "1000" } else { "0.25" };
-        let base = load(
-            "vision_all_tracking",
-            &[
-                ("controller.no_flow.hold_below_m", hold),
-                ("controller.validity.max_gate_reference_age_s", gate_age),
-                // The campaign was flown with OpenCV's fixed corner window and without the
-                // gray levels' re-match: replayed with them (with the re-match this run lands
-                // at 0.27 m/s even without the hold).
-                ("sensing.pad_corner_window_px", "5"),
-                ("flow.estimator_params.rematch_gap_gray", "inf"),
-            ],
-        );
-        let sc = run_scenario(&base, Profile::Nominal, 0.0, 592).unwrap();
-        let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();
+        let pairs = [
+            ("controller.no_flow.hold_below_m", hold),
+            ("controller.validity.max_gate_reference_age_s", gate_age),
+            // The campaign was flown with OpenCV's fixed corner window and without the gray
+            // levels' re-match: replayed with them (with the re-match this run lands at 0.27
+            // m/s even without the hold).
+            ("sensing.pad_corner_window_px", "5"),
+            ("flow.estimator_params.rematch_gap_gray", "inf"),
+        ];
+        let s = replay("vision_all_tracking", &pairs, Profile::Nominal, 0.0, 592);
         (s.exit, s.impact_speed_m_s.unwrap_or(f64::NAN))
     };
     let (exit, off) = impact("0");
@@ -278,10 +283,13 @@ fn near_the_pad_a_lost_flow_is_held_and_the_touchdown_is_soft() {
 /// the pad height's rate (`ofcore::height_flow`) it lands softly (0.23 m/s measured).
 #[test]
 fn a_flow_held_near_the_pad_flies_the_height_rate_and_the_touchdown_is_soft() {
-    use ofsim::campaign::{run_scenario, Profile};
-    let base = load("vision_avoidance_collision", &[]);
-    let sc = run_scenario(&base, Profile::Nominal, 0.0, 956).unwrap();
-    let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();
+    let s = replay(
+        "vision_avoidance_collision",
+        &[],
+        Profile::Nominal,
+        0.0,
+        956,
+    );
     let impact = s.impact_speed_m_s.unwrap_or(f64::NAN);
     assert!(
         s.exit == ExitStatus::Landed && impact < 0.3,
@@ -299,21 +307,22 @@ fn a_flow_held_near_the_pad_flies_the_height_rate_and_the_touchdown_is_soft() {
 /// lands softly (0.07 m/s measured).
 #[test]
 fn a_stale_filtered_flow_does_not_gate_the_estimates_that_land_the_vehicle() {
-    use ofsim::campaign::{run_scenario, Profile};
     let impact = |age: &str| {
-        let base = load(
+        let pairs = [
+            ("controller.validity.max_gate_reference_age_s", age),
+            // The campaign was flown with OpenCV's fixed corner window and without the gray
+            // levels' re-match: replayed with them (with the re-match this run lands at 0.09
+            // m/s even with the gate as it was).
+            ("sensing.pad_corner_window_px", "5"),
+            ("flow.estimator_params.rematch_gap_gray", "inf"),
+        ];
+        let s = replay(
             "vision_avoidance_collision",
-            &[
-                ("controller.validity.max_gate_reference_age_s", age),
-                // The campaign was flown with OpenCV's fixed corner window and without the
-                // gray levels' re-match: replayed with them (with the re-match this run lands
-                // at 0.09 m/s even with the gate as it was).
-                ("sensing.pad_corner_window_px", "5"),
-                ("flow.estimator_params.rematch_gap_gray", "inf"),
-            ],
+            &pairs,
+            Profile::Nominal,
+            0.0,
+            23,
         );
-        let sc = run_scenario(&base, Profile::Nominal, 0.0, 23).unwrap();
-        let (s, _) = ofloop::fly(&sc, None, None, None).unwrap();
         (s.exit, s.impact_speed_m_s.unwrap_or(f64::NAN))
     };
     let (exit, on) = impact("0.25");
@@ -362,12 +371,15 @@ fn with_the_obstacle_from_the_frames_the_repulsion_prevents_the_collision() {
 /// (`ofcore::target_flow`) it lands (0.072 m/s, 0.10 m from the target, measured).
 #[test]
 fn over_the_pad_a_refused_ground_flow_is_flown_from_the_target_and_it_lands() {
-    use ofsim::campaign::{run_scenario, Profile};
     let fly = |below_m: &str| {
         let pairs = [("controller.no_flow.from_target_below_m", below_m)];
-        let base = load("vision_all_tracking", &pairs);
-        let sc = run_scenario(&base, Profile::Heading, std::f64::consts::PI, 197).unwrap();
-        ofloop::fly(&sc, None, None, None).unwrap().0
+        replay(
+            "vision_all_tracking",
+            &pairs,
+            Profile::Heading,
+            std::f64::consts::PI,
+            197,
+        )
     };
     let off = fly("0");
     assert_eq!(off.exit, ExitStatus::TargetLeftView, "{}", off.exit_reason);
