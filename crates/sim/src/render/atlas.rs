@@ -347,16 +347,15 @@ impl AtlasPath<'_> {
     fn to_gray(&self, values: &[f32], out: &mut [u8], noise: &mut FastNoise) {
         let mut draws = [0.0f64; CHUNK_MAX_PX];
         let draws = &mut draws[..values.len().min(CHUNK_MAX_PX)];
-        if self.noise_sigma > 0.0 {
+        // Without noise the draws stay zero (and the stream is not advanced).
+        let sigma = if self.noise_sigma > 0.0 {
             noise.fill(draws);
-        }
+            self.noise_sigma
+        } else {
+            0.0
+        };
         for ((px, value), draw) in out.iter_mut().zip(values).zip(draws.iter()) {
-            let n = if self.noise_sigma > 0.0 {
-                self.noise_sigma * draw
-            } else {
-                0.0
-            };
-            *px = gray_level(value.clamp(0.0, 1.0), n);
+            *px = gray_level(value.clamp(0.0, 1.0), sigma * draw);
         }
     }
 
