@@ -10,6 +10,7 @@
 //!   avdec_h264 ! videoconvert ! appsink` for PX4's simulation cameras), stamped on our clock
 //!   at arrival less `camera.capture_delay_s`.
 
+use crate::clock::Clock;
 use ofio::GrayImage;
 use ofvision::recorded::RecordedErrorKind;
 use opencv::prelude::*;
@@ -24,8 +25,8 @@ use std::time::{Duration, Instant};
 pub enum Stamp {
     /// µs on the autopilot's clock.
     Autopilot(u64),
-    /// Our clock.
-    Local(Instant),
+    /// Our clock: the time since its start ([`Clock::now`]).
+    Local(Duration),
 }
 
 /// A frame as it arrived.
@@ -33,8 +34,8 @@ pub enum Stamp {
 pub struct Frame {
     /// When it was exposed.
     pub exposure: Stamp,
-    /// When it arrived here.
-    pub arrival: Instant,
+    /// When it arrived here, on our clock ([`Clock::now`]).
+    pub arrival: Duration,
     /// The image, 8-bit gray.
     pub image: GrayImage,
 }
@@ -52,7 +53,10 @@ pub struct Slot {
 }
 
 impl Slot {
-    fn put(&self, f: Frame) {
+    /// A frame arrives: it replaces one not yet taken (counted in [`Slot::dropped`]). The
+    /// source threads put theirs; a caller with its own source puts its frames
+    /// ([`crate::runtime::Runtime::scripted`]).
+    pub fn put(&self, f: Frame) {
         self.arrived.fetch_add(1, Ordering::Relaxed);
         if let Ok(mut g) = self.frame.lock() {
             if g.replace(f).is_some() {
@@ -117,14 +121,20 @@ impl std::str::FromStr for Source {
     }
 }
 
-/// Start the source's thread; it runs until `stop`.
-pub fn spawn(source: Source, capture_delay_s: f64, slot: Arc<Slot>, stop: Arc<AtomicBool>) {
+/// Start the source's thread; it runs until `stop`. Frames are stamped on `clock` (a folder is
+/// played at its own times in wall time, whatever the clock).
+pub fn spawn(
+    source: Source,
+    capture_delay_s: f64,
+    (slot, stop): (Arc<Slot>, Arc<AtomicBool>),
+    clock: Clock,
+) {
     let delay = Duration::from_secs_f64(capture_delay_s);
     std::thread::spawn(move || {
         use opencv::videoio::{VideoCapture, CAP_ANY, CAP_GSTREAMER};
         let (what, cap) = match source {
-            Source::Stream(addr) => return stream(&addr, &slot, &stop),
-            Source::Folder(dir) => return folder(&dir, &slot, &stop),
+            Source::Stream(addr) => return stream(&addr, &slot, &stop, &clock),
+            Source::Folder(dir) => return folder(&dir, &slot, &stop, &clock),
             Source::Device(i) => (format!("device {i}"), VideoCapture::new(i, CAP_ANY)),
             Source::File(p) => (format!("file `{p}`"), VideoCapture::from_file(&p, CAP_ANY)),
             Source::Gst(p) => (
@@ -132,11 +142,11 @@ pub fn spawn(source: Source, capture_delay_s: f64, slot: Arc<Slot>, stop: Arc<At
                 VideoCapture::from_file(&p, CAP_GSTREAMER),
             ),
         };
-        capture(&what, cap, delay, &slot, &stop);
+        capture(&what, cap, delay, (&slot, &stop), &clock);
     });
 }
 
-fn stream(addr: &str, slot: &Slot, stop: &AtomicBool) {
+fn stream(addr: &str, slot: &Slot, stop: &AtomicBool, clock: &Clock) {
     // An address that names no socket never connects: an error, not a wait for the stream.
     if let Err(e) = std::net::ToSocketAddrs::to_socket_addrs(addr) {
         return slot.fail(format!("stream `{addr}` is no HOST:PORT: {e}"));
@@ -164,7 +174,7 @@ fn stream(addr: &str, slot: &Slot, stop: &AtomicBool) {
             match offrame::wire::read_frame(&mut s) {
                 Ok(f) => slot.put(Frame {
                     exposure: Stamp::Autopilot(f.exposure_us),
-                    arrival: Instant::now(),
+                    arrival: clock.now(),
                     image: f.image,
                 }),
                 Err(offrame::wire::WireError::Io(e))
@@ -179,7 +189,7 @@ fn stream(addr: &str, slot: &Slot, stop: &AtomicBool) {
     }
 }
 
-fn folder(dir: &std::path::Path, slot: &Slot, stop: &AtomicBool) {
+fn folder(dir: &std::path::Path, slot: &Slot, stop: &AtomicBool, clock: &Clock) {
     let mut seq = match ofvision::recorded::Sequence::open(dir) {
         Ok(s) => s,
         Err(e) => return slot.fail(e.to_string()),
@@ -197,7 +207,7 @@ fn folder(dir: &std::path::Path, slot: &Slot, stop: &AtomicBool) {
         }
         match seq.frame(i) {
             Ok(image) => {
-                let now = Instant::now();
+                let now = clock.now();
                 slot.put(Frame {
                     exposure: Stamp::Local(now),
                     arrival: now,
@@ -219,8 +229,8 @@ fn capture(
     what: &str,
     cap: opencv::Result<opencv::videoio::VideoCapture>,
     delay: Duration,
-    slot: &Slot,
-    stop: &AtomicBool,
+    (slot, stop): (&Slot, &AtomicBool),
+    clock: &Clock,
 ) {
     let mut cap = match cap {
         Ok(c) if c.is_opened().unwrap_or(false) => c,
@@ -231,10 +241,10 @@ fn capture(
     while !stop.load(Ordering::Relaxed) {
         match cap.read(&mut m) {
             Ok(true) if !m.empty() => {
-                let now = Instant::now();
+                let now = clock.now();
                 if let Some(image) = gray(&m) {
                     slot.put(Frame {
-                        exposure: Stamp::Local(now.checked_sub(delay).unwrap_or(now)),
+                        exposure: Stamp::Local(now.saturating_sub(delay)),
                         arrival: now,
                         image,
                     });
@@ -278,7 +288,7 @@ mod tests {
         let slot = Slot::default();
         let f = |t| Frame {
             exposure: Stamp::Autopilot(t),
-            arrival: Instant::now(),
+            arrival: Duration::ZERO,
             image: GrayImage::new(1, 1),
         };
         slot.put(f(1));
@@ -291,7 +301,12 @@ mod tests {
     /// The error of a source started with `source`, waited for up to 5 s.
     fn error_of(source: &str) -> Option<String> {
         let (slot, stop) = (Arc::new(Slot::default()), Arc::new(AtomicBool::new(false)));
-        spawn(source.parse().ok()?, 0.0, slot.clone(), stop.clone());
+        spawn(
+            source.parse().ok()?,
+            0.0,
+            (slot.clone(), stop.clone()),
+            Clock::wall(),
+        );
         let t0 = Instant::now();
         let e = loop {
             if let Some(e) = slot.take_error() {

@@ -10,6 +10,7 @@
 //!
 //! It knows no simulator: `ofsitl` is the simulator acting as its autopilot.
 
+pub mod clock;
 pub mod config;
 pub mod frames;
 pub mod image_views;
@@ -22,5 +23,6 @@ pub mod runtime;
 pub mod safety;
 pub mod setpoint;
 
+pub use clock::Clock;
 pub use config::RuntimeConfig;
-pub use runtime::{RunReport, Runtime};
+pub use runtime::{RunReport, Runtime, Script};

@@ -3,6 +3,7 @@
 //! `rate_hz`, the safety state machine, SET_ATTITUDE_TARGET out, every step and every frame
 //! logged.
 
+use crate::clock::Clock;
 use crate::config::RuntimeConfig;
 use crate::frames::{self, Frame, Slot, Stamp};
 use crate::image_views::ImageViews;
@@ -24,9 +25,9 @@ use offrame::slots::ObstacleSlots;
 use offrame::{FrameReport, FrameRequest, FrameVision};
 use ofvision::pipeline::InLoop;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{sync_channel, Receiver, TrySendError};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// How long a frame waits for the IMU sample at or after its exposure before it is measured
 /// without (its flow then missing): 50 ms, five periods of ofsitl's 100 Hz IMU stream, a
@@ -46,7 +47,7 @@ struct Pending {
     /// The height from the pad's apparent size and the frame's attitude, m.
     height_m: Option<f32>,
     exposure_us: u64,
-    arrival: Instant,
+    arrival: Duration,
 }
 
 /// Why the runtime could not start.
@@ -125,11 +126,51 @@ impl RunReport {
     }
 }
 
+/// A MAVLink message with its header, as the link carries it.
+pub type Message = (MavHeader, MavMessage);
+
+/// Where the runtime's messages go.
+enum Outbox {
+    /// The autopilot's link.
+    Link(Conn),
+    /// The caller's channel ([`Runtime::scripted`]); a full or closed one drops.
+    Channel(SyncSender<Message>),
+}
+
+/// The ends a caller drives a [`Runtime::scripted`] runtime by, in place of the link and the
+/// frame source.
+#[derive(Debug)]
+pub struct Script {
+    /// The autopilot's messages into the runtime (at most [`LINK_QUEUE`] waiting).
+    pub to_runtime: SyncSender<Message>,
+    /// The runtime's messages (at most [`LINK_QUEUE`] waiting; past them they are dropped).
+    pub from_runtime: Receiver<Message>,
+    /// The frames' slot: [`Slot::put`] a frame, stamped on the runtime's clock.
+    pub frames: Arc<Slot>,
+}
+
+/// The runtime's ends: its messages out and in, its frames, its threads' stop flag.
+struct Io {
+    outbox: Outbox,
+    inbox: Receiver<Message>,
+    slot: Arc<Slot>,
+    stop: Arc<AtomicBool>,
+}
+
+/// When the loop last stepped the controller and when it next steps it and sends the
+/// heartbeat, on the runtime's clock.
+#[derive(Debug, Clone, Copy)]
+struct Ticks {
+    next: Duration,
+    last_step: Duration,
+    next_heartbeat: Duration,
+}
+
 /// The runtime.
 pub struct Runtime {
     cfg: RuntimeConfig,
-    conn: Conn,
-    inbox: Receiver<(MavHeader, MavMessage)>,
+    outbox: Outbox,
+    inbox: Receiver<Message>,
     slot: Arc<Slot>,
     stop: Arc<AtomicBool>,
     ctrl: Controller,
@@ -137,7 +178,8 @@ pub struct Runtime {
     imu: ImuBuffer,
     sync: TimeSync,
     vehicle: Vehicle,
-    start: Instant,
+    clock: Clock,
+    ticks: Option<Ticks>,
     state: State,
     failed_estimates: u32,
     last_frame_s: Option<f64>,
@@ -150,25 +192,67 @@ pub struct Runtime {
     slots: ObstacleSlots,
     /// The last frame's obstacles, held until the next frame.
     obstacles: [Option<ObstacleMeasurement>; SLOTS],
-    awaiting_setpoint: Vec<Instant>,
+    awaiting_setpoint: Vec<Duration>,
     report: RunReport,
     log: Log,
     seq: u8,
 }
 
 impl Runtime {
-    /// Connect to the autopilot, start the frame source.
+    /// Connect to the autopilot, start the frame source; the wall clock.
     pub fn start(cfg: RuntimeConfig, log: Log) -> Result<Self, StartError> {
-        // A configuration built or changed in code (its fields are public) is checked as a
-        // file is: out of range, a rate of 1e-300 Hz overflowed the loop's period.
-        cfg.check().map_err(|(key, reason)| {
-            StartError(format!("invalid configuration: {key}: {reason}"))
-        })?;
+        check(&cfg)?;
         let conn: Conn = Arc::new(
             mavlink::connect::<MavMessage>(&cfg.link.url)
                 .map_err(|e| StartError(format!("link {}: {e}", cfg.link.url)))?,
         );
         let source: frames::Source = cfg.camera.source.parse().map_err(StartError)?;
+        let (tx, inbox) = sync_channel(LINK_QUEUE);
+        let io = Io {
+            outbox: Outbox::Link(conn.clone()),
+            inbox,
+            slot: Arc::default(),
+            stop: Arc::new(AtomicBool::new(false)),
+        };
+        let rt = Self::new(cfg, log, Clock::wall(), io)?;
+        // The threads start once nothing more can fail.
+        let (slot, stop) = (rt.slot.clone(), rt.stop.clone());
+        let delay_s = rt.cfg.camera.capture_delay_s;
+        frames::spawn(source, delay_s, (slot, stop.clone()), rt.clock.clone());
+        spawn_receiver(conn, stop, tx);
+        Ok(rt)
+    }
+
+    /// The runtime on `clock`, its link and its frames the caller's: the [`Script`]'s ends in
+    /// place of `link.url` and `camera.source` (neither is opened). With [`Clock::manual`], a
+    /// test or a replay drives it by [`Runtime::step`], moving the clock on between steps: the
+    /// same timing on every machine.
+    pub fn scripted(
+        cfg: RuntimeConfig,
+        log: Log,
+        clock: Clock,
+    ) -> Result<(Self, Script), StartError> {
+        check(&cfg)?;
+        let (to_runtime, inbox) = sync_channel(LINK_QUEUE);
+        let (out, from_runtime) = sync_channel(LINK_QUEUE);
+        let frames = Arc::new(Slot::default());
+        let io = Io {
+            outbox: Outbox::Channel(out),
+            inbox,
+            slot: frames.clone(),
+            stop: Arc::new(AtomicBool::new(false)),
+        };
+        let rt = Self::new(cfg, log, clock, io)?;
+        let script = Script {
+            to_runtime,
+            from_runtime,
+            frames,
+        };
+        Ok((rt, script))
+    }
+
+    /// The runtime of a checked `cfg` on `io`.
+    fn new(cfg: RuntimeConfig, log: Log, clock: Clock, io: Io) -> Result<Self, StartError> {
         let estimator = cfg
             .vision
             .build()
@@ -179,27 +263,19 @@ impl Runtime {
         let obstacle_slots: Vec<usize> = (0..SLOTS)
             .filter(|i| cfg.controller.obstacles.get(*i).is_some_and(|o| o.enabled))
             .collect();
-        let stop = Arc::new(AtomicBool::new(false));
-        let slot = Arc::new(Slot::default());
-        frames::spawn(
-            source,
-            cfg.camera.capture_delay_s,
-            slot.clone(),
-            stop.clone(),
-        );
-        let inbox = spawn_receiver(conn.clone(), stop.clone());
         Ok(Self {
             cfg,
-            conn,
-            inbox,
-            slot,
-            stop,
+            outbox: io.outbox,
+            inbox: io.inbox,
+            slot: io.slot,
+            stop: io.stop,
             ctrl,
             vision: InLoop::new(estimator),
             imu: ImuBuffer::default(),
             sync: TimeSync::default(),
             vehicle: Vehicle::default(),
-            start: Instant::now(),
+            clock,
+            ticks: None,
             state: State::Standby,
             failed_estimates: 0,
             last_frame_s: None,
@@ -222,11 +298,21 @@ impl Runtime {
     }
 
     fn now_s(&self) -> f64 {
-        self.start.elapsed().as_secs_f64()
+        self.clock.now().as_secs_f64()
     }
 
     fn now_ns(&self) -> i64 {
-        i64::try_from(self.start.elapsed().as_nanos()).unwrap_or(i64::MAX)
+        i64::try_from(self.clock.now().as_nanos()).unwrap_or(i64::MAX)
+    }
+
+    /// What the run has done so far.
+    pub fn report(&self) -> &RunReport {
+        &self.report
+    }
+
+    /// The safety state now.
+    pub fn state(&self) -> State {
+        self.state
     }
 
     /// The autopilot's clock now, µs (through TIMESYNC; before it, from the last attitude).
@@ -247,43 +333,72 @@ impl Runtime {
         };
         self.seq = self.seq.wrapping_add(1);
         // A send that fails (the link is down) is the link watchdog's to notice.
-        let _ = self.conn.send(&header, msg);
+        match &self.outbox {
+            Outbox::Link(conn) => {
+                let _ = conn.send(&header, msg);
+            }
+            Outbox::Channel(tx) => {
+                let _ = tx.try_send((header, msg.clone()));
+            }
+        }
     }
 
-    /// Run until `until` (or forever), or until `stop` is set.
+    /// Run until `until` on its clock (or forever), or until `stop` is set: [`Runtime::step`]
+    /// every 0.5 ms (a manual clock moved on by as much each time), then [`Runtime::finish`].
     pub fn run(mut self, until: Option<Duration>) -> RunReport {
-        let period = Duration::from_secs_f64(1.0 / self.cfg.rate_hz);
-        let mut next = Instant::now();
-        let mut last_step = Instant::now();
-        let mut next_heartbeat = Instant::now();
-        while until.is_none_or(|u| self.start.elapsed() < u) && !self.stop.load(Ordering::Relaxed) {
-            self.drain_link();
-            self.note_source_error();
-            if let Some(f) = self.next_frame() {
-                self.measure(f);
-                // A new measurement goes out at once (a step of the time since the last),
-                // not at the next tick: the frame's latency is the pipeline's alone.
-                self.drain_link();
-                self.control(last_step.elapsed().as_secs_f64().max(1e-4));
-                last_step = Instant::now();
-                next = last_step + period;
-            }
-            if Instant::now() >= next_heartbeat {
-                self.send(&link::heartbeat());
-                let now_ns = self.now_ns();
-                self.send(&link::timesync_request(now_ns));
-                next_heartbeat += Duration::from_secs(1);
-            }
-            if Instant::now() >= next {
-                self.control(last_step.elapsed().as_secs_f64().max(1e-4));
-                last_step = Instant::now();
-                next += period;
-                if next < Instant::now() {
-                    next = Instant::now() + period;
-                }
-            }
-            std::thread::sleep(Duration::from_micros(500));
+        while until.is_none_or(|u| self.clock.now() < u) && !self.stop.load(Ordering::Relaxed) {
+            self.step();
+            self.clock.sleep(Duration::from_micros(500));
         }
+        self.finish()
+    }
+
+    /// One pass of the loop at the clock's time: the link's messages, a frame measured (and
+    /// the controller stepped at once on it), the heartbeat and a TIMESYNC request once a
+    /// second, the controller at `rate_hz`. The first pass starts the heartbeat and the rate.
+    pub fn step(&mut self) {
+        let period = Duration::from_secs_f64(1.0 / self.cfg.rate_hz);
+        let now = self.clock.now();
+        let mut t = self.ticks.unwrap_or(Ticks {
+            next: now,
+            last_step: now,
+            next_heartbeat: now,
+        });
+        let dt_s =
+            |last: Duration, now: Duration| (now.saturating_sub(last)).as_secs_f64().max(1e-4);
+        self.drain_link();
+        self.note_source_error();
+        if let Some(f) = self.next_frame() {
+            self.measure(f);
+            // A new measurement goes out at once (a step of the time since the last),
+            // not at the next tick: the frame's latency is the pipeline's alone.
+            self.drain_link();
+            let now = self.clock.now();
+            self.control(dt_s(t.last_step, now));
+            t.last_step = self.clock.now();
+            t.next = t.last_step + period;
+        }
+        if self.clock.now() >= t.next_heartbeat {
+            self.send(&link::heartbeat());
+            let now_ns = self.now_ns();
+            self.send(&link::timesync_request(now_ns));
+            t.next_heartbeat += Duration::from_secs(1);
+        }
+        let now = self.clock.now();
+        if now >= t.next {
+            self.control(dt_s(t.last_step, now));
+            t.last_step = self.clock.now();
+            t.next += period;
+            if t.next < self.clock.now() {
+                t.next = self.clock.now() + period;
+            }
+        }
+        self.ticks = Some(t);
+    }
+
+    /// End the run: the frame source and the link threads stopped, the log closed; what the
+    /// run did.
+    pub fn finish(mut self) -> RunReport {
         self.stop.store(true, Ordering::Relaxed);
         self.note_source_error();
         self.report.frames_dropped = self.slot.dropped.load(Ordering::Relaxed);
@@ -296,9 +411,10 @@ impl Runtime {
         let Some(e) = self.slot.take_error() else {
             return;
         };
+        let now_s = self.now_s();
         let errors = &mut self.report.frame_source_errors;
         if errors.last().is_none_or(|(_, last)| *last != e) {
-            errors.push((self.start.elapsed().as_secs_f64(), e));
+            errors.push((now_s, e));
         }
     }
 
@@ -427,8 +543,7 @@ impl Runtime {
         match f.exposure {
             Stamp::Autopilot(t) => Some(t),
             Stamp::Local(at) => {
-                let local_ns =
-                    i64::try_from(at.saturating_duration_since(self.start).as_nanos()).ok()?;
+                let local_ns = i64::try_from(at.as_nanos()).ok()?;
                 u64::try_from((local_ns + self.sync.offset_ns()?) / 1000).ok()
             }
         }
@@ -450,7 +565,7 @@ impl Runtime {
             || self
                 .exposure_us(&f)
                 .is_none_or(|exposure_us| self.imu.reaches(exposure_us));
-        if reached || f.arrival.elapsed() >= IMU_WAIT {
+        if reached || self.clock.now().saturating_sub(f.arrival) >= IMU_WAIT {
             Some(f)
         } else {
             self.held = Some(f);
@@ -523,7 +638,7 @@ impl Runtime {
         self.log.frame(&FrameRow {
             t_s: now_s,
             exposure_us,
-            arrival_to_measured_ms: f.arrival.elapsed().as_secs_f64() * 1e3,
+            arrival_to_measured_ms: self.clock.now().saturating_sub(f.arrival).as_secs_f64() * 1e3,
             views_ms,
             estimate_ms: report.flow_stats.as_ref().map_or(0.0, |s| s.ms),
             detect_ms: report.detect_ms,
@@ -572,7 +687,7 @@ impl Runtime {
         out
     }
 
-    fn measurements(&mut self) -> (Measurements, Option<Instant>) {
+    fn measurements(&mut self) -> (Measurements, Option<Duration>) {
         let mut m = Measurements::none();
         if let Some((_, att, rates)) = self.vehicle.attitude {
             m.attitude = Some(att);
@@ -695,15 +810,22 @@ impl Runtime {
         self.report.non_finite += u64::from(!finite);
         self.send_setpoint(&sp);
         self.report.setpoints += 1;
-        let sent = Instant::now();
+        let sent = self.clock.now();
         for a in self.awaiting_setpoint.drain(..) {
             self.report
                 .latencies_ms
-                .push(sent.duration_since(a).as_secs_f64() * 1e3);
+                .push(sent.saturating_sub(a).as_secs_f64() * 1e3);
         }
         self.log
             .step(&StepRow::of(x.now_s, state.name(), &out, Some(sp), age_ms));
     }
+}
+
+/// A configuration built or changed in code (its fields are public) is checked as a file is:
+/// out of range, a rate of 1e-300 Hz overflowed the loop's period.
+fn check(cfg: &RuntimeConfig) -> Result<(), StartError> {
+    cfg.check()
+        .map_err(|(key, reason)| StartError(format!("invalid configuration: {key}: {reason}")))
 }
 
 /// The flow measurement of a frame: its estimate with the IMU of its interval, or missing.
@@ -730,8 +852,7 @@ fn flow_sample(
 }
 
 /// The link thread: every message into a bounded queue (a full queue drops, never blocks).
-fn spawn_receiver(conn: Conn, stop: Arc<AtomicBool>) -> Receiver<(MavHeader, MavMessage)> {
-    let (tx, rx) = sync_channel(LINK_QUEUE);
+fn spawn_receiver(conn: Conn, stop: Arc<AtomicBool>, tx: SyncSender<Message>) {
     std::thread::spawn(move || {
         while !stop.load(Ordering::Relaxed) {
             match conn.recv() {
@@ -743,7 +864,6 @@ fn spawn_receiver(conn: Conn, stop: Arc<AtomicBool>) -> Receiver<(MavHeader, Mav
             }
         }
     });
-    rx
 }
 
 /// The target's bearing (body frame, unit) in the frame of `report`, and the height from the
