@@ -55,7 +55,7 @@ pub struct Slot {
 impl Slot {
     /// A frame arrives: it replaces one not yet taken (counted in [`Slot::dropped`]). The
     /// source threads put theirs; a caller with its own source puts its frames
-    /// ([`crate::runtime::Runtime::scripted`]).
+    /// (the runtime's `scripted` constructor).
     pub fn put(&self, f: Frame) {
         self.arrived.fetch_add(1, Ordering::Relaxed);
         if let Ok(mut g) = self.frame.lock() {
