@@ -32,9 +32,16 @@ pub struct ImuBuffer {
 }
 
 fn push_bounded<T>(q: &mut VecDeque<(u64, T)>, t_us: u64, x: T) {
-    if q.back().is_some_and(|(t, _)| *t >= t_us) {
-        // A sample out of order or repeated: the stream's order is the clock's.
-        return;
+    if let Some(&(newest, _)) = q.back() {
+        if newest - t_us.min(newest) > MEMORY_US {
+            // The clock went back beyond the memory: the autopilot restarted, or the newest
+            // sample's time was corrupted (one stamped far ahead made every later sample look
+            // out of order, and no frame had its IMU again). Start afresh.
+            q.clear();
+        } else if newest >= t_us {
+            // A sample out of order or repeated: the stream's order is the clock's.
+            return;
+        }
     }
     q.push_back((t_us, x));
     while q.len() > MAX_SAMPLES || q.front().is_some_and(|(t, _)| t_us - *t > MEMORY_US) {
@@ -160,6 +167,26 @@ mod tests {
         b.push_rates(10, Vec3::new(9.0, 9.0, 9.0));
         b.push_rates(2_000_000, Vec3::new(f32::NAN, 0.0, 0.0));
         assert_eq!(b.latest_us(), Some(1_996_000));
+    }
+
+    #[test]
+    fn a_clock_that_jumps_back_beyond_the_memory_starts_the_stream_afresh() {
+        let mut b = ImuBuffer::default();
+        // One sample stamped far ahead (corrupted), then the stream as it was.
+        for t in [0, 10_000, u64::MAX, 20_000, 30_000] {
+            b.push_rates(t, Vec3::zeros());
+            b.push_attitude(t, Attitude::level());
+        }
+        assert_eq!(b.latest_us(), Some(30_000));
+        assert!(b.interval(20_000, 30_000).is_some());
+        // An autopilot that restarts: its clock from zero again.
+        for t in [5_000_000, 5_010_000, 1000, 11_000] {
+            b.push_rates(t, Vec3::zeros());
+            b.push_attitude(t, Attitude::level());
+        }
+        assert_eq!(b.latest_us(), Some(11_000));
+        assert!(b.interval(1000, 11_000).is_some());
+        assert!(b.interval(5_000_000, 5_010_000).is_none());
     }
 
     #[test]

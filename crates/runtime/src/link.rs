@@ -5,7 +5,8 @@
 //! The autopilot's clock is mapped to ours through TIMESYNC (both ways, ns): a request
 //! `(tc1 = 0, ts1 = our now)` answered with `(tc1 = its now, ts1 = ours)` gives the offset
 //! `tc1 - (ts1 + now) / 2` over a round trip; the estimate is the one of the shortest round trip
-//! among the last [`SYNC_WINDOW`]. Its requests are answered the same way.
+//! among the last [`SYNC_WINDOW`], each a reply to one of our last requests (its `ts1` ours).
+//! Its requests are answered the same way.
 
 use mavlink::dialects::common::{
     AttitudeTargetTypemask, MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavState, MavType,
@@ -26,19 +27,43 @@ pub const ARDUCOPTER_GUIDED: [u32; 2] = [4, 20];
 pub struct TimeSync {
     /// `(round trip, offset)`, ns.
     samples: Vec<(i64, i64)>,
+    /// Our last [`SYNC_WINDOW`] requests' stamps not answered yet, ns.
+    requests: Vec<i64>,
 }
 
 impl TimeSync {
-    /// A reply `(tc1, ts1)` to our request, received at `now_ns` (ours).
+    /// A request stamped `ts1_ns` (ours) went out.
+    pub fn requested(&mut self, ts1_ns: i64) {
+        if self.requests.len() >= SYNC_WINDOW {
+            self.requests.remove(0);
+        }
+        self.requests.push(ts1_ns);
+    }
+
+    /// A reply `(tc1, ts1)` to our request, received at `now_ns` (ours). Only a reply to one
+    /// of our last requests counts, and once: a corrupted, repeated or hostile one is ignored
+    /// (a TIMESYNC echoing a `ts1` we never sent, with a round trip of zero, was the shortest
+    /// and set the offset for the next 16 s), as is a round trip not 0 to 1 s or numbers that
+    /// overflow.
     pub fn reply(&mut self, tc1: i64, ts1: i64, now_ns: i64) {
-        let rtt = now_ns - ts1;
+        let Some(k) = self.requests.iter().position(|t| *t == ts1) else {
+            return;
+        };
+        self.requests.remove(k);
+        let Some(rtt) = now_ns.checked_sub(ts1) else {
+            return;
+        };
         if tc1 <= 0 || !(0..=1_000_000_000).contains(&rtt) {
             return;
         }
+        // The request's midpoint, ts1 + rtt / 2, in range since both ends are.
+        let Some(offset) = tc1.checked_sub(ts1 + rtt / 2) else {
+            return;
+        };
         if self.samples.len() >= SYNC_WINDOW {
             self.samples.remove(0);
         }
-        self.samples.push((rtt, tc1 - (ts1 + now_ns) / 2));
+        self.samples.push((rtt, offset));
     }
 
     /// The offset (autopilot minus ours), ns, once a round trip is known.
@@ -143,6 +168,9 @@ mod tests {
     fn the_clock_offset_is_the_shortest_round_trips() {
         let mut s = TimeSync::default();
         assert_eq!(s.offset_ns(), None);
+        for ts1 in [1_000_000, 100_000_000, 1, 10, i64::MIN] {
+            s.requested(ts1);
+        }
         // Autopilot 5 s ahead: a 2 ms round trip answered at our 2 ms, then a 40 ms one whose
         // answer was delayed on the way back (its offset is 15 ms off)
         s.reply(5_002_000_000, 1_000_000, 3_000_000);
@@ -151,7 +179,21 @@ mod tests {
         // Nonsense (negative round trip, zero tc1) is ignored
         s.reply(0, 1, 2);
         s.reply(7, 10, 5);
+        // Overflowing numbers are no sample (they panicked in a debug build).
+        s.reply(i64::MAX, i64::MIN, 3_000_000);
+        // A reply to no request of ours, or to one already answered, with a round trip of 0.
+        s.reply(1, i64::MAX, i64::MAX);
+        s.reply(1, 150_000_000, 150_000_000);
+        s.reply(1, 1_000_000, 1_000_000);
         assert_eq!(s.offset_ns(), Some(5_000_000_000));
+        // The requests remembered are the last SYNC_WINDOW.
+        for k in 0..=SYNC_WINDOW as i64 {
+            s.requested(k * 1000);
+        }
+        s.reply(9_000_000_000, 0, 0);
+        assert_eq!(s.offset_ns(), Some(5_000_000_000));
+        s.reply(9_000_000_000, 1000, 1000);
+        assert_eq!(s.offset_ns(), Some(9_000_000_000 - 1000));
     }
 
     #[test]

@@ -318,11 +318,11 @@ impl Runtime {
     /// The autopilot's clock now, µs (through TIMESYNC; before it, from the last attitude).
     fn autopilot_now_us(&self) -> Option<u64> {
         if let Some(off) = self.sync.offset_ns() {
-            return u64::try_from((self.now_ns() + off) / 1000).ok();
+            return u64::try_from(self.now_ns().checked_add(off)? / 1000).ok();
         }
         let (t_us, _, _) = self.vehicle.attitude?;
         let since = self.now_s() - self.vehicle.attitude_s?;
-        Some(t_us + (since.max(0.0) * 1e6) as u64)
+        Some(t_us.saturating_add((since.max(0.0) * 1e6) as u64))
     }
 
     fn send(&mut self, msg: &MavMessage) {
@@ -382,6 +382,7 @@ impl Runtime {
             self.send(&link::heartbeat());
             let now_ns = self.now_ns();
             self.send(&link::timesync_request(now_ns));
+            self.sync.requested(now_ns);
             t.next_heartbeat += Duration::from_secs(1);
         }
         let now = self.clock.now();
@@ -487,9 +488,13 @@ impl Runtime {
         })
     }
 
-    /// An autopilot input into what the runtime knows of the vehicle.
+    /// An autopilot input into what the runtime knows of the vehicle. A message with a
+    /// number that is not finite is corrupted and changes nothing (the last good one holds and
+    /// ages): a NaN altitude or speed cleared the envelope, a NaN rate refreshed the IMU's
+    /// watchdog.
     fn apply(&mut self, now_s: f64, input: &Input<'_>) {
         let v3 = |v: &[f32; 3]| Vec3::new(v[0], v[1], v[2]);
+        let finite = |v: &[f32]| v.iter().all(|x| x.is_finite());
         match input {
             Input::Heartbeat {
                 armed, offboard, ..
@@ -506,6 +511,9 @@ impl Runtime {
                 let Ok(att) = Attitude::from_wxyz(*q_wxyz) else {
                     return;
                 };
+                if !finite(rates_rad_s) {
+                    return;
+                }
                 let t_us = u64::from(*time_boot_ms) * 1000;
                 self.imu.push_attitude(t_us, att);
                 self.vehicle.attitude = Some((t_us, att, v3(rates_rad_s)));
@@ -518,7 +526,11 @@ impl Runtime {
             Input::LocalPosition {
                 position_ned_m,
                 velocity_ned_m_s,
-            } => self.vehicle.local = Some((v3(position_ned_m), v3(velocity_ned_m_s))),
+            } => {
+                if finite(position_ned_m) && finite(velocity_ned_m_s) {
+                    self.vehicle.local = Some((v3(position_ned_m), v3(velocity_ned_m_s)));
+                }
+            }
             Input::Section { .. } => {}
         }
     }
@@ -544,7 +556,7 @@ impl Runtime {
             Stamp::Autopilot(t) => Some(t),
             Stamp::Local(at) => {
                 let local_ns = i64::try_from(at.as_nanos()).ok()?;
-                u64::try_from((local_ns + self.sync.offset_ns()?) / 1000).ok()
+                u64::try_from(local_ns.checked_add(self.sync.offset_ns()?)? / 1000).ok()
             }
         }
     }

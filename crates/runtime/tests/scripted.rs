@@ -7,7 +7,7 @@
 
 use mavlink::dialects::common::{
     MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, ATTITUDE_QUATERNION_DATA,
-    HEARTBEAT_DATA, HIGHRES_IMU_DATA, TIMESYNC_DATA,
+    HEARTBEAT_DATA, HIGHRES_IMU_DATA, LOCAL_POSITION_NED_DATA, SCALED_IMU_DATA, TIMESYNC_DATA,
 };
 use mavlink::MavHeader;
 use ofio::GrayImage;
@@ -15,6 +15,8 @@ use ofrt::frames::{Frame, Stamp};
 use ofrt::log::Log;
 use ofrt::runtime::{Message, IMU_WAIT};
 use ofrt::{Clock, RuntimeConfig, Script};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use std::time::Duration;
 
 /// The autopilot's clock runs this far ahead of the runtime's (another boot), µs.
@@ -40,6 +42,8 @@ struct World {
     armed_offboard: bool,
     heartbeats: bool,
     imu: bool,
+    /// LOCAL_POSITION_NED at 50 Hz: hovering 10 m up.
+    positions: bool,
     frames: bool,
     frame_index: u32,
 }
@@ -122,6 +126,13 @@ impl World {
         if self.imu && ms.is_multiple_of(10) {
             self.imu_sample();
         }
+        if self.positions && ms.is_multiple_of(20) {
+            self.send(MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+                time_boot_ms: ((self.now_us() + AUTOPILOT_AHEAD_US) / 1000) as u32,
+                z: -10.0,
+                ..LOCAL_POSITION_NED_DATA::DEFAULT
+            }));
+        }
         if self.frames && ms.is_multiple_of(40) {
             self.frame();
         }
@@ -157,6 +168,7 @@ fn world(cfg: RuntimeConfig) -> (ofrt::Runtime, World) {
         armed_offboard: false,
         heartbeats: false,
         imu: false,
+        positions: false,
         frames: false,
         frame_index: 0,
     };
@@ -230,6 +242,7 @@ fn a_timesync_request_is_answered_with_the_runtimes_clock() {
 fn engaged(d: Duration) -> (ofrt::Runtime, World) {
     let (mut rt, mut w) = world(config(""));
     (w.armed_offboard, w.heartbeats, w.imu, w.frames) = (true, true, true, true);
+    w.positions = true;
     run(&mut rt, &mut w, d);
     (rt, w)
 }
@@ -331,4 +344,217 @@ fn the_watchdogs_fire_on_time_no_frames_then_the_link_lost() {
         .unwrap();
     assert!(last_setpoint as f64 * 1e-6 < t, "{last_setpoint} {t}");
     assert!(count(&w.sent, |m| matches!(m, MavMessage::HEARTBEAT(_))) >= 5);
+}
+
+/// A float a corrupted or hostile message may carry.
+fn nasty_f32(rng: &mut ChaCha8Rng) -> f32 {
+    const NASTY: [f32; 9] = [
+        f32::NAN,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        0.0,
+        -0.0,
+        1e30,
+        -1e30,
+        f32::MIN_POSITIVE,
+        1.0,
+    ];
+    if rng.random_bool(0.5) {
+        NASTY[rng.random_range(0..NASTY.len())]
+    } else {
+        rng.random_range(-10.0..10.0)
+    }
+}
+
+fn nasty_u64(rng: &mut ChaCha8Rng, now: u64) -> u64 {
+    match rng.random_range(0..5) {
+        0 => 0,
+        1 => u64::MAX,
+        2 => now.saturating_sub(rng.random_range(0..5_000_000)),
+        3 => now + rng.random_range(0..5_000_000),
+        _ => rng.random(),
+    }
+}
+
+fn nasty_i64(rng: &mut ChaCha8Rng, now: u64) -> i64 {
+    match rng.random_range(0..4) {
+        0 => i64::MIN,
+        1 => i64::MAX,
+        2 => -1,
+        _ => nasty_u64(rng, now) as i64,
+    }
+}
+
+/// One hostile message or frame: every field of the autopilot's messages the runtime reads,
+/// non-finite, huge, out of order or from another component; frames empty, flat, noise, or
+/// stamped anywhere.
+fn hostile(w: &mut World, rng: &mut ChaCha8Rng) {
+    let now_us = w.now_us() + AUTOPILOT_AHEAD_US;
+    let msg = match rng.random_range(0..7) {
+        0 => MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA {
+            time_boot_ms: (nasty_u64(rng, now_us) / 1000) as u32,
+            q1: nasty_f32(rng),
+            q2: nasty_f32(rng),
+            q3: nasty_f32(rng),
+            q4: nasty_f32(rng),
+            rollspeed: nasty_f32(rng),
+            pitchspeed: nasty_f32(rng),
+            yawspeed: nasty_f32(rng),
+        }),
+        1 => MavMessage::HIGHRES_IMU(HIGHRES_IMU_DATA {
+            time_usec: nasty_u64(rng, now_us),
+            xgyro: nasty_f32(rng),
+            ygyro: nasty_f32(rng),
+            zgyro: nasty_f32(rng),
+            ..HIGHRES_IMU_DATA::DEFAULT
+        }),
+        2 => MavMessage::SCALED_IMU(SCALED_IMU_DATA {
+            time_boot_ms: (nasty_u64(rng, now_us) / 1000) as u32,
+            xgyro: rng.random(),
+            ygyro: rng.random(),
+            zgyro: rng.random(),
+            ..SCALED_IMU_DATA::DEFAULT
+        }),
+        3 => MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+            time_boot_ms: (now_us / 1000) as u32,
+            x: nasty_f32(rng),
+            y: nasty_f32(rng),
+            z: nasty_f32(rng),
+            vx: nasty_f32(rng),
+            vy: nasty_f32(rng),
+            vz: nasty_f32(rng),
+        }),
+        4 => MavMessage::TIMESYNC(TIMESYNC_DATA {
+            tc1: nasty_i64(rng, now_us * 1000),
+            ts1: nasty_i64(rng, now_us * 1000),
+        }),
+        5 => MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: rng.random(),
+            mavtype: MavType::MAV_TYPE_HELICOPTER,
+            autopilot: if rng.random_bool(0.5) {
+                MavAutopilot::MAV_AUTOPILOT_PX4
+            } else {
+                MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA
+            },
+            base_mode: MavModeFlag::from_bits_truncate(rng.random()),
+            system_status: MavState::MAV_STATE_ACTIVE,
+            mavlink_version: 3,
+        }),
+        _ => return hostile_frame(w, rng, now_us),
+    };
+    let component_id = if rng.random_bool(0.8) {
+        1
+    } else {
+        rng.random()
+    };
+    let h = MavHeader {
+        system_id: rng.random(),
+        component_id,
+        sequence: rng.random(),
+    };
+    let _ = w.script.to_runtime.try_send((h, msg));
+}
+
+fn hostile_frame(w: &mut World, rng: &mut ChaCha8Rng, now_us: u64) {
+    let (wd, ht) = match rng.random_range(0..4) {
+        0 => (1, 1),
+        1 => (0, 0),
+        _ => (300, 300),
+    };
+    let flat = rng.random_bool(0.5);
+    let data: Vec<u8> = (0..wd * ht)
+        .map(|_| if flat { 77 } else { rng.random() })
+        .collect();
+    let Ok(image) = GrayImage::from_raw(wd, ht, data) else {
+        return;
+    };
+    let exposure = if rng.random_bool(0.5) {
+        Stamp::Autopilot(nasty_u64(rng, now_us))
+    } else {
+        Stamp::Local(Duration::from_micros(nasty_u64(rng, w.now_us()) >> 20))
+    };
+    w.script.frames.put(Frame {
+        exposure,
+        arrival: w.clock.now(),
+        image,
+    });
+}
+
+/// Every setpoint on the wire is a unit quaternion and a thrust in `[0, 1]`.
+fn assert_setpoints_sane(sent: &[(u64, MavMessage)]) -> usize {
+    let mut n = 0;
+    for (t, m) in sent {
+        if let MavMessage::SET_ATTITUDE_TARGET(s) = m {
+            let norm = s.q.iter().map(|x| x * x).sum::<f32>().sqrt();
+            assert!((norm - 1.0).abs() < 1e-4, "{t} us: q {:?}", s.q);
+            assert!(
+                (0.0..=1.0).contains(&s.thrust),
+                "{t} us: thrust {}",
+                s.thrust
+            );
+            n += 1;
+        }
+    }
+    n
+}
+
+#[test]
+fn hostile_messages_and_frames_never_put_a_non_finite_setpoint_on_the_wire() {
+    for seed in 0..4u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (mut rt, mut w) = engaged(Duration::from_secs(1));
+        for _ in 0..4000 {
+            if rng.random_bool(0.3) {
+                hostile(&mut w, &mut rng);
+            }
+            run(&mut rt, &mut w, PASS);
+        }
+        // Then a clean second: every frame but the first measured with its IMU again.
+        run(&mut rt, &mut w, Duration::from_millis(100));
+        let (frames, without) = (rt.report().frames, rt.report().frames_without_imu);
+        run(&mut rt, &mut w, Duration::from_secs(1));
+        let r = rt.report();
+        assert!(r.frames >= frames + 24, "seed {seed}: {r:?}");
+        assert!(r.frames_without_imu <= without + 1, "seed {seed}: {r:?}");
+        let n = assert_setpoints_sane(&w.sent);
+        let r = rt.finish();
+        // The loop went on stepping at its rate through it all.
+        assert!(r.steps >= 600, "seed {seed}: {r:?}");
+        assert!(n > 0, "seed {seed}: no setpoint at all");
+    }
+}
+
+#[test]
+fn a_non_finite_position_does_not_clear_the_altitude_envelope() {
+    let (mut rt, mut w) = engaged(Duration::from_secs(1));
+    let position = |z: f32| {
+        MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+            z,
+            ..LOCAL_POSITION_NED_DATA::DEFAULT
+        })
+    };
+    // 50 m up, above the 40 m envelope: hover.
+    w.positions = false;
+    w.send(position(-50.0));
+    run(&mut rt, &mut w, Duration::from_millis(20));
+    let (_, what) = rt.report().transitions.last().cloned().unwrap();
+    assert_eq!(what, "hover (altitude envelope)");
+    let fired = rt.report().transitions.len();
+    // Then only corrupted positions, 2.4 s of them (a cleared cause lets go after 1 s): the
+    // vehicle is still as high as last known.
+    for z in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        for _ in 0..80 {
+            w.send(position(z));
+            run(&mut rt, &mut w, Duration::from_millis(10));
+        }
+    }
+    let after = &rt.report().transitions[fired..];
+    assert!(after.is_empty(), "{after:?}");
+    assert!(matches!(
+        rt.state(),
+        ofrt::safety::State::Hover {
+            cause: ofrt::safety::Cause::Altitude,
+            ..
+        }
+    ));
 }
