@@ -558,3 +558,49 @@ fn a_non_finite_position_does_not_clear_the_altitude_envelope() {
         }
     ));
 }
+
+#[test]
+fn under_hostile_input_the_log_folder_is_written_whole_and_reads_back() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("rt");
+    let clock = Clock::manual();
+    let log = Log::create(&dir).unwrap();
+    let (mut rt, script) = ofrt::Runtime::scripted(config(""), log, clock.clone()).unwrap();
+    let mut w = World {
+        clock,
+        script,
+        sent: Vec::new(),
+        armed_offboard: true,
+        heartbeats: true,
+        imu: true,
+        positions: true,
+        frames: true,
+        frame_index: 0,
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    run(&mut rt, &mut w, Duration::from_secs(1));
+    for _ in 0..2000 {
+        if rng.random_bool(0.3) {
+            hostile(&mut w, &mut rng);
+        }
+        run(&mut rt, &mut w, PASS);
+    }
+    assert!(!dir.exists(), "the folder appears only when the run ends");
+    let r = rt.finish();
+    let lines = |name: &str| {
+        std::fs::read_to_string(dir.join(name))
+            .unwrap()
+            .lines()
+            .count() as u64
+    };
+    assert_eq!(lines("steps.csv"), r.steps + 1);
+    assert_eq!(lines("frames.csv"), r.frames + 1);
+    let bytes = std::fs::read(dir.join("run.mcap")).unwrap();
+    let mut messages = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        serde_json::from_slice::<serde_json::Value>(&m.data).unwrap();
+        messages += 1;
+    }
+    assert!(messages as u64 > r.steps + r.frames, "{messages}");
+}
