@@ -425,9 +425,16 @@ impl Runtime {
         }
     }
 
+    /// A message from the link. Only our autopilot's (`link.target_system`,
+    /// `link.target_component`) are inputs and TIMESYNC replies: on a link shared with another
+    /// vehicle or a ground station, another system's OFFBOARD heartbeat engaged the runtime
+    /// and its attitude and IMU entered ours. Anyone's TIMESYNC request is answered.
     fn on_message(&mut self, h: &MavHeader, msg: &MavMessage) {
         let now_s = self.now_s();
-        if let Some(input) = self.input_of(h, msg) {
+        let link = &self.cfg.link;
+        let ours =
+            h.system_id == u32::from(link.target_system) && h.component_id == link.target_component;
+        if let Some(input) = self.input_of(msg).filter(|_| ours) {
             self.log.input(now_s, &input);
             self.apply(now_s, &input);
         }
@@ -441,7 +448,7 @@ impl Runtime {
                     },
                 ));
             }
-            MavMessage::TIMESYNC(t) => {
+            MavMessage::TIMESYNC(t) if ours => {
                 let now_ns = self.now_ns();
                 self.sync.reply(t.tc1, t.ts1, now_ns);
             }
@@ -450,18 +457,16 @@ impl Runtime {
     }
 
     /// The autopilot's message as an input (what the log keeps and the runtime flies on).
-    fn input_of(&self, h: &MavHeader, msg: &MavMessage) -> Option<Input<'static>> {
+    fn input_of(&self, msg: &MavMessage) -> Option<Input<'static>> {
         let v = |x: f32, y: f32, z: f32| [x, y, z];
         Some(match msg {
-            MavMessage::HEARTBEAT(hb) if h.component_id == self.cfg.link.target_component => {
-                Input::Heartbeat {
-                    armed: hb.base_mode.contains(
-                        mavlink::dialects::common::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED,
-                    ),
-                    offboard: link::flies_offboard(hb),
-                    custom_mode: hb.custom_mode,
-                }
-            }
+            MavMessage::HEARTBEAT(hb) => Input::Heartbeat {
+                armed: hb
+                    .base_mode
+                    .contains(mavlink::dialects::common::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
+                offboard: link::flies_offboard(hb),
+                custom_mode: hb.custom_mode,
+            },
             MavMessage::ATTITUDE_QUATERNION(a) => Input::Attitude {
                 time_boot_ms: a.time_boot_ms,
                 q_wxyz: [a.q1, a.q2, a.q3, a.q4],

@@ -54,9 +54,14 @@ impl World {
     }
 
     fn send(&self, msg: MavMessage) {
+        self.send_as((1, 1), msg);
+    }
+
+    /// `msg` from system and component `from`.
+    fn send_as(&self, from: (u32, u8), msg: MavMessage) {
         let h = MavHeader {
-            system_id: 1,
-            component_id: 1,
+            system_id: from.0,
+            component_id: from.1,
             sequence: 0,
         };
         self.script.to_runtime.try_send((h, msg)).unwrap();
@@ -442,13 +447,14 @@ fn hostile(w: &mut World, rng: &mut ChaCha8Rng) {
         }),
         _ => return hostile_frame(w, rng, now_us),
     };
-    let component_id = if rng.random_bool(0.8) {
-        1
+    // Mostly from our autopilot (another system's messages are not read).
+    let (system_id, component_id) = if rng.random_bool(0.8) {
+        (1, 1)
     } else {
-        rng.random()
+        (rng.random_range(0..256), rng.random())
     };
     let h = MavHeader {
-        system_id: rng.random(),
+        system_id,
         component_id,
         sequence: rng.random(),
     };
@@ -603,4 +609,92 @@ fn under_hostile_input_the_log_folder_is_written_whole_and_reads_back() {
         messages += 1;
     }
     assert!(messages as u64 > r.steps + r.frames, "{messages}");
+}
+
+#[test]
+fn another_vehicle_on_the_link_neither_engages_the_runtime_nor_enters_its_inputs() {
+    let (mut rt, mut w) = world(config(""));
+    (w.heartbeats, w.imu, w.positions, w.frames) = (true, true, true, true);
+    // Vehicle 2 (its autopilot, component 1 too) armed in OFFBOARD, rolled 90 degrees, its
+    // clock 100 s ahead; it answers our TIMESYNC requests with its own clock.
+    let other = |w: &mut World| {
+        let t_us = w.now_us() + 100_000_000;
+        let ms = w.now_us() / 1000;
+        let from = (2, 1);
+        if ms.is_multiple_of(1000) {
+            w.send_as(
+                from,
+                MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+                    custom_mode: 6 << 16,
+                    mavtype: MavType::MAV_TYPE_QUADROTOR,
+                    autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
+                    base_mode: MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED,
+                    system_status: MavState::MAV_STATE_ACTIVE,
+                    mavlink_version: 3,
+                }),
+            );
+        }
+        if ms.is_multiple_of(10) {
+            let h = std::f32::consts::FRAC_1_SQRT_2;
+            w.send_as(
+                from,
+                MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA {
+                    time_boot_ms: (t_us / 1000) as u32,
+                    q1: h,
+                    q2: h,
+                    rollspeed: 3.0,
+                    ..ATTITUDE_QUATERNION_DATA::DEFAULT
+                }),
+            );
+            w.send_as(
+                from,
+                MavMessage::HIGHRES_IMU(HIGHRES_IMU_DATA {
+                    time_usec: t_us,
+                    xgyro: 3.0,
+                    ..HIGHRES_IMU_DATA::DEFAULT
+                }),
+            );
+        }
+        let requests: Vec<i64> = w
+            .sent
+            .iter()
+            .filter_map(|(t, m)| match m {
+                MavMessage::TIMESYNC(d) if d.tc1 == 0 && *t == w.now_us() => Some(d.ts1),
+                _ => None,
+            })
+            .collect();
+        for ts1 in requests {
+            let tc1 = t_us as i64 * 1000;
+            w.send_as(from, MavMessage::TIMESYNC(TIMESYNC_DATA { tc1, ts1 }));
+        }
+    };
+    let fly = |rt: &mut ofrt::Runtime, w: &mut World| {
+        let end = w.clock.now() + Duration::from_secs(2);
+        while w.clock.now() < end {
+            w.tick();
+            rt.step();
+            w.read();
+            other(w);
+            w.clock.sleep(PASS);
+        }
+    };
+    fly(&mut rt, &mut w);
+    assert_eq!(rt.state(), ofrt::safety::State::Standby);
+    let setpoints = |m: &MavMessage| matches!(m, MavMessage::SET_ATTITUDE_TARGET(_));
+    assert_eq!(count(&w.sent, setpoints), 0);
+    // Ours engages: its frames have its IMU, its setpoints its clock and its attitude.
+    w.armed_offboard = true;
+    fly(&mut rt, &mut w);
+    assert_eq!(rt.state(), ofrt::safety::State::Active);
+    assert_eq!(rt.report().frames_without_imu, 1, "{:?}", rt.report());
+    assert!(count(&w.sent, setpoints) > 150);
+    for (t_us, m) in &w.sent {
+        if let MavMessage::SET_ATTITUDE_TARGET(s) = m {
+            let autopilot_ms = (t_us + AUTOPILOT_AHEAD_US) / 1000;
+            let short_ms = autopilot_ms.abs_diff(u64::from(s.time_boot_ms));
+            assert!(short_ms <= 1, "{t_us}: {}", s.time_boot_ms);
+            // Near level: our vehicle's attitude, not the other's roll.
+            assert!(s.q[0] > 0.95, "{:?}", s.q);
+        }
+    }
 }
