@@ -37,10 +37,11 @@ pub struct Link {
     /// Our component id. Ours: 191 (MAV_COMP_ID_ONBOARD_COMPUTER).
     #[serde(default = "companion")]
     pub component_id: u8,
-    /// The autopilot's system id. Ours: 1.
+    /// The autopilot's system id: where setpoints go, and the only system whose messages are
+    /// read. Ours: 1.
     #[serde(default = "one")]
     pub target_system: u8,
-    /// The autopilot's component id. Ours: 1 (MAV_COMP_ID_AUTOPILOT1).
+    /// The autopilot's component id (likewise). Ours: 1 (MAV_COMP_ID_AUTOPILOT1).
     #[serde(default = "one")]
     pub target_component: u8,
 }
