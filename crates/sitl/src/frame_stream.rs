@@ -76,9 +76,32 @@ impl FrameStreamer {
         })
     }
 
+    /// A streamer whose frames the caller takes from its outbox ([`Outbox::take`]): no
+    /// network (lockstep with a companion, `crate::run_lockstep`).
+    pub fn to_outbox() -> Self {
+        Self {
+            outbox: Arc::new(Outbox::default()),
+            stop_at_s: None,
+            render_s: 0.0,
+            rendered: 0,
+            render_max_s: 0.0,
+        }
+    }
+
     /// The counters.
     pub fn outbox(&self) -> Arc<Outbox> {
         self.outbox.clone()
+    }
+}
+
+impl Outbox {
+    /// The newest frame, if one was drawn since the last take (counted as sent).
+    pub fn take(&self) -> Option<WireFrame> {
+        let f = self.frame.lock().ok().and_then(|mut g| g.take());
+        if f.is_some() {
+            self.sent.fetch_add(1, Ordering::Relaxed);
+        }
+        f
     }
 }
 

@@ -8,6 +8,11 @@
 //!
 //! Fault injection for the runtime's watchdogs: the frames stop, the IMU stops, the link drops
 //! (everything the autopilot sends stops), each from a given time.
+//!
+//! [`run_lockstep`] flies the same autopilot with a [`Companion`] stepped in lockstep instead:
+//! no network and no wall clock, the messages and frames handed over at each controller step,
+//! so that a runtime on a manual clock (`ofrt::Runtime::scripted`) flies the same flight bit for
+//! bit on any machine, as fast as it can.
 
 pub mod autopilot;
 pub mod frame_stream;
@@ -16,6 +21,8 @@ pub mod mav;
 use autopilot::{Autopilot, AutopilotParams, FlightMode};
 use frame_stream::{FrameStreamer, Outbox};
 use mav::Endpoint;
+use mavlink::dialects::common::MavMessage;
+use offrame::wire::WireFrame;
 use ofsim::metrics::Summary;
 use ofsim::scenario::Scenario;
 use ofsim::sitl::{ExternalPilot, PilotCommand, PilotInput};
@@ -100,7 +107,8 @@ pub struct SitlReport {
     /// flight ended on the ground).
     pub last_position_ned_m: [f64; 3],
     /// Wall time since the SITL started when the first fault took effect, s (a slow machine's
-    /// simulation lags real time: the runtime's watchdogs are judged against this).
+    /// simulation lags real time: the runtime's watchdogs are judged against this); in
+    /// lockstep the simulation's time (the companion's clock).
     pub fault_wall_s: Option<f64>,
 }
 
@@ -123,7 +131,23 @@ impl SitlReport {
     }
 }
 
-struct Pilot {
+/// A companion computer stepped in lockstep with the simulation ([`run_lockstep`]).
+pub trait Companion {
+    /// The simulation is at `t_s` (the autopilot's clock, s): the messages the autopilot sent
+    /// since the last step and the newest frame exposed since, in; the companion's messages
+    /// out, which the autopilot reads at its next step (one controller step of latency, as a
+    /// link has some).
+    fn step(
+        &mut self,
+        t_s: f64,
+        from_autopilot: Vec<MavMessage>,
+        frame: Option<WireFrame>,
+    ) -> Vec<MavMessage>;
+}
+
+struct Pilot<'a> {
+    /// In lockstep: the companion and the frames' outbox; in real time, none.
+    lockstep: Option<(&'a mut dyn Companion, Arc<Outbox>)>,
     opts: SitlOptions,
     ap: Autopilot,
     companion: Endpoint,
@@ -135,8 +159,11 @@ struct Pilot {
     report: SitlReport,
 }
 
-impl Pilot {
+impl Pilot<'_> {
     fn pace(&self, t_s: f64) {
+        if self.lockstep.is_some() {
+            return;
+        }
         let due = Duration::try_from_secs_f64((t_s / self.opts.speed).max(0.0)).ok();
         if let Some(wait) = due.and_then(|d| d.checked_sub(self.wall0.elapsed())) {
             std::thread::sleep(wait);
@@ -226,7 +253,31 @@ impl Pilot {
     }
 }
 
-impl ExternalPilot for Pilot {
+impl Pilot<'_> {
+    /// In lockstep, the companion's turn: what the autopilot sent and the newest frame to it,
+    /// its messages back to the autopilot's endpoint.
+    fn companion_turn(&mut self, t_s: f64) {
+        let Some((companion, outbox)) = self.lockstep.as_mut() else {
+            return;
+        };
+        let sent = self.companion.take_sent();
+        let frame = outbox.take();
+        let replies = companion.step(t_s, sent, frame);
+        self.companion.deliver(replies);
+    }
+
+    /// When the first fault took effect: wall time in real time, the simulation's in lockstep
+    /// (the companion's clock).
+    fn fault_time_s(&self, t_s: f64) -> f64 {
+        if self.lockstep.is_some() {
+            t_s
+        } else {
+            self.wall0.elapsed().as_secs_f64()
+        }
+    }
+}
+
+impl ExternalPilot for Pilot<'_> {
     fn step(&mut self, x: &PilotInput) -> PilotCommand {
         self.report.last_position_ned_m = x.pos_ned_m.into();
         self.pace(x.t_s);
@@ -241,10 +292,11 @@ impl ExternalPilot for Pilot {
         .flatten()
         .any(|t| x.t_s >= *t);
         if fault && self.report.fault_wall_s.is_none() {
-            self.report.fault_wall_s = Some(self.wall0.elapsed().as_secs_f64());
+            self.report.fault_wall_s = Some(self.fault_time_s(x.t_s));
         }
         self.receive(x.t_s);
         self.transmit(x);
+        self.companion_turn(x.t_s);
         let mode = self.ap.mode;
         let c = self.ap.command(x);
         if self.ap.mode != mode {
@@ -272,18 +324,59 @@ impl std::error::Error for SitlError {}
 /// Fly `sc` as the autopilot of a companion computer, to its end (touchdown, a failure, or
 /// its time limit).
 pub fn run(sc: &Scenario, opts: &SitlOptions) -> Result<(Summary, SitlReport), SitlError> {
-    if !sc.needs_vision() {
-        return Err(SitlError(format!(
-            "{}: a SITL scenario renders frames: its flow or target must be `vision`",
-            sc.name
-        )));
-    }
+    check(sc)?;
     let stop = Arc::new(AtomicBool::new(false));
     let mut streamer = FrameStreamer::listen(&opts.frames_addr, stop.clone())
         .map_err(|e| SitlError(format!("frame stream {}: {e}", opts.frames_addr)))?;
+    let open = |url: &str| Endpoint::open(url).map_err(|e| SitlError(format!("{url}: {e}")));
+    let endpoints = (open(&opts.companion_url)?, open(&opts.gcs_url)?);
+    let result = fly(sc, opts, &mut streamer, endpoints, None);
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    Ok(result)
+}
+
+/// Fly `sc` with `companion` in lockstep (module doc): no network, no wall clock (the
+/// `*_url` and `frames_addr` options unused, `speed` ignored; no ground station, so
+/// `start_offboard` is how Offboard is entered unless the companion commands it). The frames
+/// come whole, as the stream carries them.
+pub fn run_lockstep(
+    sc: &Scenario,
+    opts: &SitlOptions,
+    companion: &mut dyn Companion,
+) -> Result<(Summary, SitlReport), SitlError> {
+    check(sc)?;
+    let mut streamer = FrameStreamer::to_outbox();
+    let outbox = streamer.outbox();
+    let endpoints = (Endpoint::lockstep(), Endpoint::none());
+    Ok(fly(
+        sc,
+        opts,
+        &mut streamer,
+        endpoints,
+        Some((companion, outbox)),
+    ))
+}
+
+fn check(sc: &Scenario) -> Result<(), SitlError> {
+    if sc.needs_vision() {
+        return Ok(());
+    }
+    Err(SitlError(format!(
+        "{}: a SITL scenario renders frames: its flow or target must be `vision`",
+        sc.name
+    )))
+}
+
+/// The flight, to its end, through `streamer` and the (companion, ground station) endpoints.
+fn fly(
+    sc: &Scenario,
+    opts: &SitlOptions,
+    streamer: &mut FrameStreamer,
+    (companion, gcs): (Endpoint, Endpoint),
+    lockstep: Option<(&mut dyn Companion, Arc<Outbox>)>,
+) -> (Summary, SitlReport) {
     streamer.stop_at_s = opts.frames_stop_at_s;
     let outbox: Arc<Outbox> = streamer.outbox();
-    let open = |url: &str| Endpoint::open(url).map_err(|e| SitlError(format!("{url}: {e}")));
     let mut ap = Autopilot::new(AutopilotParams {
         mass_kg: sc.vehicle.mass_kg,
         gravity_m_s2: sc.sim.gravity_m_s2,
@@ -296,22 +389,22 @@ pub fn run(sc: &Scenario, opts: &SitlOptions) -> Result<(Summary, SitlReport), S
         ap.set_mode(FlightMode::Offboard, 0.0);
     }
     let mut pilot = Pilot {
+        lockstep,
         opts: opts.clone(),
         ap,
-        companion: open(&opts.companion_url)?,
-        gcs: open(&opts.gcs_url)?,
+        companion,
+        gcs,
         wall0: Instant::now(),
         next_heartbeat_s: 0.0,
         next_position_s: 0.0,
         left_offboard_s: f64::NEG_INFINITY,
         report: SitlReport::default(),
     };
-    let summary = ofsim::sim::run_sitl(sc, Some(&mut streamer), &mut pilot);
-    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let summary = ofsim::sim::run_sitl(sc, Some(streamer), &mut pilot);
     let mut report = pilot.report;
     report.frames_sent = outbox.sent.load(std::sync::atomic::Ordering::Relaxed);
     report.frames_dropped = outbox.dropped.load(std::sync::atomic::Ordering::Relaxed);
     report.render_ms = 1e3 * streamer.render_s / streamer.rendered.max(1) as f64;
     report.render_max_ms = 1e3 * streamer.render_max_s;
-    Ok((summary, report))
+    (summary, report)
 }

@@ -24,9 +24,21 @@ type Conn = Arc<mavlink::Connection<MavMessage>>;
 
 /// One endpoint and what arrives on it.
 pub struct Endpoint {
-    conn: Conn,
-    inbox: Receiver<MavMessage>,
+    wire: Wire,
     seq: u8,
+}
+
+/// How an endpoint's messages travel.
+enum Wire {
+    /// A UDP server, a thread receiving.
+    Udp(Conn, Receiver<MavMessage>),
+    /// Handed over in lockstep ([`Endpoint::lockstep`]).
+    Lockstep {
+        sent: Vec<MavMessage>,
+        received: Vec<MavMessage>,
+    },
+    /// Nobody: what is sent is dropped, nothing arrives.
+    None,
 }
 
 impl Endpoint {
@@ -47,10 +59,29 @@ impl Endpoint {
             }
         });
         Ok(Self {
-            conn,
-            inbox,
+            wire: Wire::Udp(conn, inbox),
             seq: 0,
         })
+    }
+
+    /// An endpoint whose messages the caller takes ([`Endpoint::take_sent`]) and brings
+    /// ([`Endpoint::deliver`]) between the simulation's steps.
+    pub fn lockstep() -> Self {
+        Self {
+            wire: Wire::Lockstep {
+                sent: Vec::new(),
+                received: Vec::new(),
+            },
+            seq: 0,
+        }
+    }
+
+    /// An endpoint nobody is at.
+    pub fn none() -> Self {
+        Self {
+            wire: Wire::None,
+            seq: 0,
+        }
     }
 
     /// Send (a failure, with no peer yet, is no error of the autopilot's).
@@ -61,12 +92,37 @@ impl Endpoint {
             sequence: self.seq,
         };
         self.seq = self.seq.wrapping_add(1);
-        let _ = self.conn.send(&h, m);
+        match &mut self.wire {
+            Wire::Udp(conn, _) => {
+                let _ = conn.send(&h, m);
+            }
+            Wire::Lockstep { sent, .. } => sent.push(m.clone()),
+            Wire::None => {}
+        }
     }
 
     /// What arrived since the last call.
     pub fn drain(&mut self) -> Vec<MavMessage> {
-        self.inbox.try_iter().collect()
+        match &mut self.wire {
+            Wire::Udp(_, inbox) => inbox.try_iter().collect(),
+            Wire::Lockstep { received, .. } => std::mem::take(received),
+            Wire::None => Vec::new(),
+        }
+    }
+
+    /// What was sent since the last call (a lockstep endpoint's; none otherwise).
+    pub fn take_sent(&mut self) -> Vec<MavMessage> {
+        match &mut self.wire {
+            Wire::Lockstep { sent, .. } => std::mem::take(sent),
+            _ => Vec::new(),
+        }
+    }
+
+    /// Messages arriving (at a lockstep endpoint; dropped otherwise).
+    pub fn deliver(&mut self, messages: Vec<MavMessage>) {
+        if let Wire::Lockstep { received, .. } = &mut self.wire {
+            received.extend(messages);
+        }
     }
 }
 

@@ -1,0 +1,204 @@
+//! The runtime and the simulated autopilot in lockstep: ofrt on a manual clock
+//! (`Runtime::scripted`) is handed the autopilot's messages and frames at each controller step
+//! (`ofsitl::run_lockstep`), so the whole MAVLink landing (vision, controller, safety,
+//! setpoints, the autopilot's Offboard) flies without the network or the wall clock: the same
+//! flight bit for bit on any machine however loaded, and the watchdogs' timing exact. The real
+//! time tests (`mavlink_landing.rs`) fly the same over UDP and TCP.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use mavlink::dialects::common::MavMessage;
+use mavlink::MavHeader;
+use offrame::wire::WireFrame;
+use ofrt::frames::{Frame, Stamp};
+use ofrt::log::Log;
+use ofrt::{Clock, RunReport, Runtime, RuntimeConfig, Script};
+use ofsim::metrics::Summary;
+use ofsitl::{Companion, SitlOptions, SitlReport};
+use std::path::PathBuf;
+use std::time::Duration;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// The runtime's pass: 1 ms of its clock.
+const PASS: Duration = Duration::from_millis(1);
+
+/// ofrt as the companion, its clock the simulation's.
+struct Rt {
+    rt: Runtime,
+    script: Script,
+    clock: Clock,
+}
+
+impl Companion for Rt {
+    fn step(
+        &mut self,
+        t_s: f64,
+        from_autopilot: Vec<MavMessage>,
+        frame: Option<WireFrame>,
+    ) -> Vec<MavMessage> {
+        // The runtime's passes between the last step and this one, 1 ms apart.
+        let now = Duration::from_millis((t_s * 1e3).round() as u64);
+        while self.clock.now() + PASS <= now {
+            self.rt.step();
+            self.clock.sleep(PASS);
+        }
+        // What the autopilot sent arrives now, and the pass at this step reads it; the
+        // runtime's messages reach the autopilot at its next step.
+        let h = MavHeader {
+            system_id: 1,
+            component_id: 1,
+            sequence: 0,
+        };
+        for m in from_autopilot {
+            self.script.to_runtime.try_send((h, m)).unwrap();
+        }
+        if let Some(f) = frame {
+            self.script.frames.put(Frame {
+                exposure: Stamp::Autopilot(f.exposure_us),
+                arrival: self.clock.now(),
+                image: f.image,
+            });
+        }
+        self.rt.step();
+        self.clock.sleep(PASS);
+        self.script
+            .from_runtime
+            .try_iter()
+            .map(|(_, m)| m)
+            .collect()
+    }
+}
+
+/// `data/scenarios/{scenario}` to `t_max_s` flown by ofrt configured by `data/runtime/sitl.toml`,
+/// in lockstep, started in Offboard.
+fn fly(scenario: &str, opts: SitlOptions, t_max_s: f64) -> (Summary, SitlReport, RunReport) {
+    let mut sc =
+        ofsim::scenario::Scenario::load(&root().join("data/scenarios").join(scenario), &[])
+            .unwrap();
+    sc.sim.t_max_s = t_max_s;
+    let text = std::fs::read_to_string(root().join("data/runtime/sitl.toml")).unwrap();
+    let cfg = RuntimeConfig::from_toml(&text, "sitl.toml").unwrap();
+    let clock = Clock::manual();
+    let (rt, script) = Runtime::scripted(cfg, Log::none(), clock.clone()).unwrap();
+    let mut companion = Rt { rt, script, clock };
+    let opts = SitlOptions {
+        start_offboard: true,
+        ..opts
+    };
+    let (summary, report) = ofsitl::run_lockstep(&sc, &opts, &mut companion).unwrap();
+    (summary, report, companion.rt.finish())
+}
+
+#[test]
+fn in_lockstep_the_runtime_lands_the_vehicle_the_same_flight_twice() {
+    let (s, sitl, rt) = fly("sitl_tracking.toml", SitlOptions::default(), 40.0);
+    eprintln!("{}\nSITL: {sitl:?}\n{}", rt.summary(), s.exit_reason);
+    assert!(s.landed_safely(), "{}", s.exit_reason);
+    assert!(
+        s.impact_speed_m_s.unwrap() < 0.5 && s.landing_error_m.unwrap() < 0.5,
+        "{}",
+        s.exit_reason
+    );
+    assert_eq!(sitl.setpoints_outside_offboard, 0, "{sitl:?}");
+    assert_eq!(rt.non_finite, 0);
+    // Every frame handed over was measured, each but the first with its IMU.
+    assert_eq!(rt.frames, sitl.frames_sent, "{}", rt.summary());
+    assert_eq!(rt.frames_without_imu, 1, "{}", rt.summary());
+    assert_eq!(sitl.frames_dropped, 0);
+    // The touchdown where the same scenario flown in process (the same estimator and
+    // controller, no runtime, no MAVLink) touches down.
+    let sc =
+        ofsim::scenario::Scenario::load(&root().join("data/scenarios/sitl_tracking.toml"), &[])
+            .unwrap();
+    let mut log = Vec::new();
+    let (inproc, _) = ofloop::in_loop::fly(&sc, None, Some(&mut log), None).unwrap();
+    let p = log.last().unwrap().pos_ned_m;
+    let q = sitl.last_position_ned_m;
+    let apart = (p.x - q[0]).hypot(p.y - q[1]);
+    assert!(inproc.landed_safely() && apart < 0.1, "{apart} m apart");
+    // Bit for bit again: nothing in the loop reads the wall clock.
+    let (again, sitl_again, rt_again) = fly("sitl_tracking.toml", SitlOptions::default(), 40.0);
+    assert_eq!(
+        again.impact_speed_m_s.map(f64::to_bits),
+        s.impact_speed_m_s.map(f64::to_bits)
+    );
+    assert_eq!(again.exit_reason, s.exit_reason);
+    assert_eq!(sitl_again.last_position_ned_m, sitl.last_position_ned_m);
+    assert_eq!(
+        (rt_again.steps, rt_again.setpoints, rt_again.transitions),
+        (rt.steps, rt.setpoints, rt.transitions)
+    );
+}
+
+#[test]
+fn in_lockstep_each_watchdog_fires_on_its_time() {
+    let at = 4.0;
+    // The first transition to `name` at or after the fault, s after it.
+    let after = |rt: &RunReport, name: &str| -> f64 {
+        rt.transitions
+            .iter()
+            .find(|(t, s)| *t >= at && s.starts_with(name))
+            .map(|(t, _)| *t - at)
+            .unwrap_or_else(|| panic!("no {name}: {:?}", rt.transitions))
+    };
+    // The frames stop at 4 s (the last at 3.96 s): hover at the first 10 ms step past 0.25 s.
+    let opts = SitlOptions {
+        frames_stop_at_s: Some(at),
+        ..SitlOptions::default()
+    };
+    let (_, _, rt) = fly("sitl_tracking.toml", opts, 5.0);
+    let dt = after(&rt, "hover (no frames)");
+    assert!(
+        dt > 0.21 - 1e-9 && dt <= 0.23 + 1e-9,
+        "{dt}: {:?}",
+        rt.transitions
+    );
+    // The IMU stops (its last sample at 3.99 s): hover past `imu_timeout_s`, 0.3 s.
+    let opts = SitlOptions {
+        imu_stop_at_s: Some(at),
+        ..SitlOptions::default()
+    };
+    let (_, _, rt) = fly("sitl_tracking.toml", opts, 5.0);
+    let dt = after(&rt, "hover (no IMU)");
+    assert!(
+        dt > 0.29 - 1e-9 && dt <= 0.32 + 1e-9,
+        "{dt}: {:?}",
+        rt.transitions
+    );
+    // The link drops at 4 s, before that second's heartbeat: hover for the IMU, then standby
+    // past `link_timeout_s`, 1.5 s after the last heartbeat (3 s); the autopilot holds on its
+    // own offboard timeout (0.5 s without setpoints).
+    let opts = SitlOptions {
+        link_drop_at_s: Some(at),
+        ..SitlOptions::default()
+    };
+    let (_, sitl, rt) = fly("sitl_tracking.toml", opts, 7.0);
+    assert!(after(&rt, "hover (no IMU)") < after(&rt, "standby"));
+    let standby = after(&rt, "standby") + at - 3.0;
+    assert!(
+        standby > 1.5 && standby <= 1.51 + 1e-9,
+        "{standby}: {:?}",
+        rt.transitions
+    );
+    let hold = sitl
+        .modes
+        .iter()
+        .find(|(_, m)| m == "Hold")
+        .map(|(t, _)| *t);
+    assert!(
+        hold.is_some_and(|h| h > at + 0.49 && h <= at + 0.52),
+        "{:?}",
+        sitl.modes
+    );
+    // Switched to Hold: standby at the next heartbeat, not one setpoint more past the handover.
+    let opts = SitlOptions {
+        hold_at_s: Some(at),
+        ..SitlOptions::default()
+    };
+    let (_, sitl, rt) = fly("sitl_tracking.toml", opts, 5.0);
+    let dt = after(&rt, "standby");
+    assert!(dt <= 0.03, "{dt}: {:?}", rt.transitions);
+    assert_eq!(sitl.setpoints_outside_offboard, 0, "{sitl:?}");
+}
