@@ -15,6 +15,7 @@
 //! bit on any machine, as fast as it can.
 
 pub mod autopilot;
+pub mod companion;
 pub mod frame_stream;
 pub mod mav;
 

@@ -1,74 +1,20 @@
 //! The runtime and the simulated autopilot in lockstep: ofrt on a manual clock
-//! (`Runtime::scripted`) is handed the autopilot's messages and frames at each controller step
-//! (`ofsitl::run_lockstep`), so the whole MAVLink landing (vision, controller, safety,
+//! (`ofsitl::companion::Ofrt`, over `Runtime::scripted`) is handed the autopilot's messages
+//! and frames at each controller step (`ofsitl::run_lockstep`), so the whole MAVLink landing (vision, controller, safety,
 //! setpoints, the autopilot's Offboard) flies without the network or the wall clock: the same
 //! flight bit for bit on any machine however loaded, and the watchdogs' timing exact. The real
 //! time tests (`mavlink_landing.rs`) fly the same over UDP and TCP.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use mavlink::dialects::common::MavMessage;
-use mavlink::MavHeader;
-use offrame::wire::WireFrame;
-use ofrt::frames::{Frame, Stamp};
 use ofrt::log::Log;
-use ofrt::{Clock, RunReport, Runtime, RuntimeConfig, Script};
+use ofrt::{RunReport, RuntimeConfig};
 use ofsim::metrics::Summary;
-use ofsitl::{Companion, SitlOptions, SitlReport};
+use ofsitl::companion::Ofrt;
+use ofsitl::{SitlOptions, SitlReport};
 use std::path::PathBuf;
-use std::time::Duration;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// The runtime's pass: 1 ms of its clock.
-const PASS: Duration = Duration::from_millis(1);
-
-/// ofrt as the companion, its clock the simulation's.
-struct Rt {
-    rt: Runtime,
-    script: Script,
-    clock: Clock,
-}
-
-impl Companion for Rt {
-    fn step(
-        &mut self,
-        t_s: f64,
-        from_autopilot: Vec<MavMessage>,
-        frame: Option<WireFrame>,
-    ) -> Vec<MavMessage> {
-        // The runtime's passes between the last step and this one, 1 ms apart.
-        let now = Duration::from_millis((t_s * 1e3).round() as u64);
-        while self.clock.now() + PASS <= now {
-            self.rt.step();
-            self.clock.sleep(PASS);
-        }
-        // What the autopilot sent arrives now, and the pass at this step reads it; the
-        // runtime's messages reach the autopilot at its next step.
-        let h = MavHeader {
-            system_id: 1,
-            component_id: 1,
-            sequence: 0,
-        };
-        for m in from_autopilot {
-            self.script.to_runtime.try_send((h, m)).unwrap();
-        }
-        if let Some(f) = frame {
-            self.script.frames.put(Frame {
-                exposure: Stamp::Autopilot(f.exposure_us),
-                arrival: self.clock.now(),
-                image: f.image,
-            });
-        }
-        self.rt.step();
-        self.clock.sleep(PASS);
-        self.script
-            .from_runtime
-            .try_iter()
-            .map(|(_, m)| m)
-            .collect()
-    }
 }
 
 /// `data/scenarios/{scenario}` to `t_max_s` flown by ofrt configured by `data/runtime/sitl.toml`,
@@ -80,15 +26,13 @@ fn fly(scenario: &str, opts: SitlOptions, t_max_s: f64) -> (Summary, SitlReport,
     sc.sim.t_max_s = t_max_s;
     let text = std::fs::read_to_string(root().join("data/runtime/sitl.toml")).unwrap();
     let cfg = RuntimeConfig::from_toml(&text, "sitl.toml").unwrap();
-    let clock = Clock::manual();
-    let (rt, script) = Runtime::scripted(cfg, Log::none(), clock.clone()).unwrap();
-    let mut companion = Rt { rt, script, clock };
+    let mut companion = Ofrt::new(cfg, Log::none()).unwrap();
     let opts = SitlOptions {
         start_offboard: true,
         ..opts
     };
     let (summary, report) = ofsitl::run_lockstep(&sc, &opts, &mut companion).unwrap();
-    (summary, report, companion.rt.finish())
+    (summary, report, companion.finish())
 }
 
 #[test]

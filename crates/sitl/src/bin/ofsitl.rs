@@ -1,8 +1,10 @@
 //! `ofsitl SCENARIO`: fly a scenario as the autopilot of a companion computer (module doc of
-//! the `ofsitl` crate); prints the flight's summary (and writes it with `--out`).
+//! the `ofsitl` crate); prints the flight's summary (and writes it with `--out`). With
+//! `--runtime CONFIG`, ofrt itself is the companion, in lockstep: no network, as fast as the
+//! machine goes, the same flight every time.
 
 use clap::Parser;
-use ofsitl::{run, SitlOptions};
+use ofsitl::{run, run_lockstep, SitlOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -44,6 +46,15 @@ struct Args {
     /// The mode switches to Hold at this time, s.
     #[arg(long)]
     hold_at: Option<f64>,
+    /// Fly ofrt configured by this file as the companion, in lockstep (no network, no wall
+    /// clock; `--companion`, `--gcs`, `--frames` and `--speed` unused, `--start-offboard`
+    /// implied): the summary gains the runtime's report, and the exit is 1 unless it lands.
+    #[arg(long)]
+    runtime: Option<PathBuf>,
+    /// With `--runtime`: the runtime's log folder (steps.csv, frames.csv, run.mcap), written
+    /// whole when the flight ends.
+    #[arg(long, requires = "runtime")]
+    runtime_out: Option<PathBuf>,
     /// Write the summary JSON here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -89,22 +100,73 @@ fn main() -> ExitCode {
         hold_at_s: a.hold_at,
         ..SitlOptions::default()
     };
-    match run(&sc, &opts) {
-        Ok((summary, report)) => {
-            let json = serde_json::json!({ "summary": summary, "sitl": report.to_json() });
+    let flown = match &a.runtime {
+        Some(cfg) => lockstep(&sc, opts, cfg, a.runtime_out.as_deref()),
+        None => run(&sc, &opts)
+            .map(|(summary, report)| {
+                let json = serde_json::json!({ "summary": summary, "sitl": report.to_json() });
+                (json, true)
+            })
+            .map_err(|e| e.to_string()),
+    };
+    match flown {
+        Ok((json, ok)) => {
             let text = serde_json::to_string_pretty(&json).unwrap_or_default();
             println!("{text}");
             if let Some(out) = &a.out {
                 if let Err(e) = ofio::output::write_atomic(out, text.as_bytes()) {
                     eprintln!("ofsitl: {e}");
-                    return ExitCode::from(1);
+                    return ExitCode::from(3);
                 }
             }
-            ExitCode::SUCCESS
+            if ok {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            }
         }
         Err(e) => {
             eprintln!("ofsitl: {e}");
             ExitCode::from(2)
         }
     }
+}
+
+/// The flight with ofrt of `config` in lockstep, its log into `log_dir`: the summary JSON (with
+/// the runtime's report) and whether it landed safely.
+fn lockstep(
+    sc: &ofsim::scenario::Scenario,
+    opts: SitlOptions,
+    config: &std::path::Path,
+    log_dir: Option<&std::path::Path>,
+) -> Result<(serde_json::Value, bool), String> {
+    let cfg = ofrt::RuntimeConfig::load(config).map_err(|e| e.to_string())?;
+    let log = match log_dir {
+        Some(dir) => ofrt::log::Log::create(dir).map_err(|e| format!("{}: {e}", dir.display()))?,
+        None => ofrt::log::Log::none(),
+    };
+    let mut companion = ofsitl::companion::Ofrt::new(cfg, log).map_err(|e| e.to_string())?;
+    let opts = SitlOptions {
+        start_offboard: true,
+        ..opts
+    };
+    // A refused flight leaves no log folder (the staging one is dropped).
+    let (summary, sitl) = run_lockstep(sc, &opts, &mut companion).map_err(|e| e.to_string())?;
+    let report = companion.finish();
+    eprintln!("{}", report.summary());
+    let ok = summary.landed_safely();
+    let json = serde_json::json!({
+        "summary": summary,
+        "sitl": sitl.to_json(),
+        "runtime": {
+            "steps": report.steps,
+            "setpoints": report.setpoints,
+            "frames": report.frames,
+            "frames_without_imu": report.frames_without_imu,
+            "non_finite": report.non_finite,
+            "land_requests": report.land_requests,
+            "transitions": report.transitions,
+        },
+    });
+    Ok((json, ok))
 }
