@@ -25,11 +25,10 @@ const AUTOPILOT_AHEAD_US: u64 = 7_000_000;
 /// The loop's pass: 1 ms of the manual clock.
 const PASS: Duration = Duration::from_millis(1);
 
-fn config(extra: &str) -> RuntimeConfig {
-    let text = format!(
-        "[link]\nurl = \"udpout:127.0.0.1:9\"\n[camera]\nsource = \"stream:127.0.0.1:9\"\nf_px = 300.0\n{extra}"
-    );
-    RuntimeConfig::from_toml(&text, "scripted.toml").unwrap()
+/// A configuration of defaults (its link and frame source are not opened when scripted).
+fn config() -> RuntimeConfig {
+    let text = "[link]\nurl = \"udpout:127.0.0.1:9\"\n[camera]\nsource = \"stream:127.0.0.1:9\"\nf_px = 300.0\n";
+    RuntimeConfig::from_toml(text, "scripted.toml").unwrap()
 }
 
 /// The autopilot and the camera, scripted on the runtime's clock; the autopilot answers in
@@ -197,7 +196,7 @@ fn count(sent: &[(u64, MavMessage)], what: fn(&MavMessage) -> bool) -> usize {
 
 #[test]
 fn heartbeats_and_timesync_requests_go_out_once_a_second_and_nothing_else_unengaged() {
-    let (mut rt, mut w) = world(config(""));
+    let (mut rt, mut w) = world(config());
     run(&mut rt, &mut w, Duration::from_millis(3500));
     let beats: Vec<u64> = w
         .sent
@@ -223,7 +222,7 @@ fn heartbeats_and_timesync_requests_go_out_once_a_second_and_nothing_else_unenga
 
 #[test]
 fn a_timesync_request_is_answered_with_the_runtimes_clock() {
-    let (mut rt, mut w) = world(config(""));
+    let (mut rt, mut w) = world(config());
     run(&mut rt, &mut w, Duration::from_millis(500));
     w.send(MavMessage::TIMESYNC(TIMESYNC_DATA {
         tc1: 0,
@@ -245,7 +244,7 @@ fn a_timesync_request_is_answered_with_the_runtimes_clock() {
 
 /// Armed in OFFBOARD with every stream live for `d`.
 fn engaged(d: Duration) -> (ofrt::Runtime, World) {
-    let (mut rt, mut w) = world(config(""));
+    let (mut rt, mut w) = world(config());
     (w.armed_offboard, w.heartbeats, w.imu, w.frames) = (true, true, true, true);
     w.positions = true;
     run(&mut rt, &mut w, d);
@@ -571,7 +570,7 @@ fn under_hostile_input_the_log_folder_is_written_whole_and_reads_back() {
     let dir = tmp.path().join("rt");
     let clock = Clock::manual();
     let log = Log::create(&dir).unwrap();
-    let (mut rt, script) = ofrt::Runtime::scripted(config(""), log, clock.clone()).unwrap();
+    let (mut rt, script) = ofrt::Runtime::scripted(config(), log, clock.clone()).unwrap();
     let mut w = World {
         clock,
         script,
@@ -613,7 +612,7 @@ fn under_hostile_input_the_log_folder_is_written_whole_and_reads_back() {
 
 #[test]
 fn another_vehicle_on_the_link_neither_engages_the_runtime_nor_enters_its_inputs() {
-    let (mut rt, mut w) = world(config(""));
+    let (mut rt, mut w) = world(config());
     (w.heartbeats, w.imu, w.positions, w.frames) = (true, true, true, true);
     // Vehicle 2 (its autopilot, component 1 too) armed in OFFBOARD, rolled 90 degrees, its
     // clock 100 s ahead; it answers our TIMESYNC requests with its own clock.

@@ -29,6 +29,17 @@ fn a_speed_or_a_fault_time_that_cannot_be_meant_is_refused() {
         assert_eq!(out.status.code(), Some(2), "{flag} {bad}: {stderr}");
         assert!(stderr.contains(flag), "{flag} {bad}: {stderr}");
     }
+    // A scenario override that cannot be meant names its key.
+    for bad in ["sim.dt_s=-1", "seed", "no.such.key=1"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_ofsitl"))
+            .args([scenario, "--set", bad])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "--set {bad}: {stderr}");
+        let key = bad.split(['=', '.']).next().unwrap();
+        assert!(stderr.contains(key), "--set {bad}: {stderr}");
+    }
 }
 
 /// `ofsitl` flying sitl_tracking with ofrt of `runtime` in lockstep, its log into `log`, its

@@ -15,6 +15,10 @@ use std::process::ExitCode;
 struct Args {
     /// The scenario (its flow or target from the frames: they are rendered and streamed).
     scenario: PathBuf,
+    /// Override a scenario key, `KEY=VALUE` (as `ofsim fly --set`; repeatable), e.g.
+    /// `--set seed=7`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
     /// The companion computer's MAVLink endpoint.
     #[arg(long, default_value = "udpin:127.0.0.1:14540")]
     companion: String,
@@ -62,7 +66,9 @@ struct Args {
 
 fn main() -> ExitCode {
     let a = Args::parse();
-    let sc = match ofsim::scenario::Scenario::load(&a.scenario, &[]) {
+    let loaded = ofsim::scenario::parse_set_args(&a.set)
+        .and_then(|set| ofsim::scenario::Scenario::load(&a.scenario, &set));
+    let sc = match loaded {
         Ok(sc) => sc,
         Err(e) => {
             eprintln!("ofsitl: {e}");
