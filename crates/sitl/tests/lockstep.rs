@@ -11,11 +11,9 @@ use ofrt::{RunReport, RuntimeConfig};
 use ofsim::metrics::Summary;
 use ofsitl::companion::Ofrt;
 use ofsitl::{SitlOptions, SitlReport};
-use std::path::PathBuf;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+mod common;
+use common::{assert_landed, in_process_touchdown_apart_m, root};
 
 /// `data/scenarios/{scenario}` to `t_max_s` flown by ofrt configured by `data/runtime/sitl.toml`,
 /// in lockstep, started in Offboard.
@@ -39,12 +37,7 @@ fn fly(scenario: &str, opts: SitlOptions, t_max_s: f64) -> (Summary, SitlReport,
 fn in_lockstep_the_runtime_lands_the_vehicle_the_same_flight_twice() {
     let (s, sitl, rt) = fly("sitl_tracking.toml", SitlOptions::default(), 40.0);
     eprintln!("{}\nSITL: {sitl:?}\n{}", rt.summary(), s.exit_reason);
-    assert!(s.landed_safely(), "{}", s.exit_reason);
-    assert!(
-        s.impact_speed_m_s.unwrap() < 0.5 && s.landing_error_m.unwrap() < 0.5,
-        "{}",
-        s.exit_reason
-    );
+    assert_landed(&s);
     assert_eq!(sitl.setpoints_outside_offboard, 0, "{sitl:?}");
     assert_eq!(rt.non_finite, 0);
     // Every frame handed over was measured, each but the first with its IMU.
@@ -53,14 +46,7 @@ fn in_lockstep_the_runtime_lands_the_vehicle_the_same_flight_twice() {
     assert_eq!(sitl.frames_dropped, 0);
     // The touchdown where the same scenario flown in process (the same estimator and
     // controller, no runtime, no MAVLink) touches down.
-    let sc =
-        ofsim::scenario::Scenario::load(&root().join("data/scenarios/sitl_tracking.toml"), &[])
-            .unwrap();
-    let mut log = Vec::new();
-    let (inproc, _) = ofloop::in_loop::fly(&sc, None, Some(&mut log), None).unwrap();
-    let p = log.last().unwrap().pos_ned_m;
-    let q = sitl.last_position_ned_m;
-    let apart = (p.x - q[0]).hypot(p.y - q[1]);
+    let (inproc, apart) = in_process_touchdown_apart_m(sitl.last_position_ned_m);
     assert!(inproc.landed_safely() && apart < 0.1, "{apart} m apart");
     // Bit for bit again: nothing in the loop reads the wall clock.
     let (again, sitl_again, rt_again) = fly("sitl_tracking.toml", SitlOptions::default(), 40.0);

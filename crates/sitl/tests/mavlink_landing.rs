@@ -11,12 +11,10 @@ use ofrt::log::Log;
 use ofrt::{RunReport, Runtime, RuntimeConfig};
 use ofsim::metrics::Summary;
 use ofsitl::{SitlOptions, SitlReport};
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+mod common;
+use common::{assert_landed, in_process_touchdown_apart_m, root};
 
 /// Three free local ports (UDP companion, UDP ground station, TCP frames).
 fn ports() -> (u16, u16, u16) {
@@ -124,12 +122,7 @@ fn ground_station(port: u16) {
 #[test]
 fn the_runtime_lands_the_simulated_vehicle_over_mavlink() {
     let (s, sitl, rt) = fly(SitlOptions::default(), 40.0);
-    assert!(s.landed_safely(), "{}", s.exit_reason);
-    assert!(
-        s.impact_speed_m_s.unwrap() < 0.5 && s.landing_error_m.unwrap() < 0.5,
-        "{}",
-        s.exit_reason
-    );
+    assert_landed(&s);
     // Nothing was sent outside OFFBOARD; the first setpoint came after the switch
     assert_eq!(sitl.setpoints_outside_offboard, 0, "{sitl:?}");
     assert!(
@@ -146,14 +139,7 @@ fn the_runtime_lands_the_simulated_vehicle_over_mavlink() {
     );
     // Against the same scenario flown in process (the same estimator, no MAVLink): the
     // touchdown points agree (the MAVLink flight starts ~0.6 s later, at the switch)
-    let sc =
-        ofsim::scenario::Scenario::load(&root().join("data/scenarios/sitl_tracking.toml"), &[])
-            .unwrap();
-    let mut log = Vec::new();
-    let (inproc, _) = ofloop::in_loop::fly(&sc, None, Some(&mut log), None).unwrap();
-    let p = log.last().unwrap().pos_ned_m;
-    let q = sitl.last_position_ned_m;
-    let apart = ((p.x - q[0]).powi(2) + (p.y - q[1]).powi(2)).sqrt();
+    let (inproc, apart) = in_process_touchdown_apart_m(sitl.last_position_ned_m);
     eprintln!(
         "{}\nSITL: {:?}\nin process: {}; touchdowns {apart:.3} m apart",
         rt.summary(),
@@ -233,12 +219,7 @@ fn the_runtime_avoids_the_obstacle_it_sees_in_the_frames() {
         "{without:?}"
     );
     assert!(with.min_obstacle_clearance_m.unwrap() > 0.0, "{with:?}");
-    assert!(s.landed_safely(), "{}", s.exit_reason);
-    assert!(
-        s.impact_speed_m_s.unwrap() < 0.5 && s.landing_error_m.unwrap() < 0.5,
-        "{}",
-        s.exit_reason
-    );
+    assert_landed(&s);
     assert!(s.min_obstacle_clearance_m.unwrap() > 0.0, "{s:?}");
     assert_eq!(sitl.setpoints_outside_offboard, 0, "{sitl:?}");
     assert_eq!(rt.non_finite, 0);
