@@ -33,7 +33,7 @@ pub struct ImuBuffer {
 
 fn push_bounded<T>(q: &mut VecDeque<(u64, T)>, t_us: u64, x: T) {
     if let Some(&(newest, _)) = q.back() {
-        if newest - t_us.min(newest) > MEMORY_US {
+        if newest.saturating_sub(t_us) > MEMORY_US {
             // The clock went back beyond the memory: the autopilot restarted, or the newest
             // sample's time was corrupted (one stamped far ahead made every later sample look
             // out of order, and no frame had its IMU again). Start afresh.

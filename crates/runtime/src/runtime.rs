@@ -434,7 +434,7 @@ impl Runtime {
         let link = &self.cfg.link;
         let ours =
             h.system_id == u32::from(link.target_system) && h.component_id == link.target_component;
-        if let Some(input) = self.input_of(msg).filter(|_| ours) {
+        if let Some(input) = input_of(msg).filter(|_| ours) {
             self.log.input(now_s, &input);
             self.apply(now_s, &input);
         }
@@ -454,43 +454,6 @@ impl Runtime {
             }
             _ => {}
         }
-    }
-
-    /// The autopilot's message as an input (what the log keeps and the runtime flies on).
-    fn input_of(&self, msg: &MavMessage) -> Option<Input<'static>> {
-        let v = |x: f32, y: f32, z: f32| [x, y, z];
-        Some(match msg {
-            MavMessage::HEARTBEAT(hb) => Input::Heartbeat {
-                armed: hb
-                    .base_mode
-                    .contains(mavlink::dialects::common::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
-                offboard: link::flies_offboard(hb),
-                custom_mode: hb.custom_mode,
-            },
-            MavMessage::ATTITUDE_QUATERNION(a) => Input::Attitude {
-                time_boot_ms: a.time_boot_ms,
-                q_wxyz: [a.q1, a.q2, a.q3, a.q4],
-                rates_rad_s: v(a.rollspeed, a.pitchspeed, a.yawspeed),
-            },
-            MavMessage::HIGHRES_IMU(i) => Input::Imu {
-                time_us: i.time_usec,
-                gyro_rad_s: v(i.xgyro, i.ygyro, i.zgyro),
-            },
-            // ArduPilot's and older stacks' IMU: mrad/s, stamped in ms.
-            MavMessage::SCALED_IMU(i) => Input::Imu {
-                time_us: u64::from(i.time_boot_ms) * 1000,
-                gyro_rad_s: v(
-                    f32::from(i.xgyro) * 1e-3,
-                    f32::from(i.ygyro) * 1e-3,
-                    f32::from(i.zgyro) * 1e-3,
-                ),
-            },
-            MavMessage::LOCAL_POSITION_NED(p) => Input::LocalPosition {
-                position_ned_m: v(p.x, p.y, p.z),
-                velocity_ned_m_s: v(p.vx, p.vy, p.vz),
-            },
-            _ => return None,
-        })
     }
 
     /// An autopilot input into what the runtime knows of the vehicle. A message with a
@@ -836,6 +799,43 @@ impl Runtime {
         self.log
             .step(&StepRow::of(x.now_s, state.name(), &out, Some(sp), age_ms));
     }
+}
+
+/// The autopilot's message as an input (what the log keeps and the runtime flies on).
+fn input_of(msg: &MavMessage) -> Option<Input<'static>> {
+    let v = |x: f32, y: f32, z: f32| [x, y, z];
+    Some(match msg {
+        MavMessage::HEARTBEAT(hb) => Input::Heartbeat {
+            armed: hb
+                .base_mode
+                .contains(mavlink::dialects::common::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
+            offboard: link::flies_offboard(hb),
+            custom_mode: hb.custom_mode,
+        },
+        MavMessage::ATTITUDE_QUATERNION(a) => Input::Attitude {
+            time_boot_ms: a.time_boot_ms,
+            q_wxyz: [a.q1, a.q2, a.q3, a.q4],
+            rates_rad_s: v(a.rollspeed, a.pitchspeed, a.yawspeed),
+        },
+        MavMessage::HIGHRES_IMU(i) => Input::Imu {
+            time_us: i.time_usec,
+            gyro_rad_s: v(i.xgyro, i.ygyro, i.zgyro),
+        },
+        // ArduPilot's and older stacks' IMU: mrad/s, stamped in ms.
+        MavMessage::SCALED_IMU(i) => Input::Imu {
+            time_us: u64::from(i.time_boot_ms) * 1000,
+            gyro_rad_s: v(
+                f32::from(i.xgyro) * 1e-3,
+                f32::from(i.ygyro) * 1e-3,
+                f32::from(i.zgyro) * 1e-3,
+            ),
+        },
+        MavMessage::LOCAL_POSITION_NED(p) => Input::LocalPosition {
+            position_ned_m: v(p.x, p.y, p.z),
+            velocity_ned_m_s: v(p.vx, p.vy, p.vz),
+        },
+        _ => return None,
+    })
 }
 
 /// A configuration built or changed in code (its fields are public) is checked as a file is:

@@ -181,11 +181,17 @@ fn world(cfg: RuntimeConfig) -> (ofrt::Runtime, World) {
 
 /// Step the world and the runtime for `d`, one [`PASS`] at a time.
 fn run(rt: &mut ofrt::Runtime, w: &mut World, d: Duration) {
+    run_with(rt, w, d, |_| {});
+}
+
+/// [`run`], `also` acting on the world after each pass's reading.
+fn run_with(rt: &mut ofrt::Runtime, w: &mut World, d: Duration, mut also: impl FnMut(&mut World)) {
     let end = w.clock.now() + d;
     while w.clock.now() < end {
         w.tick();
         rt.step();
         w.read();
+        also(w);
         w.clock.sleep(PASS);
     }
 }
@@ -667,23 +673,13 @@ fn another_vehicle_on_the_link_neither_engages_the_runtime_nor_enters_its_inputs
             w.send_as(from, MavMessage::TIMESYNC(TIMESYNC_DATA { tc1, ts1 }));
         }
     };
-    let fly = |rt: &mut ofrt::Runtime, w: &mut World| {
-        let end = w.clock.now() + Duration::from_secs(2);
-        while w.clock.now() < end {
-            w.tick();
-            rt.step();
-            w.read();
-            other(w);
-            w.clock.sleep(PASS);
-        }
-    };
-    fly(&mut rt, &mut w);
+    run_with(&mut rt, &mut w, Duration::from_secs(2), other);
     assert_eq!(rt.state(), ofrt::safety::State::Standby);
     let setpoints = |m: &MavMessage| matches!(m, MavMessage::SET_ATTITUDE_TARGET(_));
     assert_eq!(count(&w.sent, setpoints), 0);
     // Ours engages: its frames have its IMU, its setpoints its clock and its attitude.
     w.armed_offboard = true;
-    fly(&mut rt, &mut w);
+    run_with(&mut rt, &mut w, Duration::from_secs(2), other);
     assert_eq!(rt.state(), ofrt::safety::State::Active);
     assert_eq!(rt.report().frames_without_imu, 1, "{:?}", rt.report());
     assert!(count(&w.sent, setpoints) > 150);

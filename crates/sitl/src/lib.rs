@@ -252,9 +252,7 @@ impl Pilot<'_> {
             self.next_position_s += 0.1;
         }
     }
-}
 
-impl Pilot<'_> {
     /// In lockstep, the companion's turn: what the autopilot sent and the newest frame to it,
     /// its messages back to the autopilot's endpoint.
     fn companion_turn(&mut self, t_s: f64) {
