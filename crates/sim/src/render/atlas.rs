@@ -249,7 +249,7 @@ impl AtlasPath<'_> {
         pos: &V3,
         row: usize,
         out: &mut [u8],
-        noise: &mut FastNoise,
+        draws: &[f64],
     ) {
         let (view, f) = (self.view, self.f_px);
         let (r0, r1) = (r.column(0).into_owned(), r.column(1).into_owned());
@@ -289,13 +289,18 @@ impl AtlasPath<'_> {
                     }
                 }
             }
-            self.to_gray(values, out, noise);
+            let draws = draws.get(k * chunk..).unwrap_or(&[]);
+            self.to_gray(values, out, draws);
         }
     }
 
     /// The values of an open-ground chunk, its pixels' sample coordinates (in `slots.0`'s
     /// level) stepped by `q`: read in runs that stay in one tile of each level read, the
     /// tiles looked up once a run.
+    ///
+    /// The coordinates are stepped first, all of them (the forward differences a chain from
+    /// pixel to pixel, two adds a pixel and axis), then read (no chain: the loads of the
+    /// pixels overlap).
     #[inline(always)]
     fn open_chunk(
         &self,
@@ -305,9 +310,14 @@ impl AtlasPath<'_> {
         mut q: Quadratic,
         values: &mut [f32],
     ) {
+        let mut g = [(0i64, 0i64); CHUNK_MAX_PX];
+        let g = &mut g[..values.len().min(CHUNK_MAX_PX)];
+        for p in g.iter_mut() {
+            *p = (to_fixed(q.x[0]), to_fixed(q.y[0]));
+            q.advance();
+        }
         let mut k = 0;
-        while k < values.len() {
-            let (gx, gy) = (to_fixed(q.x[0]), to_fixed(q.y[0]));
+        while let Some(&(gx, gy)) = g.get(k) {
             atlas.point(self.scene, &mut slots.0, gx, gy);
             if blend > 0.0 {
                 atlas.point(self.scene, &mut slots.1, gx >> 1, gy >> 1);
@@ -325,37 +335,41 @@ impl AtlasPath<'_> {
             // first point) holds it too: its tile index is the first's halved
             // (`(g >> 1) >> s == (g >> s) >> 1`), so only the first is checked.
             let s0 = &slots.0;
-            let t1 = t1.filter(|_| blend > 0.0);
-            for value in values.iter_mut().skip(k) {
-                let (gx, gy) = (to_fixed(q.x[0]), to_fixed(q.y[0]));
-                if !s0.holds(gx, gy) {
-                    break;
+            let run = g[k..]
+                .iter()
+                .position(|&(gx, gy)| !s0.holds(gx, gy))
+                .map_or(g.len(), |n| k + n);
+            let (pixels, out) = (&g[k..run], values.get_mut(k..run).unwrap_or(&mut []));
+            match t1.filter(|_| blend > 0.0) {
+                Some(t1) => {
+                    for (value, &(gx, gy)) in out.iter_mut().zip(pixels) {
+                        let a0 = sample(t0, gx, gy);
+                        *value = a0 + (sample(t1, gx >> 1, gy >> 1) - a0) * blend;
+                    }
                 }
-                let a0 = sample(t0, gx, gy);
-                *value = match t1 {
-                    Some(t1) => a0 + (sample(t1, gx >> 1, gy >> 1) - a0) * blend,
-                    None => a0,
-                };
-                q.advance();
-                k += 1;
+                None => {
+                    for (value, &(gx, gy)) in out.iter_mut().zip(pixels) {
+                        *value = sample(t0, gx, gy);
+                    }
+                }
             }
+            k = run;
         }
     }
 
-    /// The chunk's values to gray levels with the sensor's noise.
+    /// The chunk's values to gray levels with the sensor's noise, `draws` the chunk's (zero
+    /// mean, unit variance; none without noise).
     #[inline(always)]
-    fn to_gray(&self, values: &[f32], out: &mut [u8], noise: &mut FastNoise) {
-        let mut draws = [0.0f64; CHUNK_MAX_PX];
-        let draws = &mut draws[..values.len().min(CHUNK_MAX_PX)];
-        // Without noise the draws stay zero (and the stream is not advanced).
-        let sigma = if self.noise_sigma > 0.0 {
-            noise.fill(draws);
-            self.noise_sigma
+    fn to_gray(&self, values: &[f32], out: &mut [u8], draws: &[f64]) {
+        if self.noise_sigma > 0.0 {
+            let sigma = self.noise_sigma;
+            for ((px, value), draw) in out.iter_mut().zip(values).zip(draws) {
+                *px = gray_level(value.clamp(0.0, 1.0), sigma * draw);
+            }
         } else {
-            0.0
-        };
-        for ((px, value), draw) in out.iter_mut().zip(values).zip(draws.iter()) {
-            *px = gray_level(value.clamp(0.0, 1.0), sigma * draw);
+            for (px, value) in out.iter_mut().zip(values) {
+                *px = gray_level(value.clamp(0.0, 1.0), 0.0);
+            }
         }
     }
 
@@ -462,10 +476,9 @@ impl AtlasPath<'_> {
 /// The rows of `path`'s view into `data`, the noise under `noise_key`.
 ///
 /// Compiled also for x86-64's AVX2 level (with BMI and LZCNT), chosen at run time where the CPU
-/// has it (the noise's draws vectorise four to a register there): the same frame bit for bit
-/// (the same IEEE operations in the same order, Rust never fusing a multiply and an add;
-/// `cargo xtask guard` holds every flight's hash). `cargo bench -p ofsim --bench sim --
-/// render` times it.
+/// has it: the same frame bit for bit (the same IEEE operations in the same order, Rust never
+/// fusing a multiply and an add; `cargo xtask guard` holds every flight's hash). `cargo bench
+/// -p ofsim --bench sim -- render` times it.
 #[multiversion(targets("x86_64+avx+avx2+bmi1+bmi2+lzcnt+popcnt"))]
 fn render_rows(
     path: &AtlasPath<'_>,
@@ -476,11 +489,26 @@ fn render_rows(
     data: &mut [u8],
 ) {
     let w = path.view.width as usize;
+    let mut draws = vec![0.0f64; if path.noise_sigma > 0.0 { w } else { 0 }];
     for (row, out) in data.chunks_mut(w.max(1)).enumerate() {
         atlas.next_row();
-        let mut noise = FastNoise::new(noise_key, row as u64);
-        path.render_row(atlas, r, pos, row, out, &mut noise);
+        if !draws.is_empty() {
+            row_draws(noise_key, row as u64, &mut draws);
+        }
+        path.render_row(atlas, r, pos, row, out, &draws);
     }
+}
+
+/// Row `row`'s noise draws of the frame under `key`, as many as `out` holds: the row's
+/// [`FastNoise`] stream from its start. Compiled also for AVX-512 (its 64-bit multiply makes
+/// SplitMix64 eight draws a register) and AVX2, chosen at run time: integer arithmetic and
+/// the same IEEE operations in the same order, so the same draws bit for bit on every CPU.
+#[multiversion(targets(
+    "x86_64+avx+avx2+avx512f+avx512dq+avx512vl+avx512bw+bmi1+bmi2+lzcnt+popcnt",
+    "x86_64+avx+avx2+bmi1+bmi2+lzcnt+popcnt"
+))]
+fn row_draws(key: u64, row: u64, out: &mut [f64]) {
+    FastNoise::new(key, row).fill(out);
 }
 
 /// A chunk's sample coordinates, pixel by pixel: a quadratic in the pixel index stepped by
