@@ -579,3 +579,24 @@ fn near_sphere(pos: &V3, s: &super::scene::Sphere, first: &V3, end: &V3) -> bool
     let alpha = (s.radius_m / dist).asin();
     mid.dot(&(oc / dist)).clamp(-1.0, 1.0).acos() <= alpha + half_span + 1e-3
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_rows_draws_are_its_noise_stream_on_every_target() {
+        // `row_draws` runs the version the CPU picks (AVX-512, AVX2 or the baseline): its draws
+        // must be the row's stream drawn one by one, bit for bit.
+        for (key, row) in [(0u64, 0u64), (42, 7), (u64::MAX, 899)] {
+            for len in [0usize, 1, 7, 8, 9, 200, 900] {
+                let mut draws = vec![0.0; len];
+                row_draws(key, row, &mut draws);
+                let mut one = FastNoise::new(key, row);
+                for (k, d) in draws.iter().enumerate() {
+                    assert_eq!(d.to_bits(), one.next().to_bits(), "key {key} row {row} draw {k}");
+                }
+            }
+        }
+    }
+}
