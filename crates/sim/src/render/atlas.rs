@@ -241,15 +241,18 @@ impl AtlasPath<'_> {
     /// at the chunk's middle against the exact point: a chunk whose perspective bends more than
     /// [`MAX_BEND`] of a sample, or that may meet a sphere or the horizon, is traced pixel by
     /// pixel.
+    ///
+    /// In three passes: every chunk planned (its levels, on open ground its quadratic), the
+    /// open chunks' coordinates stepped [`LANES`] chunks at a time ([`step_open_chunks`]), then
+    /// every chunk read and turned to gray levels in order.
     #[inline(always)]
     fn render_row(
         &self,
         atlas: &mut Atlas,
         r: &Matrix3<f64>,
         pos: &V3,
-        row: usize,
-        out: &mut [u8],
-        draws: &[f64],
+        (row, out, draws): (usize, &mut [u8], &[f64]),
+        scratch: &mut RowScratch,
     ) {
         let (view, f) = (self.view, self.f_px);
         let (r0, r1) = (r.column(0).into_owned(), r.column(1).into_owned());
@@ -259,32 +262,46 @@ impl AtlasPath<'_> {
             r0 * (u / f) + r1 * (v / f) + r.column(2)
         };
         let chunk = ((CHUNK_CAMERA_PX / view.step) as usize).clamp(4, CHUNK_MAX_PX);
-        let mut noise_buf = [0.0f32; CHUNK_MAX_PX];
-        // The two levels a chunk reads, kept from chunk to chunk while the level holds (a
-        // slot remembers its tile).
-        let mut slots = (Slot::new(i32::MIN), Slot::new(i32::MIN));
-        for (k, out) in out.chunks_mut(chunk).enumerate() {
+        scratch.plans.clear();
+        for (k, out) in out.chunks(chunk).enumerate() {
             let (c0, m) = ((k * chunk) as f64, out.len());
             let lambda = self
                 .lod(pos, &ray(c0 + (m / 2) as f64), &r0, &r1)
                 .unwrap_or(f64::from(LEVEL_MAX));
             let lf = to_fixed(lambda.clamp(f64::from(LEVEL_MIN), f64::from(LEVEL_MAX - 1)));
-            let k0 = (lf >> FRAC_BITS) as i32;
+            let level = (lf >> FRAC_BITS) as i32;
             let blend = (lf & ((1i64 << FRAC_BITS) - 1)) as f32 / (1i64 << FRAC_BITS) as f32;
-            if slots.0.level != k0 {
-                slots = (Slot::new(k0), Slot::new(k0 + 1));
-            }
-            let values = &mut noise_buf[..m];
             let ends = (ray(c0), ray(c0 + (m / 2) as f64), ray(c0 + m as f64));
             let quarter = ray(c0 + (m / 4) as f64);
-            let open = self.open_ground(pos, &ends, &quarter, m, &slots.0);
-            match open {
-                Some(q) => self.open_chunk(atlas, &mut slots, blend, q, values),
+            let open = self.open_ground(pos, &ends, &quarter, m, pow2(level.saturating_neg()));
+            scratch.plans.push(ChunkPlan {
+                level,
+                blend,
+                open,
+                first_ray: ends.0,
+            });
+        }
+        scratch.g.resize(out.len(), (0, 0));
+        step_open_chunks(&scratch.plans, chunk, &mut scratch.g);
+        let mut noise_buf = [0.0f32; CHUNK_MAX_PX];
+        // The two levels a chunk reads, kept from chunk to chunk while the level holds (a
+        // slot remembers its tile).
+        let mut slots = (Slot::new(i32::MIN), Slot::new(i32::MIN));
+        let step = r0 * (view.step / f);
+        for (k, (out, plan)) in out.chunks_mut(chunk).zip(&scratch.plans).enumerate() {
+            if slots.0.level != plan.level {
+                slots = (Slot::new(plan.level), Slot::new(plan.level + 1));
+            }
+            let values = &mut noise_buf[..out.len()];
+            match plan.open {
+                Some(_) => {
+                    let g = scratch.g.get(k * chunk..).unwrap_or(&[]);
+                    self.open_chunk(atlas, &mut slots, plan.blend, g, values);
+                }
                 None => {
-                    let step = r0 * (view.step / f);
-                    let mut d = ends.0;
+                    let mut d = plan.first_ray;
                     for value in values.iter_mut() {
-                        *value = self.pixel(atlas, &mut slots, blend, pos, &d);
+                        *value = self.pixel(atlas, &mut slots, plan.blend, pos, &d);
                         d += step;
                     }
                 }
@@ -294,28 +311,19 @@ impl AtlasPath<'_> {
         }
     }
 
-    /// The values of an open-ground chunk, its pixels' sample coordinates (in `slots.0`'s
-    /// level) stepped by `q`: read in runs that stay in one tile of each level read, the
-    /// tiles looked up once a run.
-    ///
-    /// The coordinates are stepped first, all of them (the forward differences a chain from
-    /// pixel to pixel, two adds a pixel and axis), then read (no chain: the loads of the
-    /// pixels overlap).
+    /// The values of an open-ground chunk from its pixels' sample coordinates `g` (in
+    /// `slots.0`'s level, fixed point; at least as many as `values`): read in runs that stay in
+    /// one tile of each level read, the tiles looked up once a run.
     #[inline(always)]
     fn open_chunk(
         &self,
         atlas: &mut Atlas,
         slots: &mut (Slot, Slot),
         blend: f32,
-        mut q: Quadratic,
+        g: &[(i64, i64)],
         values: &mut [f32],
     ) {
-        let mut g = [(0i64, 0i64); CHUNK_MAX_PX];
-        let g = &mut g[..values.len().min(CHUNK_MAX_PX)];
-        for p in g.iter_mut() {
-            *p = (to_fixed(q.x[0]), to_fixed(q.y[0]));
-            q.advance();
-        }
+        let g = g.get(..values.len()).unwrap_or(g);
         let mut k = 0;
         while let Some(&(gx, gy)) = g.get(k) {
             atlas.point(self.scene, &mut slots.0, gx, gy);
@@ -374,7 +382,7 @@ impl AtlasPath<'_> {
     }
 
     /// For a chunk of `m` pixels with the rays `(first, middle, one past the last)`: the sample
-    /// coordinates (in `slot`'s level) of its pixels as a quadratic through the exact points
+    /// coordinates (at `inv_spacing` samples a metre) of its pixels as a quadratic through the exact points
     /// at its ends and middle, when the chunk is open ground (no sphere near, the ground in
     /// front) and the quadratic is within [`MAX_BEND`] of a sample of the exact point at its
     /// first quarter; `None` otherwise.
@@ -384,7 +392,7 @@ impl AtlasPath<'_> {
         (first, middle, end): &(V3, V3, V3),
         quarter: &V3,
         m: usize,
-        slot: &Slot,
+        inv_spacing: f64,
     ) -> Option<Quadratic> {
         let h = -pos.z;
         if !(first.z > 1e-9 && end.z > 1e-9 && h > 0.0) {
@@ -402,8 +410,8 @@ impl AtlasPath<'_> {
             let t = h / d.z;
             (t * (d.x.abs() + d.y.abs() + d.z) <= MAX_RANGE_M).then(|| {
                 [
-                    (pos.x + t * d.x) * slot.inv_spacing,
-                    (pos.y + t * d.y) * slot.inv_spacing,
+                    (pos.x + t * d.x) * inv_spacing,
+                    (pos.y + t * d.y) * inv_spacing,
                 ]
             })
         };
@@ -490,12 +498,102 @@ fn render_rows(
 ) {
     let w = path.view.width as usize;
     let mut draws = vec![0.0f64; if path.noise_sigma > 0.0 { w } else { 0 }];
+    let mut scratch = RowScratch::default();
     for (row, out) in data.chunks_mut(w.max(1)).enumerate() {
         atlas.next_row();
         if !draws.is_empty() {
             row_draws(noise_key, row as u64, &mut draws);
         }
-        path.render_row(atlas, r, pos, row, out, &draws);
+        path.render_row(atlas, r, pos, (row, out, &draws), &mut scratch);
+    }
+}
+
+/// A chunk of a row as planned before its pixels are read: its level of detail, and on open
+/// ground the quadratic of its sample coordinates.
+#[derive(Debug, Clone, Copy)]
+struct ChunkPlan {
+    /// The finer of the two atlas levels it reads.
+    level: i32,
+    /// The weight of the coarser.
+    blend: f32,
+    /// Its sample coordinates in `level`, on open ground.
+    open: Option<Quadratic>,
+    /// The ray of its first pixel's centre.
+    first_ray: V3,
+}
+
+/// A row's plans and its open chunks' sample coordinates, kept from row to row.
+#[derive(Debug, Default)]
+struct RowScratch {
+    plans: Vec<ChunkPlan>,
+    /// Per pixel of the row, its sample coordinates (fixed point) where its chunk is open.
+    g: Vec<(i64, i64)>,
+}
+
+/// Open chunks stepped together: the forward differences of a chunk are a chain from pixel to
+/// pixel (an add's latency a pixel), those of different chunks are not.
+const LANES: usize = 4;
+
+/// The sample coordinates of every open chunk of `plans` (chunks of `chunk` pixels, the last
+/// maybe shorter) into `g` at its pixels: each chunk's quadratic stepped pixel by pixel as
+/// [`Quadratic::advance`] does, bit for bit, [`LANES`] chunks of full length at a time.
+#[inline(always)]
+fn step_open_chunks(plans: &[ChunkPlan], chunk: usize, g: &mut [(i64, i64)]) {
+    let mut group = [(0usize, Quadratic::default()); LANES];
+    let mut n = 0;
+    for (k, p) in plans.iter().enumerate() {
+        let Some(q) = p.open else { continue };
+        if (k + 1) * chunk > g.len() {
+            step_one(k, q, chunk, g);
+            continue;
+        }
+        if let Some(slot) = group.get_mut(n) {
+            *slot = (k, q);
+            n += 1;
+        }
+        if n == LANES {
+            step_lanes(&group, chunk, g);
+            n = 0;
+        }
+    }
+    for &(k, q) in group.iter().take(n) {
+        step_one(k, q, chunk, g);
+    }
+}
+
+/// Open chunk `k`'s sample coordinates into `g`, stepped pixel by pixel.
+#[inline(always)]
+fn step_one(k: usize, mut q: Quadratic, chunk: usize, g: &mut [(i64, i64)]) {
+    let end = ((k + 1) * chunk).min(g.len());
+    for p in g.get_mut(k * chunk..end).unwrap_or(&mut []) {
+        *p = (to_fixed(q.x[0]), to_fixed(q.y[0]));
+        q.advance();
+    }
+}
+
+/// [`LANES`] full-length open chunks `group` stepped together into `g`.
+#[inline(always)]
+fn step_lanes(group: &[(usize, Quadratic)], chunk: usize, g: &mut [(i64, i64)]) {
+    let mut x = [[0.0f64; LANES]; 3];
+    let mut y = [[0.0f64; LANES]; 3];
+    let mut at = [0usize; LANES];
+    for (l, (k, q)) in group.iter().enumerate().take(LANES) {
+        for d in 0..3 {
+            x[d][l] = q.x[d];
+            y[d][l] = q.y[d];
+        }
+        at[l] = k * chunk;
+    }
+    for j in 0..chunk {
+        for l in 0..LANES {
+            if let Some(p) = g.get_mut(at[l] + j) {
+                *p = (to_fixed(x[0][l]), to_fixed(y[0][l]));
+            }
+            x[0][l] += x[1][l];
+            x[1][l] += x[2][l];
+            y[0][l] += y[1][l];
+            y[1][l] += y[2][l];
+        }
     }
 }
 
@@ -513,7 +611,7 @@ fn row_draws(key: u64, row: u64, out: &mut [f64]) {
 
 /// A chunk's sample coordinates, pixel by pixel: a quadratic in the pixel index stepped by
 /// forward differences (`x[0]` the value, `x[1]` its first difference, `x[2]` its second).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct Quadratic {
     x: [f64; 3],
     y: [f64; 3],
@@ -594,7 +692,11 @@ mod tests {
                 row_draws(key, row, &mut draws);
                 let mut one = FastNoise::new(key, row);
                 for (k, d) in draws.iter().enumerate() {
-                    assert_eq!(d.to_bits(), one.next().to_bits(), "key {key} row {row} draw {k}");
+                    assert_eq!(
+                        d.to_bits(),
+                        one.next().to_bits(),
+                        "key {key} row {row} draw {k}"
+                    );
                 }
             }
         }
