@@ -265,13 +265,14 @@ impl AtlasPath<'_> {
         scratch.plans.clear();
         for (k, out) in out.chunks(chunk).enumerate() {
             let (c0, m) = ((k * chunk) as f64, out.len());
+            let middle = ray(c0 + (m / 2) as f64);
             let lambda = self
-                .lod(pos, &ray(c0 + (m / 2) as f64), &r0, &r1)
+                .lod(pos, &middle, &r0, &r1)
                 .unwrap_or(f64::from(LEVEL_MAX));
             let lf = to_fixed(lambda.clamp(f64::from(LEVEL_MIN), f64::from(LEVEL_MAX - 1)));
             let level = (lf >> FRAC_BITS) as i32;
             let blend = (lf & ((1i64 << FRAC_BITS) - 1)) as f32 / (1i64 << FRAC_BITS) as f32;
-            let ends = (ray(c0), ray(c0 + (m / 2) as f64), ray(c0 + m as f64));
+            let ends = (ray(c0), middle, ray(c0 + m as f64));
             let quarter = ray(c0 + (m / 4) as f64);
             let open = self.open_ground(pos, &ends, &quarter, m, pow2(level.saturating_neg()));
             scratch.plans.push(ChunkPlan {
@@ -386,6 +387,7 @@ impl AtlasPath<'_> {
     /// at its ends and middle, when the chunk is open ground (no sphere near, the ground in
     /// front) and the quadratic is within [`MAX_BEND`] of a sample of the exact point at its
     /// first quarter; `None` otherwise.
+    #[inline(always)]
     fn open_ground(
         &self,
         pos: &V3,
@@ -430,6 +432,7 @@ impl AtlasPath<'_> {
 
     /// `log2` of the footprint (m) of the pixel whose centre's ray is `pos + t d`: the longer
     /// diagonal of the ground under it, as the exact path measures it. `None` off the ground.
+    #[inline(always)]
     fn lod(&self, pos: &V3, d: &V3, r0: &V3, r1: &V3) -> Option<f64> {
         let h = -pos.z;
         if !(d.z > 1e-9 && h > 0.0) {
