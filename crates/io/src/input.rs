@@ -122,13 +122,24 @@ pub fn read_text(path: &Path, limit_bytes: u64) -> Result<String, InputError> {
 
 /// The dotted key a deserialisation error is about, from its path (`serde_path_to_error`'s,
 /// dotted) and serde's message: for a missing key (serde names it in the message, and the path
-/// is its table's) the key under its table, else the path; `None` for the document's root.
+/// is its table's) the key under its table; for an unknown key the path, with the key serde
+/// names appended where the path stops at its table (a table serde reads whole first, as an
+/// internally tagged enum's: a lens's `distortion`); else the path; `None` for the document's
+/// root.
 pub fn error_key(path: &str, message: &str) -> Option<String> {
     let path = path.trim_end_matches('.');
-    let missing = message
-        .strip_prefix("missing field `")
-        .and_then(|m| m.split('`').next());
-    match missing {
+    let named = |prefix: &str| {
+        message
+            .strip_prefix(prefix)
+            .and_then(|m| m.split('`').next())
+    };
+    let last = path.rsplit('.').next().unwrap_or(path);
+    let under = match (named("missing field `"), named("unknown field `")) {
+        (Some(name), _) => Some(name),
+        (None, Some(name)) if last != name => Some(name),
+        _ => None,
+    };
+    match under {
         Some(name) if path.is_empty() => Some(name.to_owned()),
         Some(name) => Some(format!("{path}.{name}")),
         None => Some(path.to_owned()).filter(|p| !p.is_empty()),
@@ -155,6 +166,17 @@ mod tests {
             Some("flow.pixel_noise")
         );
         assert_eq!(error_key(".", wrong), None);
+        // An unknown key: named once, whether the path stops at it or at its table.
+        let unknown = "unknown field `k9`, expected one of `k1`, `k2`";
+        assert_eq!(
+            error_key("camera.lens.distortion.k9", unknown).as_deref(),
+            Some("camera.lens.distortion.k9")
+        );
+        assert_eq!(
+            error_key("camera.lens.distortion", unknown).as_deref(),
+            Some("camera.lens.distortion.k9")
+        );
+        assert_eq!(error_key("", unknown).as_deref(), Some("k9"));
     }
 
     #[test]

@@ -285,7 +285,7 @@ impl Scenario {
                 ),
                 line: key
                     .as_deref()
-                    .and_then(|k| line_of_key(text, k))
+                    .and_then(|k| line_of_key_or_table(text, k))
                     .filter(|_| by.is_none()),
                 key,
                 kind,
@@ -451,6 +451,12 @@ fn line_of(text: &str, offset: usize) -> usize {
     text.get(..offset).map_or(0, |t| t.matches('\n').count()) + 1
 }
 
+/// The line where `key` is set ([`line_of_key`]), else where its table is (a key inside an
+/// inline table: `distortion = { model = "radtan", k9 = 1 }`).
+fn line_of_key_or_table(text: &str, key: &str) -> Option<usize> {
+    line_of_key(text, key).or_else(|| line_of_key(text, key.rsplit_once('.')?.0))
+}
+
 /// The line where the dotted `key` (`controller.k_p_m_s`) is set in `text`, when it is written
 /// there as `name = ...` inside its table's section (or a dotted key of the root).
 fn line_of_key(text: &str, key: &str) -> Option<usize> {
@@ -529,6 +535,17 @@ mod tests {
         assert_eq!((e.key.as_deref(), e.line), (Some("initial.bogus"), Some(4)));
         assert!(
             e.to_string().starts_with("x.toml:4: `initial.bogus`"),
+            "{e}"
+        );
+        // Inside an inline table serde reads whole (the lens's distortion, an internally
+        // tagged enum): the key named, the line its table's.
+        let lens = "[camera.lens]\nfx_px = 300.0\nfy_px = 300.0\ncx_px = 99.5\ncy_px = 99.5\n\
+                    distortion = { model = \"radtan\", k1 = -0.1, k9 = 1.0 }\n";
+        let e = Scenario::from_toml(&format!("{MIN}{lens}"), "x.toml", &[]).unwrap_err();
+        assert_eq!(e.kind, ScenarioErrorKind::UnknownKey, "{e}");
+        assert_eq!(
+            (e.key.as_deref(), e.line),
+            (Some("camera.lens.distortion.k9"), Some(9)),
             "{e}"
         );
         let set = |k: &str, v: &str| Scenario::from_toml(MIN, "x.toml", &overrides(&[(k, v)]));
