@@ -277,3 +277,90 @@ fn a_row_the_reader_would_refuse_is_not_written() {
     assert!(dir.path().join("frames/000000.png").is_file());
     assert!(!dir.path().join("frames/000001.png").exists());
 }
+
+/// Bytes changed anywhere in a real log (bits flipped in storage, a chunk written twice): the
+/// read refuses it with a reason, or returns samples that are finite and in time order, and its
+/// frames' rows are finite; never a panic.
+#[test]
+fn a_corrupt_log_is_refused_or_read_into_finite_ordered_samples() {
+    let bytes = std::fs::read(data("ulog/sample_log_small.ulg")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("corrupt.ulg");
+    // SplitMix64, the test's own draws.
+    let mut state = 7u64;
+    let mut next = move || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        (z ^ (z >> 31)) as usize
+    };
+    let (mut read, mut refused) = (0, 0);
+    for k in 0..24 {
+        let mut b = bytes.clone();
+        if k % 2 == 0 {
+            for _ in 0..1 + next() % 20 {
+                let i = next() % b.len();
+                b[i] = next() as u8;
+            }
+        } else {
+            let i = next() % b.len();
+            let chunk = b[i..(i + next() % 4096).min(b.len())].to_vec();
+            b.splice(i..i, chunk);
+        }
+        std::fs::write(&path, &b).unwrap();
+        let log = match ulog::read(&path) {
+            Err(e) => {
+                refused += 1;
+                assert!(e.to_string().contains("corrupt.ulg"), "#{k}: {e}");
+                continue;
+            }
+            Ok(log) => log,
+        };
+        read += 1;
+        let ordered = |t: &[u64]| t.windows(2).all(|w| w[0] < w[1]);
+        assert!(
+            ordered(&log.gyro.iter().map(|s| s.0).collect::<Vec<_>>()),
+            "#{k}"
+        );
+        assert!(
+            ordered(&log.attitude.iter().map(|s| s.0).collect::<Vec<_>>()),
+            "#{k}"
+        );
+        assert!(
+            log.gyro.iter().all(|s| s.1.iter().all(|v| v.is_finite())),
+            "#{k}"
+        );
+        assert!(
+            log.attitude
+                .iter()
+                .all(|s| s.1.iter().all(|v| v.is_finite())),
+            "#{k}"
+        );
+        assert!(
+            log.position
+                .iter()
+                .all(|s| s.1[..3].iter().all(|v| v.is_finite())),
+            "#{k}"
+        );
+        let rate = FrameTimes::Rate {
+            rate_hz: 25.0,
+            start_s: 0.0,
+            frames: None,
+        };
+        let Ok(times) = ulog::frame_times(&log, &rate) else {
+            continue;
+        };
+        for r in ulog::frame_rows(&log, &times) {
+            assert!(r.t_s.is_finite(), "#{k}");
+            let rates = [r.p_rad_s, r.q_rad_s, r.r_rad_s];
+            assert!(rates.iter().flatten().all(|v| v.is_finite()), "#{k}");
+            if let Some(q) = r.attitude_wxyz() {
+                let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+                assert!((n - 1.0).abs() < 1e-9, "#{k}: |q| = {n}");
+            }
+        }
+    }
+    // Both sides are reached.
+    assert!(read > 0 && refused > 0, "read {read}, refused {refused}");
+}
