@@ -80,6 +80,9 @@ fn numbers(text: &str) -> Vec<(usize, usize)> {
 /// One mutation of `text`.
 fn mutate(text: &str, d: &mut Draws) -> String {
     let lines: Vec<&str> = text.lines().collect();
+    if lines.is_empty() {
+        return text.to_owned();
+    }
     match d.below(5) {
         0 => {
             let nums = numbers(text);
