@@ -78,20 +78,36 @@ impl Texture {
             // `x as f32 / octave as f32` (no libm call), and wrapping is a mask.
             let g = n / octave;
             let lattice: Vec<f32> = (0..g * g).map(|_| r.random::<f32>()).collect();
-            let at = |i: usize, j: usize| lattice[(j & (g - 1)) * g + (i & (g - 1))];
             let inv = 1.0 / octave as f32;
             // `x / octave` and `x % octave` as a shift and a mask (a division by a variable
             // is not).
             let (shift, rem) = (octave.trailing_zeros(), octave - 1);
+            // The smoothed weights of a lattice cell's texels, the same in every cell (a texel's
+            // weight is a function of `x & rem` alone).
+            let weights: Vec<(f32, f32)> = (0..octave)
+                .map(|k| {
+                    let t = smooth(k as f32 * inv);
+                    (t, 1.0 - t)
+                })
+                .collect();
+            let lattice_row = |j: usize| {
+                let start = (j & (g - 1)) * g;
+                lattice.get(start..start + g).unwrap_or(&[])
+            };
             base.par_chunks_mut(n).enumerate().for_each(|(y, row)| {
                 let (iy, ty) = (y >> shift, smooth((y & rem) as f32 * inv));
-                for (x, b) in row.iter_mut().enumerate() {
-                    let (ix, tx) = (x >> shift, smooth((x & rem) as f32 * inv));
-                    let v = at(ix, iy) * (1.0 - tx) * (1.0 - ty)
-                        + at(ix + 1, iy) * tx * (1.0 - ty)
-                        + at(ix, iy + 1) * (1.0 - tx) * ty
-                        + at(ix + 1, iy + 1) * tx * ty;
-                    *b += amp * v;
+                let (r0, r1) = (lattice_row(iy), lattice_row(iy + 1));
+                let omty = 1.0 - ty;
+                let at = |r: &[f32], i: usize| r.get(i & (g - 1)).copied().unwrap_or(0.0);
+                // A lattice cell's `octave` texels share its four corners (`x >> shift` is
+                // the cell): read once a cell, the texels' loop has no loads but the weights.
+                for (cell, texels) in row.chunks_mut(octave).enumerate() {
+                    let (a, b) = (at(r0, cell), at(r0, cell + 1));
+                    let (c, d) = (at(r1, cell), at(r1, cell + 1));
+                    for (v, &(tx, omtx)) in texels.iter_mut().zip(&weights) {
+                        let value = a * omtx * omty + b * tx * omty + c * omtx * ty + d * tx * ty;
+                        *v += amp * value;
+                    }
                 }
             });
         }
