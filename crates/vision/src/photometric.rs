@@ -24,9 +24,16 @@ pub(crate) const TARGET_STD: f64 = 48.0;
 pub fn mean_std(img: &GrayImage) -> (f64, f64) {
     let n = img.data.len().max(1) as f64;
     let (mut s, mut s2) = (0u64, 0u64);
-    for &v in &img.data {
-        s += u64::from(v);
-        s2 += u64::from(v) * u64::from(v);
+    // Summed in blocks in 32 bits (a block's squares stay below 2^32), which vectorises; the
+    // same integers.
+    for block in img.data.chunks(SUM_BLOCK) {
+        let (mut bs, mut bs2) = (0u32, 0u32);
+        for &v in block {
+            bs += u32::from(v);
+            bs2 += u32::from(v) * u32::from(v);
+        }
+        s += u64::from(bs);
+        s2 += u64::from(bs2);
     }
     let mean = s as f64 / n;
     (mean, (s2 as f64 / n - mean * mean).max(0.0).sqrt())
@@ -58,19 +65,20 @@ pub fn normalise_with(img: &GrayImage, gain: f64, offset_gray: f64) -> GrayImage
     mapped(img, |v| offset_gray + gain * v)
 }
 
+/// Pixels summed in 32 bits at a time by [`mean_std`]: `SUM_BLOCK * 255^2 < 2^32`.
+const SUM_BLOCK: usize = 65_536;
+
 /// `img` through `map` of its gray levels, rounded and clamped to 0-255.
 fn mapped(img: &GrayImage, map: impl Fn(f64) -> f64) -> GrayImage {
-    let lut: Vec<u8> = (0..256)
-        .map(|v| map(f64::from(v)).round().clamp(0.0, 255.0) as u8)
-        .collect();
+    let mut lut = [0u8; 256];
+    for (v, out) in (0u8..=255).zip(lut.iter_mut()) {
+        *out = map(f64::from(v)).round().clamp(0.0, 255.0) as u8;
+    }
     GrayImage {
         width: img.width,
         height: img.height,
-        data: img
-            .data
-            .iter()
-            .map(|&v| lut.get(usize::from(v)).copied().unwrap_or(v))
-            .collect(),
+        // A `u8` indexes the 256 entries: no bounds check.
+        data: img.data.iter().map(|&v| lut[usize::from(v)]).collect(),
     }
 }
 
