@@ -87,6 +87,25 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_moments_of_a_frame_larger_than_a_block_are_its_own() {
+        // 900 x 900 bright pixels: twelve blocks, the last partial, each near its 32-bit bound.
+        let data: Vec<u8> = (0..900 * 900u32).map(|k| (255 - k % 7) as u8).collect();
+        let (s, s2) = data.iter().fold((0u64, 0u64), |(s, s2), &v| {
+            (s + u64::from(v), s2 + u64::from(v) * u64::from(v))
+        });
+        let n = data.len() as f64;
+        let mean = s as f64 / n;
+        let std = (s2 as f64 / n - mean * mean).max(0.0).sqrt();
+        let img = GrayImage {
+            width: 900,
+            height: 900,
+            data,
+        };
+        let (m, d) = mean_std(&img);
+        assert_eq!((m.to_bits(), d.to_bits()), (mean.to_bits(), std.to_bits()));
+    }
+
+    #[test]
     fn a_gain_and_an_offset_vanish() {
         let base: Vec<u8> = (0..64 * 64).map(|k| (40 + (k * 37 % 120)) as u8).collect();
         let img = GrayImage {
