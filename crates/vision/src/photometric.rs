@@ -88,7 +88,7 @@ mod tests {
 
     #[test]
     fn the_moments_of_a_frame_larger_than_a_block_are_its_own() {
-        // 900 x 900 bright pixels: twelve blocks, the last partial, each near its 32-bit bound.
+        // 900 x 900 bright pixels: thirteen blocks, the last partial, each near its 32-bit bound.
         let data: Vec<u8> = (0..900 * 900u32).map(|k| (255 - k % 7) as u8).collect();
         let (s, s2) = data.iter().fold((0u64, 0u64), |(s, s2), &v| {
             (s + u64::from(v), s2 + u64::from(v) * u64::from(v))
