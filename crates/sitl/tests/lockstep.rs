@@ -13,7 +13,7 @@ use ofsitl::companion::Ofrt;
 use ofsitl::{SitlOptions, SitlReport};
 
 mod common;
-use common::{assert_landed, in_process_touchdown_apart_m, root};
+use common::{assert_landed, first_mode_s, in_process_touchdown_apart_m, root};
 
 /// `data/scenarios/{scenario}` to `t_max_s` flown by ofrt configured by `data/runtime/sitl.toml`,
 /// in lockstep, started in Offboard.
@@ -112,11 +112,7 @@ fn in_lockstep_each_watchdog_fires_on_its_time() {
         "{standby}: {:?}",
         rt.transitions
     );
-    let hold = sitl
-        .modes
-        .iter()
-        .find(|(_, m)| m == "Hold")
-        .map(|(t, _)| *t);
+    let hold = first_mode_s(&sitl, "Hold");
     assert!(
         hold.is_some_and(|h| h > at + 0.49 && h <= at + 0.52),
         "{:?}",

@@ -14,7 +14,7 @@ use ofsitl::{SitlOptions, SitlReport};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{assert_landed, in_process_touchdown_apart_m, root};
+use common::{assert_landed, first_mode_s, in_process_touchdown_apart_m, root};
 
 /// Three free local ports (UDP companion, UDP ground station, TCP frames).
 fn ports() -> (u16, u16, u16) {
@@ -289,11 +289,7 @@ fn every_fault_ends_in_hover_or_silence_within_half_a_second() {
         rt.transitions
     );
     assert!(after(&rt, &sitl, "standby") > dt, "{:?}", rt.transitions);
-    let hold = sitl
-        .modes
-        .iter()
-        .find(|(_, m)| m == "Hold")
-        .map(|(t, _)| *t);
+    let hold = first_mode_s(&sitl, "Hold");
     assert!(
         hold.is_some_and(|h| h > at && h - at < 1.0),
         "{:?}",

@@ -1,8 +1,9 @@
-//! What the SITL tests share: the repository's root, the landing's check, and the in-process
-//! flight their touchdowns are compared with.
+//! What the SITL tests share: the repository's root, the landing's check, the autopilot's first
+//! change to a mode, and the in-process flight their touchdowns are compared with.
 #![allow(clippy::unwrap_used, dead_code)]
 
 use ofsim::metrics::Summary;
+use ofsitl::SitlReport;
 use std::path::PathBuf;
 
 pub fn root() -> PathBuf {
@@ -17,6 +18,11 @@ pub fn assert_landed(s: &Summary) {
         "{}",
         s.exit_reason
     );
+}
+
+/// When the autopilot first changed to `mode` (s), if it did.
+pub fn first_mode_s(sitl: &SitlReport, mode: &str) -> Option<f64> {
+    sitl.modes.iter().find(|(_, m)| m == mode).map(|(t, _)| *t)
 }
 
 /// `sitl_tracking` flown in process (the same estimator and controller, no runtime, no
