@@ -11,6 +11,8 @@
 
 use ofsim::scenario::Scenario;
 use ofsim::sim::{run, Summary};
+use rand_xoshiro::rand_core::{RngCore, SeedableRng};
+use rand_xoshiro::SplitMix64;
 use std::path::PathBuf;
 
 /// Values a number of a scenario is replaced by.
@@ -36,20 +38,16 @@ const EDGES: &[&str] = &[
 /// Mutations of each scenario.
 const PER_SCENARIO: u64 = 40;
 
-/// SplitMix64: the test's own draws, the same every run.
-struct Draws(u64);
+/// The test's own draws (SplitMix64, rand_xoshiro's), the same every run.
+struct Draws(SplitMix64);
 
 impl Draws {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+    fn new(seed: u64) -> Self {
+        Self(SplitMix64::seed_from_u64(seed))
     }
 
     fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
+        (self.0.next_u64() % n.max(1) as u64) as usize
     }
 }
 
@@ -123,7 +121,7 @@ fn mutate(text: &str, d: &mut Draws) -> String {
         _ => {
             let mut bytes = text.as_bytes().to_vec();
             let k = d.below(bytes.len());
-            bytes[k] = (d.next() & 0x7f) as u8;
+            bytes[k] = (d.0.next_u64() & 0x7f) as u8;
             String::from_utf8_lossy(&bytes).into_owned()
         }
     }
@@ -173,7 +171,7 @@ fn mutated_scenarios_are_refused_by_name_or_fly_to_a_finite_end() {
     assert!(scenarios.len() >= 10, "{} scenarios", scenarios.len());
     let (mut refused, mut flown) = (0, 0);
     for (k, (name, text)) in scenarios.iter().enumerate() {
-        let mut d = Draws(k as u64);
+        let mut d = Draws::new(k as u64);
         for m in 0..PER_SCENARIO {
             let mut t = mutate(text, &mut d);
             if m % 3 == 0 {

@@ -4,6 +4,8 @@
 
 use ofloop::ulog::{self, FrameTimes, Imported, Replay, UlogError};
 use ofsim::scenario::Scenario;
+use rand_xoshiro::rand_core::{RngCore, SeedableRng};
+use rand_xoshiro::SplitMix64;
 use std::path::PathBuf;
 
 fn data(p: &str) -> PathBuf {
@@ -286,15 +288,9 @@ fn a_corrupt_log_is_refused_or_read_into_finite_ordered_samples() {
     let bytes = std::fs::read(data("ulog/sample_log_small.ulg")).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("corrupt.ulg");
-    // SplitMix64, the test's own draws.
-    let mut state = 7u64;
-    let mut next = move || {
-        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        (z ^ (z >> 31)) as usize
-    };
+    // The test's own draws, the same every run.
+    let mut rng = SplitMix64::seed_from_u64(7);
+    let mut next = move || rng.next_u64() as usize;
     let (mut read, mut refused) = (0, 0);
     for k in 0..24 {
         let mut b = bytes.clone();
