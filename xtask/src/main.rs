@@ -431,7 +431,7 @@ fn demo() -> Result<(), String> {
     setup()?;
     let out = std::env::args().nth(2).unwrap_or_else(|| "report".into());
     run(
-        &format!("the paper's scenarios, and two with vision in the loop -> {out}/"),
+        &format!("the paper's scenarios, and five flown with vision in the loop -> {out}/"),
         cargo().args([
             "run",
             "--release",
