@@ -64,7 +64,8 @@ impl<S: Source> Source for Repetitive<S> {
 
 /// A frame as a continuous source: bicubic (Catmull-Rom) between its pixels, its edges
 /// mirrored. Interpolation smooths a frame's finest detail a little and differs with the
-/// subpixel phase: estimates on a frame source carry a few hundredths of a pixel of it.
+/// subpixel phase: estimates on a frame source carry a few hundredths of a pixel of it (the
+/// `photo_phases` example measures how much, against frames on the photo's own pixels).
 #[derive(Debug, Clone)]
 pub struct FrameSource {
     frame: GrayImage,
