@@ -36,6 +36,7 @@ fn fly_writes_the_log_the_summary_and_a_figure() {
     let summary: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(summary["exit"], "landed");
     assert!(stderr.contains("real time"), "{stderr}");
+    assert!(stderr.contains("ms a frame rendered"), "{stderr}");
     for f in ["log.csv", "summary.json", "vision_in_the_loop.png"] {
         assert!(out.path().join(f).is_file(), "{f} missing");
     }

@@ -25,6 +25,9 @@ fn vision_in_the_loop_lands_at_the_target() {
         est.failures,
         est.frames
     );
+    // Every frame rendered is counted with its time, the first without an estimate.
+    assert_eq!(est.frames_fetched, est.frames + 1);
+    assert!(est.fetch_s > 0.0 && est.ms_per_frame_fetched().is_finite());
     // ofsim alone refuses the vision mode with a clear reason
     let refused = ofsim::sim::run(&sc, None);
     assert!(

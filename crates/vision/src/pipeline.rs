@@ -47,8 +47,14 @@ pub struct InLoop {
     pub failures: u64,
     /// Time spent estimating, s.
     pub estimate_s: f64,
-    /// Time spent finding the target and the obstacles, s.
+    /// Time spent finding the target and the obstacles, s (their views' fetching included).
     pub detect_s: f64,
+    /// Frames the layer was given.
+    pub frames_fetched: u64,
+    /// Time spent getting the frames' section and views from their source, s (in the
+    /// simulator: rendering them). The views' share is in `detect_s` too; the section's is in
+    /// neither `estimate_s` nor `detect_s`.
+    pub fetch_s: f64,
     /// The sections measured, with their times (s), when [`InLoop::keeping_frames`].
     pub kept_frames: Option<Vec<(f64, GrayImage)>>,
 }
@@ -68,6 +74,8 @@ impl InLoop {
             failures: 0,
             estimate_s: 0.0,
             detect_s: 0.0,
+            frames_fetched: 0,
+            fetch_s: 0.0,
             kept_frames: None,
         }
     }
@@ -92,6 +100,12 @@ impl InLoop {
     /// Mean time per estimate, ms (0 before any).
     pub fn ms_per_estimate(&self) -> f64 {
         1e3 * self.estimate_s / self.frames.max(1) as f64
+    }
+
+    /// Mean time a frame's section and views took to fetch from their source (to render, in
+    /// the simulator), ms (0 before any).
+    pub fn ms_per_frame_fetched(&self) -> f64 {
+        1e3 * self.fetch_s / self.frames_fetched.max(1) as f64
     }
 
     /// The flow of this frame against the last one.
@@ -221,8 +235,41 @@ impl InLoop {
     }
 }
 
+/// A frame source that adds the time of each call to `s`.
+struct Timed<'a> {
+    source: &'a mut dyn FrameSource,
+    s: f64,
+}
+
+impl FrameSource for Timed<'_> {
+    fn section(&mut self) -> GrayImage {
+        let t0 = Instant::now();
+        let section = self.source.section();
+        self.s += t0.elapsed().as_secs_f64();
+        section
+    }
+
+    fn view(&mut self, view: &View) -> Option<GrayImage> {
+        let t0 = Instant::now();
+        let image = self.source.view(view);
+        self.s += t0.elapsed().as_secs_f64();
+        image
+    }
+}
+
 impl FrameVision for InLoop {
     fn frame(&mut self, req: &FrameRequest, source: &mut dyn FrameSource) -> FrameReport {
+        let mut timed = Timed { source, s: 0.0 };
+        let report = self.measure(req, &mut timed);
+        self.frames_fetched += 1;
+        self.fetch_s += timed.s;
+        report
+    }
+}
+
+impl InLoop {
+    /// The report of a frame: the flow, the target and the obstacles, as `req` asks.
+    fn measure(&mut self, req: &FrameRequest, source: &mut dyn FrameSource) -> FrameReport {
         let mut report = FrameReport::default();
         if req.flow {
             let section = source.section();

@@ -314,10 +314,11 @@ fn fly(
     let (s, (est, wall)) = run_folder::fly_into(out, fly, figure)?;
     run_folder::print_summary(&s)?;
     eprintln!(
-        "ofvision: {} frames, {} failed, {:.2} ms per estimate; {:.1} s of flight in {wall:.2} s ({} real time); wrote {}",
+        "ofvision: {} frames, {} failed, {:.2} ms per estimate, {:.2} ms a frame rendered; {:.1} s of flight in {wall:.2} s ({} real time); wrote {}",
         est.frames,
         est.failures,
         est.ms_per_estimate(),
+        est.ms_per_frame_fetched(),
         s.flight_time_s,
         ofcli::progress::real_time(s.flight_time_s, wall),
         out.display()
