@@ -38,7 +38,7 @@ fn centres(sampling: &str, t: (f64, f64), j: (f64, f64)) -> ((f64, f64), (f64, f
     }
 }
 
-/// Mean and sample standard deviation.
+/// Mean and sample standard deviation (of at least two values).
 fn mean_std(v: &[f64]) -> (f64, f64) {
     let n = v.len() as f64;
     let m = v.iter().sum::<f64>() / n;
@@ -77,6 +77,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 ex.push(e.b_px[0] - (c1.0 - c0.0));
                 ey.push(e.b_px[1] - (c1.1 - c0.1));
             }
+        }
+        if ex.len() < 2 {
+            println!("| {sampling} | {} of {pairs} | - | - |", ex.len());
+            continue;
         }
         let ((mx, sx), (my, sy)) = (mean_std(&ex), mean_std(&ey));
         println!(
