@@ -82,7 +82,7 @@ pub fn check(sc: &Scenario, dir: &Path, runs: &mut Vec<Summary>) -> Result<Check
         paper: "(not flown in the paper's simulation)".into(),
         ours: format!(
             "{:?}, impact {}, {} from the target{}; {} frames, {} flow estimate{} refused, \
-             {:.2} ms per estimate{target}; {} real time",
+             {:.2} ms per estimate, {:.2} ms a frame rendered{target}; {} real time",
             s.exit,
             fmt_opt(s.impact_speed_m_s, "m/s"),
             fmt_opt(s.landing_error_m, "m"),
@@ -92,6 +92,7 @@ pub fn check(sc: &Scenario, dir: &Path, runs: &mut Vec<Summary>) -> Result<Check
             layer.failures,
             if layer.failures == 1 { "" } else { "s" },
             layer.ms_per_estimate(),
+            layer.ms_per_frame_fetched(),
             crate::progress::real_time(s.flight_time_s, wall),
         ),
         verdict: verdict(s.landed_safely()),
