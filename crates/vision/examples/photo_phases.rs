@@ -10,8 +10,8 @@
 //! `cargo run --release -p ofvision --example photo_phases -- SOURCE [SHIFT_PX [PAIRS [ESTIMATOR]]]`
 //! (defaults 20 px, 24 pairs, `klt`; the shifts' directions and phases from a fixed seed).
 
-use ofvision::corrupt::{FrameSource, Source};
-use ofvision::{EstimatorKind, GrayImage};
+use ofvision::corrupt::{self, FrameSource};
+use ofvision::{EstimatorKind, GrayImage, Prior};
 use opencv::imgcodecs;
 use opencv::prelude::*;
 use rand::{Rng, SeedableRng};
@@ -19,14 +19,11 @@ use rand_chacha::ChaCha8Rng;
 
 /// The 200 x 200 section whose centre sits at `(dx, dy)` px from the photo's centre.
 fn section(src: &FrameSource, (dx, dy): (f64, f64)) -> GrayImage {
-    let side = 200u32;
-    let c = (f64::from(side) - 1.0) / 2.0;
-    let mut img = GrayImage::new(side, side);
-    for (k, px) in img.data.iter_mut().enumerate() {
-        let (col, row) = ((k % side as usize) as f64, (k / side as usize) as f64);
-        *px = src.at(col - c - dx, row - c - dy).round().clamp(0.0, 255.0) as u8;
-    }
-    img
+    let shift = Prior {
+        b_px: [dx, dy],
+        ..Prior::IDENTITY
+    };
+    corrupt::section(src, 200, &shift)
 }
 
 /// Where the two frames' centres are for a shift `t`, a random phase `j` and the sampling.

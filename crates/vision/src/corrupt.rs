@@ -405,8 +405,8 @@ fn compose(outer: &Prior, inner: &Prior) -> Prior {
 }
 
 /// The `side x side` section at the source's centre seen through `map` (centred
-/// coordinates): `section(map(p)) = source(p)`.
-fn section(source: &dyn Source, side: u32, map: &Prior) -> GrayImage {
+/// coordinates): `section(map(p)) = source(p)`, each pixel rounded to a gray level.
+pub fn section(source: &dyn Source, side: u32, map: &Prior) -> GrayImage {
     let inv = map.inverse().unwrap_or(Prior::IDENTITY);
     let c = (f64::from(side) - 1.0) / 2.0;
     let mut img = GrayImage::new(side, side);
