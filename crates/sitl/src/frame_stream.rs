@@ -3,6 +3,15 @@
 //! port, stamped with its exposure on the autopilot's clock (the simulation time). A writer
 //! thread sends the newest frame; one it had no time for is dropped (counted), so the
 //! simulation never waits on the network.
+//!
+//! A frame is drawn as the simulation reaches its exposure, which in real time is ahead of
+//! the wall clock (the simulation waits for the wall clock at the autopilot's step). It is
+//! staged, and released to the writer by the autopilot's step ([`Outbox::release`]) once that
+//! step has sent the IMU of the exposure: as on a vehicle, where a frame is read out after its
+//! exposure and the autopilot's IMU of that instant is already on the link. Streamed as soon
+//! as drawn, each frame reached the companion before the IMU of its exposure, by a controller
+//! step and by however long the simulation's thread then slept; on a loaded machine that
+//! outlasted the runtime's wait for the IMU, and the frame's flow was lost.
 
 use offrame::wire::{write_frame, WireFrame};
 use offrame::{FrameReport, FrameRequest, FrameSource, FrameVision};
@@ -14,6 +23,9 @@ use std::sync::{Arc, Condvar, Mutex};
 /// The shared newest frame.
 #[derive(Debug, Default)]
 pub struct Outbox {
+    /// Drawn, not yet released (its exposure's IMU not yet sent).
+    staged: Mutex<Option<WireFrame>>,
+    /// Released: the writer's (or, in lockstep, the companion's) to take.
     frame: Mutex<Option<WireFrame>>,
     ready: Condvar,
     /// Frames sent.
@@ -95,6 +107,20 @@ impl FrameStreamer {
 }
 
 impl Outbox {
+    /// The staged frame, if any, to the writer: the autopilot's step calls it once it has
+    /// sent the IMU of the step's instant. A released frame not yet sent is dropped (counted).
+    pub fn release(&self) {
+        let Some(frame) = self.staged.lock().ok().and_then(|mut g| g.take()) else {
+            return;
+        };
+        if let Ok(mut g) = self.frame.lock() {
+            if g.replace(frame).is_some() {
+                self.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+            self.ready.notify_one();
+        }
+    }
+
     /// The newest frame, if one was drawn since the last take (counted as sent).
     pub fn take(&self) -> Option<WireFrame> {
         let f = self.frame.lock().ok().and_then(|mut g| g.take());
@@ -122,13 +148,69 @@ impl FrameVision for FrameStreamer {
                 exposure_us: (req.t_s * 1e6).round() as u64,
                 image,
             };
-            if let Ok(mut g) = self.outbox.frame.lock() {
+            if let Ok(mut g) = self.outbox.staged.lock() {
                 if g.replace(frame).is_some() {
                     self.outbox.dropped.fetch_add(1, Ordering::Relaxed);
                 }
-                self.outbox.ready.notify_one();
             }
         }
         FrameReport::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ofio::GrayImage;
+
+    /// A camera whose every view is a black image of the view's size.
+    struct Black;
+
+    impl FrameSource for Black {
+        fn section(&mut self) -> GrayImage {
+            GrayImage::new(1, 1)
+        }
+        fn view(&mut self, view: &View) -> Option<GrayImage> {
+            Some(GrayImage::new(view.width, view.height))
+        }
+    }
+
+    fn draw(streamer: &mut FrameStreamer, t_s: f64) {
+        let req = FrameRequest {
+            t_s,
+            flow: false,
+            target: false,
+            obstacles: false,
+            interval_s: 0.04,
+            omega_body_rad_s: [0.0; 3],
+            f_px: 300.0,
+            image_px: (4, 3),
+            lens: None,
+        };
+        streamer.frame(&req, &mut Black);
+    }
+
+    #[test]
+    fn a_frame_is_out_only_once_released_and_an_unsent_one_is_dropped_and_counted() {
+        let mut streamer = FrameStreamer::to_outbox();
+        let outbox = streamer.outbox();
+        draw(&mut streamer, 0.04);
+        assert!(outbox.take().is_none(), "out before its IMU");
+        outbox.release();
+        let f = outbox
+            .take()
+            .map(|f| (f.exposure_us, f.image.width, f.image.height));
+        assert_eq!(f, Some((40_000, 4, 3)), "released");
+        assert!(outbox.take().is_none());
+        // Drawn twice between releases (a camera faster than the autopilot's steps), then
+        // released twice without a take: the newest goes out, the two others are counted.
+        draw(&mut streamer, 0.08);
+        draw(&mut streamer, 0.12);
+        outbox.release();
+        draw(&mut streamer, 0.16);
+        outbox.release();
+        assert_eq!(outbox.take().map(|f| f.exposure_us), Some(160_000));
+        assert_eq!(outbox.dropped.load(Ordering::Relaxed), 2);
+        assert_eq!(outbox.sent.load(Ordering::Relaxed), 2);
     }
 }

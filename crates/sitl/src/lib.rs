@@ -147,8 +147,10 @@ pub trait Companion {
 }
 
 struct Pilot<'a> {
-    /// In lockstep: the companion and the frames' outbox; in real time, none.
-    lockstep: Option<(&'a mut dyn Companion, Arc<Outbox>)>,
+    /// In lockstep: the companion; in real time, none.
+    lockstep: Option<&'a mut dyn Companion>,
+    /// The frames drawn, released at each step once its IMU is out.
+    frames: Arc<Outbox>,
     opts: SitlOptions,
     ap: Autopilot,
     companion: Endpoint,
@@ -256,11 +258,11 @@ impl Pilot<'_> {
     /// In lockstep, the companion's turn: what the autopilot sent and the newest frame to it,
     /// its messages back to the autopilot's endpoint.
     fn companion_turn(&mut self, t_s: f64) {
-        let Some((companion, outbox)) = self.lockstep.as_mut() else {
+        let Some(companion) = self.lockstep.as_mut() else {
             return;
         };
         let sent = self.companion.take_sent();
-        let frame = outbox.take();
+        let frame = self.frames.take();
         let replies = companion.step(t_s, sent, frame);
         self.companion.deliver(replies);
     }
@@ -295,6 +297,8 @@ impl ExternalPilot for Pilot<'_> {
         }
         self.receive(x.t_s);
         self.transmit(x);
+        // The frame drawn at this instant (or since the last step) follows its IMU out.
+        self.frames.release();
         self.companion_turn(x.t_s);
         let mode = self.ap.mode;
         let c = self.ap.command(x);
@@ -345,15 +349,8 @@ pub fn run_lockstep(
 ) -> Result<(Summary, SitlReport), SitlError> {
     check(sc)?;
     let mut streamer = FrameStreamer::to_outbox();
-    let outbox = streamer.outbox();
     let endpoints = (Endpoint::lockstep(), Endpoint::none());
-    Ok(fly(
-        sc,
-        opts,
-        &mut streamer,
-        endpoints,
-        Some((companion, outbox)),
-    ))
+    Ok(fly(sc, opts, &mut streamer, endpoints, Some(companion)))
 }
 
 fn check(sc: &Scenario) -> Result<(), SitlError> {
@@ -372,7 +369,7 @@ fn fly(
     opts: &SitlOptions,
     streamer: &mut FrameStreamer,
     (companion, gcs): (Endpoint, Endpoint),
-    lockstep: Option<(&mut dyn Companion, Arc<Outbox>)>,
+    lockstep: Option<&mut dyn Companion>,
 ) -> (Summary, SitlReport) {
     streamer.stop_at_s = opts.frames_stop_at_s;
     let outbox: Arc<Outbox> = streamer.outbox();
@@ -389,6 +386,7 @@ fn fly(
     }
     let mut pilot = Pilot {
         lockstep,
+        frames: outbox.clone(),
         opts: opts.clone(),
         ap,
         companion,
