@@ -49,6 +49,13 @@ fn fly_with(
     fly_edited(scenario, runtime, |t| t, opts, t_max_s)
 }
 
+/// One real-time flight at a time. Each is two busy threads or more (the simulation drawing
+/// 900 x 900 frames at 25 Hz, the runtime's vision) held to the wall clock; two at once on a
+/// two-core machine, with an in-process flight beside them, starved each other's threads past
+/// the runtime's watchdogs and its wait for the IMU. The in-process flights the tests compare
+/// with run outside it (they keep no time).
+static REAL_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// [`fly_with`], the runtime's configuration text edited by `edit` first.
 fn fly_edited(
     scenario: &str,
@@ -57,6 +64,8 @@ fn fly_edited(
     mut opts: SitlOptions,
     t_max_s: f64,
 ) -> (Summary, SitlReport, RunReport) {
+    // A test that failed while flying poisoned the lock; the next flight is still one alone.
+    let _alone = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (c, g, f) = ports();
     opts.companion_url = format!("udpin:127.0.0.1:{c}");
     opts.gcs_url = format!("udpin:127.0.0.1:{g}");
