@@ -48,7 +48,8 @@ pub struct FrameStreamer {
 }
 
 impl FrameStreamer {
-    /// Listen on `addr` (`127.0.0.1:5600`) and stream to the client that connects.
+    /// Listen on `addr` (`127.0.0.1:5600`) and stream to the client that connects each frame
+    /// released ([`Outbox::release`]).
     pub fn listen(addr: &str, stop: Arc<AtomicBool>) -> std::io::Result<Self> {
         let listener = TcpListener::bind(addr)?;
         let outbox = Arc::new(Outbox::default());
@@ -88,8 +89,9 @@ impl FrameStreamer {
         })
     }
 
-    /// A streamer whose frames the caller takes from its outbox ([`Outbox::take`]): no
-    /// network (lockstep with a companion, `crate::run_lockstep`).
+    /// A streamer whose frames the caller releases ([`Outbox::release`]) and takes
+    /// ([`Outbox::take`]) from its outbox: no network (lockstep with a companion,
+    /// `crate::run_lockstep`).
     pub fn to_outbox() -> Self {
         Self {
             outbox: Arc::new(Outbox::default()),
