@@ -115,11 +115,16 @@ impl Outbox {
         let Some(frame) = self.staged.lock().ok().and_then(|mut g| g.take()) else {
             return;
         };
-        if let Ok(mut g) = self.frame.lock() {
+        self.put(&self.frame, frame);
+        self.ready.notify_one();
+    }
+
+    /// `frame` into `slot`, the one it replaces counted as dropped.
+    fn put(&self, slot: &Mutex<Option<WireFrame>>, frame: WireFrame) {
+        if let Ok(mut g) = slot.lock() {
             if g.replace(frame).is_some() {
                 self.dropped.fetch_add(1, Ordering::Relaxed);
             }
-            self.ready.notify_one();
         }
     }
 
@@ -150,11 +155,7 @@ impl FrameVision for FrameStreamer {
                 exposure_us: (req.t_s * 1e6).round() as u64,
                 image,
             };
-            if let Ok(mut g) = self.outbox.staged.lock() {
-                if g.replace(frame).is_some() {
-                    self.outbox.dropped.fetch_add(1, Ordering::Relaxed);
-                }
-            }
+            self.outbox.put(&self.outbox.staged, frame);
         }
         FrameReport::default()
     }
