@@ -17,8 +17,9 @@ use opencv::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// The 200 x 200 section whose centre sits at `(dx, dy)` px from the photo's centre.
-fn section(src: &FrameSource, (dx, dy): (f64, f64)) -> GrayImage {
+/// The 200 x 200 section whose centre sits at `(dx, dy)` px from the photo's centre (none
+/// for a centre not finite).
+fn section(src: &FrameSource, (dx, dy): (f64, f64)) -> Option<GrayImage> {
     let shift = Prior {
         b_px: [dx, dy],
         ..Prior::IDENTITY
@@ -69,8 +70,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let j = (r.random_range(-0.5..0.5), r.random_range(-0.5..0.5));
             let t = (shift_px * dir.cos(), shift_px * dir.sin());
             let (c0, c1) = centres(sampling, t, j);
+            let (Some(prev), Some(curr)) = (section(&src, c0), section(&src, c1)) else {
+                continue;
+            };
             let mut est = kind.build()?;
-            if let Ok(e) = est.estimate(&section(&src, c0), &section(&src, c1)) {
+            if let Ok(e) = est.estimate(&prev, &curr) {
                 ex.push(e.b_px[0] - (c1.0 - c0.0));
                 ey.push(e.b_px[1] - (c1.1 - c0.1));
             }

@@ -345,18 +345,28 @@ fn case(
         _ => shift(sx, sy),
     };
     let jitter = (r.random_range(-0.5..0.5), r.random_range(-0.5..0.5));
-    let prev = section(source, side, &shift(jitter.0, jitter.1));
+    // A level whose map has no inverse (a scale of 0, a shift of infinity) has no section.
+    let drawn = |s: &dyn Source, map: &Prior| {
+        section(s, side, map).ok_or_else(|| {
+            CorruptError::BadParameter(crate::param_range::bad(
+                "level",
+                level,
+                "a level whose map is finite and invertible (a scale above 0)",
+            ))
+        })
+    };
+    let prev = drawn(source, &shift(jitter.0, jitter.1))?;
     let curr_map = compose(&truth, &shift(jitter.0, jitter.1));
     let mut curr = match class {
-        Class::Unrelated => section(other, side, &shift(jitter.0, jitter.1)),
-        _ => section(source, side, &curr_map),
+        Class::Unrelated => drawn(other, &shift(jitter.0, jitter.1))?,
+        _ => drawn(source, &curr_map)?,
     };
     match class {
         Class::Brightness => curr = scaled(&curr, level),
         Class::Blur => curr = blurred(&curr, level)?,
         Class::Noise => curr = noisy(&curr, level, r),
         Class::Occlusion => {
-            let patch = section(other, side, &Prior::IDENTITY);
+            let patch = drawn(other, &Prior::IDENTITY)?;
             curr = occluded(&curr, &patch, level, r);
         }
         _ => {}
@@ -405,9 +415,12 @@ fn compose(outer: &Prior, inner: &Prior) -> Prior {
 }
 
 /// The `side x side` section at the source's centre seen through `map` (centred
-/// coordinates): `section(map(p)) = source(p)`, each pixel rounded to a gray level.
-pub fn section(source: &dyn Source, side: u32, map: &Prior) -> GrayImage {
-    let inv = map.inverse().unwrap_or(Prior::IDENTITY);
+/// coordinates): `section(map(p)) = source(p)`, each pixel rounded to a gray level; none
+/// when `map` has no inverse (singular or not finite).
+pub fn section(source: &dyn Source, side: u32, map: &Prior) -> Option<GrayImage> {
+    let inv = map
+        .inverse()
+        .filter(|m| m.b_px.iter().all(|b| b.is_finite()))?;
     let c = (f64::from(side) - 1.0) / 2.0;
     let mut img = GrayImage::new(side, side);
     for (k, px) in img.data.iter_mut().enumerate() {
@@ -415,7 +428,7 @@ pub fn section(source: &dyn Source, side: u32, map: &Prior) -> GrayImage {
         let (x, y) = inv.apply(col - c, row - c);
         *px = source.at(x, y).round().clamp(0.0, 255.0) as u8;
     }
-    img
+    Some(img)
 }
 
 fn scaled(img: &GrayImage, gain: f64) -> GrayImage {

@@ -337,3 +337,32 @@ fn a_side_or_count_out_of_range_is_refused_by_name() {
         }
     }
 }
+
+/// A level whose map has no inverse (a scale of 0, a shift of infinity) has no section: it is
+/// refused by name, not drawn as the unmoved section under a truth it does not show.
+#[test]
+fn a_level_without_a_section_is_refused_by_name() {
+    use ofvision::corrupt::CorruptError;
+    fn zero_scale(class: Class) -> &'static [f64] {
+        if class == Class::Scale {
+            &[0.0]
+        } else {
+            &[]
+        }
+    }
+    fn infinite_shift(class: Class) -> &'static [f64] {
+        if class == Class::Shift {
+            &[f64::INFINITY]
+        } else {
+            &[]
+        }
+    }
+    let source = Ground(Texture::procedural(5), 7.0, 3.0);
+    for levels in [zero_scale as fn(Class) -> &'static [f64], infinite_shift] {
+        match suite_at(&source, &source, 64, 1, 1, levels) {
+            Err(CorruptError::BadParameter(p)) => assert_eq!(p.name, "level"),
+            Err(e) => panic!("{e}"),
+            Ok(c) => panic!("{} pairs drawn", c.len()),
+        }
+    }
+}
