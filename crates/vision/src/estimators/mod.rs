@@ -132,8 +132,9 @@ pub struct FeatureParams {
     /// ([`crate::pair_gain`]: the view's content changed, and per-frame normalisation gives
     /// the same ground other gray levels, which biases Lucas-Kanade). Default 2: on the
     /// corruption suite's shifts of 30-40 px without it `klt`'s `b` std is 0.018-0.038 px over
-    /// seven draws of pairs and ground, with it 0.013-0.017 (README, Vision); on real photos
-    /// moved 10-30 px it lowers that std up to fivefold. Infinity never tracks again (the
+    /// seven draws of pairs and ground, with it 0.013-0.017; on real photos moved 10-30 px it
+    /// lowers that std up to fivefold (`docs/estimators-on-real-texture.md` in the
+    /// repository). Infinity never tracks again (the
     /// estimates flights were flown with before it was the default); 0 tracks every pair twice.
     #[serde(skip_serializing_if = "is_never")]
     pub rematch_gap_gray: f64,
