@@ -418,9 +418,7 @@ fn compose(outer: &Prior, inner: &Prior) -> Prior {
 /// coordinates): `section(map(p)) = source(p)`, each pixel rounded to a gray level; none
 /// when `map` has no inverse (singular or not finite).
 pub fn section(source: &dyn Source, side: u32, map: &Prior) -> Option<GrayImage> {
-    let inv = map
-        .inverse()
-        .filter(|m| m.b_px.iter().all(|b| b.is_finite()))?;
+    let inv = map.inverse().filter(Prior::is_finite)?;
     let c = (f64::from(side) - 1.0) / 2.0;
     let mut img = GrayImage::new(side, side);
     for (k, px) in img.data.iter_mut().enumerate() {
