@@ -36,7 +36,9 @@ impl fmt::Display for LoopError {
 impl std::error::Error for LoopError {}
 
 /// The estimator a scenario names (`flow.estimator`; absent: ofvision's default), or the
-/// error that names the key: a scenario that measures nothing from frames, an estimator
+/// error that names the key: a scenario that measures nothing from frames, a flow from frames
+/// whose section (`camera.section_px`) is smaller than any estimator measures
+/// ([`ofvision::MIN_FRAME_PX`]: every frame would be refused), an estimator
 /// ofvision does not have, a parameter of `flow.estimator_params` it does not have or out of
 /// its range (the estimator is built with them to check). A scenario whose flow is not from the frames (but its target or
 /// obstacles are) gets the default, unused for the flow.
@@ -53,6 +55,17 @@ pub fn estimator_of(sc: &Scenario) -> Result<EstimatorKind, ScenarioError> {
             ScenarioErrorKind::Invalid(
                 "nothing is measured from frames (flow mode, sensing.target and sensing.obstacles are not `vision`): ofsim flies it",
             ),
+        ));
+    }
+    let section = sc.camera.section_px;
+    if matches!(sc.flow, FlowSensorMode::Vision { .. }) && section < ofvision::MIN_FRAME_PX {
+        return Err(error(
+            "camera.section_px",
+            ScenarioErrorKind::OutOfRange(format!(
+                "the flow from frames needs a section of at least {} px, the smallest frame \
+                 the estimators measure (is {section} px)",
+                ofvision::MIN_FRAME_PX
+            )),
         ));
     }
     let kind = match &sc.flow {

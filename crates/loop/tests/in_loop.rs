@@ -98,6 +98,32 @@ fn a_misspelt_estimator_is_refused_at_load() {
     assert_eq!(e.key.as_deref(), Some("flow.mode"));
 }
 
+/// A flow from frames on a section smaller than any estimator measures is an impossible
+/// scenario, refused at load with its key (it flew to the time limit, every frame refused);
+/// the smallest section that can be measured loads, and a section that small is no error when
+/// only the target comes from the frames.
+#[test]
+fn a_section_too_small_to_measure_is_refused_at_load() {
+    let p =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/vision_tracking.toml");
+    let px = |v: u32| ("camera.section_px".to_string(), v.to_string());
+    let load = |sets: &[(String, String)]| {
+        let sets: Vec<(&str, &str)> = sets.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
+        ofloop::load(&p, &overrides(&sets))
+    };
+    for small in [1, ofvision::MIN_FRAME_PX - 1] {
+        let e = load(&[px(small)]).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("camera.section_px"), "{e}");
+        assert!(matches!(e.kind, ScenarioErrorKind::OutOfRange(_)), "{e}");
+        assert!(e.to_string().contains(&format!("is {small} px")), "{e}");
+    }
+    load(&[px(ofvision::MIN_FRAME_PX)]).unwrap();
+    let ideal_flow =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/tracking.toml");
+    let target_only = [("sensing.target", "vision"), ("camera.section_px", "1")];
+    ofloop::load(&ideal_flow, &overrides(&target_only)).unwrap();
+}
+
 /// `flow.estimator_params` tunes the estimator a scenario flies (its parameters recorded in
 /// the provenance), and a name no estimator has or a value out of its range is refused at load
 /// with its key.

@@ -99,7 +99,7 @@ pub enum EstimateError {
         /// Current frame (width, height).
         curr: (u32, u32),
     },
-    /// A frame is smaller than 32 x 32 px or its buffer does not match its size.
+    /// A frame is smaller than [`MIN_FRAME_PX`] a side or its buffer does not match its size.
     BadFrame(String),
     /// Too few corners in `prev` (or in either frame, for `harris-rigid`).
     TooFewFeatures {
@@ -199,7 +199,7 @@ pub trait AffineEstimator: Send {
     fn name(&self) -> &'static str;
     /// Its parameters (for the provenance of what it measured).
     fn parameters(&self) -> estimators::EstimatorParameters;
-    /// `A|b` from `prev` to `curr` (same size, at least 32 x 32 px), starting from `prior` (the
+    /// `A|b` from `prev` to `curr` (same size, at least [`MIN_FRAME_PX`] a side), starting from `prior` (the
     /// motion the gyros predict, [`prior`]) when given.
     fn estimate_with(
         &mut self,
@@ -236,12 +236,15 @@ pub(crate) fn mat(
     )?)
 }
 
+/// The smallest frame side every estimator measures, px: [`check_pair`] refuses a smaller one.
+pub const MIN_FRAME_PX: u32 = 32;
+
 /// Check a pair of frames before any OpenCV call.
 pub fn check_pair(prev: &GrayImage, curr: &GrayImage) -> Result<(), EstimateError> {
     for img in [prev, curr] {
-        if img.width < 32 || img.height < 32 {
+        if img.width < MIN_FRAME_PX || img.height < MIN_FRAME_PX {
             return Err(EstimateError::BadFrame(format!(
-                "{}x{} is smaller than 32x32",
+                "{}x{} is smaller than {MIN_FRAME_PX}x{MIN_FRAME_PX}",
                 img.width, img.height
             )));
         }
