@@ -203,6 +203,7 @@ fn vision_message(v: &VisionRow) -> Value {
         "target_error_rad": v.target_error_rad, "target_miss": v.target_miss,
         "obstacles": v.obstacles, "true_obstacles": v.true_obstacles,
         "nearest_obstacle_m": v.nearest_obstacle_m, "detect_ms": v.detect_ms,
+        "exposure_gain": v.exposure_gain,
     })
 }
 

@@ -77,6 +77,41 @@ fn vision_in_the_loop_lands_through_lost_frames() {
     assert!(est.failures * 20 < est.frames);
 }
 
+/// Exposure steps in flight (an auto-exposure's, up to 50 % either way about every 10 frames):
+/// the frames are normalised for gain and bias and the pair's gray levels re-matched, so the
+/// flow is refused no more often and the landing is as without them. The log carries each
+/// frame's gain; a scenario with nothing from frames refuses the fault.
+#[test]
+fn vision_in_the_loop_lands_through_exposure_steps() {
+    let p =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/vision_tracking.toml");
+    let steps = [
+        ("faults.exposure_step_rate", "0.1"),
+        ("faults.exposure_gain_max", "1.5"),
+    ];
+    let sc = Scenario::load(&p, &overrides(&steps)).unwrap();
+    let mut rows = Vec::new();
+    let (s, est) = ofloop::fly(&sc, None, None, Some(&mut rows)).unwrap();
+    assert_eq!(s.exit, ExitStatus::Landed, "{}", s.exit_reason);
+    assert!(s.impact_speed_m_s.unwrap() < 0.5);
+    assert!(s.landing_error_m.unwrap() < 0.5);
+    assert!(
+        est.failures * 20 < est.frames,
+        "{} of {}",
+        est.failures,
+        est.frames
+    );
+    let gains: Vec<f64> = rows.iter().map(|r| r.exposure_gain).collect();
+    let changes = gains.windows(2).filter(|w| w[0] != w[1]).count();
+    // About one frame in ten of ~465.
+    assert!((20..80).contains(&changes), "{changes} steps");
+    assert!(gains.iter().all(|g| (1.0 / 1.5..=1.5).contains(g)));
+    let ideal =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/tracking.toml");
+    let e = Scenario::load(&ideal, &overrides(&steps)).unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("faults.exposure_step_rate"), "{e}");
+}
+
 /// The estimator a scenario names is one of ofvision's, checked when the scenario is loaded for
 /// vision: a misspelt one is refused with its key, as a scenario that is not a vision one.
 #[test]

@@ -67,10 +67,13 @@ pub struct VisionRow {
     pub nearest_obstacle_m: Option<f64>,
     /// Time finding the target and the obstacles, ms.
     pub detect_ms: f64,
+    /// The camera's exposure gain on the frame (1: the scenario's own exposure; steps from
+    /// [`crate::faults::Faults::exposure_step_rate`]).
+    pub exposure_gain: f64,
 }
 
 /// The CSV columns of the vision log.
-pub const VISION_COLUMNS: [&str; 18] = [
+pub const VISION_COLUMNS: [&str; 19] = [
     "t_s",
     "flow_quality",
     "flow_tracked",
@@ -89,6 +92,7 @@ pub const VISION_COLUMNS: [&str; 18] = [
     "nearest_obstacle_m",
     "detect_ms",
     "frame",
+    "exposure_gain",
 ];
 
 impl VisionRow {
@@ -116,6 +120,7 @@ impl VisionRow {
             o(&self.nearest_obstacle_m),
             self.detect_ms.to_string(),
             frame.to_string(),
+            self.exposure_gain.to_string(),
         ]
     }
 }
@@ -247,6 +252,7 @@ impl<'a> Frames<'a> {
         let mut row = VisionRow {
             t_s: k as f64 * dt_s,
             detect_ms: report.detect_ms,
+            exposure_gain: f64::from(self.renderer.exposure_gain()),
             ..VisionRow::default()
         };
         let flow = self.flow(&report, had_pair, interval_s, &mut row);

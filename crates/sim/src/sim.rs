@@ -284,6 +284,7 @@ impl<'a> Flight<'a> {
         let f_px = self.sc.camera.f_px;
         self.frame_jitter_s = self.draw_jitter();
         let frame_lost = self.faults.frame_lost();
+        self.exposure_step();
         let from_frames = if frame_lost {
             // A lost frame: nothing measured (vision keeps its previous frame).
             None
@@ -319,6 +320,18 @@ impl<'a> Flight<'a> {
             self.target_q.push_jittered(t, self.frame_jitter_s, seen);
         }
         None
+    }
+
+    /// An exposure step of the camera at this frame ([`crate::faults::Faults::exposure_step_rate`],
+    /// drawn at every frame, lost or not): the renderer's gain from now on.
+    fn exposure_step(&mut self) {
+        let Some(gain) = self.faults.exposure_step() else {
+            return;
+        };
+        if let Some(frames) = self.frames.as_mut() {
+            // The gain is within [1/4, 4] (the faults' checks): never refused.
+            let _ = frames.renderer.set_exposure_gain(gain as f32);
+        }
     }
 
     /// Vision in the loop's frame: render and measure, queue the flow sample; the target found

@@ -451,3 +451,49 @@ fn an_unchecked_camera_or_pose_renders_without_a_panic() {
         }
     }
 }
+
+/// An exposure step: the scene's brightness times the gain before the 8-bit quantisation, on
+/// both paths and through a lens; a gain of 1 renders what the renderer rendered before, bit
+/// for bit; what the gain pushes past 255 clips; a gain that is not a finite positive number
+/// is refused and changes nothing.
+#[test]
+fn an_exposure_gain_scales_the_brightness_before_the_quantisation() {
+    let q = UnitQuaternion::from_euler_angles(0.05, -0.1, 0.3);
+    let pos = V3::new(1.0, -2.0, -12.0);
+    let lens_scenario = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/scenarios/vision_lens.toml");
+    let lens_cam = ofsim::scenario::Scenario::load(&lens_scenario, &[])
+        .unwrap()
+        .camera;
+    let lensed = |seed| Renderer::new(lens_cam, Texture::procedural(seed), vec![], 0.0, seed);
+    let makers: [(&str, &dyn Fn(u64) -> Renderer); 3] = [
+        ("atlas", &|s| atlas(s, vec![])),
+        ("exact", &|s| exact(s, vec![])),
+        ("lens", &lensed),
+    ];
+    for (name, make) in makers {
+        let plain = make(3).render(&q, &pos);
+        let mut one = make(3);
+        one.set_exposure_gain(1.0).unwrap();
+        assert_eq!(one.render(&q, &pos), plain, "{name}: a gain of 1");
+        for gain in [0.7f32, 1.3] {
+            let mut r = make(3);
+            for bad in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+                assert!(r.set_exposure_gain(bad).is_err(), "{name}: {bad}");
+            }
+            assert_eq!(r.exposure_gain(), 1.0);
+            r.set_exposure_gain(gain).unwrap();
+            let stepped = r.render(&q, &pos);
+            // Each pixel is the gained brightness quantised once: within a gray level (and the
+            // lens's resampling of the quantised pinhole frame) of the plain pixel times the gain.
+            let tolerance = if name == "lens" { 2.0 } else { 1.0 };
+            for (a, b) in plain.data.iter().zip(&stepped.data) {
+                let want = (f64::from(*a) * f64::from(gain)).min(255.0);
+                assert!(
+                    (f64::from(*b) - want).abs() <= tolerance + f64::from(gain) * 0.5,
+                    "{name} x{gain}: {a} -> {b}"
+                );
+            }
+        }
+    }
+}

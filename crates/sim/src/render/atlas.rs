@@ -215,6 +215,8 @@ pub(super) struct AtlasPath<'a> {
     pub(super) scene: &'a Scene,
     pub(super) f_px: f64,
     pub(super) noise_sigma: f64,
+    /// The exposure's gain on the brightness, before the noise.
+    pub(super) exposure_gain: f32,
     pub(super) view: &'a View,
 }
 
@@ -370,14 +372,17 @@ impl AtlasPath<'_> {
     /// mean, unit variance; none without noise).
     #[inline(always)]
     fn to_gray(&self, values: &[f32], out: &mut [u8], draws: &[f64]) {
+        // The brightness, then the exposure's gain (x 1 is exact: the frames without a step are
+        // bit for bit what they were), then the noise; `gray_level` clips.
+        let gain = self.exposure_gain;
         if self.noise_sigma > 0.0 {
             let sigma = self.noise_sigma;
             for ((px, value), draw) in out.iter_mut().zip(values).zip(draws) {
-                *px = gray_level(value.clamp(0.0, 1.0), sigma * draw);
+                *px = gray_level(value.clamp(0.0, 1.0) * gain, sigma * draw);
             }
         } else {
             for (px, value) in out.iter_mut().zip(values) {
-                *px = gray_level(value.clamp(0.0, 1.0), 0.0);
+                *px = gray_level(value.clamp(0.0, 1.0) * gain, 0.0);
             }
         }
     }

@@ -30,6 +30,8 @@ pub(super) struct ExactPath<'a> {
     pub(super) scene: &'a Scene,
     pub(super) f_px: f64,
     pub(super) noise_sigma: f64,
+    /// The exposure's gain on the brightness, before the noise.
+    pub(super) exposure_gain: f32,
     pub(super) view: &'a View,
 }
 
@@ -149,7 +151,7 @@ impl ExactPath<'_> {
                 } else {
                     0.0
                 };
-                *px = gray_level(value, n);
+                *px = gray_level(value * self.exposure_gain, n);
             }
         }
     }

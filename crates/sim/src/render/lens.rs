@@ -100,12 +100,13 @@ impl LensMap {
         self.view == *view
     }
 
-    /// The sensor's frame from the noiseless pinhole frame, with `noise_sigma` gray levels of
-    /// noise drawn per row under `noise_key`.
+    /// The sensor's frame from the noiseless pinhole frame: its brightness times
+    /// `exposure_gain`, with `noise_sigma` gray levels of noise drawn per row under
+    /// `noise_key`.
     pub(super) fn sample(
         &self,
         pinhole: &GrayImage,
-        noise_sigma: f64,
+        (noise_sigma, exposure_gain): (f64, f32),
         noise_key: u64,
     ) -> GrayImage {
         let w = self.view.width as usize;
@@ -119,7 +120,7 @@ impl LensMap {
             let mut noise = FastNoise::new(noise_key, row as u64);
             for (o, p) in out.iter_mut().zip(at) {
                 let value = p.map_or(0.0, |f| bilinear(pinhole, f));
-                *o = gray_level(value / 255.0, noise_sigma * noise.next());
+                *o = gray_level(value / 255.0 * exposure_gain, noise_sigma * noise.next());
             }
         }
         img

@@ -89,12 +89,31 @@ impl std::fmt::Display for ViewError {
 
 impl std::error::Error for ViewError {}
 
+/// An exposure gain the renderer cannot apply: not a finite positive number.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExposureError(pub f32);
+
+impl std::fmt::Display for ExposureError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "exposure gain {} is not a finite positive number",
+            self.0
+        )
+    }
+}
+
+impl std::error::Error for ExposureError {}
+
 /// Renders the camera's frames.
 #[derive(Debug, Clone)]
 pub struct Renderer {
     camera: CameraParams,
     scene: Scene,
     noise_sigma: f64,
+    /// The exposure's gain on the scene's brightness, before the noise and the 8-bit
+    /// quantisation (1: the scenario's own exposure).
+    exposure_gain: f32,
     mode: RenderMode,
     /// The section's frame keys.
     rng: ChaCha8Rng,
@@ -128,6 +147,7 @@ impl Renderer {
                 spheres,
             },
             noise_sigma,
+            exposure_gain: 1.0,
             mode: RenderMode::Exact,
             rng: r,
             view_rng,
@@ -146,6 +166,22 @@ impl Renderer {
     pub fn with_pad(mut self, pad: Option<LandingPad>) -> Self {
         self.scene.pad = pad;
         self
+    }
+
+    /// From the next frame on, the scene's brightness times `gain` before the noise is added
+    /// and the frame quantised to 8 bits (what clips at 255 stays clipped): an exposure step.
+    /// A gain of 1 renders what the renderer rendered before, bit for bit.
+    pub fn set_exposure_gain(&mut self, gain: f32) -> Result<(), ExposureError> {
+        if !(gain.is_finite() && gain > 0.0) {
+            return Err(ExposureError(gain));
+        }
+        self.exposure_gain = gain;
+        Ok(())
+    }
+
+    /// The exposure gain ([`Renderer::set_exposure_gain`]).
+    pub fn exposure_gain(&self) -> f32 {
+        self.exposure_gain
     }
 
     /// The render path.
@@ -184,7 +220,8 @@ impl Renderer {
 
     fn draw(&mut self, q: &UnitQuaternion<f64>, pos: &V3, view: &View, key: [u8; 32]) -> GrayImage {
         if !self.camera.distorts() {
-            return self.draw_pinhole(q, pos, view, key, self.noise_sigma);
+            let sensor = (self.noise_sigma, self.exposure_gain);
+            return self.draw_pinhole(q, pos, view, key, sensor);
         }
         let map = match self.lens_maps.iter().position(|m| m.is_for(view)) {
             Some(i) => Some(self.lens_maps.remove(i)),
@@ -194,10 +231,14 @@ impl Renderer {
             // No pixel of the view can be undistorted: nothing is seen.
             return GrayImage::new(view.width, view.height);
         };
-        let pinhole = self.draw_pinhole(q, pos, &map.pinhole, key, 0.0);
+        // The scene through the lens at the scenario's exposure, then the sensor: the exposure's
+        // gain, the noise and the clipping after the lens, as a real sensor clips what the lens
+        // brought it.
+        let pinhole = self.draw_pinhole(q, pos, &map.pinhole, key, (0.0, 1.0));
         let mut k = [0u8; 8];
         k.copy_from_slice(&key[8..16]);
-        let img = map.sample(&pinhole, self.noise_sigma, u64::from_le_bytes(k));
+        let sensor = (self.noise_sigma, self.exposure_gain);
+        let img = map.sample(&pinhole, sensor, u64::from_le_bytes(k));
         if self.lens_maps.len() >= LENS_MAPS {
             self.lens_maps.remove(0);
         }
@@ -205,14 +246,15 @@ impl Renderer {
         img
     }
 
-    /// `view` through the ideal pinhole, with `noise_sigma` gray levels of noise.
+    /// `view` through the ideal pinhole, seen by a sensor of `(noise_sigma, exposure_gain)`
+    /// (gray levels of noise, the gain on the brightness).
     fn draw_pinhole(
         &mut self,
         q: &UnitQuaternion<f64>,
         pos: &V3,
         view: &View,
         key: [u8; 32],
-        noise_sigma: f64,
+        (noise_sigma, exposure_gain): (f64, f32),
     ) -> GrayImage {
         let r = q.to_rotation_matrix().into_inner();
         match self.mode {
@@ -220,6 +262,7 @@ impl Renderer {
                 scene: &self.scene,
                 f_px: self.camera.f_px,
                 noise_sigma,
+                exposure_gain,
                 view,
             }
             .render(&r, pos, key),
@@ -230,6 +273,7 @@ impl Renderer {
                     scene: &self.scene,
                     f_px: self.camera.f_px,
                     noise_sigma,
+                    exposure_gain,
                     view,
                 }
                 .render(&mut self.atlas, &r, pos, u64::from_le_bytes(k))

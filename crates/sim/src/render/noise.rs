@@ -2,8 +2,9 @@
 
 use super::texture::{to_fixed, FRAC_BITS};
 
-/// A value in `[0, 1]` plus `noise_gray` gray levels to a gray level (0-255), rounded to the
-/// nearest: the floor of `g + 1/2` (`f64::round` is a libm call on baseline x86-64).
+/// A value (1 the full scale, more clips: an exposure's gain) plus `noise_gray` gray levels to
+/// a gray level (0-255), rounded to the nearest: the floor of `g + 1/2` (`f64::round` is a libm
+/// call on baseline x86-64).
 #[inline]
 pub(super) fn gray_level(value: f32, noise_gray: f64) -> u8 {
     let g = f64::from(value) * 255.0 + noise_gray;

@@ -80,6 +80,16 @@ impl Scenario {
         self.faults
             .validate()
             .map_err(|(key, reason)| at(key, K::Invalid(reason)))?;
+        if self.faults.exposure_step_rate > 0.0 && !self.needs_vision() {
+            return Err(at(
+                "faults.exposure_step_rate",
+                K::Invalid(
+                    "an exposure step changes the rendered frames, and this scenario measures \
+                     nothing from frames (flow mode, sensing.target and sensing.obstacles are \
+                     not `vision`)",
+                ),
+            ));
+        }
         self.controller_params().map(|_| ()).map_err(|kind| {
             let key = match &kind {
                 K::Controller(e) => e.field().map(|f| format!("controller.{f}")),
