@@ -49,12 +49,20 @@ fn fly_with(
     fly_edited(scenario, runtime, |t| t, opts, t_max_s)
 }
 
-/// One real-time flight at a time. Each is two busy threads or more (the simulation drawing
-/// 900 x 900 frames at 25 Hz, the runtime's vision) held to the wall clock; two at once on a
-/// two-core machine, with an in-process flight beside them, starved each other's threads past
-/// the runtime's watchdogs and its wait for the IMU. The in-process flights the tests compare
-/// with run outside it (they keep no time).
+/// One heavy flight at a time. A real-time flight is two busy threads or more (the simulation
+/// drawing 900 x 900 frames at 25 Hz, the runtime's vision) held to the wall clock; two at once
+/// on a two-core machine, with an in-process flight beside them, starved each other's threads
+/// past the runtime's watchdogs and its wait for the IMU. The in-process flights the tests
+/// compare with keep no time but take the cores a real-time flight needs: beside one, a clean
+/// clone's CI measured 24 of 456 frames without their IMU (the bound is 1 %), so they fly
+/// alone too ([`alone`]).
 static REAL_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// The lock of [`REAL_TIME`]: a test that failed while flying poisoned it, and the next
+/// flight is still one alone.
+fn alone() -> std::sync::MutexGuard<'static, ()> {
+    REAL_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 /// [`fly_with`], the runtime's configuration text edited by `edit` first.
 fn fly_edited(
@@ -64,8 +72,7 @@ fn fly_edited(
     mut opts: SitlOptions,
     t_max_s: f64,
 ) -> (Summary, SitlReport, RunReport) {
-    // A test that failed while flying poisoned the lock; the next flight is still one alone.
-    let _alone = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _alone = alone();
     let (c, g, f) = ports();
     opts.companion_url = format!("udpin:127.0.0.1:{c}");
     opts.gcs_url = format!("udpin:127.0.0.1:{g}");
@@ -148,7 +155,10 @@ fn the_runtime_lands_the_simulated_vehicle_over_mavlink() {
     );
     // Against the same scenario flown in process (the same estimator, no MAVLink): the
     // touchdown points agree (the MAVLink flight starts ~0.6 s later, at the switch)
-    let (inproc, apart) = in_process_touchdown_apart_m(sitl.last_position_ned_m);
+    let (inproc, apart) = {
+        let _alone = alone();
+        in_process_touchdown_apart_m(sitl.last_position_ned_m)
+    };
     eprintln!(
         "{}\nSITL: {:?}\nin process: {}; touchdowns {apart:.3} m apart",
         rt.summary(),
@@ -212,9 +222,13 @@ fn the_runtime_avoids_the_obstacle_it_sees_in_the_frames() {
         ofsim::scenario::Scenario::load(&root().join("data/scenarios/sitl_avoidance.toml"), &set)
             .unwrap()
     };
-    let (with, _) = ofloop::in_loop::fly(&load(&[]), None, None, None).unwrap();
-    let (without, _) =
-        ofloop::in_loop::fly(&load(&["controller.mode=tracking"]), None, None, None).unwrap();
+    let (with, without) = {
+        let _alone = alone();
+        let (with, _) = ofloop::in_loop::fly(&load(&[]), None, None, None).unwrap();
+        let (without, _) =
+            ofloop::in_loop::fly(&load(&["controller.mode=tracking"]), None, None, None).unwrap();
+        (with, without)
+    };
     eprintln!(
         "{}\nSITL: {}, clearance {:?}; in process: {:?} with the repulsion, {:?} without",
         rt.summary(),
