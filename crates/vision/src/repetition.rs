@@ -6,7 +6,9 @@
 //! finds the one nearest `p`. The motion lies within the prior's uncertainty `U` of `p`, and the
 //! estimate `e` lies `d` from it, so an alias of `e` can be the motion only if `|t| <= d + U`.
 //! The check: the section's own normalised correlation (OpenCV's `TM_CCOEFF_NORMED` of its
-//! centre, at most 80 px a side, against the section around it) over offsets up to `d + U`; an
+//! centre, at most 80 px a side, against the section around it; summed directly in integers
+//! at each offset, which at these searches costs a tenth of `matchTemplate`'s transforms, the
+//! same map to 1e-4) over offsets up to `d + U`; an
 //! offset `t` is a repeat when the correlation there is a local peak of at least
 //! [`MIN_PEAK_NCC`] that the correlation falls below [`MAX_DIP_NCC`] on the way to (so that it
 //! is not the main peak's own slope: smooth ground correlates with itself a few pixels away).
@@ -17,7 +19,7 @@
 
 use crate::photometric::MIN_STD_GRAY;
 use crate::{EstimateError, GrayImage};
-use opencv::core::{self, Mat, Rect, Size};
+use opencv::core::{self, Mat, Size};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -78,33 +80,121 @@ pub fn nearest_repeat(img: &GrayImage, radius_px: f64) -> Result<Option<Repeat>,
     // it at every offset (the cost grows with the window, not the section).
     let (tw, th) = ((w - 2 * r).min(TEMPLATE_MAX), (h - 2 * r).min(TEMPLATE_MAX));
     let (x0, y0) = ((w - tw) / 2, (h - th) / 2);
-    let centre = Mat::roi(&small, Rect::new(x0, y0, tw, th))?;
-    let window = Mat::roi(&small, Rect::new(x0 - r, y0 - r, tw + 2 * r, th + 2 * r))?;
-    let mut ncc = Mat::default();
-    imgproc::match_template(
-        &window,
-        &centre,
-        &mut ncc,
-        imgproc::TM_CCOEFF_NORMED,
-        &core::no_array(),
-    )?;
-    let map = NccMap { m: &ncc, r };
+    let binned = Binned {
+        data: small.data_bytes()?,
+        width: w as usize,
+    };
+    let patch = Patch::centre(&binned, (x0, y0), (tw, th));
+    let map = NccMap::of(&binned, &patch, r);
     Ok(map.nearest_peak().map(|(dx, dy, v)| Repeat {
         offset_px: (f64::from(dx * bin as i32), f64::from(dy * bin as i32)),
         ncc: f64::from(v),
     }))
 }
 
+/// The binned section's gray levels, row by row.
+struct Binned<'a> {
+    data: &'a [u8],
+    width: usize,
+}
+
+impl Binned<'_> {
+    /// The `len` gray levels of row `y` from column `x` (empty where the section ends).
+    fn row(&self, x: i32, y: i32, len: usize) -> &[u8] {
+        let start = y as usize * self.width + x as usize;
+        self.data.get(start..start + len).unwrap_or(&[])
+    }
+}
+
+/// The centre's patch: where it lies, its gray levels and their sums.
+struct Patch {
+    origin: (i32, i32),
+    size: (i32, i32),
+    /// Row by row.
+    values: Vec<u8>,
+    sum: u64,
+    sum2: u64,
+}
+
+impl Patch {
+    fn centre(img: &Binned<'_>, origin: (i32, i32), size: (i32, i32)) -> Self {
+        let mut values = Vec::with_capacity((size.0 * size.1) as usize);
+        for y in 0..size.1 {
+            values.extend_from_slice(img.row(origin.0, origin.1 + y, size.0 as usize));
+        }
+        let sum = values.iter().map(|&v| u64::from(v)).sum();
+        let sum2 = values.iter().map(|&v| u64::from(v) * u64::from(v)).sum();
+        Self {
+            origin,
+            size,
+            values,
+            sum,
+            sum2,
+        }
+    }
+
+    /// The normalised correlation (OpenCV's `TM_CCOEFF_NORMED`, its handling of flat windows
+    /// included) with the patch's size of `img` moved by `(dx, dy)`: the sums exact in integers,
+    /// the normalisation in `f64`.
+    fn ncc_at(&self, img: &Binned<'_>, dx: i32, dy: i32) -> f32 {
+        let (w, h) = (self.size.0 as usize, self.size.1 as usize);
+        let (mut cross, mut sum, mut sum2) = (0u64, 0u64, 0u64);
+        for (y, t) in self.values.chunks_exact(w.max(1)).enumerate().take(h) {
+            let row = img.row(self.origin.0 + dx, self.origin.1 + dy + y as i32, w);
+            cross += dot(t, row);
+            sum += row.iter().map(|&v| u64::from(v)).sum::<u64>();
+            sum2 += dot(row, row);
+        }
+        let n = (w * h) as f64;
+        let num = cross as f64 - self.sum as f64 * sum as f64 / n;
+        let t_var = self.sum2 as f64 - (self.sum as f64).powi(2) / n;
+        let w_var = sum2 as f64 - (sum as f64).powi(2) / n;
+        let t = (w_var.max(0.0) * t_var.max(0.0)).sqrt();
+        // As OpenCV: a window (or patch) without contrast correlates 0.
+        if num.abs() < t {
+            (num / t) as f32
+        } else if num.abs() < t * 1.125 {
+            num.signum() as f32
+        } else {
+            0.0
+        }
+    }
+}
+
+/// `sum a_i b_i` of two rows of gray levels, exact (in 32-bit lanes: a row of the patch, at
+/// most [`TEMPLATE_MAX`] gray levels, sums far under 2^32).
+fn dot(a: &[u8], b: &[u8]) -> u64 {
+    let s: u32 = a
+        .iter()
+        .zip(b)
+        .map(|(&x, &y)| u32::from(x) * u32::from(y))
+        .sum();
+    u64::from(s)
+}
+
 /// The correlation over offsets `-r..=r` a side (the offset `(0, 0)` at `(r, r)`).
-struct NccMap<'a> {
-    m: &'a Mat,
+struct NccMap {
+    values: Vec<f32>,
     r: i32,
 }
 
-impl NccMap<'_> {
+impl NccMap {
+    /// The patch's correlation with `img` at every offset `-r..=r` a side.
+    fn of(img: &Binned<'_>, patch: &Patch, r: i32) -> Self {
+        let values = (-r..=r)
+            .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
+            .map(|(dx, dy)| patch.ncc_at(img, dx, dy))
+            .collect();
+        Self { values, r }
+    }
+
     /// The correlation at offset `(dx, dy)`, or none outside the map or where it is not finite.
     fn at(&self, dx: i32, dy: i32) -> Option<f32> {
-        let v = *self.m.at_2d::<f32>(dy + self.r, dx + self.r).ok()?;
+        let (r, side) = (self.r, 2 * self.r + 1);
+        if dx.abs() > r || dy.abs() > r {
+            return None;
+        }
+        let v = *self.values.get(((dy + r) * side + dx + r) as usize)?;
         v.is_finite().then_some(v)
     }
 
@@ -193,6 +283,60 @@ mod tests {
         );
         // Shorter than the period: none within the search.
         assert_eq!(nearest_repeat(&repetitive(32.0, 0.05), 12.0).unwrap(), None);
+    }
+
+    /// OpenCV's `TM_CCOEFF_NORMED` map of the centre's patch against the window around it.
+    fn opencv_map(img: &GrayImage, (x0, y0): (i32, i32), (tw, th): (i32, i32), r: i32) -> Mat {
+        let src = crate::mat(img).unwrap();
+        let centre = Mat::roi(&src, core::Rect::new(x0, y0, tw, th)).unwrap();
+        let window = Mat::roi(
+            &src,
+            core::Rect::new(x0 - r, y0 - r, tw + 2 * r, th + 2 * r),
+        )
+        .unwrap();
+        let mut ncc = Mat::default();
+        imgproc::match_template(
+            &window,
+            &centre,
+            &mut ncc,
+            imgproc::TM_CCOEFF_NORMED,
+            &core::no_array(),
+        )
+        .unwrap();
+        ncc
+    }
+
+    #[test]
+    fn the_correlation_map_is_opencvs_match_template() {
+        // Random, repetitive and partly flat sections, patches of several sizes and searches.
+        // The lower half flat: windows from half to wholly flat (OpenCV's 0 where no contrast).
+        let mut half_flat = repetitive(16.0, 0.3);
+        half_flat.data[100 * 200..].fill(77);
+        let cases = [
+            (repetitive(32.0, 1.0), (40, 40), 5),
+            (repetitive(12.0, 0.1), (40, 40), 12),
+            (repetitive(20.0, 0.5), (24, 30), 9),
+            (half_flat, (40, 40), 20),
+        ];
+        for (img, (tw, th), r) in cases {
+            let (w, h) = (img.width as i32, img.height as i32);
+            let (x0, y0) = ((w - tw) / 2, (h - th) / 2);
+            let binned = Binned {
+                data: &img.data,
+                width: img.width as usize,
+            };
+            let patch = Patch::centre(&binned, (x0, y0), (tw, th));
+            let ours = NccMap::of(&binned, &patch, r);
+            let theirs = opencv_map(&img, (x0, y0), (tw, th), r);
+            for dy in -r..=r {
+                for dx in -r..=r {
+                    let a = ours.at(dx, dy).unwrap();
+                    let b = *theirs.at_2d::<f32>(dy + r, dx + r).unwrap();
+                    assert!((a - b).abs() < 1e-4, "({dx}, {dy}) of {r}: {a} against {b}");
+                }
+            }
+            assert_eq!(ours.at(r + 1, 0), None);
+        }
     }
 
     #[test]
