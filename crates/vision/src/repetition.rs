@@ -80,50 +80,117 @@ pub fn nearest_repeat(img: &GrayImage, radius_px: f64) -> Result<Option<Repeat>,
     // it at every offset (the cost grows with the window, not the section).
     let (tw, th) = ((w - 2 * r).min(TEMPLATE_MAX), (h - 2 * r).min(TEMPLATE_MAX));
     let (x0, y0) = ((w - tw) / 2, (h - th) / 2);
-    let binned = Binned {
-        data: small.data_bytes()?,
-        width: w as usize,
-    };
-    let patch = Patch::centre(&binned, (x0, y0), (tw, th));
-    let map = NccMap::of(&binned, &patch, r);
+    let window = Window::cut(
+        small.data_bytes()?,
+        w as usize,
+        (x0 - r, y0 - r),
+        (tw + 2 * r, th + 2 * r),
+    );
+    let patch = Patch::centre(&window, (r, r), (tw, th));
+    let map = NccMap::of(&window, &patch, r);
     Ok(map.nearest_peak().map(|(dx, dy, v)| Repeat {
         offset_px: (f64::from(dx * bin as i32), f64::from(dy * bin as i32)),
         ncc: f64::from(v),
     }))
 }
 
-/// The binned section's gray levels, row by row.
-struct Binned<'a> {
-    data: &'a [u8],
+/// The window the patch moves over: its gray levels row by row (16-bit, for the products'
+/// multiply-adds), with the integral images of them and of their squares (`(width + 1) x
+/// (height + 1)`, a zero row and column first).
+struct Window {
+    values: Vec<i16>,
     width: usize,
+    /// A row's values: the width and [`LANES`] zeros.
+    padded: usize,
+    sum: Vec<u64>,
+    sum2: Vec<u64>,
 }
 
-impl Binned<'_> {
-    /// The `len` gray levels of row `y` from column `x` (empty where the section ends).
-    fn row(&self, x: i32, y: i32, len: usize) -> &[u8] {
-        let start = y as usize * self.width + x as usize;
-        self.data.get(start..start + len).unwrap_or(&[])
+impl Window {
+    /// The `size` of the image `data` (rows of `width`) from `origin` (inside the image).
+    fn cut(data: &[u8], width: usize, origin: (i32, i32), size: (i32, i32)) -> Self {
+        let (x0, y0, w, h) = (
+            origin.0 as usize,
+            origin.1 as usize,
+            size.0 as usize,
+            size.1 as usize,
+        );
+        // Each row padded with zeros to a whole number of lanes past any patch's row.
+        let padded = w + LANES;
+        let mut values = Vec::with_capacity(padded * h);
+        for y in y0..y0 + h {
+            let row = data.get(y * width + x0..y * width + x0 + w).unwrap_or(&[]);
+            values.extend(row.iter().map(|&v| i16::from(v)));
+            values.resize(values.len() + padded - row.len(), 0);
+        }
+        let stride = w + 1;
+        let (mut sum, mut sum2) = (vec![0u64; stride * (h + 1)], vec![0u64; stride * (h + 1)]);
+        for (y, row) in values.chunks_exact(padded).enumerate() {
+            let (mut s, mut s2) = (0u64, 0u64);
+            for (x, &v) in row.iter().take(w).enumerate() {
+                let v = u64::from(v.unsigned_abs());
+                (s, s2) = (s + v, s2 + v * v);
+                let (up, here) = (y * stride + x + 1, (y + 1) * stride + x + 1);
+                if let (Some(&a), Some(&b)) = (sum.get(up), sum2.get(up)) {
+                    sum[here] = a + s;
+                    sum2[here] = b + s2;
+                }
+            }
+        }
+        Self {
+            values,
+            width: w,
+            padded,
+            sum,
+            sum2,
+        }
+    }
+
+    /// The `len` values of row `y` from column `x` (zeros past the window's width; empty
+    /// where the row ends).
+    fn row(&self, x: i32, y: i32, len: usize) -> &[i16] {
+        let start = y as usize * self.padded + x as usize;
+        self.values.get(start..start + len).unwrap_or(&[])
+    }
+
+    /// The sums of the gray levels and of their squares over `w x h` from `(x, y)`.
+    fn sums(&self, (x, y): (i32, i32), (w, h): (usize, usize)) -> (u64, u64) {
+        let stride = self.width + 1;
+        let (x, y) = (x as usize, y as usize);
+        let corners = [
+            y * stride + x,
+            y * stride + x + w,
+            (y + h) * stride + x,
+            (y + h) * stride + x + w,
+        ];
+        let over = |t: &[u64]| {
+            let at = |k: usize| t.get(corners[k]).copied().unwrap_or(0);
+            (at(3) + at(0)).wrapping_sub(at(1) + at(2))
+        };
+        (over(&self.sum), over(&self.sum2))
     }
 }
 
-/// The centre's patch: where it lies, its gray levels and their sums.
+/// The centre's patch: where it lies in the window, its gray levels and their sums.
 struct Patch {
     origin: (i32, i32),
     size: (i32, i32),
     /// Row by row.
-    values: Vec<u8>,
+    values: Vec<i16>,
     sum: u64,
     sum2: u64,
 }
 
 impl Patch {
-    fn centre(img: &Binned<'_>, origin: (i32, i32), size: (i32, i32)) -> Self {
-        let mut values = Vec::with_capacity((size.0 * size.1) as usize);
+    fn centre(window: &Window, origin: (i32, i32), size: (i32, i32)) -> Self {
+        let lanes = lanes_for(size.0 as usize);
+        let mut values = Vec::with_capacity(lanes * size.1 as usize);
         for y in 0..size.1 {
-            values.extend_from_slice(img.row(origin.0, origin.1 + y, size.0 as usize));
+            let row = window.row(origin.0, origin.1 + y, size.0 as usize);
+            values.extend_from_slice(row);
+            values.resize(values.len() + lanes - row.len(), 0);
         }
-        let sum = values.iter().map(|&v| u64::from(v)).sum();
-        let sum2 = values.iter().map(|&v| u64::from(v) * u64::from(v)).sum();
+        let (sum, sum2) = window.sums(origin, (size.0 as usize, size.1 as usize));
         Self {
             origin,
             size,
@@ -134,17 +201,19 @@ impl Patch {
     }
 
     /// The normalised correlation (OpenCV's `TM_CCOEFF_NORMED`, its handling of flat windows
-    /// included) with the patch's size of `img` moved by `(dx, dy)`: the sums exact in integers,
-    /// the normalisation in `f64`.
-    fn ncc_at(&self, img: &Binned<'_>, dx: i32, dy: i32) -> f32 {
+    /// included) with the patch's size of the window moved by `(dx, dy)`: the sums exact in
+    /// integers, the normalisation in `f64`.
+    fn ncc_at(&self, window: &Window, dx: i32, dy: i32) -> f32 {
         let (w, h) = (self.size.0 as usize, self.size.1 as usize);
-        let (mut cross, mut sum, mut sum2) = (0u64, 0u64, 0u64);
-        for (y, t) in self.values.chunks_exact(w.max(1)).enumerate().take(h) {
-            let row = img.row(self.origin.0 + dx, self.origin.1 + dy + y as i32, w);
-            cross += dot(t, row);
-            sum += row.iter().map(|&v| u64::from(v)).sum::<u64>();
-            sum2 += dot(row, row);
+        let at = (self.origin.0 + dx, self.origin.1 + dy);
+        let lanes = lanes_for(w);
+        let mut cross = 0u64;
+        // The patch's rows padded with zeros to whole lanes: the window's values past its
+        // width add nothing.
+        for (y, t) in self.values.chunks_exact(lanes.max(1)).enumerate().take(h) {
+            cross += dot(t, window.row(at.0, at.1 + y as i32, lanes));
         }
+        let (sum, sum2) = window.sums(at, (w, h));
         let n = (w * h) as f64;
         let num = cross as f64 - self.sum as f64 * sum as f64 / n;
         let t_var = self.sum2 as f64 - (self.sum as f64).powi(2) / n;
@@ -161,15 +230,25 @@ impl Patch {
     }
 }
 
-/// `sum a_i b_i` of two rows of gray levels, exact (in 32-bit lanes: a row of the patch, at
-/// most [`TEMPLATE_MAX`] gray levels, sums far under 2^32).
-fn dot(a: &[u8], b: &[u8]) -> u64 {
-    let s: u32 = a
-        .iter()
-        .zip(b)
-        .map(|(&x, &y)| u32::from(x) * u32::from(y))
-        .sum();
-    u64::from(s)
+/// 16-bit values a block of [`dot`] takes.
+const LANES: usize = 8;
+
+/// `n` rounded up to whole [`LANES`].
+fn lanes_for(n: usize) -> usize {
+    n.div_ceil(LANES) * LANES
+}
+
+/// `sum a_i b_i` of two rows of gray levels (0-255) in whole [`LANES`], exact: in 32-bit
+/// lanes of products of 16-bit factors (SSE2's multiply-add of pairs); a row of the patch, at
+/// most [`TEMPLATE_MAX`] gray levels, sums far under 2^31.
+fn dot(a: &[i16], b: &[i16]) -> u64 {
+    let mut acc = [0i32; LANES];
+    for (x, y) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
+        for k in 0..LANES {
+            acc[k] += i32::from(x[k]) * i32::from(y[k]);
+        }
+    }
+    acc.iter().sum::<i32>().unsigned_abs().into()
 }
 
 /// The correlation over offsets `-r..=r` a side (the offset `(0, 0)` at `(r, r)`).
@@ -179,11 +258,11 @@ struct NccMap {
 }
 
 impl NccMap {
-    /// The patch's correlation with `img` at every offset `-r..=r` a side.
-    fn of(img: &Binned<'_>, patch: &Patch, r: i32) -> Self {
+    /// The patch's correlation with the window at every offset `-r..=r` a side.
+    fn of(window: &Window, patch: &Patch, r: i32) -> Self {
         let values = (-r..=r)
             .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
-            .map(|(dx, dy)| patch.ncc_at(img, dx, dy))
+            .map(|(dx, dy)| patch.ncc_at(window, dx, dy))
             .collect();
         Self { values, r }
     }
@@ -321,12 +400,9 @@ mod tests {
         for (img, (tw, th), r) in cases {
             let (w, h) = (img.width as i32, img.height as i32);
             let (x0, y0) = ((w - tw) / 2, (h - th) / 2);
-            let binned = Binned {
-                data: &img.data,
-                width: img.width as usize,
-            };
-            let patch = Patch::centre(&binned, (x0, y0), (tw, th));
-            let ours = NccMap::of(&binned, &patch, r);
+            let window = Window::cut(&img.data, 200, (x0 - r, y0 - r), (tw + 2 * r, th + 2 * r));
+            let patch = Patch::centre(&window, (r, r), (tw, th));
+            let ours = NccMap::of(&window, &patch, r);
             let theirs = opencv_map(&img, (x0, y0), (tw, th), r);
             for dy in -r..=r {
                 for dx in -r..=r {
