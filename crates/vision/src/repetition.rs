@@ -416,6 +416,25 @@ mod tests {
     }
 
     #[test]
+    fn small_and_oblong_sections_are_searched_within_their_bounds() {
+        // The smallest frame the estimators take, oblong ones, odd sides: every search radius
+        // is cut to what the section allows, and nothing reads past it.
+        for (w, h) in [(32u32, 32u32), (33, 47), (200, 40), (40, 200), (7, 7)] {
+            let img = GrayImage {
+                width: w,
+                height: h,
+                data: (0..w * h).map(|k| ((k * 7919) % 251) as u8).collect(),
+            };
+            for radius in [1.0, 4.0, 9.0, 24.0, 25.0, 55.0, 1e9] {
+                assert!(
+                    nearest_repeat(&img, radius).is_ok(),
+                    "{w} x {h} at {radius}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn random_texture_and_flat_frames_do_not_repeat() {
         let random = repetitive(32.0, 1.0);
         assert_eq!(nearest_repeat(&random, 60.0).unwrap(), None);
