@@ -7,9 +7,9 @@
 //! estimate `e` lies `d` from it, so an alias of `e` can be the motion only if `|t| <= d + U`.
 //! The check: the section's own normalised correlation (OpenCV's `TM_CCOEFF_NORMED` of its
 //! centre, at most 80 px a side, against the section around it; summed directly in integers
-//! at each offset, which at these searches costs a tenth of `matchTemplate`'s transforms, the
-//! same map to 1e-4) over offsets up to `d + U`; an
-//! offset `t` is a repeat when the correlation there is a local peak of at least
+//! at each offset, the same map as `matchTemplate`'s to 1e-4 in a quarter of its time at the
+//! loop's searches: `cargo bench -p ofvision --bench vision -- repetition`) over offsets up to
+//! `d + U`; an offset `t` is a repeat when the correlation there is a local peak of at least
 //! [`MIN_PEAK_NCC`] that the correlation falls below [`MAX_DIP_NCC`] on the way to (so that it
 //! is not the main peak's own slope: smooth ground correlates with itself a few pixels away).
 //!
