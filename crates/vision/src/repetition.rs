@@ -7,8 +7,9 @@
 //! estimate `e` lies `d` from it, so an alias of `e` can be the motion only if `|t| <= d + U`.
 //! The check: the section's own normalised correlation (OpenCV's `TM_CCOEFF_NORMED` of its
 //! centre, at most 80 px a side, against the section around it; summed directly in integers
-//! at each offset, the same map as `matchTemplate`'s to 1e-4 in a quarter of its time at the
-//! loop's searches: `cargo bench -p ofvision --bench vision -- repetition`) over offsets up to
+//! at each offset within the search's disc, the same map as `matchTemplate`'s to 1e-4 in 40 % of
+//! its time at the loop's search and about 85 % without a prior: `cargo bench -p ofvision --bench
+//! vision -- repetition`) over offsets up to
 //! `d + U`; an offset `t` is a repeat when the correlation there is a local peak of at least
 //! [`MIN_PEAK_NCC`] that the correlation falls below [`MAX_DIP_NCC`] on the way to (so that it
 //! is not the main peak's own slope: smooth ground correlates with itself a few pixels away).
@@ -251,20 +252,36 @@ fn dot(a: &[i16], b: &[i16]) -> u64 {
     acc.iter().sum::<i32>().unsigned_abs().into()
 }
 
-/// The correlation over offsets `-r..=r` a side (the offset `(0, 0)` at `(r, r)`).
-struct NccMap {
-    values: Vec<f32>,
+/// The correlation over offsets `-r..=r` a side (the offset `(0, 0)` at `(r, r)`): computed
+/// within the disc of radius `r` the search covers, and outside it (a peak's neighbours at the
+/// rim) when asked for.
+struct NccMap<'a> {
+    window: &'a Window,
+    patch: &'a Patch,
+    /// Row by row over the square; NaN outside the disc.
+    disc: Vec<f32>,
     r: i32,
 }
 
-impl NccMap {
-    /// The patch's correlation with the window at every offset `-r..=r` a side.
-    fn of(window: &Window, patch: &Patch, r: i32) -> Self {
-        let values = (-r..=r)
+impl<'a> NccMap<'a> {
+    /// The patch's correlation with the window within the disc of radius `r`.
+    fn of(window: &'a Window, patch: &'a Patch, r: i32) -> Self {
+        let disc = (-r..=r)
             .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
-            .map(|(dx, dy)| patch.ncc_at(window, dx, dy))
+            .map(|(dx, dy)| {
+                if dx * dx + dy * dy <= r * r {
+                    patch.ncc_at(window, dx, dy)
+                } else {
+                    f32::NAN
+                }
+            })
             .collect();
-        Self { values, r }
+        Self {
+            window,
+            patch,
+            disc,
+            r,
+        }
     }
 
     /// The correlation at offset `(dx, dy)`, or none outside the map or where it is not finite.
@@ -273,7 +290,11 @@ impl NccMap {
         if dx.abs() > r || dy.abs() > r {
             return None;
         }
-        let v = *self.values.get(((dy + r) * side + dx + r) as usize)?;
+        let v = if dx * dx + dy * dy <= r * r {
+            *self.disc.get(((dy + r) * side + dx + r) as usize)?
+        } else {
+            self.patch.ncc_at(self.window, dx, dy)
+        };
         v.is_finite().then_some(v)
     }
 
@@ -283,11 +304,13 @@ impl NccMap {
         let mut best: Option<(i32, i32, f32)> = None;
         for dy in -r..=r {
             for dx in -r..=r {
-                let Some(v) = self.at(dx, dy) else { continue };
                 let d2 = dx * dx + dy * dy;
+                if d2 == 0 || d2 > r * r {
+                    continue;
+                }
+                let Some(v) = self.at(dx, dy) else { continue };
                 let nearer = best.is_none_or(|(bx, by, _)| d2 < bx * bx + by * by);
-                if d2 > 0 && d2 <= r * r && v >= MIN_PEAK_NCC && nearer && self.is_repeat(dx, dy, v)
-                {
+                if v >= MIN_PEAK_NCC && nearer && self.is_repeat(dx, dy, v) {
                     best = Some((dx, dy, v));
                 }
             }
