@@ -79,13 +79,14 @@ impl PairGain {
         // Gray levels the normalisations clip carry no gain.
         let unclipped = |v: f64| (1.0..=254.0).contains(&v);
         let (w, h) = (prev_n.width as usize, prev_n.height as usize);
-        let mut samples = Vec::new();
         let step = GRID_STEP_PX.max((w * h / MAX_SAMPLES).isqrt() + 1);
+        let mut samples = Vec::with_capacity(w.div_ceil(step) * h.div_ceil(step));
         for row in (0..h).step_by(step) {
             for col in (0..w).step_by(step) {
                 let (x, y) = map.apply(col as f64, row as f64);
-                let (Some(a), Some(b)) = (pixel(prev_n, col as f64, row as f64), pixel(curr, x, y))
-                else {
+                // The first frame's pixel is the grid's own (its nearest is itself).
+                let a = prev_n.data.get(row * w + col).map(|v| f64::from(*v));
+                let (Some(a), Some(b)) = (a, pixel(curr, x, y)) else {
                     continue;
                 };
                 if unclipped(a) && unclipped(own(b)) {
@@ -109,6 +110,8 @@ impl PairGain {
 fn trimmed(samples: &[(f64, f64)], frame: (f64, f64)) -> Option<PairGain> {
     let mut fit = Moments::of(samples.iter()).pair_gain(frame)?;
     let (mut r, mut order) = (Vec::new(), Vec::new());
+    // The samples the last fit was fitted to, and those the next would be.
+    let (mut fitted, mut kept) = (vec![true; samples.len()], Vec::with_capacity(samples.len()));
     for _ in 0..TRIM_ROUNDS {
         let residual = |&(x, y): &(f64, f64)| (y - (fit.gain * x + fit.offset_gray)).abs();
         r.clear();
@@ -123,8 +126,15 @@ fn trimmed(samples: &[(f64, f64)], frame: (f64, f64)) -> Option<PairGain> {
         let mid = order.len() / 2;
         let (_, &mut mad, _) = order.select_nth_unstable(mid);
         let bound = TRIM_MADS * 1.4826 * f64::from_bits(mad).max(0.5);
-        let kept = samples.iter().zip(&r).filter(|(_, v)| **v <= bound);
-        fit = Moments::of(kept.map(|(s, _)| s)).pair_gain(frame)?;
+        kept.clear();
+        kept.extend(r.iter().map(|v| *v <= bound));
+        if kept == fitted {
+            // The same samples give the same fit, and every round after it the same again.
+            break;
+        }
+        let chosen = samples.iter().zip(&kept).filter(|(_, k)| **k);
+        fit = Moments::of(chosen.map(|(s, _)| s)).pair_gain(frame)?;
+        std::mem::swap(&mut fitted, &mut kept);
     }
     Some(fit)
 }
