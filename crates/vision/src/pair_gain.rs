@@ -347,6 +347,66 @@ mod tests {
         assert!(gap(&prev_n, &m.apply(&curr), 30) < 1.0, "{m:?}");
     }
 
+    /// The trimming as first written: every one of [`TRIM_ROUNDS`] rounds fitted.
+    fn trimmed_every_round(samples: &[(f64, f64)], frame: (f64, f64)) -> Option<PairGain> {
+        let mut fit = Moments::of(samples.iter()).pair_gain(frame)?;
+        for _ in 0..TRIM_ROUNDS {
+            let residual = |&(x, y): &(f64, f64)| (y - (fit.gain * x + fit.offset_gray)).abs();
+            let r: Vec<f64> = samples.iter().map(residual).collect();
+            let mut order: Vec<u64> = r.iter().map(|v| v.to_bits()).collect();
+            if order.is_empty() {
+                return Some(fit);
+            }
+            let mid = order.len() / 2;
+            let (_, &mut mad, _) = order.select_nth_unstable(mid);
+            let bound = TRIM_MADS * 1.4826 * f64::from_bits(mad).max(0.5);
+            let kept = samples.iter().zip(&r).filter(|(_, v)| **v <= bound);
+            fit = Moments::of(kept.map(|(s, _)| s)).pair_gain(frame)?;
+        }
+        Some(fit)
+    }
+
+    #[test]
+    fn stopping_when_the_trimming_settles_changes_no_bit() {
+        // Seeded samples of a gain and offset with noise, a share of them off the map (a
+        // sphere), from none to half: the trimming settles early or not at all.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for outliers in [0.0, 0.02, 0.1, 0.3, 0.5] {
+            for noise in [0.0, 0.5, 3.0] {
+                let samples: Vec<(f64, f64)> = (0..2500)
+                    .map(|_| {
+                        let x = 20.0 + 200.0 * next();
+                        let off = next() < outliers;
+                        let y = if off { 255.0 * next() } else { 1.3 * x - 12.0 };
+                        (x, y + noise * (next() - 0.5))
+                    })
+                    .collect();
+                let frame = (110.0, 55.0);
+                let (ours, reference) = (
+                    trimmed(&samples, frame),
+                    trimmed_every_round(&samples, frame),
+                );
+                let bits = |g: Option<PairGain>| {
+                    g.map(|g| {
+                        (
+                            g.gain.to_bits(),
+                            g.offset_gray.to_bits(),
+                            g.gap_gray.to_bits(),
+                        )
+                    })
+                };
+                assert_eq!(bits(ours), bits(reference), "{outliers} off, noise {noise}");
+                assert!(ours.is_some());
+            }
+        }
+    }
+
     #[test]
     fn pixels_off_the_grounds_map_are_trimmed() {
         // A bright square (a sphere, a car) over a ninth of the second frame: its pixels pair
