@@ -41,12 +41,22 @@ fn structure_tensor(img: &GrayImage, x: f32, y: f32, window: i32) -> Option<Matr
     if cx - r - 1 < 0 || cy - r - 1 < 0 || cx + r + 1 >= w || cy + r + 1 >= h {
         return None;
     }
-    let px = |i: i32, j: i32| f64::from(img.data.get((j * w + i) as usize).copied().unwrap_or(0));
+    // Row `j` from column `cx - r - 1` to `cx + r + 1` (inside the frame, checked above).
+    let (x0, len) = ((cx - r - 1) as usize, (2 * r + 3) as usize);
+    let row = |j: i32| {
+        let start = j as usize * w as usize + x0;
+        img.data.get(start..start + len).unwrap_or(&[])
+    };
     let (mut xx, mut xy, mut yy) = (0.0, 0.0, 0.0);
     for j in cy - r..=cy + r {
-        for i in cx - r..=cx + r {
-            let gx = 0.5 * (px(i + 1, j) - px(i - 1, j));
-            let gy = 0.5 * (px(i, j + 1) - px(i, j - 1));
+        let (above, here, below) = (row(j - 1), row(j), row(j + 1));
+        // Window column `k` is row index `k + 1`: its neighbours `k` and `k + 2`.
+        let columns = here
+            .windows(3)
+            .zip(above.iter().skip(1).zip(below.iter().skip(1)));
+        for (h, (&a, &b)) in columns {
+            let gx = 0.5 * (f64::from(h[2]) - f64::from(h[0]));
+            let gy = 0.5 * (f64::from(b) - f64::from(a));
             xx += gx * gx;
             xy += gx * gy;
             yy += gy * gy;
