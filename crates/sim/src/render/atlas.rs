@@ -150,10 +150,25 @@ impl Atlas {
 #[multiversion(targets("x86_64+avx+avx2+bmi1+bmi2+lzcnt+popcnt"))]
 fn fill_tile(scene: &Scene, level: i32, tx: i64, ty: i64, data: &mut Tile) {
     let s = pow2(level);
-    for (k, v) in data.iter_mut().enumerate() {
-        let (i, j) = ((k % STRIDE) as i64, (k / STRIDE) as i64);
-        let (x, y) = ((tx * TILE + i) as f64 * s, (ty * TILE + j) as f64 * s);
-        *v = scene.ground(x, y, s);
+    for (j, row) in data.chunks_exact_mut(STRIDE).enumerate() {
+        let y = (ty * TILE + j as i64) as f64 * s;
+        let xs = (0..).map(|i: i64| (tx * TILE + i) as f64 * s);
+        // A row the pad may cross is read sample by sample; elsewhere its texture's levels and
+        // the rows of texels it reads are found once (the same values bit for bit).
+        let on_pad = scene
+            .pad
+            .as_ref()
+            .is_some_and(|p| (y - p.centre_ned_m.y).abs() < p.half_extent_m());
+        if on_pad {
+            for (v, x) in row.iter_mut().zip(xs) {
+                *v = scene.ground(x, y, s);
+            }
+        } else {
+            let sampler = scene.texture.row_sampler(y, s);
+            for (v, x) in row.iter_mut().zip(xs) {
+                *v = sampler.sample(x);
+            }
+        }
     }
 }
 

@@ -250,6 +250,127 @@ impl Texture {
     }
 }
 
+/// The texture's samples along one row of the ground (one `y`, one footprint), as
+/// [`Texture::sample`] gives them bit for bit: what the row's samples share (the footprint's
+/// level in every layer, the `y` half of every bilinear fetch) computed once for the row.
+pub(super) struct RowSampler<'a> {
+    texture: &'a Texture,
+    /// The base layer, then each detail layer (none where it adds nothing at this footprint).
+    layers: Vec<Option<LayerRow>>,
+}
+
+/// One layer of a [`RowSampler`]: its scale (none for the base), its finer level's fetch and,
+/// when it blends, the next level's.
+struct LayerRow {
+    scale: Option<f64>,
+    amplitude: f32,
+    fine: RowFetch,
+    coarse: Option<(RowFetch, f32)>,
+}
+
+/// The `y` half of a bilinear fetch at one level: where the row's texels start, and its weight.
+struct RowFetch {
+    level: usize,
+    start: usize,
+    ty: f32,
+    mask: i64,
+    stride: usize,
+}
+
+impl Texture {
+    /// The row of samples at ground `y_m` (m, NED) and a footprint of `footprint_m`.
+    pub(super) fn row_sampler(&self, y_m: f64, footprint_m: f64) -> RowSampler<'_> {
+        let texels = (footprint_m / self.meters_per_texel).max(MIN_FOOTPRINT_TEXELS);
+        let lod = fast_log2(texels);
+        let v = y_m / self.meters_per_texel;
+        let top = self.top as f64;
+        let mut layers = vec![Some(self.layer_row(v, lod.clamp(0.0, top), None, 1.0))];
+        for d in &self.detail {
+            let lod_d = lod + d.lod_offset;
+            layers.push(
+                (lod_d < top).then(|| {
+                    self.layer_row(v * d.scale, lod_d.max(0.0), Some(d.scale), d.amplitude)
+                }),
+            );
+        }
+        RowSampler {
+            texture: self,
+            layers,
+        }
+    }
+
+    /// A layer's row at its `v` (texels) and level of detail `lod`, as [`Texture::sample_layer`].
+    fn layer_row(&self, v: f64, lod: f64, scale: Option<f64>, amplitude: f32) -> LayerRow {
+        let lod = to_fixed(lod);
+        let (l0, t) = ((lod >> FRAC_BITS) as usize, frac(lod));
+        let y = to_fixed(v);
+        LayerRow {
+            scale,
+            amplitude,
+            fine: self.row_fetch(l0, y),
+            coarse: (t > 0.0).then(|| (self.row_fetch(l0 + 1, y), t)),
+        }
+    }
+
+    /// The `y` half of [`Texture::bilinear`] at `level`.
+    fn row_fetch(&self, level: usize, y: i64) -> RowFetch {
+        let level = level.min(self.top);
+        let (n, offset) = self.levels[level & (MAX_LEVELS - 1)];
+        let half = 1i64 << (FRAC_BITS - 1);
+        let y = (y >> level) - half;
+        let mask = n as i64 - 1;
+        let stride = n + 1;
+        RowFetch {
+            level,
+            start: offset + ((y >> FRAC_BITS) & mask) as usize * stride,
+            ty: frac(y),
+            mask,
+            stride,
+        }
+    }
+}
+
+impl RowSampler<'_> {
+    /// The texture at ground `x_m` (m, NED) on the row.
+    #[inline(always)]
+    pub(super) fn sample(&self, x_m: f64) -> f32 {
+        let t = self.texture;
+        let u = x_m / t.meters_per_texel;
+        let mut value = 0.0;
+        for (k, layer) in self.layers.iter().enumerate() {
+            let Some(layer) = layer else { continue };
+            let x = to_fixed(layer.scale.map_or(u, |s| u * s));
+            let a = self.fetch(&layer.fine, x);
+            let sampled = match &layer.coarse {
+                Some((coarse, blend)) => a + (self.fetch(coarse, x) - a) * blend,
+                None => a,
+            };
+            if k == 0 {
+                value = sampled;
+            } else {
+                value += layer.amplitude * (sampled - t.mean);
+            }
+        }
+        value.clamp(0.0, 1.0)
+    }
+
+    /// [`Texture::bilinear`] with its `y` half from `row`.
+    #[inline(always)]
+    fn fetch(&self, row: &RowFetch, x: i64) -> f32 {
+        let half = 1i64 << (FRAC_BITS - 1);
+        let x = (x >> row.level) - half;
+        let tx = frac(x);
+        let i = row.start + ((x >> FRAC_BITS) & row.mask) as usize;
+        let stride = row.stride;
+        let Some(q) = self.texture.texels.get(i..i + stride + 2) else {
+            return self.texture.mean;
+        };
+        let top = q[0] + (q[1] - q[0]) * tx;
+        let bottom = q[stride] + (q[stride + 1] - q[stride]) * tx;
+        top + (bottom - top) * row.ty
+    }
+}
+
 /// Mip levels at most: a side of `2^31` texels.
 const MAX_LEVELS: usize = 32;
 
@@ -321,6 +442,35 @@ mod tests {
         };
         for (im, s) in [(&short, 0.1), (&tiny, 0.1), (&img, 0.0), (&img, f64::NAN)] {
             assert!(Texture::from_image(im, s).is_err());
+        }
+    }
+
+    #[test]
+    fn a_row_sampler_gives_the_textures_samples_bit_for_bit() {
+        // The procedural texture (its detail layers on and off with the footprint) and an image
+        // one, rows and footprints from finer than a texel to coarser than the texture.
+        let img = GrayImage {
+            width: 64,
+            height: 64,
+            data: (0..64 * 64).map(|k| ((k * 37) % 256) as u8).collect(),
+        };
+        for t in [
+            Texture::procedural(3),
+            Texture::from_image(&img, 0.2).unwrap(),
+        ] {
+            for footprint in [1e-5, 3e-3, 0.05, 0.7, 6.0, 300.0] {
+                for y in [-1234.567, -0.3, 0.0, 0.051, 17.25, 4096.1] {
+                    let row = t.row_sampler(y, footprint);
+                    for k in -40..40 {
+                        let x = f64::from(k) * 0.37 * footprint.max(0.01);
+                        assert_eq!(
+                            row.sample(x).to_bits(),
+                            t.sample(x, y, footprint).to_bits(),
+                            "({x}, {y}) at {footprint}"
+                        );
+                    }
+                }
+            }
         }
     }
 
