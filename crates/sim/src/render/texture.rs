@@ -180,32 +180,6 @@ impl Texture {
         }
     }
 
-    /// Bilinear at level `level` (clamped to the coarsest), at the fixed-point base-texel
-    /// coordinates `(x, y)` (`FRAC_BITS` fractional bits; wrapped, the texture tiles).
-    #[inline(always)]
-    fn bilinear(&self, level: usize, x: i64, y: i64) -> f32 {
-        let level = level.min(self.top);
-        let (n, offset) = self.levels[level & (MAX_LEVELS - 1)];
-        // Level coordinates (an exact shift in fixed point), minus half a texel: texel centres.
-        let half = 1i64 << (FRAC_BITS - 1);
-        let (x, y) = ((x >> level) - half, (y >> level) - half);
-        let (tx, ty) = (frac(x), frac(y));
-        let mask = n as i64 - 1; // n is a power of two
-        let (ix, iy) = (
-            ((x >> FRAC_BITS) & mask) as usize,
-            ((y >> FRAC_BITS) & mask) as usize,
-        );
-        let stride = n + 1;
-        let i = offset + iy * stride + ix;
-        // One bounds check (never failing: ix, iy < n) for the four texels.
-        let Some(q) = self.texels.get(i..i + stride + 2) else {
-            return self.mean;
-        };
-        let top = q[0] + (q[1] - q[0]) * tx;
-        let bottom = q[stride] + (q[stride + 1] - q[stride]) * tx;
-        top + (bottom - top) * ty
-    }
-
     /// The texture at ground point `(x, y)` m, filtered over a footprint of `footprint_m`.
     #[inline(always)]
     pub fn sample(&self, x_m: f64, y_m: f64, footprint_m: f64) -> f32 {
@@ -238,15 +212,7 @@ impl Texture {
     /// One layer, trilinear at `lod` in `[0, top]`.
     #[inline(always)]
     pub(super) fn sample_layer(&self, u: f64, v: f64, lod: f64) -> f32 {
-        let lod = to_fixed(lod);
-        let (l0, t) = ((lod >> FRAC_BITS) as usize, frac(lod));
-        let (x, y) = (to_fixed(u), to_fixed(v));
-        let a = self.bilinear(l0, x, y);
-        if t <= 0.0 {
-            return a;
-        }
-        let b = self.bilinear(l0 + 1, x, y);
-        a + (b - a) * t
+        self.layer_at(&self.layer_row(v, lod, None, 1.0), u)
     }
 }
 
@@ -299,7 +265,10 @@ impl Texture {
         }
     }
 
-    /// A layer's row at its `v` (texels) and level of detail `lod`, as [`Texture::sample_layer`].
+    /// A layer's row at its `v` (texels, its scale applied) and level of detail `lod` in
+    /// `[0, top]` (fixed point, as the texel coordinates): its finer mip level, and the next
+    /// with its weight when it blends.
+    #[inline(always)]
     fn layer_row(&self, v: f64, lod: f64, scale: Option<f64>, amplitude: f32) -> LayerRow {
         let lod = to_fixed(lod);
         let (l0, t) = ((lod >> FRAC_BITS) as usize, frac(lod));
@@ -312,7 +281,9 @@ impl Texture {
         }
     }
 
-    /// The `y` half of [`Texture::bilinear`] at `level`.
+    /// The `y` half of a bilinear fetch at `level` (clamped to the coarsest): level
+    /// coordinates (an exact shift in fixed point) minus half a texel, for texel centres.
+    #[inline(always)]
     fn row_fetch(&self, level: usize, y: i64) -> RowFetch {
         let level = level.min(self.top);
         let (n, offset) = self.levels[level & (MAX_LEVELS - 1)];
@@ -328,6 +299,34 @@ impl Texture {
             stride,
         }
     }
+
+    /// A layer on its row at `u` (texels, its scale applied): trilinear between its levels.
+    #[inline(always)]
+    fn layer_at(&self, layer: &LayerRow, u: f64) -> f32 {
+        let x = to_fixed(u);
+        let a = self.fetch(&layer.fine, x);
+        match &layer.coarse {
+            Some((coarse, blend)) => a + (self.fetch(coarse, x) - a) * blend,
+            None => a,
+        }
+    }
+
+    /// The `x` half of a bilinear fetch on `row` at `x` (fixed point base texels, wrapped).
+    #[inline(always)]
+    fn fetch(&self, row: &RowFetch, x: i64) -> f32 {
+        let half = 1i64 << (FRAC_BITS - 1);
+        let x = (x >> row.level) - half;
+        let tx = frac(x);
+        let i = row.start + ((x >> FRAC_BITS) & row.mask) as usize;
+        let stride = row.stride;
+        // One bounds check (never failing: the indices are masked) for the four texels.
+        let Some(q) = self.texels.get(i..i + stride + 2) else {
+            return self.mean;
+        };
+        let top = q[0] + (q[1] - q[0]) * tx;
+        let bottom = q[stride] + (q[stride + 1] - q[stride]) * tx;
+        top + (bottom - top) * row.ty
+    }
 }
 
 impl RowSampler<'_> {
@@ -339,12 +338,7 @@ impl RowSampler<'_> {
         let mut value = 0.0;
         for (k, layer) in self.layers.iter().enumerate() {
             let Some(layer) = layer else { continue };
-            let x = to_fixed(layer.scale.map_or(u, |s| u * s));
-            let a = self.fetch(&layer.fine, x);
-            let sampled = match &layer.coarse {
-                Some((coarse, blend)) => a + (self.fetch(coarse, x) - a) * blend,
-                None => a,
-            };
+            let sampled = t.layer_at(layer, layer.scale.map_or(u, |s| u * s));
             if k == 0 {
                 value = sampled;
             } else {
@@ -352,22 +346,6 @@ impl RowSampler<'_> {
             }
         }
         value.clamp(0.0, 1.0)
-    }
-
-    /// [`Texture::bilinear`] with its `y` half from `row`.
-    #[inline(always)]
-    fn fetch(&self, row: &RowFetch, x: i64) -> f32 {
-        let half = 1i64 << (FRAC_BITS - 1);
-        let x = (x >> row.level) - half;
-        let tx = frac(x);
-        let i = row.start + ((x >> FRAC_BITS) & row.mask) as usize;
-        let stride = row.stride;
-        let Some(q) = self.texture.texels.get(i..i + stride + 2) else {
-            return self.texture.mean;
-        };
-        let top = q[0] + (q[1] - q[0]) * tx;
-        let bottom = q[stride] + (q[stride + 1] - q[stride]) * tx;
-        top + (bottom - top) * row.ty
     }
 }
 
