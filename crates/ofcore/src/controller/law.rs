@@ -4,6 +4,7 @@
 use super::height_stage::HeightNow;
 use super::measurements::Mode;
 use super::params::ControllerParams;
+use super::search_budget::SearchBudget;
 use super::status::{Fallback, SignalStatus, Status};
 use crate::constant_flow::ConstantFlow;
 use crate::target_tracking::tracking_force_ned;
@@ -38,15 +39,19 @@ pub(crate) fn hover_force_ned<const N: usize>(p: &ControllerParams<N>) -> Vec3 {
     -e_z() * (p.mass_kg * p.gravity_m_s2)
 }
 
-/// The force `u` (NED, N) and the fallback in force.
+/// The force `u` (NED, N) and the fallback in force; `search` is the target search's climb
+/// budget, spent by the search and earned back while the target's direction is known.
 pub(crate) fn command_force<const N: usize>(
     p: &ControllerParams<N>,
     mode: Mode,
     x: &LawInputs,
-    constant_flow: &mut ConstantFlow,
+    (constant_flow, search): (&mut ConstantFlow, &mut SearchBudget),
     dt_s: f32,
 ) -> (Vec3, Fallback) {
     let hover = hover_force_ned(p);
+    if x.target_dir_ned.is_some() {
+        search.tracked(&p.target_search, dt_s);
+    }
     let (Some(w), true) = (x.w_ned_1_s, x.has_attitude) else {
         return if x.has_attitude {
             (no_flow_force(p, x.flow_age_s), Fallback::NoFlow)
@@ -60,9 +65,10 @@ pub(crate) fn command_force<const N: usize>(
     match (mode, x.target_dir_ned) {
         (Mode::Hover, _) => (brake, Fallback::None),
         (Mode::ConstantFlow, _) => (constant_flow.update(&w, x.height_m, dt_s), Fallback::None),
-        (Mode::Tracking | Mode::TrackingWithAvoidance, None) => {
-            (brake + search_force(p, x.target_age_s), Fallback::NoTarget)
-        }
+        (Mode::Tracking | Mode::TrackingWithAvoidance, None) => (
+            brake + search_force(p, search, x.target_age_s),
+            Fallback::NoTarget,
+        ),
         (Mode::Tracking, Some(dir)) => (track(&dir), Fallback::None),
         (Mode::TrackingWithAvoidance, Some(dir)) => {
             (track(&dir) + x.repulsion_ned_n, Fallback::None)
@@ -70,11 +76,15 @@ pub(crate) fn command_force<const N: usize>(
     }
 }
 
-/// Without the target: the search climb's force beside the brake, `-m k_P c e_z`, for
-/// `target_search.climb_s` after the hold time (params' [`super::params::TargetSearch`]).
-fn search_force<const N: usize>(p: &ControllerParams<N>, target_age_s: f32) -> Vec3 {
-    let lost_for_s = target_age_s - p.hold.target_s;
-    if lost_for_s > 0.0 && lost_for_s <= p.target_search.climb_s {
+/// Without the target: the search climb's force beside the brake, `-m k_P c e_z`, after the
+/// hold time for as long as `search` allows (`target_search.climb_s` when the target was tracked
+/// for as long before: [`super::search_budget`]; params' [`super::params::TargetSearch`]).
+fn search_force<const N: usize>(
+    p: &ControllerParams<N>,
+    search: &mut SearchBudget,
+    target_age_s: f32,
+) -> Vec3 {
+    if search.climbs(target_age_s - p.hold.target_s) {
         -e_z() * (p.mass_kg * p.k_p_m_s * p.target_search.climb_flow_1_s)
     } else {
         Vec3::zeros()
@@ -186,7 +196,10 @@ mod tests {
     fn each_fallback_replaces_the_law_when_its_signal_is_lost() {
         let p = ControllerParams::<1>::paper();
         let mut cf = ConstantFlow::new(ConstantFlowParams::PAPER, 94.0, 9.8, 2.5);
-        let run = |x: &LawInputs, mode, cf: &mut ConstantFlow| command_force(&p, mode, x, cf, 0.01);
+        let run = |x: &LawInputs, mode, cf: &mut ConstantFlow| {
+            let mut search = SearchBudget::new(&p.target_search);
+            command_force(&p, mode, x, (cf, &mut search), 0.01)
+        };
         let no_att = LawInputs {
             has_attitude: false,
             ..inputs()

@@ -57,7 +57,7 @@
 //! | attitude | last valid attitude | **level hover**: level setpoint at hover thrust, torque from rate damping only ([`Fallback::NoAttitude`]) |
 //! | body rates | last valid rates | rates taken as zero in eq (23); affine flow samples without their [`FrameImu`] refused (they cannot be derotated) |
 //! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`]. Below `no_flow.hold_below_m` of measured height ([`Measurements::height_m`], the pad's) the flow is held instead for as long as that height is: no climb in the last decimetres; a held flow older than the last height (a frame whose flow was refused while the pad was seen) takes its vertical component from the height's rate, `w_z = d(ln h)/dt` ([`crate::height_flow`], [`Status::flow_z_from_height`]), so that a held flow that read a climb does not fly a fall as one. Below `no_flow.from_target_below_m` (off by default) a flow refused or lost while the target is seen is replaced by the target's, `w_xy = q_dot + w_z q` ([`crate::target_flow`], [`Status::flow_from_target`]): no fallback while the target and its height are measured |
-//! | target | last NED direction `R p` | **brake to hover and climb to search**: `u = -m g e_z + m k_P (w - c e_z)` drives `v` to zero horizontally and the height up by `c = target_search.climb_flow_1_s` a second for `target_search.climb_s`, widening the view until the target is back, then `u = -m g e_z + m k_P w` ([`Fallback::NoTarget`], [`TargetSearch`]) |
+//! | target | last NED direction `R p` | **brake to hover and climb to search**: `u = -m g e_z + m k_P (w - c e_z)` drives `v` to zero horizontally and the height up by `c = target_search.climb_flow_1_s` a second for `target_search.climb_s`, widening the view until the target is back, then `u = -m g e_z + m k_P w` ([`Fallback::NoTarget`], [`TargetSearch`]); the climb's time is a budget that tracking earns back a second for a second, so that glimpses of the target do not re-arm it |
 //! | obstacle `i` | `gamma_i` frozen, last NED direction repels | no repulsion from it |
 //! | height (constant flow) | — | flow damping holds the vertical speed at zero |
 //!
@@ -80,6 +80,7 @@ mod output_guard;
 mod params;
 #[cfg(feature = "serde")]
 mod params_serde;
+mod search_budget;
 mod status;
 mod target_stage;
 
@@ -99,6 +100,7 @@ use flow_stage::FlowStage;
 use height_stage::HeightStage;
 use imu_stage::ImuStage;
 use law::LawInputs;
+use search_budget::SearchBudget;
 use target_stage::TargetStage;
 
 /// The controller. `N` obstacle slots (default [`DEFAULT_OBSTACLE_CAPACITY`]).
@@ -111,6 +113,8 @@ pub struct Controller<const N: usize = DEFAULT_OBSTACLE_CAPACITY> {
     flow_bias: FlowBiasObserver,
     obstacles: ObstacleAvoidance<N>,
     constant_flow: ConstantFlow,
+    /// How long the target search may still climb.
+    search: SearchBudget,
     delay: DelayStage,
     /// The measured height, held between frames, and its rate (the no-flow fallback's
     /// near-ground hold and the held flow's vertical part there).
@@ -145,6 +149,7 @@ impl<const N: usize> Controller<N> {
                 params.gravity_m_s2,
                 params.k_p_m_s,
             ),
+            search: SearchBudget::new(&params.target_search),
             delay: DelayStage::new(params.delay),
             height: HeightStage::new(params.flow_cutoff_hz),
             target_flow: TargetFlow::new(params.flow_cutoff_hz),
@@ -190,6 +195,7 @@ impl<const N: usize> Controller<N> {
         self.flow_bias.reset();
         self.obstacles.reset();
         self.constant_flow.reset();
+        self.search = SearchBudget::new(&p.target_search);
         self.delay.reset();
         self.height = HeightStage::new(p.flow_cutoff_hz);
         self.target_flow.reset();
@@ -267,7 +273,13 @@ impl<const N: usize> Controller<N> {
             target_age_s: self.target.age_s(),
             k_p_scale: self.delay.k_p_scale(p.k_p_m_s),
         };
-        let (u, fallback) = law::command_force(p, mode, &inputs, &mut self.constant_flow, dt);
+        let (u, fallback) = law::command_force(
+            p,
+            mode,
+            &inputs,
+            (&mut self.constant_flow, &mut self.search),
+            dt,
+        );
         status.fallback = fallback;
         let w_used = w.unwrap_or_else(crate::Vec3::zeros);
         let out = output_guard::guarded(p, u, imu.attitude, imu.omega_or_zero(), w_used, status);
@@ -354,6 +366,38 @@ mod tests {
         }
         let out = c.update(&m, Mode::Tracking, 0.1);
         assert!((out.thrust_n - 94.0 * g).abs() < 1e-2);
+    }
+
+    #[test]
+    fn glimpses_of_a_lost_target_do_not_keep_the_search_climbing() {
+        // GIVEN a hover (no flow) whose target is seen for one step every 4 s, for 120 s
+        let g = crate::STANDARD_GRAVITY_M_S2;
+        let mut c = ctrl();
+        let p = *c.params();
+        let (dt, mut climbing_s) = (0.01, 0.0);
+        let mut lost = good();
+        lost.target_bearing_body = None;
+        for k in 0..12_000 {
+            let mut m = if k % 400 == 0 { good() } else { lost };
+            // A hover's flow, never twice the same (a stuck sensor is refused).
+            let w = 1e-4 * libm::sinf(k as f32);
+            m.flow = FlowSample::Ned {
+                w_ned_1_s: Vec3::new(w, -w, 0.0),
+                quality: 255,
+            };
+            let out = c.update(&m, Mode::Tracking, dt);
+            if out.status.fallback == Fallback::NoTarget && out.thrust_n > 94.0 * g + 1.0 {
+                climbing_s += dt;
+            }
+        }
+        // THEN the search climbs climb_s and what the glimpses (and their holds) earned back,
+        // not after every glimpse again (the rule before the budget climbed 89.7 s here)
+        let glimpses_s = 30.0 * (dt + p.hold.target_s);
+        assert!(
+            climbing_s >= p.target_search.climb_s - 0.05
+                && climbing_s <= p.target_search.climb_s + glimpses_s + 0.05,
+            "climbed {climbing_s} s"
+        );
     }
 
     #[test]

@@ -235,9 +235,13 @@ impl Default for Validity {
 /// What the controller does when the target is lost (after its hold time): it brakes to hover
 /// and climbs at a constant flow, `u = -m g e_z + m k_P (w - c e_z)` (the vertical flow driven
 /// to `c`: the height grows by `c` a second), so that the camera's footprint widens until the
-/// target is in view again, then tracks as before; after `climb_s` it holds hover. A target lost
-/// near the ground, off to the side (an avoidance manoeuvre that carried the vehicle past it),
-/// re-enters the view once the height exceeds its offset over `tan` of the half field of view.
+/// target is in view again, then tracks as before; after `climb_s` it holds hover. The climb is
+/// a budget, spent by climbing and earned back by tracking, a second for a second, up to
+/// `climb_s` (`search_budget` in the controller's source): a target glimpsed for a frame every
+/// few seconds does not re-arm the climb each time (it did, and an all-vision flight whose pad a
+/// sphere hid climbed to 380 m). A target lost near the ground, off to the side (an avoidance
+/// manoeuvre that carried the vehicle past it), re-enters the view once the height exceeds its
+/// offset over `tan` of the half field of view.
 /// Not in the paper (its simulator stops when the target leaves the view); before it the
 /// vehicle hovered where it lost the target (11 of 200 all-vision avoidance runs reached the
 /// time limit that way).
@@ -252,7 +256,9 @@ pub struct TargetSearch {
     /// The vertical flow of the climb, `c`, 1/s (upward). Ours: 0.2 (from 1.3 m, where those
     /// runs lost a target 2.9 m off, the 2.2 m it needs in 3 s).
     pub climb_flow_1_s: f32,
-    /// How long the climb lasts, s; hover after. Ours: 10 (the height times 7.4 at most).
+    /// How long the climb lasts, s; hover after. Ours: 10 (the height times 7.4 at most). Also
+    /// the most the search climbs, all losses together, until the target has been tracked for
+    /// as long again.
     pub climb_s: f32,
 }
 
