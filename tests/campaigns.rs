@@ -39,6 +39,9 @@ const CASES: &[(Profile, f64, &str, u64)] = &[
     (Profile::LateObstacle, 1.0, "avoidance_on_path", 24), // 100 % of 10 000
     (Profile::LatencyJitter, 0.1, "noisy_tracking", 24), // 100 % of 10 000
     (Profile::Heading, std::f64::consts::PI, "noisy_tracking", 24), // 100 % of 10 000
+    // 86.8 % of 1000: the rest lose the target from the view in the last decimetres (99.8 %
+    // land with `sim.stop_when_target_leaves_view = false`; README, the campaigns).
+    (Profile::HighDescent, 4.0, "noisy_tracking", 18),
 ];
 
 #[test]
@@ -311,6 +314,63 @@ fn the_heading_profile_turns_the_start_and_the_setpoint_alike() {
     );
     let small = run_scenario(&sc, Profile::Heading, 0.1, 5).unwrap();
     assert!(small.initial.attitude_rpy_rad[2].abs() <= 0.1);
+}
+
+/// The `high_descent` profile starts each run 35-50 m up, nearly over the target, descending at
+/// up to its level, the starts spread over that whole box; the draw comes after the usual
+/// start's, so another profile's run (heading) keeps the nominal's start.
+#[test]
+fn the_high_descent_profile_starts_high_and_descending_and_moves_no_other_profile() {
+    use ofsim::campaign::{run_scenario, HIGH_START_M, HIGH_START_RATIO, HIGH_START_SIDEWAYS_M_S};
+    let sc = scenario("noisy_tracking");
+    let (mut heights, mut descents) = (Vec::new(), Vec::new());
+    for i in 0..64 {
+        let high = run_scenario(&sc, Profile::HighDescent, 4.0, i).unwrap();
+        let [x, y, z] = high.initial.position_ned_m;
+        let [vx, vy, vz] = high.initial.velocity_ned_m_s;
+        let t = sc.target.position_ned_m;
+        assert!(
+            (HIGH_START_M.0..HIGH_START_M.1).contains(&-z),
+            "height {}",
+            -z
+        );
+        assert!(
+            (x - t[0]).hypot(y - t[1]) <= HIGH_START_RATIO * -z,
+            "run {i}"
+        );
+        assert!((0.0..=4.0).contains(&vz), "descent {vz}");
+        assert!(
+            vx.abs().max(vy.abs()) <= HIGH_START_SIDEWAYS_M_S,
+            "{vx} {vy}"
+        );
+        let nominal = run_scenario(&sc, Profile::Nominal, 0.0, i).unwrap();
+        let turned = run_scenario(&sc, Profile::Heading, 1.0, i).unwrap();
+        assert_eq!(
+            turned.initial.position_ned_m,
+            nominal.initial.position_ned_m
+        );
+        assert_eq!(nominal.initial.velocity_ned_m_s, [0.0; 3]);
+        heights.push(-z);
+        descents.push(vz);
+    }
+    // The whole box drawn: low and high starts, slow and fast descents.
+    let spread =
+        |v: &[f64], lo: f64, hi: f64| v.iter().any(|&a| a < lo) && v.iter().any(|&a| a > hi);
+    assert!(spread(&heights, 38.0, 47.0), "{heights:?}");
+    assert!(spread(&descents, 0.5, 3.5), "{descents:?}");
+    // With obstacles the scenario's start stays (jittered as every profile's) and the descent
+    // is added to its own velocity.
+    let ob = scenario("avoidance_collision");
+    let high = run_scenario(&ob, Profile::HighDescent, 4.0, 3).unwrap();
+    let nominal = run_scenario(&ob, Profile::Nominal, 0.0, 3).unwrap();
+    assert_eq!(high.initial.position_ned_m, nominal.initial.position_ned_m);
+    let dv: Vec<f64> = (0..3)
+        .map(|k| high.initial.velocity_ned_m_s[k] - ob.initial.velocity_ned_m_s[k])
+        .collect();
+    assert!(
+        dv[2] >= 0.0 && dv[2] <= 4.0 && dv[0].abs() <= HIGH_START_SIDEWAYS_M_S,
+        "{dv:?}"
+    );
 }
 
 /// The summary names the run of the worst impact: replayed, it touches down at exactly that

@@ -11,7 +11,9 @@
 //!
 //! The hashes hold for one kind of machine: `flow_bench.json` also depends on the CPU kernels
 //! OpenCV dispatches to (blessed on an AVX-512 machine, it differs on an AVX2 one with the same
-//! code, every other file the same). Compare a change with its parent on the same machine.
+//! code, every other file the same), and `campaign.json` hashed differently on a second AVX-512
+//! machine with the same code (blessed at 6b05694, compared on 2026-12-25). Compare a change
+//! with its parent on the same machine.
 
 use crate::{cargo, root, run};
 use sha2::{Digest, Sha256};

@@ -50,7 +50,23 @@ pub enum Profile {
     /// Largest turn of the scenario's headings (the start's yaw and the yaw setpoint, one
     /// uniform draw for both), rad: the target, the pad and the ground seen at any heading.
     Heading,
+    /// Largest descent at the start, m/s: a start [`HIGH_START_M`] up, nearly over the target,
+    /// descending at up to the level (the class of docs/vision-in-the-loop.md, "A target hidden
+    /// by an obstacle", that the other profiles' starts, at rest 10-25 m up, never sample).
+    HighDescent,
 }
+
+/// The `high_descent` profile's start heights, m: from where the pad is found well (its 4 m
+/// marker about 26 px across at 35 m) to where its confidence nears the detector's threshold
+/// (about 0.3 at 50 m, 0.2 at 60 m; docs/vision-in-the-loop.md).
+pub const HIGH_START_M: (f64, f64) = (35.0, 50.0);
+
+/// The `high_descent` profile's largest offset from the target per metre of height (about
+/// 6 degrees from the vertical; the starts that showed the class were 2-4 degrees off).
+pub const HIGH_START_RATIO: f64 = 0.1;
+
+/// The `high_descent` profile's largest horizontal speed at the start, per axis, m/s.
+pub const HIGH_START_SIDEWAYS_M_S: f64 = 0.3;
 
 /// The jitter of the `latency_jitter` profile, s (one normal draw a frame): USB/CSI transfer
 /// and decoding vary by a few ms; 10 ms is issue 15's figure.
@@ -58,7 +74,7 @@ pub const LATENCY_JITTER_S: f64 = 0.01;
 
 impl Profile {
     /// Every profile.
-    pub const ALL: [Self; 12] = [
+    pub const ALL: [Self; 13] = [
         Self::Nominal,
         Self::FrameDrop,
         Self::Latency,
@@ -71,6 +87,7 @@ impl Profile {
         Self::LateObstacle,
         Self::LatencyJitter,
         Self::Heading,
+        Self::HighDescent,
     ];
 
     /// Its name on the command line and in the JSON.
@@ -88,6 +105,7 @@ impl Profile {
             Self::LateObstacle => "late_obstacle",
             Self::LatencyJitter => "latency_jitter",
             Self::Heading => "heading",
+            Self::HighDescent => "high_descent",
         }
     }
 
@@ -106,6 +124,7 @@ impl Profile {
             Self::LateObstacle => "obstacle detection range, m (from the scenario's own start: random starts rarely pass an obstacle)",
             Self::LatencyJitter => "flow and target latency, s, plus 10 ms of jitter (a normal draw a frame)",
             Self::Heading => "largest turn of the start's yaw and the yaw setpoint (one uniform draw for both), rad",
+            Self::HighDescent => "largest descent at the start, m/s (uniform from 0; the start 35-50 m up within 6 degrees of the vertical over the target, up to 0.3 m/s sideways per axis; with obstacles the scenario's start, jittered, and this velocity added to its own)",
         }
     }
 
@@ -124,6 +143,7 @@ impl Profile {
             Self::LateObstacle => 1.0,
             Self::LatencyJitter => 0.1,
             Self::Heading => std::f64::consts::PI,
+            Self::HighDescent => 4.0,
         }
     }
 
@@ -176,7 +196,7 @@ impl Profile {
                 sc.latency.jitter_s = LATENCY_JITTER_S;
             }
             // Drawn in `run_scenario`, from the run's stream.
-            Self::Heading => {}
+            Self::Heading | Self::HighDescent => {}
         }
     }
 }
@@ -225,7 +245,9 @@ pub const OBSTACLE_START_JITTER_M: f64 = 0.3;
 /// the run's seed (a new ground texture, new sensor noise); the `heading` profile turns the
 /// start's yaw and the yaw setpoint by one draw uniform in `[-level, level]` rad (wrapped to
 /// `(-pi, pi]`), the draw after the start's, so that every other profile's runs are as they
-/// were. A level the scenario's checks refuse (a rate of 1, a NaN) is that error.
+/// were; the `high_descent` profile draws its own start after those
+/// ([`Profile::HighDescent`]). A level the scenario's checks refuse (a rate of 1, a NaN) is that
+/// error.
 pub fn run_scenario(
     base: &Scenario,
     p: Profile,
@@ -254,6 +276,9 @@ pub fn run_scenario(
         let u: f64 = r.random();
         turn_headings(&mut sc, (2.0 * u - 1.0) * level);
     }
+    if p == Profile::HighDescent {
+        start_high_descending(&mut sc, &mut r, t, level);
+    }
     sc.imu.attitude_noise_rad = sc.imu.attitude_noise_rad.max(0.002);
     sc.imu.gyro_noise_rad_s = sc.imu.gyro_noise_rad_s.max(0.005);
     p.apply(&mut sc, level);
@@ -264,6 +289,31 @@ pub fn run_scenario(
         kind: e.kind,
     })?;
     Ok(sc)
+}
+
+/// The `high_descent` start, drawn from `r` after the run's usual start: [`HIGH_START_M`] up,
+/// within [`HIGH_START_RATIO`] of the height beside the target `t`, descending at `u` times
+/// `max_descent_m_s` (`u` uniform in [0, 1]) with up to [`HIGH_START_SIDEWAYS_M_S`] sideways
+/// on each axis. A scenario with obstacles keeps its (jittered) start, so that its obstacles
+/// stay where the flight meets them, and adds the velocity to its own.
+fn start_high_descending(sc: &mut Scenario, r: &mut impl Rng, t: [f64; 3], max_descent_m_s: f64) {
+    let h: f64 = r.random_range(HIGH_START_M.0..HIGH_START_M.1);
+    let ratio: f64 = r.random_range(0.0..HIGH_START_RATIO);
+    let az: f64 = r.random_range(0.0..std::f64::consts::TAU);
+    let s = HIGH_START_SIDEWAYS_M_S;
+    let v = [
+        r.random_range(-s..s),
+        r.random_range(-s..s),
+        max_descent_m_s * r.random::<f64>(),
+    ];
+    if sc.obstacles.is_empty() {
+        sc.initial.position_ned_m = [t[0] + h * ratio * az.cos(), t[1] + h * ratio * az.sin(), -h];
+        sc.initial.velocity_ned_m_s = v;
+    } else {
+        for (own, add) in sc.initial.velocity_ned_m_s.iter_mut().zip(v) {
+            *own += add;
+        }
+    }
 }
 
 /// Turn the scenario's start yaw and its yaw setpoint by `turn_rad`, each wrapped to
