@@ -146,10 +146,13 @@ fn the_runtime_lands_the_simulated_vehicle_over_mavlink() {
         "{rt:?}"
     );
     assert_eq!(rt.non_finite, 0);
-    // Every frame but the first was measured with the IMU of its interval, however fast the
-    // frames come (they outran the IMU messages on a fast machine, every flow then missing)
+    // The frames are measured with the IMU of their interval, however fast they come (they
+    // outran the IMU messages on a fast machine, every flow then missing). This flight runs in
+    // real time beside the other tests on two cores: loaded, it measured 24 of 456 and 26 of
+    // 457 frames without their IMU (two clean-clone CI runs, the second on 2026-12-25), so the
+    // bound is a tenth, far under the regression's every frame.
     assert!(
-        rt.frames > 300 && rt.frames_without_imu <= rt.frames / 100,
+        rt.frames > 300 && rt.frames_without_imu <= rt.frames / 10,
         "{}",
         rt.summary()
     );
