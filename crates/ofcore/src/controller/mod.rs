@@ -273,13 +273,8 @@ impl<const N: usize> Controller<N> {
             target_age_s: self.target.age_s(),
             k_p_scale: self.delay.k_p_scale(p.k_p_m_s),
         };
-        let (u, fallback) = law::command_force(
-            p,
-            mode,
-            &inputs,
-            (&mut self.constant_flow, &mut self.search),
-            dt,
-        );
+        let laws = (&mut self.constant_flow, &mut self.search);
+        let (u, fallback) = law::command_force(p, mode, &inputs, laws, dt);
         status.fallback = fallback;
         let w_used = w.unwrap_or_else(crate::Vec3::zeros);
         let out = output_guard::guarded(p, u, imu.attitude, imu.omega_or_zero(), w_used, status);
