@@ -109,9 +109,11 @@ pub struct Safety {
     /// No heartbeat from the autopilot for this long: the link is lost, s. Ours: 1.5
     /// (MAVLink's three missed 1 Hz heartbeats, less margin).
     pub link_timeout_s: f64,
-    /// This many failed flow estimates in a row: hover. Ours: 100 (4 s at 25 Hz: ofcore's own
-    /// loss of flow, its hold and its 2 s climb, comes first; near the ground the pad fills
-    /// the section for about 2 s, which ofcore flies through).
+    /// This many failed flow estimates in a row: hover. Those ofcore flies through on the
+    /// target's flow (its `Status::flow_from_target`, over the pad) do not count: the count
+    /// restarts at each step that flies it. Ours: 100 (4 s at 25 Hz: ofcore's own loss of
+    /// flow, its hold and its 2 s climb, comes first; near the ground the pad fills the
+    /// section for about 2 s, which ofcore flies through).
     pub max_failed_estimates: u32,
     /// How long a hover lasts before the runtime asks the autopilot to land and hands it back,
     /// s. Ours: 3.

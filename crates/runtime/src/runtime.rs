@@ -744,6 +744,11 @@ impl Runtime {
             self.ctrl.reset();
         }
         let out = self.ctrl.update(&m, mode, dt_s as f32);
+        if out.status.flow_from_target {
+            // ofcore flies a measured flow in the ground flow's place (the target's, over the
+            // pad): the failed estimates are not flown blind, the watchdog's reason.
+            self.failed_estimates = 0;
+        }
         if state.name() != self.state.name() {
             let cause = match state {
                 State::Hover { cause, .. } => format!(" ({cause})"),

@@ -16,7 +16,8 @@
 //!   outside OFFBOARD; at the switch it holds the attitude the vehicle has).
 //! * **Active**: ofcore's command, every step.
 //! * **Hover**: a watchdog fired (no frame for `frame_timeout_s`, no IMU for `imu_timeout_s`,
-//!   `max_failed_estimates` failed estimates in a row, the altitude or speed envelope): ofcore's
+//!   `max_failed_estimates` failed estimates in a row, not counting those ofcore flies through
+//!   on the target's flow, the altitude or speed envelope): ofcore's
 //!   hover from the step it fired (its `Mode::Hover`: braking on the flow; without flow its
 //!   climb then level hover; without attitude the level setpoint at hover thrust). If its cause clears for a second the
 //!   runtime flies on; after `hover_then_land_s` it sends one land request (MAV_CMD_NAV_LAND)
@@ -101,7 +102,7 @@ pub struct Inputs {
     pub since_imu_s: f64,
     /// Time since the last frame.
     pub since_frame_s: f64,
-    /// Failed estimates in a row.
+    /// Failed estimates in a row (those ofcore flew through on the target's flow not counted).
     pub failed_estimates: u32,
     /// Altitude above the start's ground, m, when known.
     pub altitude_m: Option<f64>,

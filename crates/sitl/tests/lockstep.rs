@@ -18,12 +18,22 @@ use common::{assert_landed, first_mode_s, in_process_touchdown_apart_m, root};
 /// `data/scenarios/{scenario}` to `t_max_s` flown by ofrt configured by `data/runtime/sitl.toml`,
 /// in lockstep, started in Offboard.
 fn fly(scenario: &str, opts: SitlOptions, t_max_s: f64) -> (Summary, SitlReport, RunReport) {
+    fly_with(scenario, "sitl.toml", opts, t_max_s)
+}
+
+/// As [`fly`], ofrt configured by `data/runtime/{config}`.
+fn fly_with(
+    scenario: &str,
+    config: &str,
+    opts: SitlOptions,
+    t_max_s: f64,
+) -> (Summary, SitlReport, RunReport) {
     let mut sc =
         ofsim::scenario::Scenario::load(&root().join("data/scenarios").join(scenario), &[])
             .unwrap();
     sc.sim.t_max_s = t_max_s;
-    let text = std::fs::read_to_string(root().join("data/runtime/sitl.toml")).unwrap();
-    let cfg = RuntimeConfig::from_toml(&text, "sitl.toml").unwrap();
+    let text = std::fs::read_to_string(root().join("data/runtime").join(config)).unwrap();
+    let cfg = RuntimeConfig::from_toml(&text, config).unwrap();
     let mut companion = Ofrt::new(cfg, Log::none()).unwrap();
     let opts = SitlOptions {
         start_offboard: true,
@@ -60,6 +70,30 @@ fn in_lockstep_the_runtime_lands_the_vehicle_the_same_flight_twice() {
         (rt_again.steps, rt_again.setpoints, rt_again.transitions),
         (rt.steps, rt.setpoints, rt.transitions)
     );
+}
+
+/// Over the pad the section sees only the markers' cells and the ground flow fails frame
+/// after frame, which ofcore flies through on the target's flow (`no_flow.from_target_below_m`).
+/// The runtime's watchdog counted those failures as flown blind: in `sitl_avoidance` it fired
+/// after 100 of them at 1.5 m, hovered, and handed the vehicle to the autopilot's own landing,
+/// which touched down at 0.499 m/s 0.91 m off the pad (measured before the count left them out).
+#[test]
+fn in_lockstep_the_runtime_flies_the_target_flow_over_the_pad_without_hovering() {
+    let (s, sitl, rt) = fly_with(
+        "sitl_avoidance.toml",
+        "sitl_avoidance.toml",
+        SitlOptions::default(),
+        40.0,
+    );
+    eprintln!("{}\nSITL: {sitl:?}\n{}", rt.summary(), s.exit_reason);
+    assert_landed(&s);
+    assert!(s.min_obstacle_clearance_m.unwrap() > 0.0, "{s:?}");
+    assert!(
+        rt.transitions.iter().all(|(_, state)| state == "active"),
+        "{:?}",
+        rt.transitions
+    );
+    assert_eq!(rt.land_requests, 0);
 }
 
 #[test]
