@@ -320,9 +320,10 @@ fn near_the_pad_a_lost_flow_is_held_and_the_touchdown_is_soft() {
         let pairs = [
             ("controller.no_flow.hold_below_m", hold),
             ("controller.validity.max_gate_reference_age_s", gate_age),
-            // The campaign was flown with OpenCV's fixed corner window and without the gray
-            // levels' re-match: replayed with them (with the re-match this run lands at 0.27
-            // m/s even without the hold).
+            // The campaign was flown without the target flow, with OpenCV's fixed corner
+            // window and without the gray levels' re-match: replayed so (with the re-match this
+            // run lands at 0.27 m/s even without the hold).
+            ("controller.no_flow.from_target_below_m", "0"),
             ("sensing.pad_corner_window_px", "5"),
             ("flow.estimator_params.rematch_gap_gray", "inf"),
         ];
@@ -344,12 +345,13 @@ fn near_the_pad_a_lost_flow_is_held_and_the_touchdown_is_soft() {
 /// The class the near-ground hold made (README): the flow lost at 0.3 m, the last one read a
 /// climb, the thrust cut by it while the vehicle falls. Run 956 of the all-vision avoidance
 /// campaign touched down at 0.91 m/s with the held flow as it was; with its vertical part from
-/// the pad height's rate (`ofcore::height_flow`) it lands softly (0.23 m/s measured).
+/// the pad height's rate (`ofcore::height_flow`) it lands softly (0.23 m/s measured). Flown
+/// without the target flow, as the campaign was (which would fly the held flow's place).
 #[test]
 fn a_flow_held_near_the_pad_flies_the_height_rate_and_the_touchdown_is_soft() {
     let s = replay(
         "vision_avoidance_collision",
-        &[],
+        &[("controller.no_flow.from_target_below_m", "0")],
         Profile::Nominal,
         0.0,
         956,
@@ -374,9 +376,11 @@ fn a_stale_filtered_flow_does_not_gate_the_estimates_that_land_the_vehicle() {
     let impact = |age: &str| {
         let pairs = [
             ("controller.validity.max_gate_reference_age_s", age),
-            // The campaign was flown with OpenCV's fixed corner window and without the gray
-            // levels' re-match: replayed with them (with the re-match this run lands at 0.09
-            // m/s even with the gate as it was).
+            // The campaign was flown without the target flow, with OpenCV's fixed corner
+            // window and without the gray levels' re-match: replayed so (with the re-match this
+            // run lands at 0.09 m/s even with the gate as it was; with the target flow it
+            // crashes at 1.5 m/s, docs/vision-in-the-loop.md).
+            ("controller.no_flow.from_target_below_m", "0"),
             ("sensing.pad_corner_window_px", "5"),
             ("flow.estimator_params.rematch_gap_gray", "inf"),
         ];

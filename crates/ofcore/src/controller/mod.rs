@@ -56,7 +56,7 @@
 //! |---|---|---|
 //! | attitude | last valid attitude | **level hover**: level setpoint at hover thrust, torque from rate damping only ([`Fallback::NoAttitude`]) |
 //! | body rates | last valid rates | rates taken as zero in eq (23); affine flow samples without their [`FrameImu`] refused (they cannot be derotated) |
-//! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`]. Below `no_flow.hold_below_m` of measured height ([`Measurements::height_m`], the pad's) the flow is held instead for as long as that height is: no climb in the last decimetres; a held flow older than the last height (a frame whose flow was refused while the pad was seen) takes its vertical component from the height's rate, `w_z = d(ln h)/dt` ([`crate::height_flow`], [`Status::flow_z_from_height`]), so that a held flow that read a climb does not fly a fall as one. Below `no_flow.from_target_below_m` (off by default) a flow refused or lost while the target is seen is replaced by the target's, `w_xy = q_dot + w_z q` ([`crate::target_flow`], [`Status::flow_from_target`]): no fallback while the target and its height are measured |
+//! | flow | last filtered flow | **climb, then level hover**: `u = -m (g + a) e_z` for `no_flow.climb_s`, then `-m g e_z`: a descent it can no longer measure is arrested, then the vehicle coasts; [`Fallback::NoFlow`]. Below `no_flow.hold_below_m` of measured height ([`Measurements::height_m`], the pad's) the flow is held instead for as long as that height is: no climb in the last decimetres; a held flow older than the last height (a frame whose flow was refused while the pad was seen) takes its vertical component from the height's rate, `w_z = d(ln h)/dt` ([`crate::height_flow`], [`Status::flow_z_from_height`]), so that a held flow that read a climb does not fly a fall as one. Below `no_flow.from_target_below_m` (5 m by default) a flow refused or lost while the target is seen is replaced by the target's, `w_xy = q_dot + w_z q` ([`crate::target_flow`], [`Status::flow_from_target`]): no fallback while the target and its height are measured |
 //! | target | last NED direction `R p` | **brake to hover and climb to search**: `u = -m g e_z + m k_P (w - c e_z)` drives `v` to zero horizontally and the height up by `c = target_search.climb_flow_1_s` a second for `target_search.climb_s`, widening the view until the target is back, then `u = -m g e_z + m k_P w` ([`Fallback::NoTarget`], [`TargetSearch`]); the climb's time is a budget that tracking earns back a second for a second, so that glimpses of the target do not re-arm it |
 //! | obstacle `i` | `gamma_i` frozen, last NED direction repels | no repulsion from it |
 //! | height (constant flow) | — | flow damping holds the vertical speed at zero |
@@ -857,10 +857,12 @@ mod tests {
 
     #[test]
     fn a_ground_flow_lost_over_the_target_is_flown_from_the_target() {
-        // GIVEN the target flow on below 5 m, a descent at 0.4 m/s drifting 0.2 m/s sideways
+        // GIVEN the target flow on below 5 m (ours), a descent at 0.4 m/s drifting 0.2 m/s sideways
         let mut p = ControllerParams::<2>::paper();
-        assert_eq!(p.no_flow.from_target_below_m, 0.0, "off by default");
-        p.no_flow.from_target_below_m = 5.0;
+        assert_eq!(
+            p.no_flow.from_target_below_m, 5.0,
+            "on below 5 m by default"
+        );
         let v = Vec3::new(0.2, -0.1, 0.4);
         let (out, truth) = flown_over_the_target(p, v);
         // THEN once two bearings are differenced the law flies the target's flow, no fallback

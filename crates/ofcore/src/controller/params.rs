@@ -375,9 +375,10 @@ pub struct NoFlowFallback {
     /// refused or lost while the target is seen is replaced by the flow the target's bearing
     /// and the height's rate give ([`crate::target_flow`], [`super::Status::flow_from_target`]):
     /// over a landing pad the ground's texture fails the estimator in the last metres while
-    /// the pad is measured best there. 0 turns it off. Ours: 0 (off: the campaigns of the
-    /// README were flown without it; `--set controller.no_flow.from_target_below_m=5` flies
-    /// it).
+    /// the pad is measured best there. 0 turns it off. Ours: 5 (the hold's last metres and
+    /// more: the all-vision campaigns of the README lose no landing with it that they land
+    /// without, and it mends the fast high descents, docs/vision-in-the-loop.md; `--set
+    /// controller.no_flow.from_target_below_m=0` flies without it).
     pub from_target_below_m: f32,
 }
 
@@ -388,7 +389,7 @@ impl NoFlowFallback {
         climb_m_s2: 1.0,
         climb_s: 2.0,
         hold_below_m: 0.5,
-        from_target_below_m: 0.0,
+        from_target_below_m: 5.0,
     };
 
     fn is_valid(&self) -> bool {
