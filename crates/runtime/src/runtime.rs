@@ -693,6 +693,15 @@ impl Runtime {
         (m, Some(p.arrival))
     }
 
+    /// A step that flies the target's flow in the ground flow's place (over the pad) flies a
+    /// measured flow: the failed estimates before it were not flown blind, the watchdog's
+    /// reason, and their count restarts.
+    fn count_flown_through(&mut self, out: &ofcore::controller::Output) {
+        if out.status.flow_from_target {
+            self.failed_estimates = 0;
+        }
+    }
+
     fn inputs(&self) -> Inputs {
         let now_s = self.now_s();
         let since = |t: Option<f64>| t.map_or(f64::INFINITY, |t| now_s - t);
@@ -744,11 +753,7 @@ impl Runtime {
             self.ctrl.reset();
         }
         let out = self.ctrl.update(&m, mode, dt_s as f32);
-        if out.status.flow_from_target {
-            // ofcore flies a measured flow in the ground flow's place (the target's, over the
-            // pad): the failed estimates are not flown blind, the watchdog's reason.
-            self.failed_estimates = 0;
-        }
+        self.count_flown_through(&out);
         if state.name() != self.state.name() {
             let cause = match state {
                 State::Hover { cause, .. } => format!(" ({cause})"),
