@@ -13,7 +13,9 @@
 //! OpenCV dispatches to (blessed on an AVX-512 machine, it differs on an AVX2 one with the same
 //! code, every other file the same), and `campaign.json` hashed differently on a second AVX-512
 //! machine with the same code (blessed at 6b05694, compared on 2026-12-25). Compare a change
-//! with its parent on the same machine.
+//! with its parent on the same machine. Blessed again when the target flow became the default
+//! (2026-12-25, every file but `flow_bench.json`, whose line was kept: docs/vision-in-the-loop.md,
+//! "The target flow made the default", explains each difference).
 
 use crate::{cargo, root, run};
 use sha2::{Digest, Sha256};
