@@ -376,8 +376,8 @@ pub struct NoFlowFallback {
     /// and the height's rate give ([`crate::target_flow`], [`super::Status::flow_from_target`]):
     /// over a landing pad the ground's texture fails the estimator in the last metres while
     /// the pad is measured best there. 0 turns it off. Ours: 5 (the hold's last metres and
-    /// more: the all-vision campaigns of the README lose no landing with it that they land
-    /// without, and it mends the fast high descents, docs/vision-in-the-loop.md; `--set
+    /// more: the all-vision campaigns of the README land as many runs with it as without or
+    /// more, and it mends the fast high descents, docs/vision-in-the-loop.md; `--set
     /// controller.no_flow.from_target_below_m=0` flies without it).
     pub from_target_below_m: f32,
 }
